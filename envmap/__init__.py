@@ -1,0 +1,71 @@
+"""envmap: convert, inspect and preview environment maps.
+
+Layouts: ``latlong``, ``mirrorball``, ``angular``, ``faces``, ``hcross``,
+``vcross``, ``hstrip``, ``vstrip``.  The frame is right-handed with +Y up;
+see the README's conventions section.
+
+Importing envmap does not import numba: kernels are compiled (and cached)
+the first time a conversion needs them.
+"""
+
+from __future__ import annotations
+
+from importlib.metadata import PackageNotFoundError, version
+
+from .convert import convert, natural_size
+from .environment import EnvironmentMap, detect_layout, read
+from .errors import EnvmapError, EnvmapWarning, ImageIOError, LayoutError, OutputExistsError
+from .presets import PRESETS
+from .projections import LAYOUT_NAMES, get_projection
+from .rotation import rotation_matrix
+from .spheremap import sphere_map_uv, sphere_map_uv_reflect
+
+try:
+    __version__ = version("envmap")
+except PackageNotFoundError:  # running from a source tree that is not installed
+    __version__ = "0+unknown"
+
+__all__ = [
+    "EnvironmentMap",
+    "read",
+    "convert",
+    "natural_size",
+    "detect_layout",
+    "texel_directions",
+    "solid_angles",
+    "get_projection",
+    "rotation_matrix",
+    "sphere_map_uv",
+    "sphere_map_uv_reflect",
+    "LAYOUT_NAMES",
+    "PRESETS",
+    "EnvmapError",
+    "EnvmapWarning",
+    "ImageIOError",
+    "LayoutError",
+    "OutputExistsError",
+]
+
+
+def texel_directions(layout: str, size: int, preset: str = "openexr"):
+    """Direction of every texel centre of a layout at a size.
+
+    Returns
+    -------
+    dirs : (H, W, 3) float32
+        Unit directions; (6, N, N, 3) for ``faces``.
+    valid : (H, W) bool
+        False off the disk and in the empty cells of crosses.
+    """
+    projection = get_projection(layout, preset)
+    dirs, valid = projection.texel_directions(projection.image_shape(size))
+    if layout == "faces":
+        return dirs.reshape(6, size, size, 3), valid.reshape(6, size, size)
+    return dirs, valid
+
+
+def solid_angles(layout: str, size: int, preset: str = "openexr"):
+    """(H, W) float64 solid angle of every texel of a layout (sums to 4 pi)."""
+    projection = get_projection(layout, preset)
+    omega = projection.solid_angles(projection.image_shape(size))
+    return omega.reshape(6, size, size) if layout == "faces" else omega

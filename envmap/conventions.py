@@ -1,0 +1,64 @@
+"""Named constants that fix envmap's conventions (see ``docs/conventions.md``).
+
+World frame: right-handed, +Y up.  A direction is where you look from the
+centre of the environment to see a colour.  Images are stored row 0 at the
+top, and texel (column i, row j) of a W x H image has its centre at
+``u = (i + 0.5) / W``, ``v = (j + 0.5) / H``.
+"""
+
+from __future__ import annotations
+
+__all__ = [
+    "AXES",
+    "AXIS_NAMES",
+    "FACE_NAMES",
+    "LATLONG",
+    "MIRRORBALL",
+    "ANGULAR",
+    "CUBE",
+    "PROJECTION_CODES",
+    "NEAREST",
+    "BILINEAR",
+    "FILTER_CODES",
+]
+
+AXES: tuple[tuple[float, float, float], ...] = (
+    (1.0, 0.0, 0.0),
+    (-1.0, 0.0, 0.0),
+    (0.0, 1.0, 0.0),
+    (0.0, -1.0, 0.0),
+    (0.0, 0.0, 1.0),
+    (0.0, 0.0, -1.0),
+)
+"""The six cube axes in face order +X -X +Y -Y +Z -Z (index = axis code)."""
+
+AXIS_NAMES: tuple[str, ...] = ("+X", "-X", "+Y", "-Y", "+Z", "-Z")
+"""Human names of the axis codes 0..5."""
+
+FACE_NAMES: tuple[str, ...] = ("px", "nx", "py", "ny", "pz", "nz")
+"""Default file-name tokens of the six faces, in face order."""
+
+# Projection codes shared by the Python objects and the numba kernels.
+LATLONG = 0
+"""Kernel code of the lat-long (equirectangular) projection."""
+MIRRORBALL = 1
+"""Kernel code of the mirror-ball projection."""
+ANGULAR = 2
+"""Kernel code of the angular (light probe) projection."""
+CUBE = 3
+"""Kernel code of every cube layout (a table of face cells)."""
+
+PROJECTION_CODES: dict[str, int] = {
+    "latlong": LATLONG,
+    "mirrorball": MIRRORBALL,
+    "angular": ANGULAR,
+}
+"""Kernel code of each projection that is not a cube layout."""
+
+NEAREST = 0
+"""Kernel code of nearest-texel sampling."""
+BILINEAR = 1
+"""Kernel code of bilinear sampling."""
+
+FILTER_CODES: dict[str, int] = {"nearest": NEAREST, "bilinear": BILINEAR}
+"""Kernel code of each filter name."""

@@ -1,0 +1,80 @@
+"""The standard OpenEXR ``envmap`` header attribute, through OpenImageIO.
+
+OpenEXR marks an environment map with a header attribute named ``envmap``
+of type ``Envmap`` (``ENVMAP_LATLONG = 0``, ``ENVMAP_CUBE = 1``;
+``ImfEnvmapAttribute.h``). OpenImageIO reaches it in both directions, under
+its own name:
+
+- On read, an ``envmap`` attribute becomes the ImageSpec attribute
+  ``textureformat`` = ``"LatLong Environment"`` or ``"CubeFace
+  Environment"`` (with ``oiio:sampleborder = 1``, and for lat-long
+  ``oiio:updirection = "y"``); ``envmap`` itself is not listed.
+- On write, ``textureformat`` with one of those values inserts the
+  ``envmap`` attribute. The same value also makes OpenImageIO expect a MIP
+  chain: ``ImageOutput.close()`` then leaves the file open, and unwritten,
+  until the output object is destroyed. Setting ``openexr:levelmode = 0``
+  (``ONE_LEVEL``) keeps it a plain single-level file that ``close()``
+  finishes. OpenImageIO stores both hint attributes in the header too, as
+  custom attributes; readers ignore them.
+
+So envmap needs the OpenEXR library only to check these facts, in the tests.
+"""
+
+from __future__ import annotations
+
+from typing import Literal
+
+import OpenImageIO as oiio
+
+__all__ = ["EnvmapKind", "ENVMAP_KINDS", "envmap_kind_of", "mark_envmap"]
+
+EnvmapKind = Literal["latlong", "cube"]
+"""The values of OpenEXR's ``envmap`` attribute, by envmap's names."""
+
+ENVMAP_KINDS: dict[str, str] = {
+    "latlong": "LatLong Environment",
+    "cube": "CubeFace Environment",
+}
+"""envmap's name of each ``envmap`` value -> OpenImageIO's ``textureformat``."""
+
+TEXTUREFORMAT = "textureformat"
+"""The ImageSpec attribute through which OpenImageIO carries ``envmap``."""
+
+SINGLE_LEVEL_HINT = ("openexr:levelmode", 0)
+"""OpenImageIO hint that keeps an environment-map EXR a single-level file."""
+
+
+def envmap_kind_of(spec: oiio.ImageSpec) -> EnvmapKind | None:
+    """Return the environment-map kind a file declares, if any.
+
+    Parameters
+    ----------
+    spec : oiio.ImageSpec
+        The spec of an opened file.
+
+    Returns
+    -------
+    {"latlong", "cube"} or None
+        "latlong" or "cube" for an OpenEXR file with the ``envmap``
+        attribute (and for a texture that OpenImageIO's ``maketx`` marked
+        the same way); None otherwise.
+    """
+    textureformat = spec.get_string_attribute(TEXTUREFORMAT, "")
+    for kind, value in ENVMAP_KINDS.items():
+        if textureformat.lower() == value.lower():
+            return kind  # type: ignore[return-value]
+    return None
+
+
+def mark_envmap(spec: oiio.ImageSpec, kind: EnvmapKind) -> None:
+    """Make an OpenEXR write carry the ``envmap`` attribute.
+
+    Parameters
+    ----------
+    spec : oiio.ImageSpec
+        The spec of the file about to be written; modified in place.
+    kind : {"latlong", "cube"}
+        The value to store.
+    """
+    spec.attribute(TEXTUREFORMAT, ENVMAP_KINDS[kind])
+    spec.attribute(*SINGLE_LEVEL_HINT)

@@ -1,0 +1,115 @@
+"""The file formats envmap reads and writes, chosen by file extension.
+
+Each :class:`FileFormat` records what one format can hold: its pixel data
+types, how many channels, and which compression names it accepts. The tables
+here are the single source for validation and for the lists quoted in error
+messages.
+"""
+
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass
+from pathlib import Path
+
+from envmap.errors import ImageIOError
+
+__all__ = ["FileFormat", "FILE_FORMATS", "SUPPORTED_EXTENSIONS", "format_for_path"]
+
+
+@dataclass(frozen=True)
+class FileFormat:
+    """What one image file format can store.
+
+    Attributes
+    ----------
+    name : str
+        OpenImageIO's name for the format ("openexr", "png", ...); it is
+        also the ``file_format`` reported by ``read_image``.
+    label : str
+        The name people use for it in messages ("OpenEXR", "PNG", ...).
+    dtypes : tuple of str
+        Pixel data types it can be written with, default first.
+    channel_counts : tuple of int or None
+        Channel counts it can store; None means any number.
+    compressions : tuple of str
+        Compression names accepted on write, default first; empty when the
+        format offers no choice.
+    """
+
+    name: str
+    label: str
+    dtypes: tuple[str, ...]
+    channel_counts: tuple[int, ...] | None
+    compressions: tuple[str, ...] = ()
+
+    @property
+    def default_dtype(self) -> str:
+        """The data type used when the caller does not choose one."""
+        return self.dtypes[0]
+
+    @property
+    def default_compression(self) -> str | None:
+        """The compression used when the caller does not choose one."""
+        return self.compressions[0] if self.compressions else None
+
+
+_OPENEXR = FileFormat(
+    name="openexr",
+    label="OpenEXR",
+    dtypes=("half", "float"),
+    channel_counts=None,
+    compressions=(
+        "zip", "none", "rle", "zips", "piz", "pxr24", "b44", "b44a", "dwaa", "dwab",
+    ),
+)
+_HDR = FileFormat(name="hdr", label="Radiance HDR", dtypes=("float",), channel_counts=(3,))
+_PNG = FileFormat(name="png", label="PNG", dtypes=("uint8", "uint16"), channel_counts=(1, 2, 3, 4))
+_JPEG = FileFormat(name="jpeg", label="JPEG", dtypes=("uint8",), channel_counts=(1, 3))
+_TIFF = FileFormat(
+    name="tiff",
+    label="TIFF",
+    dtypes=("uint16", "uint8", "float"),
+    channel_counts=None,
+    compressions=("zip", "none", "lzw", "packbits"),
+)
+
+FILE_FORMATS: dict[str, FileFormat] = {
+    ".exr": _OPENEXR,
+    ".hdr": _HDR,
+    ".png": _PNG,
+    ".jpg": _JPEG,
+    ".jpeg": _JPEG,
+    ".tif": _TIFF,
+    ".tiff": _TIFF,
+}
+"""File extension (lower case, with the dot) -> the format it selects."""
+
+SUPPORTED_EXTENSIONS: tuple[str, ...] = tuple(sorted(FILE_FORMATS))
+"""Every extension ``read_image`` and ``write_image`` accept."""
+
+
+def format_for_path(path: str | os.PathLike[str], action: str) -> FileFormat:
+    """Return the format selected by the extension of `path`.
+
+    Parameters
+    ----------
+    path : str or PathLike
+        The image file.
+    action : str
+        "read" or "write", for the error message.
+
+    Raises
+    ------
+    ImageIOError
+        The extension is not one of :data:`SUPPORTED_EXTENSIONS`.
+    """
+    suffix = Path(path).suffix
+    try:
+        return FILE_FORMATS[suffix.lower()]
+    except KeyError:
+        found = f"extension {suffix!r}" if suffix else "no extension"
+        raise ImageIOError(
+            f"{os.fspath(path)}: cannot {action} image: unsupported file type "
+            f"({found}); expected one of {', '.join(SUPPORTED_EXTENSIONS)}"
+        ) from None

@@ -1,0 +1,168 @@
+"""Pixel reading and writing through OpenImageIO, with every failure checked.
+
+OpenImageIO reports failure by returning None or False and leaving a message
+for ``geterror()``; some readers (JPEG) return partial pixels and only set
+``has_error``. Each step here checks both and raises :class:`ImageIOError`
+with one line that names the file. Every pending message is collected, so
+none is printed when the interpreter exits.
+"""
+
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass
+
+import numpy as np
+import OpenImageIO as oiio
+from numpy.typing import NDArray
+
+from envmap.errors import ImageIOError
+
+__all__ = ["RawImage", "read_raw", "write_raw"]
+
+UNASSOCIATED_ALPHA = "oiio:UnassociatedAlpha"
+"""OpenImageIO hint and flag: alpha is straight (not premultiplied) in the file."""
+
+INTEGER_TYPES = ("uint8", "uint16")
+"""Pixel types read as integer codes (sRGB-encoded unless told otherwise)."""
+
+
+@dataclass(frozen=True)
+class RawImage:
+    """Pixels and description of a file, as OpenImageIO gives them.
+
+    Attributes
+    ----------
+    pixels : (H, W, C) ndarray
+        uint8 or uint16 codes for integer files, float32 values otherwise.
+    spec : oiio.ImageSpec
+        The file's spec (channel names, alpha channel, attributes).
+    file_format : str
+        OpenImageIO's format name ("openexr", "png", ...).
+    source_dtype : str
+        The file's pixel type ("half", "float", "uint8", ...).
+    straight_alpha : bool
+        Whether `pixels` hold straight (unassociated) alpha.
+    """
+
+    pixels: NDArray[np.generic]
+    spec: oiio.ImageSpec
+    file_format: str
+    source_dtype: str
+    straight_alpha: bool
+
+
+def _one_line(message: str) -> str:
+    """Join a multi-line OpenImageIO message into one line."""
+    return "; ".join(line.strip() for line in message.splitlines() if line.strip())
+
+
+def _oiio_detail(*messages: str) -> str:
+    """Format OpenImageIO's messages as a parenthesised suffix, or nothing."""
+    joined = "; ".join(filter(None, (_one_line(message) for message in messages)))
+    return f" (OpenImageIO: {joined})" if joined else ""
+
+
+def _read_error(path: str | os.PathLike[str], problem: str, *messages: str) -> ImageIOError:
+    """Build the error for a file that could not be read."""
+    return ImageIOError(f"{os.fspath(path)}: cannot read image: {problem}{_oiio_detail(*messages)}")
+
+
+def _write_error(path: str | os.PathLike[str], problem: str, *messages: str) -> ImageIOError:
+    """Build the error for a file that could not be written."""
+    return ImageIOError(f"{os.fspath(path)}: cannot write image: {problem}{_oiio_detail(*messages)}")
+
+
+def _open_input(path: str | os.PathLike[str], label: str) -> oiio.ImageInput:
+    """Open `path` for reading, asking for alpha as the file stores it."""
+    config = oiio.ImageSpec()
+    config.attribute(UNASSOCIATED_ALPHA, 1)
+    image_input = oiio.ImageInput.open(os.fspath(path), config)
+    if image_input is None:
+        raise _read_error(path, f"expected a valid {label} file, found unreadable data", oiio.geterror())
+    return image_input
+
+
+def read_raw(path: str | os.PathLike[str], label: str) -> RawImage:
+    """Read the first subimage of `path` at full resolution.
+
+    Parameters
+    ----------
+    path : str or PathLike
+        An existing file.
+    label : str
+        The format its extension names ("OpenEXR", ...), for messages.
+
+    Returns
+    -------
+    RawImage
+        Integer codes for uint8/uint16 files, float32 for the rest.
+
+    Raises
+    ------
+    ImageIOError
+        The file cannot be opened, or its pixels cannot all be read
+        (truncated or corrupt data).
+    """
+    image_input = _open_input(path, label)
+    try:
+        spec = image_input.spec()
+        source_dtype = str(spec.format)
+        read_type = source_dtype if source_dtype in INTEGER_TYPES else "float"
+        pixels = image_input.read_image(0, 0, 0, spec.nchannels, read_type)
+        if pixels is None or image_input.has_error:
+            raise _read_error(
+                path, "file is truncated or corrupt", image_input.geterror(), oiio.geterror()
+            )
+        return RawImage(
+            pixels=np.ascontiguousarray(pixels.reshape(spec.height, spec.width, spec.nchannels)),
+            spec=spec,
+            file_format=image_input.format_name(),
+            source_dtype=source_dtype,
+            straight_alpha=spec.get_int_attribute(UNASSOCIATED_ALPHA, 0) == 1,
+        )
+    finally:
+        image_input.close()
+
+
+def write_raw(
+    path: str | os.PathLike[str],
+    file_format: str,
+    spec: oiio.ImageSpec,
+    pixels: NDArray[np.generic],
+    target: str | os.PathLike[str],
+) -> None:
+    """Write `pixels` to `path` in `file_format`, whatever its extension.
+
+    Parameters
+    ----------
+    path : str or PathLike
+        The file to create (a temporary name next to `target`).
+    file_format : str
+        OpenImageIO's format name; passed explicitly so the temporary
+        name's extension does not matter.
+    spec : oiio.ImageSpec
+        Size, channels, pixel type and attributes of the file.
+    pixels : (H, W, C) ndarray
+        Values in the type of ``spec.format`` (codes) or float32.
+    target : str or PathLike
+        The file the user asked for, named in error messages.
+
+    Raises
+    ------
+    ImageIOError
+        OpenImageIO could not create, open, write or finish the file.
+    """
+    image_output = oiio.ImageOutput.create(file_format)
+    if image_output is None:
+        raise _write_error(target, f"OpenImageIO has no {file_format!r} writer", oiio.geterror())
+    try:
+        if not image_output.open(os.fspath(path), spec):
+            raise _write_error(target, "cannot create the file", image_output.geterror())
+        if not image_output.write_image(pixels):
+            raise _write_error(target, "cannot write the pixels", image_output.geterror())
+        if not image_output.close():
+            raise _write_error(target, "cannot finish the file", image_output.geterror())
+    finally:
+        image_output.close()
+        del image_output

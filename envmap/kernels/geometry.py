@@ -1,0 +1,226 @@
+"""Scalar projection formulas (SPEC §2), compiled for use inside kernels.
+
+Every function works on one direction or one image point in float64 and
+returns plain tuples, so callers in hot loops allocate nothing.  Image points
+are continuous coordinates ``(u, v)`` in [0, 1], ``u`` to the right and ``v``
+down; a texel's centre is at ``((i + 0.5) / W, (j + 0.5) / H)``.
+
+Cube cells are described by three tables:
+
+``cell_basis`` : (6, 3, 3) float64
+    For cell k, the rows are F (face axis), R (image right) and U (image up).
+``cell_origin`` : (6, 2) int64
+    For cell k, the (row, column) of its top-left texel in the layout image.
+``axis_cell`` : (6,) int64
+    For axis code a (+X -X +Y -Y +Z -Z), the cell whose F is that axis.
+"""
+
+from __future__ import annotations
+
+import math
+
+from .._jit import jit
+
+PI = math.pi
+TWO_PI = 2.0 * math.pi
+
+
+@jit
+def normalize(x: float, y: float, z: float) -> tuple[float, float, float, bool]:
+    """Scale (x, y, z) to unit length without overflow or underflow.
+
+    Returns the unit vector and ``True``, or zeros and ``False`` when the
+    input is zero or not finite.
+    """
+    m = max(abs(x), abs(y), abs(z))
+    if not (m > 0.0) or m == math.inf:
+        return 0.0, 0.0, 0.0, False
+    x /= m
+    y /= m
+    z /= m
+    n = math.sqrt(x * x + y * y + z * z)
+    return x / n, y / n, z / n, True
+
+
+# --- lat-long -------------------------------------------------------------
+
+
+@jit
+def latlong_uv(x: float, y: float, z: float) -> tuple[float, float]:
+    """(u, v) of a unit direction on the lat-long map (atan2 forms)."""
+    lon = math.atan2(x, z)
+    lat = math.atan2(y, math.hypot(x, z))
+    return 0.5 - lon / TWO_PI, 0.5 - lat / PI
+
+
+@jit
+def latlong_direction(u: float, v: float) -> tuple[float, float, float, bool]:
+    """Unit direction seen at (u, v) of a lat-long map; always valid."""
+    lon = PI * (1.0 - 2.0 * u)
+    lat = PI * (0.5 - v)
+    c = math.cos(lat)
+    return math.sin(lon) * c, math.sin(lat), math.cos(lon) * c, True
+
+
+# --- mirror ball ------------------------------------------------------------
+
+
+@jit
+def mirrorball_uv(x: float, y: float, z: float) -> tuple[float, float]:
+    """(u, v) of a unit direction on the mirror ball.
+
+    The normal is ``normalize(d + (0, 0, 1))``; near d = -Z, ``1 + z`` is
+    computed as ``(x^2 + y^2) / (1 - z)`` to avoid cancellation.  The single
+    direction -Z maps to the top of the rim, (0.5, 0).
+    """
+    s = x * x + y * y
+    if z < 0.0:
+        w = s / (1.0 - z)
+    else:
+        w = 1.0 + z
+    n = math.sqrt(s + w * w)
+    if n == 0.0:
+        return 0.5, 0.0
+    return 0.5 * (1.0 + x / n), 0.5 * (1.0 - y / n)
+
+
+@jit
+def mirrorball_direction(u: float, v: float) -> tuple[float, float, float, bool]:
+    """Reflected direction at (u, v) of the mirror ball; invalid off the disk."""
+    p = 2.0 * u - 1.0
+    q = 1.0 - 2.0 * v
+    r = math.hypot(p, q)
+    if r > 1.0:
+        return 0.0, 0.0, 0.0, False
+    nz = math.sqrt((1.0 - r) * (1.0 + r))
+    return 2.0 * nz * p, 2.0 * nz * q, (1.0 - r) * (1.0 + r) * 2.0 - 1.0, True
+
+
+# --- angular map ------------------------------------------------------------
+
+
+@jit
+def angular_uv(x: float, y: float, z: float) -> tuple[float, float]:
+    """(u, v) of a unit direction on the angular map (radius = angle / pi).
+
+    The single direction -Z maps to the top of the rim, (0.5, 0), as on the
+    mirror ball.
+    """
+    h = math.hypot(x, y)
+    if h == 0.0:
+        if z >= 0.0:
+            return 0.5, 0.5
+        return 0.5, 0.0
+    rho = math.atan2(h, z) / PI
+    return 0.5 * (1.0 + rho * x / h), 0.5 * (1.0 - rho * y / h)
+
+
+@jit
+def angular_direction(u: float, v: float) -> tuple[float, float, float, bool]:
+    """Direction at (u, v) of the angular map; invalid off the disk."""
+    p = 2.0 * u - 1.0
+    q = 1.0 - 2.0 * v
+    rho = math.hypot(p, q)
+    if rho > 1.0:
+        return 0.0, 0.0, 0.0, False
+    if rho == 0.0:
+        return 0.0, 0.0, 1.0, True
+    theta = PI * rho
+    s = math.sin(theta) / rho
+    return s * p, s * q, math.cos(theta), True
+
+
+# --- cube -------------------------------------------------------------------
+
+
+@jit
+def major_axis(x: float, y: float, z: float) -> int:
+    """Axis code (0..5 for +X -X +Y -Y +Z -Z) of a direction's largest component.
+
+    Ties on cube edges and corners go to X before Y before Z, and a zero
+    component counts as positive, so every direction has exactly one face.
+    """
+    ax = abs(x)
+    ay = abs(y)
+    az = abs(z)
+    if ax >= ay and ax >= az:
+        return 0 if x >= 0.0 else 1
+    if ay >= az:
+        return 2 if y >= 0.0 else 3
+    return 4 if z >= 0.0 else 5
+
+
+@jit
+def cube_face_uv(x, y, z, cell_basis, axis_cell) -> tuple[int, float, float]:
+    """Cell index and face (u, v) in [0, 1] of a direction on a cube layout."""
+    k = axis_cell[major_axis(x, y, z)]
+    fx = cell_basis[k, 0, 0]
+    fy = cell_basis[k, 0, 1]
+    fz = cell_basis[k, 0, 2]
+    ma = x * fx + y * fy + z * fz
+    a = (x * cell_basis[k, 1, 0] + y * cell_basis[k, 1, 1] + z * cell_basis[k, 1, 2]) / ma
+    b = -(x * cell_basis[k, 2, 0] + y * cell_basis[k, 2, 1] + z * cell_basis[k, 2, 2]) / ma
+    return k, 0.5 * (a + 1.0), 0.5 * (b + 1.0)
+
+
+@jit
+def cube_face_direction(k, u, v, cell_basis) -> tuple[float, float, float, bool]:
+    """Unit direction at face (u, v) of cell k: normalize(F + a R - b U)."""
+    a = 2.0 * u - 1.0
+    b = 2.0 * v - 1.0
+    x = cell_basis[k, 0, 0] + a * cell_basis[k, 1, 0] - b * cell_basis[k, 2, 0]
+    y = cell_basis[k, 0, 1] + a * cell_basis[k, 1, 1] - b * cell_basis[k, 2, 1]
+    z = cell_basis[k, 0, 2] + a * cell_basis[k, 1, 2] - b * cell_basis[k, 2, 2]
+    n = math.sqrt(x * x + y * y + z * z)
+    return x / n, y / n, z / n, True
+
+
+# --- dispatch on projection code -------------------------------------------
+
+
+@jit
+def image_point(kind, x, y, z, height, width, cell_basis, cell_origin, axis_cell, face_size):
+    """Continuous texel coordinates (column, row) of a unit direction.
+
+    Texel (i, j) covers [i, i + 1) x [j, j + 1); its centre is (i + 0.5, j + 0.5).
+    Also returns the cube cell (or -1 for other projections).
+    """
+    if kind == 3:
+        k, u, v = cube_face_uv(x, y, z, cell_basis, axis_cell)
+        col = cell_origin[k, 1] + u * face_size
+        row = cell_origin[k, 0] + v * face_size
+        return col, row, k
+    if kind == 0:
+        u, v = latlong_uv(x, y, z)
+    elif kind == 1:
+        u, v = mirrorball_uv(x, y, z)
+    else:
+        u, v = angular_uv(x, y, z)
+    return u * width, v * height, -1
+
+
+@jit
+def texel_direction(kind, col, row, height, width, cell_basis, cell_grid, face_size):
+    """Unit direction seen at continuous texel coordinates (column, row).
+
+    Returns (x, y, z, valid).  For cube layouts ``cell_grid`` maps a cell's
+    (grid row, grid column) to its cell index, or -1 where the layout is empty.
+    """
+    if kind == 3:
+        gc = int(math.floor(col / face_size))
+        gr = int(math.floor(row / face_size))
+        if gr < 0 or gc < 0 or gr >= cell_grid.shape[0] or gc >= cell_grid.shape[1]:
+            return 0.0, 0.0, 0.0, False
+        k = cell_grid[gr, gc]
+        if k < 0:
+            return 0.0, 0.0, 0.0, False
+        u = (col - gc * face_size) / face_size
+        v = (row - gr * face_size) / face_size
+        return cube_face_direction(k, u, v, cell_basis)
+    u = col / width
+    v = row / height
+    if kind == 0:
+        return latlong_direction(u, v)
+    if kind == 1:
+        return mirrorball_direction(u, v)
+    return angular_direction(u, v)

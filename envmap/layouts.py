@@ -1,0 +1,159 @@
+"""Cube layouts as tables of cells: pure rearrangements of six faces.
+
+Each cell is a face placed at a (row, column) of a grid of face-sized squares,
+with its axis F, image right R and image up U given as axis codes
+(0..5 = +X -X +Y -Y +Z -Z).  The crosses are fixed by seamlessness, with the
+front cell showing +Z (the lat-long centre)::
+
+    hcross (4:3)              vcross (3:4)
+          [up]                    [up]
+    [left][front][right][back]    [left][front][right]
+          [down]                  [down]
+                                  [back]   <- rotated 180 degrees
+
+``hstrip`` (6:1) and ``vstrip`` (1:6) hold the faces in storage order
++X -X +Y -Y +Z -Z, each oriented as the preset says; ``faces`` is six files
+(or an array of shape (6, N, N, C)) in the same order and orientation.
+``vstrip`` with the ``openexr`` preset is OpenEXR's cube.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from functools import lru_cache
+
+import numpy as np
+
+from .conventions import AXES
+from .presets import get_preset
+
+__all__ = ["Cell", "CUBE_LAYOUTS", "CROSS_CELLS", "cells_of", "CubeTables", "cube_tables"]
+
+CUBE_LAYOUTS: tuple[str, ...] = ("faces", "hcross", "vcross", "hstrip", "vstrip")
+"""Names of the layouts made of cube faces."""
+
+GRID_SHAPES: dict[str, tuple[int, int]] = {
+    "faces": (6, 1),
+    "vstrip": (6, 1),
+    "hstrip": (1, 6),
+    "hcross": (3, 4),
+    "vcross": (4, 3),
+}
+"""(rows, columns) of face-sized cells of each cube layout."""
+
+PX, NX, PY, NY, PZ, NZ = range(6)
+
+
+@dataclass(frozen=True)
+class Cell:
+    """One face of a cube layout.
+
+    Attributes
+    ----------
+    row, col : int
+        Position in the layout's grid of face-sized squares.
+    axis, right, up : int
+        Axis codes of the face's direction F, image right R and image up U.
+    """
+
+    row: int
+    col: int
+    axis: int
+    right: int
+    up: int
+
+
+CROSS_CELLS: dict[str, tuple[Cell, ...]] = {
+    "hcross": (
+        Cell(0, 1, PY, NX, NZ),
+        Cell(1, 0, PX, PZ, PY),
+        Cell(1, 1, PZ, NX, PY),
+        Cell(1, 2, NX, NZ, PY),
+        Cell(1, 3, NZ, PX, PY),
+        Cell(2, 1, NY, NX, PZ),
+    ),
+    "vcross": (
+        Cell(0, 1, PY, NX, NZ),
+        Cell(1, 0, PX, PZ, PY),
+        Cell(1, 1, PZ, NX, PY),
+        Cell(1, 2, NX, NZ, PY),
+        Cell(2, 1, NY, NX, PZ),
+        Cell(3, 1, NZ, NX, NY),
+    ),
+}
+"""The cells of each cross; the same for every preset."""
+
+
+def cells_of(layout: str, preset: str = "openexr") -> tuple[Cell, ...]:
+    """The six cells of a cube layout, in face storage order for strips and faces.
+
+    Parameters
+    ----------
+    layout : str
+        One of :data:`CUBE_LAYOUTS`.
+    preset : str
+        Face convention for strips and faces (crosses ignore it).
+    """
+    if layout in CROSS_CELLS:
+        return CROSS_CELLS[layout]
+    axes = get_preset(preset).face_axes()
+    horizontal = layout == "hstrip"
+    return tuple(
+        Cell(0 if horizontal else k, k if horizontal else 0, *map(int, axes[k])) for k in range(6)
+    )
+
+
+@dataclass(frozen=True)
+class CubeTables:
+    """The arrays the kernels need to address a cube layout.
+
+    Attributes
+    ----------
+    basis : (6, 3, 3) float64
+        Rows F, R, U of each cell.
+    origin : (6, 2) int64
+        (row, column) of each cell's top-left texel.
+    axis_cell : (6,) int64
+        Cell holding each axis code.
+    grid : (GR, GC) int64
+        Cell index at each grid position, -1 where the layout is empty.
+    face_size : int
+        Face edge in texels.
+    """
+
+    basis: np.ndarray
+    origin: np.ndarray
+    axis_cell: np.ndarray
+    grid: np.ndarray
+    face_size: int
+
+
+@lru_cache(maxsize=64)
+def cube_tables(layout: str, preset: str, face_size: int) -> CubeTables:
+    """Kernel tables of a cube layout at a face size (cached, read-only)."""
+    cells = cells_of(layout, preset)
+    axes = np.asarray(AXES, dtype=np.float64)
+    basis = np.stack([axes[[c.axis, c.right, c.up]] for c in cells])
+    origin = np.array([(c.row * face_size, c.col * face_size) for c in cells], dtype=np.int64)
+    axis_cell = np.empty(6, dtype=np.int64)
+    for k, cell in enumerate(cells):
+        axis_cell[cell.axis] = k
+    grid = np.full(GRID_SHAPES[layout], -1, dtype=np.int64)
+    for k, cell in enumerate(cells):
+        grid[cell.row, cell.col] = k
+    tables = CubeTables(basis, origin, axis_cell, grid, face_size)
+    for array in (basis, origin, axis_cell, grid):
+        array.setflags(write=False)
+    return tables
+
+
+EMPTY_TABLES = CubeTables(
+    basis=np.zeros((6, 3, 3)),
+    origin=np.zeros((6, 2), dtype=np.int64),
+    axis_cell=np.zeros(6, dtype=np.int64),
+    grid=np.full((1, 1), -1, dtype=np.int64),
+    face_size=0,
+)
+"""Placeholder tables passed to kernels for projections that are not cubes."""
+for _array in (EMPTY_TABLES.basis, EMPTY_TABLES.origin, EMPTY_TABLES.axis_cell, EMPTY_TABLES.grid):
+    _array.setflags(write=False)  # same numba type as cached tables: one compiled signature

@@ -1,0 +1,58 @@
+"""Rotations of the environment (SPEC §3).
+
+Rotating an environment by R moves what was seen along d to ``R d``, so the
+rotated map is ``out(d) = in(R^T d)``.  ``yaw, pitch, roll`` in degrees mean
+``R = R_y(yaw) R_x(pitch) R_z(roll)``, each by the right-hand rule: positive
+yaw moves what was at +Z (the lat-long centre) towards +X.
+"""
+
+from __future__ import annotations
+
+from typing import Sequence, Union
+
+import numpy as np
+
+from .errors import EnvmapError
+
+__all__ = ["rotation_matrix", "as_rotation", "RotationLike"]
+
+RotationLike = Union[None, Sequence[float], np.ndarray]
+"""``None``, (yaw, pitch, roll) in degrees, or a (3, 3) rotation matrix."""
+
+
+def rotation_matrix(yaw: float = 0.0, pitch: float = 0.0, roll: float = 0.0) -> np.ndarray:
+    """(3, 3) float64 matrix ``R_y(yaw) R_x(pitch) R_z(roll)``; angles in degrees."""
+    y, p, r = np.radians([yaw, pitch, roll])
+    cy, sy, cp, sp, cr, sr = np.cos(y), np.sin(y), np.cos(p), np.sin(p), np.cos(r), np.sin(r)
+    about_y = np.array([[cy, 0.0, sy], [0.0, 1.0, 0.0], [-sy, 0.0, cy]])
+    about_x = np.array([[1.0, 0.0, 0.0], [0.0, cp, -sp], [0.0, sp, cp]])
+    about_z = np.array([[cr, -sr, 0.0], [sr, cr, 0.0], [0.0, 0.0, 1.0]])
+    return about_y @ about_x @ about_z
+
+
+def as_rotation(rotate: RotationLike) -> np.ndarray:
+    """(3, 3) float64 rotation matrix from any accepted form.
+
+    Raises
+    ------
+    EnvmapError
+        When ``rotate`` is neither three angles nor a proper rotation matrix.
+    """
+    if rotate is None:
+        return np.eye(3)
+    array = np.asarray(rotate, dtype=np.float64)
+    if array.shape == (3,):
+        if not np.all(np.isfinite(array)):
+            raise RotationError(f"rotation angles must be finite; got {array.tolist()}")
+        return rotation_matrix(*array)
+    if array.shape != (3, 3):
+        raise RotationError(
+            f"`rotate` must be (yaw, pitch, roll) in degrees or a 3x3 matrix; got shape {array.shape}"
+        )
+    if not np.allclose(array @ array.T, np.eye(3), atol=1e-6) or np.linalg.det(array) < 0:
+        raise RotationError("`rotate` matrix must be a proper rotation (orthonormal, det +1)")
+    return array
+
+
+class RotationError(EnvmapError, ValueError):
+    """A rotation was given in a form envmap does not accept."""
