@@ -113,7 +113,11 @@ def intersect_unit_sphere(
 
     Solves ``|o + t w|^2 = 1`` for t, i.e. ``t^2 + 2 b t + c = 0`` with
     ``b = o . w`` and ``c = |o|^2 - 1`` (w is unit length), and keeps the
-    smaller root ``t = -b - sqrt(b^2 - c)``.
+    smaller root. Two standard precision measures keep grazing rays exact:
+    the discriminant ``b^2 - c`` is computed as ``1 - |o - b w|^2`` (one minus
+    the squared distance of the ray from the centre) rather than as a
+    difference of two large numbers, and the near root is ``c / q`` with
+    ``q = -b + sqrt(b^2 - c)``, which avoids cancellation.
 
     Parameters
     ----------
@@ -127,15 +131,17 @@ def intersect_unit_sphere(
     t : (...) float64 ndarray
         Distance to the hit; 0 where the ray misses.
     hit : (...) bool ndarray
-        The discriminant is non-negative and the hit lies ahead of the origin.
+        The discriminant is non-negative, the origin is outside the sphere and
+        the sphere lies ahead of it.
     """
     b = origins @ direction                                                # (...)
     c = np.einsum("...i,...i->...", origins, origins) - 1.0                # (...)
-    discriminant = b * b - c
-    hit = discriminant >= 0.0
-    t = np.where(hit, -b - np.sqrt(np.maximum(discriminant, 0.0)), 0.0)
-    hit &= t > 0.0
-    return np.where(hit, t, 0.0), hit
+    offset = origins - b[..., None] * direction                            # (..., 3), closest approach
+    discriminant = 1.0 - np.einsum("...i,...i->...", offset, offset)        # (...), = b^2 - c
+    hit = (discriminant >= 0.0) & (b < 0.0) & (c > 0.0)                    # meets it, ahead, from outside
+    q = np.where(hit, -b + np.sqrt(np.maximum(discriminant, 0.0)), 1.0)
+    t = np.where(hit, c / q, 0.0)
+    return t, hit
 
 
 def reflect(incident: NDArray[np.float64], normal: NDArray[np.float64]) -> NDArray[np.float64]:
@@ -227,11 +233,12 @@ def render_mirror_sphere(scene: Scene, size: int, *, supersample: int = 1) -> Mi
     --------
     >>> import numpy as np
     >>> white = lambda dirs: np.ones_like(dirs)
-    >>> traced = render_mirror_sphere(white, 3)
+    >>> traced = render_mirror_sphere(white, 4)
     >>> traced.coverage
-    array([[0., 1., 0.],
-           [1., 1., 1.],
-           [0., 1., 0.]], dtype=float32)
+    array([[0., 1., 1., 0.],
+           [1., 1., 1., 1.],
+           [1., 1., 1., 1.],
+           [0., 1., 1., 0.]], dtype=float32)
     """
     for name, value in (("size", size), ("supersample", supersample)):
         if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 1:

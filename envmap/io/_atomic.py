@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import contextlib
 import os
-import tempfile
+import secrets
 from collections.abc import Iterator, Sequence
 from pathlib import Path
 
@@ -64,17 +64,21 @@ def check_targets(targets: Sequence[Path], *, overwrite: bool) -> None:
 
 
 def _temporary_path(target: Path) -> Path:
-    """Create an empty hidden file next to `target` and return its path."""
+    """Create an empty hidden file next to `target` and return its path.
+
+    ``O_EXCL`` never reuses an existing name, and mode 0o666 lets the umask
+    decide the permissions, as for any new file (``tempfile.mkstemp``'s
+    0o600 would survive the rename).
+    """
+    temporary = target.with_name(f".{target.stem}.tmp-{secrets.token_hex(8)}{target.suffix}")
     try:
-        descriptor, name = tempfile.mkstemp(
-            prefix=f".{target.stem}.tmp-", suffix=target.suffix, dir=target.parent
-        )
+        os.close(os.open(temporary, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o666))
     except OSError as error:
         raise ImageIOError(
-            f"{target}: cannot write image: cannot create a file in '{target.parent}' ({error.strerror})"
+            f"{target}: cannot write image: cannot create a file in '{target.parent}' "
+            f"({error.strerror})"
         ) from error
-    os.close(descriptor)
-    return Path(name)
+    return temporary
 
 
 def _remove_quietly(path: Path) -> None:

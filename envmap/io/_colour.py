@@ -26,6 +26,8 @@ from numpy.typing import ArrayLike, NDArray
 __all__ = [
     "srgb_to_linear",
     "linear_to_srgb",
+    "decode_colour",
+    "encode_colour",
     "decode_codes",
     "encode_codes",
     "associate_alpha",
@@ -135,6 +137,48 @@ def _decoding_table(dtype: str, srgb: bool) -> NDArray[np.float32]:
     return table
 
 
+def decode_colour(values: NDArray[np.float32], alpha_channel: int | None) -> NDArray[np.float32]:
+    """Decode every channel but alpha with the sRGB curve.
+
+    Parameters
+    ----------
+    values : (H, W, C) float32 ndarray
+        sRGB-encoded values with straight alpha.
+    alpha_channel : int or None
+        Index of the alpha channel, copied unchanged.
+
+    Returns
+    -------
+    (H, W, C) float32 ndarray
+        Linear values, a new array.
+    """
+    linear = srgb_to_linear(values)
+    if alpha_channel is not None:
+        linear[..., alpha_channel] = values[..., alpha_channel]
+    return linear
+
+
+def encode_colour(values: NDArray[np.float32], alpha_channel: int | None) -> NDArray[np.float32]:
+    """Encode every channel but alpha with the sRGB curve.
+
+    Parameters
+    ----------
+    values : (H, W, C) float32 ndarray
+        Linear values with straight alpha.
+    alpha_channel : int or None
+        Index of the alpha channel, copied unchanged.
+
+    Returns
+    -------
+    (H, W, C) float32 ndarray
+        Encoded values, a new array.
+    """
+    encoded = linear_to_srgb(values)
+    if alpha_channel is not None:
+        encoded[..., alpha_channel] = values[..., alpha_channel]
+    return encoded
+
+
 def decode_codes(
     codes: NDArray[np.integer], dtype: str, *, srgb: bool, alpha_channel: int | None
 ) -> NDArray[np.float32]:
@@ -147,19 +191,19 @@ def decode_codes(
     dtype : {"uint8", "uint16"}
         The type of `codes`.
     srgb : bool
-        Decode the colour channels with the sRGB curve (True) or as linear
-        codes (False).
+        Decode every channel but alpha with the sRGB curve (True), or scale
+        all codes linearly (False).
     alpha_channel : int or None
-        Index of the alpha channel, which is always decoded linearly.
+        Index of the alpha channel, which is always scaled linearly.
 
     Returns
     -------
     (H, W, C) float32 ndarray
-        Colour channels decoded by a lookup table, so every code gets the
-        exactly rounded float32 value of the curve.
+        Values found in a table, so every code gets the correctly rounded
+        float32 value of the curve.
     """
     values = _decoding_table(dtype, srgb)[codes]
-    if alpha_channel is not None and srgb:
+    if srgb and alpha_channel is not None:
         values[..., alpha_channel] = _decoding_table(dtype, False)[codes[..., alpha_channel]]
     return values
 
@@ -172,12 +216,12 @@ def encode_codes(
     Parameters
     ----------
     values : (H, W, C) float32 ndarray
-        Linear values (straight alpha).
+        Linear values with straight alpha.
     dtype : {"uint8", "uint16"}
         The integer type to produce.
     srgb : bool
-        Encode the colour channels with the sRGB curve (True) or store them
-        linearly (False).
+        Encode every channel but alpha with the sRGB curve (True), or store
+        all values linearly (False).
     alpha_channel : int or None
         Index of the alpha channel, which is never encoded.
 
@@ -186,9 +230,7 @@ def encode_codes(
     (H, W, C) uint8 or uint16 ndarray
         ``round(clip(encoded, 0, 1) * max_code)``, rounding half to even.
     """
-    encoded = linear_to_srgb(values) if srgb else values.astype(np.float32, copy=True)
-    if alpha_channel is not None and srgb:
-        encoded[..., alpha_channel] = values[..., alpha_channel]
+    encoded = encode_colour(values, alpha_channel) if srgb else values
     scaled = np.clip(encoded, 0.0, 1.0) * MAX_CODE[dtype]
     return np.rint(scaled).astype(dtype)
 

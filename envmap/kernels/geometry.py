@@ -23,6 +23,11 @@ from .._jit import jit
 
 PI = math.pi
 TWO_PI = 2.0 * math.pi
+RIM_TOLERANCE = 1.0 + 1e-12
+FACE_EDGE_INSIDE = 1.0 - 1e-12
+"""Largest face coordinate a direction maps to, so that edges stay in their cell."""
+"""Disk points up to this radius count as on the rim: the forward maps of rim
+directions can round to a radius a few ulps above 1."""
 
 
 @jit
@@ -90,8 +95,12 @@ def mirrorball_direction(u: float, v: float) -> tuple[float, float, float, bool]
     p = 2.0 * u - 1.0
     q = 1.0 - 2.0 * v
     r = math.hypot(p, q)
-    if r > 1.0:
+    if r > RIM_TOLERANCE:
         return 0.0, 0.0, 0.0, False
+    if r > 1.0:
+        p /= r
+        q /= r
+        r = 1.0
     nz = math.sqrt((1.0 - r) * (1.0 + r))
     return 2.0 * nz * p, 2.0 * nz * q, (1.0 - r) * (1.0 + r) * 2.0 - 1.0, True
 
@@ -121,8 +130,12 @@ def angular_direction(u: float, v: float) -> tuple[float, float, float, bool]:
     p = 2.0 * u - 1.0
     q = 1.0 - 2.0 * v
     rho = math.hypot(p, q)
-    if rho > 1.0:
+    if rho > RIM_TOLERANCE:
         return 0.0, 0.0, 0.0, False
+    if rho > 1.0:
+        p /= rho
+        q /= rho
+        rho = 1.0
     if rho == 0.0:
         return 0.0, 0.0, 1.0, True
     theta = PI * rho
@@ -187,6 +200,9 @@ def image_point(kind, x, y, z, height, width, cell_basis, cell_origin, axis_cell
     """
     if kind == 3:
         k, u, v = cube_face_uv(x, y, z, cell_basis, axis_cell)
+        # keep points on a face's far edges inside its own cell
+        u = min(u, FACE_EDGE_INSIDE)
+        v = min(v, FACE_EDGE_INSIDE)
         col = cell_origin[k, 1] + u * face_size
         row = cell_origin[k, 0] + v * face_size
         return col, row, k

@@ -1,0 +1,33 @@
+"""Image file input and output for envmap, through OpenImageIO.
+
+Pixels in memory are linear float32, shaped (H, W, C), with colour
+associated (premultiplied) with alpha. 8- and 16-bit integer files are
+sRGB-encoded and converted on the way in and out; float files (OpenEXR,
+Radiance HDR, float TIFF) are linear. Writes are atomic.
+
+- :func:`read_image` -- read a file into an :class:`ImageData`.
+- :func:`write_image` -- write one file.
+- :func:`write_images` -- write several files, all or none (cube faces).
+- :func:`srgb_to_linear`, :func:`linear_to_srgb` -- the IEC 61966-2-1 curve.
+- :data:`SUPPORTED_EXTENSIONS` -- the extensions both directions accept.
+
+OpenEXR's standard ``envmap`` header attribute is read into
+``ImageData.envmap_attribute`` and written with ``envmap_attribute=``.
+"""
+
+from __future__ import annotations
+
+from envmap.io._colour import linear_to_srgb, srgb_to_linear
+from envmap.io._formats import SUPPORTED_EXTENSIONS
+from envmap.io._read import ImageData, read_image
+from envmap.io._write import write_image, write_images
+
+__all__ = [
+    "ImageData",
+    "read_image",
+    "write_image",
+    "write_images",
+    "srgb_to_linear",
+    "linear_to_srgb",
+    "SUPPORTED_EXTENSIONS",
+]

@@ -1,0 +1,166 @@
+"""Slow, obvious NumPy versions of envmap's kernels, written from SPEC §2-3.
+
+Nothing here imports envmap's kernels or projection code: these are the
+independent references the compiled kernels are checked against.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+# Canonical (OpenEXR) faces, copied from the SPEC's table: (F, R, U) per face,
+# in face order +X -X +Y -Y +Z -Z.
+CANONICAL_FACES = np.array(
+    [
+        [[1, 0, 0], [0, 0, 1], [0, 1, 0]],
+        [[-1, 0, 0], [0, 0, -1], [0, 1, 0]],
+        [[0, 1, 0], [1, 0, 0], [0, 0, 1]],
+        [[0, -1, 0], [1, 0, 0], [0, 0, -1]],
+        [[0, 0, 1], [-1, 0, 0], [0, 1, 0]],
+        [[0, 0, -1], [1, 0, 0], [0, 1, 0]],
+    ],
+    dtype=np.float64,
+)
+
+# The OpenGL cube-map table: major axis -> (sc, tc) as signed axis vectors,
+# in the GL frame.  s grows right and t grows down.
+GL_TABLE = {
+    0: ((0, 0, -1), (0, -1, 0)),
+    1: ((0, 0, 1), (0, -1, 0)),
+    2: ((1, 0, 0), (0, 0, 1)),
+    3: ((1, 0, 0), (0, 0, -1)),
+    4: ((1, 0, 0), (0, -1, 0)),
+    5: ((-1, 0, 0), (0, -1, 0)),
+}
+GL_MIRROR = np.diag([-1.0, 1.0, 1.0])
+AXES = np.array([[1, 0, 0], [-1, 0, 0], [0, 1, 0], [0, -1, 0], [0, 0, 1], [0, 0, -1]], float)
+
+
+def latlong_direction(u, v):
+    lon = np.pi * (1 - 2 * np.asarray(u, float))
+    lat = np.pi * (0.5 - np.asarray(v, float))
+    return np.stack([np.sin(lon) * np.cos(lat), np.sin(lat), np.cos(lon) * np.cos(lat)], -1)
+
+
+def latlong_uv(d):
+    d = np.asarray(d, float)
+    lon = np.arctan2(d[..., 0], d[..., 2])
+    lat = np.arctan2(d[..., 1], np.hypot(d[..., 0], d[..., 2]))
+    return np.stack([(1 - lon / np.pi) / 2, 0.5 - lat / np.pi], -1)
+
+
+def mirrorball_direction(u, v):
+    p, q = 2 * np.asarray(u, float) - 1, 1 - 2 * np.asarray(v, float)
+    inside = p * p + q * q <= 1
+    nz = np.sqrt(np.clip(1 - p * p - q * q, 0, None))
+    return np.stack([2 * nz * p, 2 * nz * q, 2 * nz * nz - 1], -1), inside
+
+
+def mirrorball_uv(d):
+    n = np.asarray(d, float) + [0, 0, 1]
+    n = n / np.linalg.norm(n, axis=-1, keepdims=True)
+    return np.stack([(1 + n[..., 0]) / 2, (1 - n[..., 1]) / 2], -1)
+
+
+def angular_direction(u, v):
+    p, q = 2 * np.asarray(u, float) - 1, 1 - 2 * np.asarray(v, float)
+    rho = np.hypot(p, q)
+    theta = np.pi * rho
+    with np.errstate(invalid="ignore", divide="ignore"):
+        s = np.where(rho > 0, np.sin(theta) / rho, np.pi)
+    return np.stack([s * p, s * q, np.cos(theta)], -1), rho <= 1
+
+
+def angular_uv(d):
+    d = np.asarray(d, float)
+    h = np.hypot(d[..., 0], d[..., 1])
+    rho = np.arctan2(h, d[..., 2]) / np.pi
+    with np.errstate(invalid="ignore", divide="ignore"):
+        p = np.where(h > 0, rho * d[..., 0] / h, 0)
+        q = np.where(h > 0, rho * d[..., 1] / h, 0)
+    return np.stack([(1 + p) / 2, (1 - q) / 2], -1)
+
+
+def gl_faces_in_envmap_frame():
+    """(6, 3, 3) F, R, U of the GL faces, expressed in envmap's frame."""
+    faces = np.zeros((6, 3, 3))
+    for axis, (sc, tc) in GL_TABLE.items():
+        faces[axis] = [GL_MIRROR @ AXES[axis], GL_MIRROR @ np.array(sc, float),
+                       GL_MIRROR @ -np.array(tc, float)]
+    return faces
+
+
+def strip_direction(faces, k, u, v):
+    """Direction at face (u, v) of face k of a face table (F, R, U)."""
+    a, b = 2 * np.asarray(u, float) - 1, 2 * np.asarray(v, float) - 1
+    f, r, up = faces[k]
+    d = f + a[..., None] * r - b[..., None] * up
+    return d / np.linalg.norm(d, axis=-1, keepdims=True)
+
+
+def gl_face_st(d_gl):
+    """GL face index and (s, t) of directions in the GL frame (the GL spec's rule)."""
+    d = np.asarray(d_gl, float)
+    ax = np.abs(d)
+    major = np.where((ax[..., 0] >= ax[..., 1]) & (ax[..., 0] >= ax[..., 2]), 0,
+                     np.where(ax[..., 1] >= ax[..., 2], 1, 2))
+    value = np.take_along_axis(d, major[..., None], -1)[..., 0]
+    face = 2 * major + (value < 0)
+    sc = np.zeros(d.shape[:-1])
+    tc = np.zeros(d.shape[:-1])
+    for f, (s_axis, t_axis) in GL_TABLE.items():
+        sel = face == f
+        sc[sel] = d[sel] @ np.array(s_axis, float)
+        tc[sel] = d[sel] @ np.array(t_axis, float)
+    ma = np.abs(value)
+    return face, (sc / ma + 1) / 2, (tc / ma + 1) / 2
+
+
+def bilinear_latlong(image, u, v):
+    """Bilinear sample of a lat-long at (u, v), wrapping in u and across the poles.
+
+    The image is padded by one texel on every side: columns wrap, and the
+    rows beyond each pole are the edge rows rolled by half the width.
+    """
+    h, w, c = image.shape
+    top = np.roll(image[:1], w // 2, axis=1)
+    bottom = np.roll(image[-1:], w // 2, axis=1)
+    padded = np.concatenate([top, image, bottom], axis=0)
+    padded = np.concatenate([padded[:, -1:], padded, padded[:, :1]], axis=1)
+    x = np.asarray(u) * w - 0.5 + 1
+    y = np.asarray(v) * h - 0.5 + 1
+    x0, y0 = np.floor(x).astype(int), np.floor(y).astype(int)
+    tx, ty = (x - x0)[..., None], (y - y0)[..., None]
+    x0 = np.mod(x0 - 1, w) + 1  # keep the wrapped column inside the padded image
+    x1 = x0 + 1
+    return ((1 - ty) * ((1 - tx) * padded[y0, x0] + tx * padded[y0, x1])
+            + ty * ((1 - tx) * padded[y0 + 1, x0] + tx * padded[y0 + 1, x1]))
+
+
+def raytrace_mirror_ball(scene, size, supersample=1):
+    """Image of a unit mirror sphere seen by an orthographic camera on +Z.
+
+    Rays start at (x, y, 10) and travel along -Z; each hit reflects about the
+    sphere's normal and looks the scene up in the reflected direction.
+    Returns the mean over k x k sub-rays and the fraction that hit.
+    """
+    k = supersample
+    offsets = (np.arange(k) + 0.5) / k
+    cols = (np.arange(size)[:, None] + offsets[None, :]).reshape(-1) / size
+    x = 2 * cols - 1
+    y = 1 - 2 * cols
+    X, Y = np.meshgrid(x, y)
+    origin = np.stack([X, Y, np.full_like(X, 10.0)], -1)
+    ray = np.array([0.0, 0.0, -1.0])
+    # |o + t r|^2 = 1  ->  t^2 + 2 (o.r) t + |o|^2 - 1 = 0
+    b = origin @ ray
+    c = np.sum(origin * origin, -1) - 1
+    disc = b * b - c
+    hit = disc >= 0
+    t = -b - np.sqrt(np.where(hit, disc, 0))
+    normal = origin + t[..., None] * ray
+    reflected = ray - 2 * (normal @ ray)[..., None] * normal
+    colour = np.where(hit[..., None], scene(reflected), 0.0)
+    colour = colour.reshape(size, k, size, k, -1).mean(axis=(1, 3))
+    coverage = hit.reshape(size, k, size, k).mean(axis=(1, 3))
+    return colour, coverage
