@@ -121,7 +121,13 @@ def angular_uv(x: float, y: float, z: float) -> tuple[float, float]:
             return 0.5, 0.5
         return 0.5, 0.0
     rho = math.atan2(h, z) / PI
-    return 0.5 * (1.0 + rho * x / h), 0.5 * (1.0 - rho * y / h)
+    # the in-plane direction from components rescaled first: x / h loses every
+    # digit when x and y are denormal
+    m = max(abs(x), abs(y))
+    cx = x / m
+    cy = y / m
+    n = math.hypot(cx, cy)
+    return 0.5 * (1.0 + rho * cx / n), 0.5 * (1.0 - rho * cy / n)
 
 
 @jit
