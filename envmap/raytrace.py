@@ -136,9 +136,10 @@ def intersect_unit_sphere(
     """
     b = origins @ direction                                                # (...)
     c = np.einsum("...i,...i->...", origins, origins) - 1.0                # (...)
-    offset = origins - b[..., None] * direction                            # (..., 3), closest approach
-    discriminant = 1.0 - np.einsum("...i,...i->...", offset, offset)        # (...), = b^2 - c
-    hit = (discriminant >= 0.0) & (b < 0.0) & (c > 0.0)                    # meets it, ahead, from outside
+    offset = origins - b[..., None] * direction                   # (..., 3), closest approach
+    discriminant = 1.0 - np.einsum("...i,...i->...", offset, offset)  # (...), equals b^2 - c
+    # The line meets the sphere, the sphere is ahead, and the origin is outside it.
+    hit = (discriminant >= 0.0) & (b < 0.0) & (c > 0.0)
     q = np.where(hit, -b + np.sqrt(np.maximum(discriminant, 0.0)), 1.0)
     t = np.where(hit, c / q, 0.0)
     return t, hit

@@ -71,7 +71,7 @@ def _unit_directions(dirs: ArrayLike) -> NDArray[np.float32]:
 
 
 def _vec32(values: tuple[float, float, float]) -> NDArray[np.float32]:
-    """A colour or direction constant as a float32 (3,) array, so it does not promote float32 data."""
+    """A colour or direction constant as a float32 (3,) array (keeps float32 data float32)."""
     return np.asarray(values, dtype=np.float32)
 
 
@@ -144,19 +144,22 @@ class Sun:
 
 
 SUNS: tuple[Sun, ...] = (
-    Sun(azimuth_deg=70.0, elevation_deg=30.0, angular_radius_deg=1.5, radiance=(6000.0, 5200.0, 4200.0)),
-    Sun(azimuth_deg=-160.0, elevation_deg=6.0, angular_radius_deg=2.5, radiance=(1800.0, 700.0, 250.0)),
-    Sun(azimuth_deg=-45.0, elevation_deg=55.0, angular_radius_deg=1.0, radiance=(900.0, 1000.0, 1300.0)),
+    Sun(azimuth_deg=70.0, elevation_deg=30.0, angular_radius_deg=1.5,
+        radiance=(6000.0, 5200.0, 4200.0)),
+    Sun(azimuth_deg=-160.0, elevation_deg=6.0, angular_radius_deg=2.5,
+        radiance=(1800.0, 700.0, 250.0)),
+    Sun(azimuth_deg=-45.0, elevation_deg=55.0, angular_radius_deg=1.0,
+        radiance=(900.0, 1000.0, 1300.0)),
 )
 """The suns of :func:`sky_scene`, brightest first.
 
-========  =========  ==========  ======  =========================  =======================
-azimuth   elevation  direction (x, y, z)  radius  radiance (R, G, B)         look
-========  =========  ==========  ======  =========================  =======================
- +70      30         (0.814, 0.500, 0.296)  1.5    (6000, 5200, 4200)        white, toward +X
- -160      6         (-0.340, 0.105, -0.935) 2.5    (1800, 700, 250)          orange, low, toward -Z
- -45      55         (-0.406, 0.819, 0.406)  1.0    (900, 1000, 1300)         bluish, high, -X/+Z
-========  =========  ==========  ======  =========================  =======================
+=======  =========  ======================  ======  ==================  ==========================
+azimuth  elevation  direction (x, y, z)     radius  radiance (R, G, B)  look
+=======  =========  ======================  ======  ==================  ==========================
++70      30         (0.814, 0.500, 0.296)   1.5     (6000, 5200, 4200)  white, towards +X
+-160     6          (-0.340, 0.105, -0.935) 2.5     (1800, 700, 250)    orange, low, towards -Z
+-45      55         (-0.406, 0.819, 0.406)  1.0     (900, 1000, 1300)   bluish, high, -X and +Z
+=======  =========  ======================  ======  ==================  ==========================
 
 Angles are in degrees. The disk is flat at ``radiance`` out to 0.95 of the
 radius and fades linearly to 0 at 1.05 of it (:data:`SUN_EDGE`).
@@ -251,7 +254,7 @@ def sky_scene(dirs: ArrayLike) -> NDArray[np.float32]:
     Returns
     -------
     (..., 3) float32 ndarray
-        Linear RGB radiance, finite and non-negative (up to 6000).
+        Linear RGB radiance, finite and non-negative (at most about 6000).
 
     Raises
     ------
@@ -274,8 +277,9 @@ def sky_scene(dirs: ArrayLike) -> NDArray[np.float32]:
     sees_sky = y > -HORIZON_SOFTNESS
     sees_ground = y < HORIZON_SOFTNESS
     sky_weight = _smoothstep(-HORIZON_SOFTNESS, HORIZON_SOFTNESS, y)       # (...)
-    radiance[sees_sky] = _sky_radiance(d[sees_sky]) * sky_weight[sees_sky][:, None]
-    radiance[sees_ground] += _ground_radiance(d[sees_ground]) * (1.0 - sky_weight[sees_ground])[:, None]
+    radiance[sees_sky] = _sky_radiance(d[sees_sky]) * sky_weight[sees_sky, None]
+    ground_weight = 1.0 - sky_weight[sees_ground, None]
+    radiance[sees_ground] += _ground_radiance(d[sees_ground]) * ground_weight
     radiance += _suns_radiance(d)
     return radiance
 
@@ -300,8 +304,8 @@ def _ground_radiance(d: NDArray[np.float32]) -> NDArray[np.float32]:
     the depression is clamped so that directions at or above the horizon see
     the far, fully hazed ground.
     """
-    depression = np.maximum(-d[..., 1], 1e-6)                              # (...), sin of angle below horizon
-    ground_x = d[..., 0] / depression                                      # (...), hit point on plane y = -1
+    depression = np.maximum(-d[..., 1], 1e-6)            # (...), sin of the angle below the horizon
+    ground_x = d[..., 0] / depression                    # (...), hit point on the plane y = -1
     ground_z = d[..., 2] / depression
     distance = np.hypot(ground_x, ground_z)
     texture_weight = np.exp(-np.square(distance / GROUND_TEXTURE_FADE))    # (...), 1 near, 0 far
@@ -312,7 +316,8 @@ def _ground_radiance(d: NDArray[np.float32]) -> NDArray[np.float32]:
     light = np.mod(cell_x + cell_z, 2.0)                                   # (...), 0 or 1
     dark_colour, light_colour = _vec32(GROUND_DARK), _vec32(GROUND_LIGHT)
     mean_colour = 0.5 * (dark_colour + light_colour)
-    checker_fraction = mean_colour + (light[..., None] - 0.5) * (light_colour - dark_colour) * texture_weight[..., None]
+    contrast = ((light - 0.5) * texture_weight)[..., None]                # (..., 1), -0.5 .. 0.5
+    checker_colour = mean_colour + contrast * (light_colour - dark_colour)
 
     # Road: a half-line on the ground from below the viewer towards ROAD_AZIMUTH_DEG.
     road_dir_x, _, road_dir_z = _direction_from_angles(ROAD_AZIMUTH_DEG, 0.0)
@@ -320,7 +325,7 @@ def _ground_radiance(d: NDArray[np.float32]) -> NDArray[np.float32]:
     across = np.abs(ground_x * road_dir_z - ground_z * road_dir_x)         # (...)
     on_road = (along > 0.0) & (across < ROAD_HALF_WIDTH)
     road_weight = (on_road * texture_weight)[..., None]
-    surface = checker_fraction + (_vec32(GROUND_ROAD) - checker_fraction) * road_weight
+    surface = checker_colour + (_vec32(GROUND_ROAD) - checker_colour) * road_weight
 
     haze_weight = np.exp(-depression / GROUND_HAZE_SCALE)[..., None]
     return surface + (_vec32(GROUND_HAZE) - surface) * haze_weight
@@ -623,11 +628,13 @@ def _graticule_shade(d: NDArray[np.float32]) -> NDArray[np.float32]:
 
     minor_cover = np.maximum(
         _line_cover(parallel_distance, PATTERN_MINOR_HALF_WIDTH_DEG) * ~on_equator,
-        _line_cover(meridian_distance, PATTERN_MINOR_HALF_WIDTH_DEG) * (meridian_region & ~on_major_meridian),
+        _line_cover(meridian_distance, PATTERN_MINOR_HALF_WIDTH_DEG)
+        * (meridian_region & ~on_major_meridian),
     )
     major_cover = np.maximum(
         _line_cover(parallel_distance, PATTERN_MAJOR_HALF_WIDTH_DEG) * on_equator,
-        _line_cover(meridian_distance, PATTERN_MAJOR_HALF_WIDTH_DEG) * (meridian_region & on_major_meridian),
+        _line_cover(meridian_distance, PATTERN_MAJOR_HALF_WIDTH_DEG)
+        * (meridian_region & on_major_meridian),
     )
     shade = 1.0 - (1.0 - PATTERN_MINOR_SHADE) * minor_cover
     return np.minimum(shade, 1.0 - (1.0 - PATTERN_MAJOR_SHADE) * major_cover)

@@ -1,6 +1,9 @@
-"""Tests for the analytic scenes (envmap.scenes) and the mirror-sphere ray tracer (envmap.raytrace)."""
+"""Tests for the analytic scenes (envmap.scenes), the mirror-sphere ray tracer
+(envmap.raytrace) and the shipped samples (samples/make_samples.py)."""
 
 from __future__ import annotations
+
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -8,6 +11,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 
+import envmap
 from envmap.raytrace import (
     VIEW_DIRECTION,
     intersect_unit_sphere,
@@ -197,7 +201,9 @@ def test_axis_labels_cover_the_six_axes_with_right_handed_frames():
             assert np.array_equal(up, [0.0, 1.0, 0.0])
 
 
-def read_label(forward: np.ndarray, right: np.ndarray, up: np.ndarray, shape: tuple[int, int]) -> np.ndarray:
+def read_label(
+    forward: np.ndarray, right: np.ndarray, up: np.ndarray, shape: tuple[int, int]
+) -> np.ndarray:
     """Sample the pattern at the centre of each font pixel of a plate; return the ink mask."""
     rows, cols = shape
     col_centres = (np.arange(cols) + 0.5 - 0.5 * cols) * LABEL_CELL           # (cols,)
@@ -258,7 +264,8 @@ def test_graticule_darkens_lines_and_leaves_cells_alone():
     on_meridian = direction_at(30.0, 22.5)
     on_equator = direction_at(37.5, 0.0)
     for point, shade in ((on_parallel, 0.45), (on_meridian, 0.45), (on_equator, 0.15)):
-        np.testing.assert_allclose(orientation_pattern(point), shade * (0.5 + 0.4 * point), atol=1e-5)
+        expected = shade * (0.5 + 0.4 * point)
+        np.testing.assert_allclose(orientation_pattern(point), expected, atol=1e-5)
 
 
 # --------------------------------------------------------------------------
@@ -376,7 +383,8 @@ def test_disk_fraction_of_valid_pixels_is_pi_over_four(size):
 
 def test_supersampled_image_is_premultiplied_by_coverage():
     traced = render_mirror_sphere(lambda d: np.full_like(d, 2.0), 40, supersample=4)
-    np.testing.assert_allclose(traced.image, np.repeat(2.0 * traced.coverage[..., None], 3, axis=-1), rtol=1e-6)
+    expected = np.repeat(2.0 * traced.coverage[..., None], 3, axis=-1)
+    np.testing.assert_allclose(traced.image, expected, rtol=1e-6)
     steps = traced.coverage * 16
     np.testing.assert_allclose(steps, np.round(steps), atol=1e-6)
     assert ((traced.coverage > 0) & (traced.coverage < 1)).any()
@@ -468,3 +476,79 @@ def test_sky_suns_appear_in_the_traced_ball():
     # The first sun sits towards +X and up: right of centre, above the middle.
     row, col = np.unravel_index(np.argmax(traced.image[..., 0]), brightest.shape)
     assert col > 128 and row < 128
+
+
+# --------------------------------------------------------------------------
+# Shipped samples (samples/make_samples.py)
+# --------------------------------------------------------------------------
+
+SAMPLES = Path(__file__).resolve().parent.parent / "samples"
+SAMPLE_NAMES = [
+    "sky_latlong.exr", "sky_mirrorball.exr", "sky_hcross.png", "orientation_latlong.png",
+]
+
+
+def latlong_sub_texel_mean(
+    scene, rows: np.ndarray, cols: np.ndarray, shape: tuple[int, int], k: int
+) -> np.ndarray:
+    """Mean of `scene` over k x k stratified points of chosen texels, from the SPEC formula."""
+    height, width = shape
+    offsets = (np.arange(k) + 0.5) / k
+    u = (cols[:, None, None] + offsets[None, None, :]) / width                # (N, 1, k)
+    v = (rows[:, None, None] + offsets[None, :, None]) / height               # (N, k, 1)
+    lon, lat = np.pi * (1 - 2 * u), np.pi * (0.5 - v)
+    lon, lat = np.broadcast_arrays(lon, lat)
+    dirs = np.stack([np.sin(lon) * np.cos(lat), np.sin(lat), np.cos(lon) * np.cos(lat)], axis=-1)
+    return scene(dirs).mean(axis=(1, 2))
+
+
+@pytest.mark.parametrize("name", SAMPLE_NAMES)
+def test_sample_ships_and_is_small(name):
+    path = SAMPLES / name
+    assert path.is_file(), f"run samples/make_samples.py to create {name}"
+    assert path.stat().st_size < 2 * 1024 * 1024
+
+
+def test_sky_latlong_sample_holds_texel_means_of_the_scene():
+    env = envmap.read(SAMPLES / "sky_latlong.exr")
+    assert env.pixels.shape == (512, 1024, 3)
+    rng = np.random.default_rng(12)
+    rows, cols = rng.integers(0, 512, 300), rng.integers(0, 1024, 300)
+    expected = latlong_sub_texel_mean(sky_scene, rows, cols, (512, 1024), 4)
+    np.testing.assert_allclose(env.pixels[rows, cols], expected, rtol=2e-3, atol=1e-4)  # half float
+
+
+def test_sky_mirrorball_sample_is_the_traced_ball_with_coverage_alpha():
+    env = envmap.read(SAMPLES / "sky_mirrorball.exr")
+    assert env.pixels.shape == (512, 512, 4)
+    alpha = env.pixels[..., 3]
+    assert abs(alpha.mean() - np.pi / 4) < np.sqrt(2) * np.pi / (4 * 512)
+    assert np.all(env.pixels[alpha == 0] == 0)
+    # Pixels at the centre of the ball and to its right, re-traced with the same 4 x 4 rays.
+    size, k = 512, 4
+    for row, col in ((255, 256), (256, 255), (256, 400), (100, 300)):
+        sub = (np.arange(k) + 0.5) / k
+        x = 2 * (col + sub[None, :]) / size - 1
+        y = 1 - 2 * (row + sub[:, None]) / size
+        rays = trace_orthographic_rays(*np.broadcast_arrays(x, y))
+        assert rays.hit.all()
+        expected = sky_scene(rays.reflected).mean(axis=(0, 1))
+        np.testing.assert_allclose(env.pixels[row, col, :3], expected, rtol=2e-3)
+
+
+def test_orientation_sample_reads_back_as_the_pattern():
+    env = envmap.read(SAMPLES / "orientation_latlong.png")
+    assert env.pixels.shape == (512, 1024, 3)
+    rng = np.random.default_rng(13)
+    rows, cols = rng.integers(0, 512, 500), rng.integers(0, 1024, 500)
+    expected = latlong_sub_texel_mean(orientation_pattern, rows, cols, (512, 1024), 2)
+    # 8-bit sRGB: half a code is at most about 0.005 in linear value.
+    np.testing.assert_allclose(env.pixels[rows, cols], expected, atol=0.006)
+
+
+def test_sky_hcross_sample_is_a_cross_with_empty_corners():
+    env = envmap.read(SAMPLES / "sky_hcross.png")
+    assert env.pixels.shape == (768, 1024, 3)
+    assert np.all(env.pixels[:256, :256] == 0) and np.all(env.pixels[512:, 512:] == 0)
+    front = env.pixels[256:512, 256:512]
+    assert front.min() > 0 and front.max() < 1
