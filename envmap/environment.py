@@ -193,7 +193,8 @@ class EnvironmentMap:
         omega = self.solid_angles() * self.valid_mask()
         values = self.pixels.astype(np.float64)
         finite = np.isfinite(values)
-        return np.einsum("...c,...->c", np.where(finite, values, 0.0), omega)
+        weighted = np.where(finite, values, 0.0) * omega[..., None]
+        return weighted.reshape(-1, values.shape[-1]).sum(axis=0)
 
     # --- conversion and output -----------------------------------------------
 
