@@ -12,7 +12,7 @@ from __future__ import annotations
 
 from importlib.metadata import PackageNotFoundError, version
 
-from .convert import convert, natural_size
+from .convert import convert, natural_size, sample
 from .environment import EnvironmentMap, detect_layout, read
 from .errors import EnvmapError, EnvmapWarning, ImageIOError, LayoutError, OutputExistsError
 from .presets import PRESETS
@@ -29,6 +29,7 @@ __all__ = [
     "EnvironmentMap",
     "read",
     "convert",
+    "sample",
     "natural_size",
     "detect_layout",
     "texel_directions",

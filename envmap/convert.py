@@ -13,7 +13,7 @@ from .presets import get_preset
 from .projections import LAYOUT_NAMES, get_projection
 from .rotation import RotationLike, as_rotation
 
-__all__ = ["convert", "natural_size", "FilterName"]
+__all__ = ["convert", "sample", "natural_size", "FilterName"]
 
 FilterName = Literal["nearest", "bilinear"]
 
@@ -114,3 +114,35 @@ def convert(
     if to == "faces":
         out = out.reshape(6, int(size), int(size), env.channels)
     return env.with_pixels(out, to, preset)
+
+
+def sample(env: EnvironmentMap, dirs: np.ndarray, filter: FilterName = "bilinear") -> np.ndarray:
+    """The environment's value along directions, in its own layout, seamlessly.
+
+    Parameters
+    ----------
+    env : EnvironmentMap
+        Any layout.
+    dirs : (..., 3) array_like
+        Directions (normalised here; zero or non-finite ones give 0).
+    filter : {"nearest", "bilinear"}
+
+    Returns
+    -------
+    (..., C) float32
+    """
+    from .kernels.resample import sample_directions
+
+    if filter not in FILTER_CODES:
+        raise EnvmapError(
+            f"unknown filter {filter!r}; expected one of {', '.join(FILTER_CODES)}")
+    dirs = np.asarray(dirs, dtype=np.float64)
+    if dirs.shape[-1:] != (3,):
+        raise EnvmapError(f"`dirs` must have shape (..., 3); got {dirs.shape}")
+    flat = np.ascontiguousarray(dirs.reshape(-1, 3))
+    image = env.image
+    tables = env.projection.tables(image.shape[:2])
+    out = np.zeros((flat.shape[0], 1, env.channels), dtype=np.float32)
+    sample_directions(image, env.projection.kind, tables.basis, tables.origin, tables.axis_cell,
+                      tables.face_size, flat, FILTER_CODES[filter], out)
+    return out.reshape(dirs.shape[:-1] + (env.channels,))

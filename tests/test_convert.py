@@ -217,3 +217,13 @@ def test_from_array_checks_the_shape():
         envmap.EnvironmentMap.from_array(np.zeros((10, 30, 3)), "latlong")
     with pytest.raises(envmap.LayoutError, match=r"\(6, N, N, C\)"):
         envmap.EnvironmentMap.from_array(np.zeros((5, 8, 8, 3)), "faces")
+
+
+@pytest.mark.parametrize("layout", LAYOUTS)
+def test_sample_along_directions_matches_conversion(layout):
+    env = envmap.convert(_direction_map(size=256), layout)
+    dirs, _ = envmap.texel_directions("latlong", 64)
+    direct = envmap.sample(env, dirs)
+    converted = envmap.convert(env, "latlong", size=64)
+    np.testing.assert_allclose(direct, converted.pixels, atol=1e-6)
+    assert np.all(envmap.sample(env, np.zeros((2, 3))) == 0)

@@ -235,3 +235,33 @@ def directions_of_points(kind, points, height, width, cell_basis, cell_grid, fac
         dirs[n, 1] = y
         dirs[n, 2] = z
         valid[n] = ok
+
+
+@jit
+def sample_direction(src, kind, basis, origin, axis_cell, face_size, x, y, z, filter_code,
+                     out, r, c):
+    """Add the filtered value seen along the unit direction (x, y, z) to out[r, c].
+
+    For use inside other kernels (the renderer): the caller zero-fills
+    out[r, c] and divides by the returned weight.
+    """
+    col, row, k = image_point(kind, x, y, z, src.shape[0], src.shape[1], basis, origin,
+                              axis_cell, face_size)
+    return sample_point(src, kind, col, row, k, filter_code, basis, origin, axis_cell,
+                        face_size, out, r, c)
+
+
+@jit_parallel
+def sample_directions(src, kind, basis, origin, axis_cell, face_size, dirs, filter_code, out):
+    """Fill out (N, 1, C) float32 with the environment seen along each of dirs (N, 3).
+
+    Directions are normalised; zero or non-finite ones give 0.
+    """
+    for n in prange(dirs.shape[0]):
+        x, y, z, ok = normalize_direction(dirs[n, 0], dirs[n, 1], dirs[n, 2])
+        if not ok:
+            continue
+        weight = sample_direction(src, kind, basis, origin, axis_cell, face_size, x, y, z,
+                                  filter_code, out, n, 0)
+        for ch in range(out.shape[2]):
+            out[n, 0, ch] /= weight
