@@ -33,7 +33,9 @@ def _check_target(target: Path, overwrite: bool) -> None:
     if target.is_dir():
         raise ImageIOError(f"{target}: cannot write image: expected a file path, found a directory")
     if target.exists() and not overwrite:
-        raise OutputExistsError(f"{target}: output exists; pass --overwrite (overwrite=True) to replace it")
+        raise OutputExistsError(
+            f"{target}: output exists; pass --overwrite (overwrite=True) to replace it"
+        )
 
 
 def check_targets(targets: Sequence[Path], *, overwrite: bool) -> None:

@@ -70,7 +70,8 @@ def srgb_to_linear(x: ArrayLike) -> NDArray[np.float32]:
     ----------
     x : (...) array_like of float
         Encoded values, nominally in [0, 1]. Values below the threshold,
-        negative ones included, follow the linear piece.
+        negative ones included, follow the linear piece. Computed in
+        float64 for float64 input and in float32 otherwise.
 
     Returns
     -------
@@ -84,7 +85,8 @@ def srgb_to_linear(x: ArrayLike) -> NDArray[np.float32]:
     0.214041...
     """
     encoded = _as_float(x)
-    power = ((np.maximum(encoded, SRGB_ENCODED_THRESHOLD) + SRGB_OFFSET) / (1 + SRGB_OFFSET)) ** SRGB_GAMMA
+    base = (np.maximum(encoded, SRGB_ENCODED_THRESHOLD) + SRGB_OFFSET) / (1 + SRGB_OFFSET)
+    power = base**SRGB_GAMMA
     linear = np.where(encoded <= SRGB_ENCODED_THRESHOLD, encoded / SRGB_LINEAR_SLOPE, power)
     return linear.astype(np.float32)
 
@@ -96,7 +98,8 @@ def linear_to_srgb(x: ArrayLike) -> NDArray[np.float32]:
     ----------
     x : (...) array_like of float
         Linear values, nominally in [0, 1]. Values below the threshold,
-        negative ones included, follow the linear piece.
+        negative ones included, follow the linear piece. Computed in
+        float64 for float64 input and in float32 otherwise.
 
     Returns
     -------
@@ -110,7 +113,8 @@ def linear_to_srgb(x: ArrayLike) -> NDArray[np.float32]:
     0.5...
     """
     linear = _as_float(x)
-    power = (1 + SRGB_OFFSET) * np.maximum(linear, SRGB_LINEAR_THRESHOLD) ** (1 / SRGB_GAMMA) - SRGB_OFFSET
+    root = np.maximum(linear, SRGB_LINEAR_THRESHOLD) ** (1 / SRGB_GAMMA)
+    power = (1 + SRGB_OFFSET) * root - SRGB_OFFSET
     encoded = np.where(linear <= SRGB_LINEAR_THRESHOLD, linear * SRGB_LINEAR_SLOPE, power)
     return encoded.astype(np.float32)
 

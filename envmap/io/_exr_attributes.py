@@ -14,10 +14,12 @@ its own name:
   chain: ``ImageOutput.close()`` then leaves the file open, and unwritten,
   until the output object is destroyed. Setting ``openexr:levelmode = 0``
   (``ONE_LEVEL``) keeps it a plain single-level file that ``close()``
-  finishes. OpenImageIO stores both hint attributes in the header too, as
-  custom attributes; readers ignore them.
+  finishes. OpenImageIO also stores both hints in the header as custom
+  attributes (``textureformat``, ``openexr:levelmode``); ``read_image``
+  leaves them out of the metadata.
 
-So envmap needs the OpenEXR library only to check these facts, in the tests.
+OpenImageIO thus reaches the attribute both ways, and envmap uses the
+OpenEXR library only in its tests, to check what OpenEXR itself reads.
 """
 
 from __future__ import annotations

@@ -14,8 +14,6 @@ from __future__ import annotations
 
 import os
 from collections.abc import Iterable, Mapping
-from typing import Union
-
 import OpenImageIO as oiio
 
 from envmap.errors import ImageIOError
@@ -23,7 +21,7 @@ from envmap.io._exr_attributes import SINGLE_LEVEL_HINT, TEXTUREFORMAT
 
 __all__ = ["MetadataValue", "carried_metadata", "add_metadata"]
 
-MetadataValue = Union[str, int, float, tuple]
+MetadataValue = str | int | float | tuple
 """A value a metadata entry can hold: a string, a number or a tuple of them."""
 
 TECHNICAL_PREFIXES = ("oiio:", "openexr:", "tiff:", "png:", "jpeg:", "hdr:", "iccprofile")

@@ -17,15 +17,12 @@ import OpenImageIO as oiio
 from numpy.typing import NDArray
 
 from envmap.errors import ImageIOError
+from envmap.io._colour import MAX_CODE
 
 __all__ = ["RawImage", "read_raw", "write_raw"]
 
 UNASSOCIATED_ALPHA = "oiio:UnassociatedAlpha"
 """OpenImageIO hint and flag: alpha is straight (not premultiplied) in the file."""
-
-INTEGER_TYPES = ("uint8", "uint16")
-"""Pixel types read as integer codes (sRGB-encoded unless told otherwise)."""
-
 
 @dataclass(frozen=True)
 class RawImage:
@@ -65,12 +62,14 @@ def _oiio_detail(*messages: str) -> str:
 
 def _read_error(path: str | os.PathLike[str], problem: str, *messages: str) -> ImageIOError:
     """Build the error for a file that could not be read."""
-    return ImageIOError(f"{os.fspath(path)}: cannot read image: {problem}{_oiio_detail(*messages)}")
+    detail = _oiio_detail(*messages)
+    return ImageIOError(f"{os.fspath(path)}: cannot read image: {problem}{detail}")
 
 
 def _write_error(path: str | os.PathLike[str], problem: str, *messages: str) -> ImageIOError:
     """Build the error for a file that could not be written."""
-    return ImageIOError(f"{os.fspath(path)}: cannot write image: {problem}{_oiio_detail(*messages)}")
+    detail = _oiio_detail(*messages)
+    return ImageIOError(f"{os.fspath(path)}: cannot write image: {problem}{detail}")
 
 
 def _open_input(path: str | os.PathLike[str], label: str) -> oiio.ImageInput:
@@ -79,7 +78,8 @@ def _open_input(path: str | os.PathLike[str], label: str) -> oiio.ImageInput:
     config.attribute(UNASSOCIATED_ALPHA, 1)
     image_input = oiio.ImageInput.open(os.fspath(path), config)
     if image_input is None:
-        raise _read_error(path, f"expected a valid {label} file, found unreadable data", oiio.geterror())
+        problem = f"expected a valid {label} file, found unreadable data"
+        raise _read_error(path, problem, oiio.geterror())
     return image_input
 
 
@@ -108,7 +108,7 @@ def read_raw(path: str | os.PathLike[str], label: str) -> RawImage:
     try:
         spec = image_input.spec()
         source_dtype = str(spec.format)
-        read_type = source_dtype if source_dtype in INTEGER_TYPES else "float"
+        read_type = source_dtype if source_dtype in MAX_CODE else "float"
         pixels = image_input.read_image(0, 0, 0, spec.nchannels, read_type)
         if pixels is None or image_input.has_error:
             raise _read_error(
@@ -165,4 +165,6 @@ def write_raw(
             raise _write_error(target, "cannot finish the file", image_output.geterror())
     finally:
         image_output.close()
+        # A traceback keeps this frame alive; drop the output object now so
+        # the file is released before the caller removes or renames it.
         del image_output

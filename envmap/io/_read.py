@@ -10,13 +10,19 @@ import numpy as np
 from numpy.typing import NDArray
 
 from envmap.errors import ImageIOError
-from envmap.io._colour import associate_alpha, decode_codes, decode_colour, dissociate_alpha
+from envmap.io._colour import (
+    MAX_CODE,
+    associate_alpha,
+    decode_codes,
+    decode_colour,
+    dissociate_alpha,
+)
 from envmap.io._exr_attributes import EnvmapKind, envmap_kind_of
 from envmap.io._formats import format_for_path
 from envmap.io._metadata import MetadataValue, carried_metadata
-from envmap.io._oiio import INTEGER_TYPES, RawImage, read_raw
+from envmap.io._oiio import RawImage, read_raw
 
-__all__ = ["ImageData", "read_image"]
+__all__ = ["ImageData", "read_image", "channel_named_alpha"]
 
 ALPHA_NAMES = ("a", "alpha")
 """Lower-case channel names taken to be alpha when the file does not say."""
@@ -35,25 +41,25 @@ class ImageData:
         One name per channel ("R", "G", "B", "A", "Y", ...).
     alpha_channel : int or None
         Index of the alpha channel, or None when there is none.
+    file_format : str
+        "openexr", "hdr", "png", "jpeg" or "tiff".
+    source_dtype : str
+        The file's pixel type: "half", "float", "uint8", "uint16", ...
     metadata : dict of str to str, int, float or tuple
         The file's descriptive attributes, which :func:`write_image`
         accepts back; per-file technical ones are left out.
     envmap_attribute : {"latlong", "cube"} or None
         The environment-map kind the file declares (OpenEXR's ``envmap``
         header attribute), or None.
-    file_format : str
-        "openexr", "hdr", "png", "jpeg" or "tiff".
-    source_dtype : str
-        The file's pixel type: "half", "float", "uint8", "uint16", ...
     """
 
     pixels: NDArray[np.float32]
     channel_names: tuple[str, ...]
     alpha_channel: int | None
+    file_format: str
+    source_dtype: str
     metadata: dict[str, MetadataValue] = field(default_factory=dict)
     envmap_attribute: EnvmapKind | None = None
-    file_format: str = ""
-    source_dtype: str = ""
 
 
 def _check_is_file(path: Path) -> None:
@@ -64,15 +70,16 @@ def _check_is_file(path: Path) -> None:
         raise ImageIOError(f"{path}: cannot read image: expected an image file, found no such file")
 
 
+def channel_named_alpha(names: tuple[str, ...]) -> int | None:
+    """Return the index of the first channel named A or alpha (any case), or None."""
+    return next((index for index, name in enumerate(names) if name.lower() in ALPHA_NAMES), None)
+
+
 def _alpha_channel(raw: RawImage) -> int | None:
     """Return the alpha channel's index: the file's own, else a channel named A or alpha."""
     if raw.spec.alpha_channel >= 0:
         return raw.spec.alpha_channel
-    names = [name.lower() for name in raw.spec.channelnames]
-    for index, name in enumerate(names):
-        if name in ALPHA_NAMES:
-            return index
-    return None
+    return channel_named_alpha(tuple(raw.spec.channelnames))
 
 
 def _decoded_codes(raw: RawImage, alpha_channel: int | None, srgb: bool) -> NDArray[np.float32]:
@@ -88,7 +95,7 @@ def _decoded_codes(raw: RawImage, alpha_channel: int | None, srgb: bool) -> NDAr
 
 def _linear_pixels(raw: RawImage, alpha_channel: int | None, srgb: bool) -> NDArray[np.float32]:
     """Return the file's pixels as linear float32 with associated alpha."""
-    if raw.source_dtype in INTEGER_TYPES:
+    if raw.source_dtype in MAX_CODE:
         pixels = _decoded_codes(raw, alpha_channel, srgb)
         straight = True
     else:

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import os
 import warnings
-from collections.abc import Mapping, Sequence
+from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -26,7 +26,7 @@ from envmap.io._exr_attributes import ENVMAP_KINDS, EnvmapKind, mark_envmap
 from envmap.io._formats import FileFormat, format_for_path
 from envmap.io._metadata import MetadataValue, add_metadata
 from envmap.io._oiio import UNASSOCIATED_ALPHA, write_raw
-from envmap.io._read import ALPHA_NAMES
+from envmap.io._read import channel_named_alpha
 
 __all__ = ["write_image", "write_images"]
 
@@ -35,6 +35,11 @@ HALF_MAX = 65504.0
 
 DEFAULT_CHANNEL_NAMES = {1: ("Y",), 2: ("Y", "A"), 3: ("R", "G", "B"), 4: ("R", "G", "B", "A")}
 """Channel names used when the caller gives none, by channel count."""
+
+ImageItems = (
+    Mapping[str | os.PathLike[str], ArrayLike] | Iterable[tuple[str | os.PathLike[str], ArrayLike]]
+)
+"""Files to write: a mapping of target -> pixels, or (target, pixels) pairs."""
 
 
 @dataclass(frozen=True)
@@ -86,8 +91,14 @@ def _compression(target: Path, file_format: FileFormat, given: str | None) -> st
 
 
 def _pixel_array(target: Path, pixels: ArrayLike, file_format: FileFormat) -> NDArray[np.float32]:
-    """Return `pixels` as an (H, W, C) float32 array, checking its shape."""
-    array = np.asarray(pixels, dtype=np.float32)
+    """Return `pixels` as an (H, W, C) float32 array, checking its type and shape."""
+    given = np.asarray(pixels)
+    if given.dtype.kind != "f":
+        raise ImageIOError(
+            f"{target}: cannot write image: `pixels` must hold linear float values "
+            f"(1.0 is white); got a {given.dtype} array"
+        )
+    array = np.ascontiguousarray(given, dtype=np.float32)
     if array.ndim == 2:
         array = array[..., np.newaxis]
     if array.ndim != 3 or 0 in array.shape:
@@ -122,8 +133,7 @@ def _channel_names(target: Path, given: Sequence[str] | None, count: int) -> tup
 def _alpha_index(target: Path, given: int | None, names: tuple[str, ...]) -> int | None:
     """Return the alpha channel's index: `given`, checked, or the channel named A or alpha."""
     if given is None:
-        lowered = [name.lower() for name in names]
-        return next((index for index, name in enumerate(lowered) if name in ALPHA_NAMES), None)
+        return channel_named_alpha(names)
     if not 0 <= given < len(names):
         raise ImageIOError(
             f"{target}: cannot write image: `alpha_channel` must be a channel index in "
@@ -216,11 +226,10 @@ def _warn_about_clamping(images: Sequence[_EncodedImage]) -> None:
             )
 
 
-def _prepare(
-    items: Mapping[str | os.PathLike[str], ArrayLike], options: _WriteOptions, overwrite: bool
-) -> list[_EncodedImage]:
+def _prepare(items: ImageItems, options: _WriteOptions, overwrite: bool) -> list[_EncodedImage]:
     """Encode every item and check every target, before anything is written."""
-    images = [_encode(Path(path), pixels, options) for path, pixels in items.items()]
+    pairs = items.items() if isinstance(items, Mapping) else items
+    images = [_encode(Path(path), pixels, options) for path, pixels in pairs]
     check_targets([image.target for image in images], overwrite=overwrite)
     return images
 
@@ -324,7 +333,7 @@ def write_image(
 
 
 def write_images(
-    items: Mapping[str | os.PathLike[str], ArrayLike],
+    items: ImageItems,
     *,
     channel_names: Sequence[str] | None = None,
     alpha_channel: int | None = None,
@@ -345,8 +354,9 @@ def write_images(
 
     Parameters
     ----------
-    items : mapping of str or PathLike to (H, W, C) or (H, W) array_like
-        Target file -> its linear pixels. Targets may differ in format.
+    items : mapping of str or PathLike to array_like, or iterable of pairs
+        Target file -> its (H, W, C) or (H, W) linear pixels, as a mapping
+        or as (target, pixels) pairs. Targets may differ in format.
     channel_names, alpha_channel, metadata, dtype, compression, envmap_attribute, linear
         As for :func:`write_image`; they apply to every file.
     overwrite : bool, default False
