@@ -1,0 +1,124 @@
+"""``envmap convert``: resample an environment map into another layout."""
+
+from __future__ import annotations
+
+import logging
+import time
+from pathlib import Path
+
+import click
+
+from . import options
+
+__all__ = ["convert", "describe"]
+
+log = logging.getLogger("envmap_cli")
+
+
+def describe(env) -> str:
+    """Short description of a map for messages: ``latlong 1024x512``, ``hcross, face 256``."""
+    if env.layout in ("latlong", "mirrorball", "angular"):
+        height, width = env.pixels.shape[:2]
+        text = f"{env.layout} {width}x{height}"
+    else:
+        text = f"{env.layout}, face {env.size}"
+        if env.preset != "openexr":
+            text += f", {env.preset}"
+    return text
+
+
+def _output_paths(out_path: str, to_layout: str, preset: str) -> list[Path]:
+    """The files a conversion will write: one, or six for a ``{face}`` pattern."""
+    from envmap.environment import FACE_TOKEN
+    from envmap.presets import PRESETS
+
+    if to_layout != "faces":
+        return [Path(out_path)]
+    return [Path(out_path.replace(FACE_TOKEN, name)) for name in PRESETS[preset].face_names]
+
+
+def _check_arguments(ctx, in_path, out_path, to_layout, from_layout, size) -> str | None:
+    """Refuse contradictory arguments before any file is read; return the input layout."""
+    if options.faces_pattern(in_path):
+        if from_layout not in (None, "faces"):
+            raise click.BadParameter(
+                f"{in_path!r} is a {{face}} pattern, which names six face files (--from faces); "
+                f"got --from {from_layout}", ctx=ctx, param_hint="'IN'")
+        from_layout = "faces"
+    out_faces = options.faces_pattern(out_path)
+    if to_layout == "faces" and not out_faces:
+        raise click.BadParameter(
+            f"--to faces writes six files and needs a name with a {{face}} token, "
+            f"e.g. sky_{{face}}.exr; got {out_path!r}", ctx=ctx, param_hint="'OUT'")
+    if out_faces and to_layout != "faces":
+        raise click.BadParameter(
+            f"{out_path!r} is a {{face}} pattern, which is only for --to faces; "
+            f"got --to {to_layout}", ctx=ctx, param_hint="'OUT'")
+    if to_layout == "latlong" and size is not None and size % 2:
+        raise click.BadParameter(
+            f"the size of a lat-long is its width and must be even; got {size}",
+            ctx=ctx, param_hint="'--size'")
+    return from_layout
+
+
+def _check_extension(path: Path) -> None:
+    """Refuse an output whose extension names no format envmap writes."""
+    from envmap.io import SUPPORTED_EXTENSIONS
+
+    if path.suffix.lower() not in SUPPORTED_EXTENSIONS:
+        found = f"extension {path.suffix!r}" if path.suffix else "no extension"
+        raise options.CliError(
+            f"{path}: cannot write image: unsupported file type ({found}); expected one of "
+            f"{', '.join(SUPPORTED_EXTENSIONS)}")
+
+
+@click.command(short_help="Convert an environment map to another layout.")
+@options.input_arg
+@options.output_arg
+@options.to_opt
+@options.from_opt
+@options.from_preset_opt
+@options.size_opt
+@options.filter_opt
+@options.supersample_opt
+@options.rotate_opt
+@options.preset_opt
+@options.dtype_opt
+@options.compression_opt
+@options.linear_opt
+@options.overwrite_opt
+@click.pass_context
+def convert(ctx, in_path, out_path, to_layout, from_layout, from_preset, size, filter_name,
+            supersample, rotate, preset, dtype, compression, linear, overwrite):
+    """Convert the environment map IN to the layout --to and write it to OUT.
+
+    The format of OUT follows its extension (.exr, .hdr, .png, .jpg, .tif).
+    For the faces layout, IN or OUT is a pattern with a {face} token that
+    names six files (sky_{face}.exr: sky_px.exr ... sky_nz.exr).  The input
+    layout is read from the file or its aspect ratio; square images need
+    --from mirrorball or --from angular.
+
+    \b
+    Examples:
+      envmap convert sky.exr cross.png --to hcross
+      envmap convert sky.exr sky_{face}.exr --to faces --preset gl --size 512
+      envmap convert ball.hdr sky.exr --from mirrorball --to latlong --rotate 90,0,0
+    """
+    from_layout = _check_arguments(ctx, in_path, out_path, to_layout, from_layout, size)
+    targets = _output_paths(out_path, to_layout, preset)
+    _check_extension(targets[0])
+    options.check_output_targets(targets, overwrite)
+
+    import envmap
+
+    start = time.perf_counter()
+    env = envmap.read(in_path, layout=from_layout, preset=from_preset)
+    log.debug("read %s: %r", in_path, env)
+    out = envmap.convert(env, to_layout, size=size, filter=filter_name, rotate=rotate,
+                         preset=preset, supersample=supersample)
+    log.debug("converted in %.2f s: %r", time.perf_counter() - start, out)
+    out.write(out_path, overwrite=overwrite, dtype=dtype, compression=compression,
+              linear=True if linear else None)
+    elapsed = time.perf_counter() - start
+    log.info("%s (%s) -> %s (%s) in %.2f s", in_path, describe(env), out_path, describe(out),
+             elapsed)

@@ -1,0 +1,146 @@
+"""``envmap info``: layout, size, sample type and radiometry of environment maps."""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+from typing import Any
+
+import click
+
+from . import options
+
+__all__ = ["info", "describe_file"]
+
+_SPHERICAL = ("latlong", "mirrorball", "angular")
+
+
+def _source_dtype(env) -> str:
+    """The sample type stored in the file(s) of ``env``: ``half``, ``uint8``...
+
+    :class:`envmap.EnvironmentMap` does not keep it, so the file is asked
+    again through :func:`envmap.io.read_image`; face files that differ are
+    listed as ``half/float``.
+    """
+    from envmap import io
+    from envmap.environment import FACE_TOKEN
+    from envmap.presets import PRESETS
+
+    source = str(env.source)
+    if env.layout == "faces":
+        paths = [source.replace(FACE_TOKEN, name) for name in PRESETS[env.preset].face_names]
+    else:
+        paths = [source]
+    dtypes = dict.fromkeys(io.read_image(Path(path)).source_dtype for path in paths)
+    return "/".join(dtypes)
+
+
+def _finite_or_none(values) -> list[float | None]:
+    return [float(v) if math.isfinite(v) else None for v in values]
+
+
+def describe_file(path: str, layout: str | None, preset: str | None) -> dict[str, Any]:
+    """Read one map and describe it as a JSON-ready dict (see ``envmap info --help``)."""
+    import numpy as np
+
+    import envmap
+
+    env = envmap.read(path, layout=layout, preset=preset)
+    valid = env.valid_mask()
+    values = env.pixels[valid]  # (texels, channels)
+    finite = np.isfinite(values)
+    has_finite = finite.any(axis=0)
+    low = np.where(finite, values, np.inf).min(axis=0, initial=np.inf)
+    high = np.where(finite, values, -np.inf).max(axis=0, initial=-np.inf)
+    flux = env.flux()
+    if env.layout == "faces":
+        height, width = env.pixels.shape[1:3]
+    else:
+        height, width = env.pixels.shape[:2]
+    return {
+        "file": path,
+        "layout": env.layout,
+        "preset": None if env.layout in _SPHERICAL else env.preset,
+        "size": int(env.size),
+        "width": int(width),
+        "height": int(height),
+        "files": 6 if env.layout == "faces" else 1,
+        "dtype": _source_dtype(env),
+        "channels": list(env.channel_names),
+        "alpha_channel": env.alpha_channel,
+        "valid_texels": int(valid.sum()),
+        "min": [v if ok else None for v, ok in zip(_finite_or_none(low), has_finite)],
+        "max": [v if ok else None for v, ok in zip(_finite_or_none(high), has_finite)],
+        "nan": int(np.isnan(values).sum()),
+        "inf": int(np.isinf(values).sum()),
+        "flux": _finite_or_none(flux),
+        "mean": _finite_or_none(flux / (4.0 * math.pi)),
+    }
+
+
+def _number(value: float | None) -> str:
+    return "-" if value is None else f"{value:.6g}"
+
+
+def format_report(report: dict[str, Any]) -> str:
+    """The aligned text block ``envmap info`` prints for one file."""
+    layout = report["layout"]
+    if report["preset"] is not None:
+        layout += f" (preset {report['preset']})"
+    shape = f"{report['width']}x{report['height']}"
+    if report["files"] > 1:
+        shape = f"{report['files']} files of {shape}"
+    channels = ", ".join(report["channels"])
+    if report["alpha_channel"] is not None:
+        channels += f" (alpha: {report['channels'][report['alpha_channel']]})"
+    fields = [
+        ("layout", layout),
+        ("size", f"{report['size']} ({shape})"),
+        ("dtype", report["dtype"]),
+        ("channels", channels),
+        ("non-finite", f"{report['nan']} NaN, {report['inf']} Inf"),
+    ]
+    rows = [
+        ("min", report["min"]),
+        ("max", report["max"]),
+        ("flux", report["flux"]),
+        ("mean", report["mean"]),
+    ]
+    key_width = max(len(key) for key, _ in fields)
+    lines = [report["file"]]
+    lines += [f"  {key:<{key_width}}  {value}" for key, value in fields]
+    cells = [[_number(v) for v in values] for _, values in rows]
+    column = max(len(text) for text in [*report["channels"], *sum(cells, [])])
+    header = " ".join(f"{name:>{column}}" for name in report["channels"])
+    lines.append(f"  {'':<{key_width}}  {header}")
+    for (key, _), texts in zip(rows, cells):
+        lines.append(f"  {key:<{key_width}}  " + " ".join(f"{t:>{column}}" for t in texts))
+    return "\n".join(lines)
+
+
+@click.command(short_help="Describe environment maps: layout, size, range, flux.")
+@options.inputs_arg
+@options.from_opt
+@options.from_preset_opt
+@options.json_opt
+def info(in_paths, from_layout, from_preset, as_json):
+    """Describe each environment map IN.
+
+    For every file: its layout, size (the --size value and WxH), the
+    sample type stored in the file, its channels, the value range per
+    channel over the texels that see a direction, the count of NaN and Inf
+    values, the total flux per channel (the sum of value x solid angle, in
+    the file's units x sr) and the mean radiance (flux / 4 pi).  A {face}
+    pattern names six face files.
+
+    \b
+    Examples:
+      envmap info sky.exr
+      envmap info ball.hdr --from mirrorball --json
+    """
+    reports = [describe_file(path, from_layout, from_preset) for path in in_paths]
+    if as_json:
+        click.echo(json.dumps(reports, indent=2, allow_nan=False))
+    else:
+        click.echo("\n\n".join(format_report(report) for report in reports))

@@ -1,0 +1,248 @@
+"""Arguments and options shared by the envmap commands, and the error boundary.
+
+Each option is a module-level decorator, so every command spells, checks and
+documents it the same way.  Callbacks validate *and* convert, raising
+:class:`click.BadParameter`.
+
+Only cheap modules are imported here (layout and preset names, no numba):
+``envmap --help`` must stay fast.  Commands import the rest of envmap inside
+their bodies.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import logging
+import warnings
+from collections.abc import Iterator
+from pathlib import Path
+
+import click
+
+from envmap.conventions import FILTER_CODES
+from envmap.environment import FACE_TOKEN
+from envmap.errors import EnvmapError
+from envmap.presets import PRESETS
+from envmap.projections import LAYOUT_NAMES
+
+__all__ = [
+    "PROG",
+    "CliError",
+    "error_boundary",
+    "input_arg",
+    "inputs_arg",
+    "output_arg",
+    "to_opt",
+    "from_opt",
+    "from_preset_opt",
+    "size_opt",
+    "filter_opt",
+    "supersample_opt",
+    "rotate_opt",
+    "preset_opt",
+    "dtype_opt",
+    "compression_opt",
+    "linear_opt",
+    "overwrite_opt",
+    "json_opt",
+    "verbose_opt",
+    "quiet_opt",
+    "parse_rotation",
+    "check_output_targets",
+    "faces_pattern",
+]
+
+PROG = "envmap"
+"""Program name used in messages."""
+
+log = logging.getLogger("envmap_cli")
+
+_HELP_REQUESTS: tuple[type[BaseException], ...] = tuple(
+    filter(None, [getattr(click.exceptions, "NoArgsIsHelpError", None)])
+)
+"""click (>= 8.2) raises this usage error to print help for a bare ``envmap``."""
+
+WRITE_DTYPES = ("half", "float", "uint8", "uint16")
+"""Sample types ``--dtype`` accepts (the output format decides which apply)."""
+
+
+# --- errors ------------------------------------------------------------------
+
+
+class CliError(click.ClickException):
+    """An error the user caused, shown as one line ``envmap: error: ...`` (exit 2)."""
+
+    exit_code = 2
+
+    def show(self, file=None) -> None:  # noqa: D102 - click's signature
+        click.echo(f"{PROG}: error: {self.format_message()}", err=True)
+
+
+def _one_line(text: str) -> str:
+    return " ".join(text.split())
+
+
+def _usage_message(error: click.UsageError) -> str:
+    message = _one_line(error.format_message())
+    ctx = error.ctx
+    if ctx is not None:
+        message += f" (see '{ctx.command_path} --help')"
+    return message
+
+
+@contextlib.contextmanager
+def error_boundary() -> Iterator[None]:
+    """Turn every error a user can cause into :class:`CliError`.
+
+    envmap's own errors (:class:`envmap.errors.EnvmapError`) and click's
+    usage and file errors become one line on stderr and exit status 2; their
+    messages already name the file, what was expected and what was found.
+    Anything else is a bug and propagates with its traceback.
+
+    Warnings raised meanwhile (lossy writes...) are reported as
+    ``envmap: warning: ...`` lines through logging, so ``-qq`` hides them.
+    """
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        try:
+            yield
+        except (CliError, *_HELP_REQUESTS):
+            raise
+        except EnvmapError as error:
+            raise CliError(_one_line(str(error))) from error
+        except click.UsageError as error:
+            raise CliError(_usage_message(error)) from error
+        except click.ClickException as error:
+            raise CliError(_one_line(error.format_message())) from error
+        finally:
+            for warning in caught:
+                log.warning("%s", _one_line(str(warning.message)))
+
+
+# --- validating callbacks -----------------------------------------------------
+
+
+def parse_rotation(ctx, param, value: str | None) -> tuple[float, float, float] | None:
+    """Callback: ``"YAW,PITCH,ROLL"`` in degrees -> a tuple of three floats."""
+    if value is None:
+        return None
+    parts = [part.strip() for part in value.split(",")]
+    try:
+        angles = tuple(float(part) for part in parts)
+    except ValueError:
+        angles = ()
+    if len(angles) != 3 or not all(abs(a) < float("inf") for a in angles):
+        raise click.BadParameter(
+            f"expected three finite angles in degrees as YAW,PITCH,ROLL (e.g. 90,0,0); "
+            f"got {value!r}"
+        )
+    return angles  # type: ignore[return-value]
+
+
+def check_output_targets(paths: list[Path], overwrite: bool) -> None:
+    """Refuse, before any work is done, outputs that could not be written.
+
+    Raises :class:`CliError` when a file's directory is missing, a target is
+    a directory, or a target exists and ``--overwrite`` was not given.
+    """
+    for path in paths:
+        directory = path.parent
+        if not directory.is_dir():
+            raise CliError(f"{path}: cannot write image: output directory '{directory}' "
+                           "does not exist")
+        if path.is_dir():
+            raise CliError(f"{path}: cannot write image: expected a file path, found a directory")
+        if path.exists() and not overwrite:
+            raise CliError(f"{path}: output exists; pass --overwrite to replace it")
+
+
+def _check_pattern(ctx, param, value: str) -> str:
+    if not value:
+        raise click.BadParameter("expected a file name; got an empty string")
+    return value
+
+
+# --- arguments ---------------------------------------------------------------
+
+input_arg = click.argument("in_path", metavar="IN", callback=_check_pattern)
+"""One input file, or a ``{face}`` pattern for six face files."""
+
+inputs_arg = click.argument("in_paths", metavar="IN...", nargs=-1, required=True)
+"""One or more input files or ``{face}`` patterns."""
+
+output_arg = click.argument("out_path", metavar="OUT", callback=_check_pattern)
+"""The output file, or a ``{face}`` pattern; its extension picks the format."""
+
+
+# --- options -----------------------------------------------------------------
+
+_layouts = click.Choice(LAYOUT_NAMES)
+_presets = click.Choice(tuple(PRESETS))
+
+to_opt = click.option(
+    "--to", "to_layout", type=_layouts, required=True,
+    help="Output layout.",
+)
+from_opt = click.option(
+    "--from", "from_layout", type=_layouts, default=None,
+    help="Input layout. Default: the layout recorded in the file, else its aspect ratio "
+         "(square images need it: mirrorball or angular). A {face} pattern means faces.",
+)
+from_preset_opt = click.option(
+    "--from-preset", type=_presets, default=None,
+    help="Face convention of input faces and strips. Default: recorded in the file, else openexr.",
+)
+preset_opt = click.option(
+    "--preset", type=_presets, default="openexr", show_default=True,
+    help="Face convention of output faces and strips.",
+)
+size_opt = click.option(
+    "--size", type=click.IntRange(min=1), default=None,
+    help="Output size: lat-long width (even), cube face edge, or mirror ball / angular "
+         "edge. Default: keep the input's resolution.",
+)
+filter_opt = click.option(
+    "--filter", "filter_name", type=click.Choice(tuple(FILTER_CODES)), default="bilinear",
+    show_default=True, help="Sampling filter.",
+)
+supersample_opt = click.option(
+    "--supersample", type=click.IntRange(min=1), default=1, show_default=True, metavar="K",
+    help="Average KxK samples per output texel (antialiasing when shrinking).",
+)
+rotate_opt = click.option(
+    "--rotate", callback=parse_rotation, default=None, metavar="YAW,PITCH,ROLL",
+    help="Rotate the environment (degrees, R = Ry(yaw) Rx(pitch) Rz(roll)); "
+         "positive yaw moves what was at +Z toward +X.",
+)
+dtype_opt = click.option(
+    "--dtype", type=click.Choice(WRITE_DTYPES), default=None,
+    help="Output sample type. Default: half for EXR, uint8 for PNG/JPEG, uint16 for TIFF.",
+)
+compression_opt = click.option(
+    "--compression", default=None, metavar="NAME",
+    help="Output compression (EXR: zip, piz, dwaa, none...; TIFF: zip, lzw...).",
+)
+linear_opt = click.option(
+    "--linear", is_flag=True, default=False,
+    help="Write 8/16-bit output linear, without the sRGB curve.",
+)
+overwrite_opt = click.option(
+    "--overwrite", is_flag=True, default=False,
+    help="Replace existing output files.",
+)
+json_opt = click.option(
+    "--json", "as_json", is_flag=True, default=False,
+    help="Print a JSON list, one object per file.",
+)
+verbose_opt = click.option(
+    "-v", "--verbose", count=True, help="More messages on stderr (repeatable).",
+)
+quiet_opt = click.option(
+    "-q", "--quiet", count=True,
+    help="Fewer messages on stderr: -q hides progress, -qq warnings too.",
+)
+
+
+def faces_pattern(path: str) -> bool:
+    """Whether ``path`` is a ``{face}`` pattern naming six face files."""
+    return FACE_TOKEN in path
