@@ -1,0 +1,1 @@
+"""The envmap command line (installed as the ``envmap_cli`` package)."""
