@@ -12,7 +12,7 @@ from __future__ import annotations
 
 from importlib.metadata import PackageNotFoundError, version
 
-from .convert import convert, natural_size, sample
+from .convert import QUALITY_LEVELS, convert, natural_size, sample
 from .environment import EnvironmentMap, detect_layout, read
 from .errors import EnvmapError, EnvmapWarning, ImageIOError, LayoutError, OutputExistsError
 from .presets import PRESETS
@@ -31,6 +31,7 @@ __all__ = [
     "convert",
     "sample",
     "natural_size",
+    "QUALITY_LEVELS",
     "detect_layout",
     "texel_directions",
     "solid_angles",

@@ -19,6 +19,7 @@ __all__ = [
     "PROJECTION_CODES",
     "NEAREST",
     "BILINEAR",
+    "BICUBIC",
     "FILTER_CODES",
 ]
 
@@ -59,6 +60,8 @@ NEAREST = 0
 """Kernel code of nearest-texel sampling."""
 BILINEAR = 1
 """Kernel code of bilinear sampling."""
+BICUBIC = 2
+"""Kernel code of Catmull-Rom bicubic sampling, clamped to the nearest taps' range."""
 
-FILTER_CODES: dict[str, int] = {"nearest": NEAREST, "bilinear": BILINEAR}
+FILTER_CODES: dict[str, int] = {"nearest": NEAREST, "bilinear": BILINEAR, "bicubic": BICUBIC}
 """Kernel code of each filter name."""

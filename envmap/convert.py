@@ -9,13 +9,37 @@ import numpy as np
 from .conventions import FILTER_CODES
 from .environment import EnvironmentMap
 from .errors import EnvmapError, LayoutError
+from .mipmap import build_pyramid, single_level
 from .presets import get_preset
 from .projections import LAYOUT_NAMES, get_projection
 from .rotation import RotationLike, as_rotation
 
-__all__ = ["convert", "sample", "natural_size", "FilterName"]
+__all__ = ["convert", "sample", "natural_size", "QUALITY_LEVELS", "FilterName", "QualityName"]
 
-FilterName = Literal["nearest", "bilinear"]
+FilterName = Literal["nearest", "bilinear", "bicubic"]
+QualityName = Literal["fast", "balanced", "best"]
+NanPolicy = Literal["error", "zero", "keep"]
+
+QUALITY_LEVELS: dict[str, dict[str, object]] = {
+    "fast": {"filter": "bilinear", "supersample": 1, "prefilter": False},
+    "balanced": {"filter": "bilinear", "supersample": 1, "prefilter": True},
+    "best": {"filter": "bicubic", "supersample": 2, "prefilter": True},
+}
+"""What each ``quality`` means.
+
+* ``fast``: one bilinear tap per texel; aliases when the output is smaller.
+* ``balanced``: bilinear taps from the mip level that matches each texel's
+  footprint (trilinear), so minification is antialiased at little cost.
+* ``best``: clamped bicubic taps from the matching mip level, 2 x 2
+  stratified samples per texel.
+
+``filter=`` and ``supersample=`` override a level's choice.  The README's
+speed-accuracy section gives the measurements behind them.
+"""
+
+MIP_THRESHOLD = 1.5
+"""Build a pyramid only when output texels are this many times larger (in
+solid angle, on average) than source texels: below it no sample needs one."""
 
 _WIDTH_PER_SIZE = {"latlong": 1.0, "mirrorball": 2.0, "angular": 1.0, "faces": 4.0,
                    "hcross": 4.0, "vcross": 4.0, "hstrip": 4.0, "vstrip": 4.0}
@@ -37,11 +61,15 @@ def convert(
     env: EnvironmentMap,
     to: str,
     size: int | None = None,
-    filter: FilterName = "bilinear",
+    filter: FilterName | None = None,
     rotate: RotationLike = None,
     preset: str = "openexr",
     *,
-    supersample: int = 1,
+    quality: QualityName = "balanced",
+    supersample: int | None = None,
+    prefilter: bool | None = None,
+    lod_bias: float = 0.0,
+    nan: NanPolicy = "error",
     fill: float = 0.0,
 ) -> EnvironmentMap:
     """Resample an environment map into another layout.
@@ -58,20 +86,32 @@ def convert(
         edge for cube layouts, the image edge for ``mirrorball`` and
         ``angular``.  By default the source's resolution is kept
         (:func:`natural_size`).
-    filter : {"nearest", "bilinear"}
-        Source filter; both are seamless across the lat-long seam and poles
-        and across cube edges and corners.
+    filter : {"nearest", "bilinear", "bicubic"}, optional
+        Source filter (default: the quality level's).  All are seamless across
+        the lat-long seam and poles and across cube edges and corners;
+        bicubic is clamped to the nearest taps' range (no ringing, no
+        negative values).
     rotate : (yaw, pitch, roll) degrees or (3, 3) matrix, optional
         Rotation of the environment applied in the same pass:
         ``out(d) = in(R^T d)``.
     preset : str
         Face convention of the output's faces and strips (``openexr``, ``gl``).
-    supersample : int
-        Average a k x k grid of samples per output texel (antialiasing when
-        the output is smaller than the source).
+    quality : {"fast", "balanced", "best"}
+        Speed-accuracy trade (see :data:`QUALITY_LEVELS`).
+    supersample : int, optional
+        Average a k x k grid of samples per output texel.
+    prefilter : bool, optional
+        Sample a mip pyramid at each texel's footprint (default: the quality
+        level's).  The pyramid is built only when the output minifies.
+    lod_bias : float
+        Added to every mip level of detail (positive blurs, negative sharpens).
+    nan : {"error", "zero", "keep"}
+        What to do with NaN or infinite input values: refuse (the message
+        gives their count and the first one's place), replace them with 0, or
+        let them spread into neighbouring output texels.
     fill : float
-        Value of output texels that see no direction (outside the disk of a
-        mirror ball or angular map, empty cells of a cross); alpha there is 0.
+        Value of output texels wholly outside the disk of a mirror ball or
+        angular map and of empty cells of a cross; alpha there is 0.
 
     Returns
     -------
@@ -82,6 +122,13 @@ def convert(
 
     if to not in LAYOUT_NAMES:
         raise LayoutError(f"unknown layout {to!r}; expected one of {', '.join(LAYOUT_NAMES)}")
+    if quality not in QUALITY_LEVELS:
+        raise EnvmapError(
+            f"unknown quality {quality!r}; expected one of {', '.join(QUALITY_LEVELS)}")
+    level = QUALITY_LEVELS[quality]
+    filter = level["filter"] if filter is None else filter
+    supersample = level["supersample"] if supersample is None else supersample
+    prefilter = level["prefilter"] if prefilter is None else prefilter
     if filter not in FILTER_CODES:
         raise EnvmapError(
             f"unknown filter {filter!r}; expected one of {', '.join(FILTER_CODES)}")
@@ -92,28 +139,68 @@ def convert(
         raise EnvmapError(f"`size` must be a positive integer; got {size!r}")
     if to == "latlong" and size % 2:
         raise EnvmapError(f"`size` of a lat-long is its width and must be even; got {size}")
+    if int(supersample) != supersample or supersample < 1:
+        raise EnvmapError(f"`supersample` must be a positive integer; got {supersample!r}")
     supersample = int(supersample)
-    if supersample < 1:
-        raise EnvmapError(f"`supersample` must be at least 1; got {supersample}")
     rotation = as_rotation(rotate)
 
+    source_image = _finite_source(env, nan)
     source = env.projection
-    source_image = env.image
-    source_tables = source.tables(source_image.shape[:2])
     target = get_projection(to, preset)
     height, width = target.image_shape(int(size))
+    use_mip = bool(prefilter) and _minifies(source_image.shape, (height, width))
+    if use_mip and source_image is env.image:
+        pyramid = env.pyramid
+    elif use_mip:
+        pyramid = build_pyramid(source, source_image)
+    else:
+        pyramid = single_level(source, source_image)
+    source_tables = source.tables(source_image.shape[:2])
     target_tables = target.tables((height, width))
     out = np.zeros((height, width, env.channels), dtype=np.float32)
     alpha = -1 if env.alpha_channel is None else env.alpha_channel
     resample(
-        source_image, source.kind, source_tables.basis, source_tables.origin,
-        source_tables.axis_cell, source_tables.face_size,
-        out, target.kind, target_tables.basis, target_tables.grid, target_tables.face_size,
-        np.ascontiguousarray(rotation.T), FILTER_CODES[filter], supersample, alpha, float(fill),
+        pyramid.levels, pyramid.offsets, pyramid.dims, pyramid.origins,
+        source.kind, source_tables.basis, source_tables.axis_cell,
+        out, target.kind, target_tables.basis, target_tables.grid, target_tables.origin,
+        target_tables.face_size,
+        np.ascontiguousarray(rotation.T), FILTER_CODES[filter], supersample, use_mip,
+        float(lod_bias), alpha, float(fill),
     )
     if to == "faces":
         out = out.reshape(6, int(size), int(size), env.channels)
     return env.with_pixels(out, to, preset)
+
+
+def _minifies(source_shape: tuple[int, ...], target_shape: tuple[int, int]) -> bool:
+    """True when the output's texels are on average much larger than the source's."""
+    source_texels = source_shape[0] * source_shape[1]
+    return source_texels > MIP_THRESHOLD * target_shape[0] * target_shape[1]
+
+
+def _finite_source(env: EnvironmentMap, policy: str) -> np.ndarray:
+    """The source image after the NaN/Inf policy (the image itself when finite)."""
+    if policy not in ("error", "zero", "keep"):
+        raise EnvmapError(f"unknown nan policy {policy!r}; expected one of error, zero, keep")
+    image = env.image
+    if policy == "keep":
+        return image
+    finite = np.isfinite(image)
+    if finite.all():
+        return image
+    bad = ~finite
+    if policy == "zero":
+        return np.where(bad, np.float32(0), image)
+    count = int(bad.sum())
+    row, col, channel = (int(i) for i in np.argwhere(bad)[0])
+    place = f"row {row}, column {col}, channel {env.channel_names[channel]}"
+    if env.layout == "faces":
+        n = env.pixels.shape[1]
+        place = f"face {row // n}, row {row % n}, column {col}, channel {env.channel_names[channel]}"
+    raise EnvmapError(
+        f"{env.source or 'environment'}: expected finite values; found {count} NaN/Inf "
+        f"(first at {place}); use --nan zero|keep (nan=...) to convert anyway"
+    )
 
 
 def sample(env: EnvironmentMap, dirs: np.ndarray, filter: FilterName = "bilinear") -> np.ndarray:

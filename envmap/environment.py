@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass, field, replace
+from functools import cached_property
 from pathlib import Path
 from typing import Any
 
@@ -181,16 +182,27 @@ class EnvironmentMap:
         return omega.reshape(self.pixels.shape[:-1])
 
     def valid_mask(self) -> np.ndarray:
-        """Texels that see a direction, shaped like the pixels without C."""
-        _, valid = self.directions()
-        return valid
+        """Texels that hold part of the sphere, shaped like the pixels without C.
+
+        False only in the empty cells of a cross and for disk texels wholly
+        outside the disk; rim texels that overlap the disk count.
+        """
+        mask = self.projection.support_mask(self.image.shape[:2])
+        return mask.reshape(self.pixels.shape[:-1])
+
+    @cached_property
+    def pyramid(self):
+        """The mip pyramid of this map (built once, on first use)."""
+        from .mipmap import build_pyramid
+
+        return build_pyramid(self.projection, self.image)
 
     def flux(self) -> np.ndarray:
         """(C,) float64 total flux per channel: the sum of value x solid angle.
 
-        Texels that see no direction and non-finite values are left out.
+        Non-finite values are left out.
         """
-        omega = self.solid_angles() * self.valid_mask()
+        omega = self.solid_angles()
         values = self.pixels.astype(np.float64)
         finite = np.isfinite(values)
         weighted = np.where(finite, values, 0.0) * omega[..., None]

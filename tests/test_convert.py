@@ -115,7 +115,7 @@ def test_mirrorball_conversion_matches_a_ray_traced_mirror_sphere():
     size = 64
     traced, coverage = reference.raytrace_mirror_ball(lambda d: d, size, supersample=1)
     env = _direction_map("latlong", 1024)
-    ball = envmap.convert(env, "mirrorball", size=size, filter="bilinear")
+    ball = envmap.convert(env, "mirrorball", size=size, filter="bilinear", quality="fast")
     p = (np.arange(size) + 0.5) / size * 2 - 1
     radius = np.hypot(p[None, :], p[:, None])
     inner = radius < 0.9
@@ -123,8 +123,13 @@ def test_mirrorball_conversion_matches_a_ray_traced_mirror_sphere():
     got /= np.linalg.norm(got, axis=-1, keepdims=True)
     assert np.all(coverage[inner] == 1)
     assert _angle(got, traced[inner]).max() < 1e-3
-    # the disk of valid texels is exactly where the rays hit
-    assert np.array_equal(ball.valid_mask(), coverage > 0)
+    # texel centres on the disk are exactly where the centre rays hit ...
+    assert np.array_equal(ball.directions()[1], coverage > 0)
+    # ... and texels holding part of the sphere are where any ray can hit
+    _, fine_coverage = reference.raytrace_mirror_ball(lambda d: d, size, supersample=16)
+    touched = ball.valid_mask()
+    assert np.all(touched[fine_coverage > 0])
+    assert not np.any(touched & (fine_coverage == 0) & (radius > 1 + 1.5 * 2 / size))
 
 
 def test_something_on_the_right_appears_on_the_right_of_the_ball():
@@ -169,18 +174,23 @@ def test_sampling_across_the_poles_continues_on_the_opposite_meridian():
 
 
 def test_resample_kernel_matches_its_python_source_on_a_small_case():
-    env = _direction_map("hcross", 4)
+    from envmap.mipmap import build_pyramid
+
+    env = _direction_map("hcross", 8)
+    pyramid = build_pyramid(env.projection, env.image)
     tables = env.projection.tables(env.image.shape[:2])
     target = envmap.get_projection("mirrorball")
     t_tables = target.tables((6, 6))
-    args = (env.image, 3, tables.basis, tables.origin, tables.axis_cell, tables.face_size)
-    compiled = np.zeros((6, 6, 3), np.float32)
-    python = np.zeros((6, 6, 3), np.float32)
-    rest = (target.kind, t_tables.basis, t_tables.grid, t_tables.face_size, np.eye(3), 1, 2, -1,
-            0.0)
-    kernels.resample(*args, compiled, *rest)
-    kernels.resample.py_func(*args, python, *rest)
-    np.testing.assert_allclose(compiled, python, atol=1e-6)
+    head = (pyramid.levels, pyramid.offsets, pyramid.dims, pyramid.origins, 3, tables.basis,
+            tables.axis_cell)
+    for filter_code, use_mip in ((0, False), (1, True), (2, True), (2, False)):
+        rest = (target.kind, t_tables.basis, t_tables.grid, t_tables.origin, t_tables.face_size,
+                np.eye(3), filter_code, 2, use_mip, 0.0, -1, 0.0)
+        compiled = np.zeros((6, 6, 3), np.float32)
+        python = np.zeros((6, 6, 3), np.float32)
+        kernels.resample(*head, compiled, *rest)
+        kernels.resample.py_func(*head, python, *rest)
+        np.testing.assert_allclose(compiled, python, atol=1e-6)
 
 
 # --- sizes ------------------------------------------------------------------------------
@@ -224,6 +234,6 @@ def test_sample_along_directions_matches_conversion(layout):
     env = envmap.convert(_direction_map(size=256), layout)
     dirs, _ = envmap.texel_directions("latlong", 64)
     direct = envmap.sample(env, dirs)
-    converted = envmap.convert(env, "latlong", size=64)
+    converted = envmap.convert(env, "latlong", size=64, quality="fast")
     np.testing.assert_allclose(direct, converted.pixels, atol=1e-6)
     assert np.all(envmap.sample(env, np.zeros((2, 3))) == 0)

@@ -93,7 +93,7 @@ def test_all_twelve_cube_edges_are_seamless_under_bilinear_sampling(layout, pres
     dirs, _ = envmap.texel_directions(layout, n, preset=preset)
     env = envmap.EnvironmentMap.from_array(dirs, layout, preset=preset)
     # a lat-long output fine enough to put many samples on every edge
-    out = env.convert("latlong", size=512, filter="bilinear")
+    out = env.convert("latlong", size=512, filter="bilinear", quality="fast")
     truth, _ = envmap.texel_directions("latlong", 512)
     got = out.pixels / np.linalg.norm(out.pixels, axis=-1, keepdims=True)
     err = _angle(got.reshape(-1, 3), truth.reshape(-1, 3))

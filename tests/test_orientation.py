@@ -1,6 +1,7 @@
 """The orientation pattern: RGB = direction, through every layout and preset.
 
-Bounds are derived, not tuned:
+These tests pin the geometry of single taps, so they use ``quality="fast"``
+(no mip prefilter, one sample per texel).  Bounds are derived, not tuned:
 
 * nearest: a sample takes the texel that contains it, so the error is at
   most the angular distance from a texel's centre to its corner, half the
@@ -101,7 +102,7 @@ def pattern():
 def test_one_way_error_is_within_the_filter_bound(pattern, layout, preset):
     env, _ = pattern
     for filter_name in ("nearest", "bilinear"):
-        out = envmap.convert(env, layout, filter=filter_name, preset=preset)
+        out = envmap.convert(env, layout, filter=filter_name, preset=preset, quality="fast")
         dirs, valid = out.directions()
         err = _angle(_decode(out.pixels[valid]), dirs[valid].astype(np.float64))
         if filter_name == "nearest":
@@ -118,8 +119,8 @@ def test_one_way_error_is_within_the_filter_bound(pattern, layout, preset):
 def test_round_trip_error_is_within_the_bound_in_texels(pattern, layout, preset):
     env, truth = pattern
     pitch = 2 * np.pi / WIDTH
-    out = envmap.convert(env, layout, filter="bilinear", preset=preset)
-    back = envmap.convert(out, "latlong", size=WIDTH, filter="bilinear")
+    out = envmap.convert(env, layout, filter="bilinear", preset=preset, quality="fast")
+    back = envmap.convert(out, "latlong", size=WIDTH, filter="bilinear", quality="fast")
     err = _angle(_decode(back.pixels), truth)
     region = None
     keep = np.ones(err.shape, dtype=bool)

@@ -19,6 +19,7 @@ from __future__ import annotations
 import math
 
 from .._jit import jit, jit_parallel, prange
+from .footprint import texel_extent
 from .geometry import cube_face_direction, cube_face_uv, image_point, normalize as normalize_direction, texel_direction
 
 
@@ -77,26 +78,20 @@ def disk_fallback(col, row, height, width):
 
 
 @jit
-def sample_point(src, kind, col, row, k, filter_code, cell_basis, cell_origin, axis_cell,
-                 face_size, out, r, c):
-    """Add one filtered sample at continuous source texel coordinates to out[r, c].
+def catmull_rom(t):
+    """Catmull-Rom weights of the taps at -1, 0, 1, 2 for a fraction t in [0, 1)."""
+    t2 = t * t
+    t3 = t2 * t
+    return (0.5 * (-t3 + 2.0 * t2 - t), 0.5 * (3.0 * t3 - 5.0 * t2 + 2.0),
+            0.5 * (-3.0 * t3 + 4.0 * t2 + t), 0.5 * (t3 - t2))
 
-    Returns the total weight added (1 unless disk taps were dropped).
-    """
+
+@jit
+def sample_bilinear(src, kind, col, row, k, cell_basis, cell_origin, axis_cell, face_size,
+                    scale, out, r, c):
+    """Add scale x the bilinear sample at (col, row) to out[r, c]; return the weight added."""
     height = src.shape[0]
     width = src.shape[1]
-    if filter_code == 0:
-        i = int(math.floor(col))
-        j = int(math.floor(row))
-        if kind == 3:
-            i = min(max(i, cell_origin[k, 1]), cell_origin[k, 1] + face_size - 1)
-            j = min(max(j, cell_origin[k, 0]), cell_origin[k, 0] + face_size - 1)
-        tr, tc, ok = resolve_tap(kind, i, j, height, width, k, cell_basis, cell_origin,
-                                 axis_cell, face_size)
-        if not ok:
-            tr, tc = disk_fallback(col, row, height, width)
-        add_tap(src, tr, tc, 1.0, out, r, c)
-        return 1.0
     fx = col - 0.5
     fy = row - 0.5
     i0 = int(math.floor(fx))
@@ -114,73 +109,246 @@ def sample_point(src, kind, col, row, k, filter_code, cell_basis, cell_origin, a
             tr, tc, ok = resolve_tap(kind, i0 + di, j0 + dj, height, width, k, cell_basis,
                                      cell_origin, axis_cell, face_size)
             if ok:
-                add_tap(src, tr, tc, w, out, r, c)
+                add_tap(src, tr, tc, scale * w, out, r, c)
                 total += w
     if total == 0.0:
         tr, tc = disk_fallback(col, row, height, width)
-        add_tap(src, tr, tc, 1.0, out, r, c)
+        add_tap(src, tr, tc, scale, out, r, c)
         total = 1.0
+    return scale * total
+
+
+@jit
+def sample_bicubic(src, kind, col, row, k, cell_basis, cell_origin, axis_cell, face_size,
+                   scale, out, r, c):
+    """Add scale x the clamped Catmull-Rom sample at (col, row) to out[r, c].
+
+    The result of each channel is clamped to the range of the 2 x 2 nearest
+    taps, so it never rings or turns negative around HDR highlights.  Where a
+    tap falls off a disk, the sample is bilinear instead.  Returns the weight.
+    """
+    height = src.shape[0]
+    width = src.shape[1]
+    fx = col - 0.5
+    fy = row - 0.5
+    i0 = int(math.floor(fx))
+    j0 = int(math.floor(fy))
+    wx0, wx1, wx2, wx3 = catmull_rom(fx - i0)
+    wy0, wy1, wy2, wy3 = catmull_rom(fy - j0)
+    if kind == 1 or kind == 2:
+        for dj in range(-1, 3):
+            for di in range(-1, 3):
+                _, _, ok = resolve_tap(kind, i0 + di, j0 + dj, height, width, k, cell_basis,
+                                       cell_origin, axis_cell, face_size)
+                if not ok:
+                    return sample_bilinear(src, kind, col, row, k, cell_basis, cell_origin,
+                                           axis_cell, face_size, scale, out, r, c)
+    for ch in range(src.shape[2]):
+        value = 0.0
+        low = math.inf
+        high = -math.inf
+        for dj in range(-1, 3):
+            wy = wy0 if dj == -1 else (wy1 if dj == 0 else (wy2 if dj == 1 else wy3))
+            for di in range(-1, 3):
+                wx = wx0 if di == -1 else (wx1 if di == 0 else (wx2 if di == 1 else wx3))
+                tr, tc, _ = resolve_tap(kind, i0 + di, j0 + dj, height, width, k, cell_basis,
+                                        cell_origin, axis_cell, face_size)
+                tap = src[tr, tc, ch]
+                value += wx * wy * tap
+                if (di == 0 or di == 1) and (dj == 0 or dj == 1):
+                    low = min(low, tap)
+                    high = max(high, tap)
+        out[r, c, ch] += scale * min(max(value, low), high)
+    return scale
+
+
+@jit
+def sample_weighted(src, kind, col, row, k, filter_code, cell_basis, cell_origin, axis_cell,
+                    face_size, scale, out, r, c):
+    """Add scale x one filtered sample at continuous source texel coordinates to out[r, c].
+
+    ``filter_code``: 0 nearest, 1 bilinear, 2 bicubic.  Returns the weight
+    added (scale, or less where disk taps were dropped).
+    """
+    if filter_code == 1:
+        return sample_bilinear(src, kind, col, row, k, cell_basis, cell_origin, axis_cell,
+                               face_size, scale, out, r, c)
+    if filter_code == 2:
+        return sample_bicubic(src, kind, col, row, k, cell_basis, cell_origin, axis_cell,
+                              face_size, scale, out, r, c)
+    i = int(math.floor(col))
+    j = int(math.floor(row))
+    if kind == 3:
+        i = min(max(i, cell_origin[k, 1]), cell_origin[k, 1] + face_size - 1)
+        j = min(max(j, cell_origin[k, 0]), cell_origin[k, 0] + face_size - 1)
+    tr, tc, ok = resolve_tap(kind, i, j, src.shape[0], src.shape[1], k, cell_basis,
+                             cell_origin, axis_cell, face_size)
+    if not ok:
+        tr, tc = disk_fallback(col, row, src.shape[0], src.shape[1])
+    add_tap(src, tr, tc, scale, out, r, c)
+    return scale
+
+
+@jit
+def sample_point(src, kind, col, row, k, filter_code, cell_basis, cell_origin, axis_cell,
+                 face_size, out, r, c):
+    """Add one filtered sample at continuous source texel coordinates to out[r, c].
+
+    Returns the total weight added (1 unless disk taps were dropped).
+    """
+    return sample_weighted(src, kind, col, row, k, filter_code, cell_basis, cell_origin,
+                           axis_cell, face_size, 1.0, out, r, c)
+
+
+@jit
+def sample_mip(levels, offsets, dims, origins, kind, col, row, k, lod, filter_code, cell_basis,
+               axis_cell, out, r, c):
+    """Add a trilinear blend of two pyramid levels at level-0 coordinates to out[r, c].
+
+    ``levels`` is every level's pixels, flattened one after another;
+    ``offsets`` (L,), ``dims`` (L, 3) = (height, width, face size) and
+    ``origins`` (L, 6, 2) describe each level.  ``lod`` is the fractional level.
+    """
+    count = offsets.shape[0]
+    channels = out.shape[2]
+    lod = min(max(lod, 0.0), count - 1.0)
+    base = int(math.floor(lod))
+    frac = lod - base
+    total = 0.0
+    for step in range(2):
+        level = base + step
+        weight = frac if step == 1 else 1.0 - frac
+        if weight <= 0.0 or level >= count:
+            continue
+        height = dims[level, 0]
+        width = dims[level, 1]
+        start = offsets[level]
+        src = levels[start:start + height * width * channels].reshape((height, width, channels))
+        ratio = width / dims[0, 1]
+        total += sample_weighted(src, kind, col * ratio, row * ratio, k, filter_code,
+                                 cell_basis, origins[level], axis_cell, dims[level, 2], weight,
+                                 out, r, c)
     return total
 
 
+@jit
+def disk_rim_point(col, row, height, width):
+    """For a disk texel whose centre is off the disk: the rim point nearest its centre.
+
+    Returns (col, row, touches): ``touches`` is False when the texel lies
+    wholly outside the disk.
+    """
+    p = 2.0 * col / width - 1.0
+    q = 1.0 - 2.0 * row / height
+    half_p = 1.0 / width
+    half_q = 1.0 / height
+    near_p = min(max(0.0, p - half_p), p + half_p)
+    near_q = min(max(0.0, q - half_q), q + half_q)
+    if near_p * near_p + near_q * near_q >= 1.0:
+        return col, row, False
+    radius = math.hypot(p, q)
+    return 0.5 * (p / radius + 1.0) * width, 0.5 * (1.0 - q / radius) * height, True
+
+
 @jit_parallel
-def resample(src, src_kind, src_basis, src_origin, src_axis_cell, src_face,
-             out, dst_kind, dst_basis, dst_grid, dst_face,
-             src_from_dst, filter_code, supersample, alpha_channel, fill):
-    """Fill ``out`` by sampling ``src`` along every destination texel's direction.
+def resample(levels, offsets, dims, origins, src_kind, src_basis, src_axis_cell,
+             out, dst_kind, dst_basis, dst_grid, dst_origin, dst_face,
+             src_from_dst, filter_code, supersample, use_mip, lod_bias, alpha_channel, fill):
+    """Fill ``out`` by sampling the source along every destination texel's direction.
 
     Parameters
     ----------
-    src : (Hs, Ws, C) float32
-        Source image (a cube layout is one image holding its cells).
+    levels : (M,) float32
+        The source's pyramid levels, flattened and concatenated (just level 0,
+        the source image of shape (Hs, Ws, C), when ``use_mip`` is False).
+    offsets, dims, origins : (L,) int64, (L, 3) int64, (L, 6, 2) int64
+        Start of each level in ``levels``; its (height, width, face size);
+        its cube cell origins (zeros for other projections).
     src_kind : int
         Projection code of the source (see ``envmap.conventions``).
-    src_basis, src_origin, src_axis_cell : (6, 3, 3) float64, (6, 2) int64, (6,) int64
-        The source's cube cell tables (dummies for other projections).
-    src_face : int
-        Source face edge in texels (0 unless a cube layout).
+    src_basis, src_axis_cell : (6, 3, 3) float64, (6,) int64
+        The source's cube cell axes and the cell of each axis.
     out : (Hd, Wd, C) float32
         Destination, zero-filled on entry.
     dst_kind : int
         Projection code of the destination.
-    dst_basis, dst_grid : (6, 3, 3) float64, (GR, GC) int64
-        The destination's cube cells and the grid of cell indices (-1 = empty).
+    dst_basis, dst_grid, dst_origin : (6, 3, 3) float64, (GR, GC) int64, (6, 2) int64
+        The destination's cube cells, grid of cell indices (-1 = empty), origins.
     dst_face : int
         Destination face edge in texels (0 unless a cube layout).
     src_from_dst : (3, 3) float64
         Rotation taking a destination direction to the source direction.
     filter_code : int
-        0 nearest, 1 bilinear.
+        0 nearest, 1 bilinear, 2 bicubic.
     supersample : int
         k: each destination texel averages a k x k grid of stratified samples.
+    use_mip : bool
+        Choose a pyramid level per sample from the ratio of the destination
+        sample's footprint to the source texel's (trilinear blend).
+    lod_bias : float
+        Added to every level of detail (positive blurs, negative sharpens).
     alpha_channel : int
-        Index of the alpha channel, or -1.  Invalid destination texels get
+        Index of the alpha channel, or -1.  Texels that see no direction get
         ``fill`` in every other channel and 0 in alpha.
     fill : float
-        Value of destination texels that see no direction (off the disk, or
-        empty cells of a cross).
+        Value of texels wholly outside a disk and of empty cells of a cross.
+
+    Disk texels whose centre is off the disk but which overlap it take the
+    value at the rim point nearest their centre, so their share of the
+    sphere keeps its energy.
     """
     height, width, channels = out.shape
     inv = 1.0 / supersample
+    src_height = dims[0, 0]
+    src_width = dims[0, 1]
+    src_face = dims[0, 2]
+    level0 = levels[0:src_height * src_width * channels].reshape((src_height, src_width,
+                                                                  channels))
+    src_origin = origins[0]
     for r in prange(height):
         for c in range(width):
             weight = 0.0
-            for sy in range(supersample):
-                row = r + (sy + 0.5) * inv
-                for sx in range(supersample):
-                    col = c + (sx + 0.5) * inv
+            for sy in range(supersample + 1):
+                if sy == supersample:
+                    # no sample saw a direction: a disk texel overlapping the rim
+                    # takes the rim value, anything else keeps weight 0
+                    if weight > 0.0 or not (dst_kind == 1 or dst_kind == 2):
+                        break
+                    col, row, touches = disk_rim_point(c + 0.5, r + 0.5, height, width)
+                    if not touches:
+                        break
+                    count_x = 1
+                else:
+                    row = r + (sy + 0.5) * inv
+                    count_x = supersample
+                for sx in range(count_x):
+                    if sy < supersample:
+                        col = c + (sx + 0.5) * inv
                     x, y, z, ok = texel_direction(dst_kind, col, row, height, width,
                                                   dst_basis, dst_grid, dst_face)
                     if not ok:
                         continue
-                    sx_ = src_from_dst[0, 0] * x + src_from_dst[0, 1] * y + src_from_dst[0, 2] * z
-                    sy_ = src_from_dst[1, 0] * x + src_from_dst[1, 1] * y + src_from_dst[1, 2] * z
-                    sz_ = src_from_dst[2, 0] * x + src_from_dst[2, 1] * y + src_from_dst[2, 2] * z
-                    scol, srow, k = image_point(src_kind, sx_, sy_, sz_, src.shape[0],
-                                                src.shape[1], src_basis, src_origin,
-                                                src_axis_cell, src_face)
-                    weight += sample_point(src, src_kind, scol, srow, k, filter_code, src_basis,
-                                           src_origin, src_axis_cell, src_face, out, r, c)
+                    tx = src_from_dst[0, 0] * x + src_from_dst[0, 1] * y + src_from_dst[0, 2] * z
+                    ty = src_from_dst[1, 0] * x + src_from_dst[1, 1] * y + src_from_dst[1, 2] * z
+                    tz = src_from_dst[2, 0] * x + src_from_dst[2, 1] * y + src_from_dst[2, 2] * z
+                    scol, srow, k = image_point(src_kind, tx, ty, tz, src_height, src_width,
+                                                src_basis, src_origin, src_axis_cell, src_face)
+                    if use_mip:
+                        kd = 0
+                        if dst_kind == 3:
+                            kd = dst_grid[int(row // dst_face), int(col // dst_face)]
+                        reach = texel_extent(dst_kind, col, row, height, width, dst_face,
+                                             dst_origin, kd) * inv
+                        grain = texel_extent(src_kind, scol, srow, src_height, src_width,
+                                             src_face, src_origin, k)
+                        lod = math.log2(max(reach / grain, 1e-30)) + lod_bias
+                        weight += sample_mip(levels, offsets, dims, origins, src_kind, scol,
+                                             srow, k, lod, filter_code, src_basis,
+                                             src_axis_cell, out, r, c)
+                    else:
+                        weight += sample_weighted(level0, src_kind, scol, srow, k, filter_code,
+                                                  src_basis, src_origin, src_axis_cell,
+                                                  src_face, 1.0, out, r, c)
             if weight > 0.0:
                 scale = 1.0 / weight
                 for ch in range(channels):
@@ -188,6 +356,40 @@ def resample(src, src_kind, src_basis, src_origin, src_axis_cell, src_face,
             else:
                 for ch in range(channels):
                     out[r, c, ch] = 0.0 if ch == alpha_channel else fill
+
+
+@jit_parallel
+def downsample(src, weights, out, out_weights):
+    """One pyramid step: each output texel is the weighted mean of a 2 x 2 block.
+
+    Parameters
+    ----------
+    src : (H, W, C) float32
+    weights : (H, W) float64
+        Solid angle of each texel times its validity (0 off a disk or in an
+        empty cross cell), so that flux is kept and invalid texels never leak.
+    out : (H / 2, W / 2, C) float32
+    out_weights : (H / 2, W / 2) float64
+        Sum of the block's weights.
+    """
+    height, width, channels = out.shape
+    for r in prange(height):
+        for c in range(width):
+            total = 0.0
+            for dj in range(2):
+                for di in range(2):
+                    total += weights[2 * r + dj, 2 * c + di]
+            out_weights[r, c] = total
+            for ch in range(channels):
+                value = 0.0
+                if total > 0.0:
+                    for dj in range(2):
+                        for di in range(2):
+                            w = weights[2 * r + dj, 2 * c + di]
+                            if w > 0.0:
+                                value += w * src[2 * r + dj, 2 * c + di, ch]
+                    value /= total
+                out[r, c, ch] = value
 
 
 @jit_parallel

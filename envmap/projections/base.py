@@ -140,6 +140,10 @@ class Projection(ABC):
     def solid_angles(self, shape: tuple[int, int]) -> np.ndarray:
         """(H, W) float64 solid angle of every texel, in steradians (0 where invalid)."""
 
+    def support_mask(self, shape: tuple[int, int]) -> np.ndarray:
+        """(H, W) bool: texels that hold part of the sphere (solid angle > 0)."""
+        return self.solid_angles(shape) > 0
+
     def default_size(self) -> int:
         """A size used when a caller needs (u, v) without naming an image."""
         return 512

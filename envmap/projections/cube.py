@@ -74,11 +74,5 @@ class CubeLayout(Projection):
             out[row * size:(row + 1) * size, col * size:(col + 1) * size] = face
         return out
 
-    def valid_mask(self, shape: tuple[int, int]) -> np.ndarray:
-        """(H, W) bool: texels that belong to a face (crosses have empty cells)."""
-        size = self.size_of(shape)
-        grid = self.tables(shape).grid >= 0
-        return np.kron(grid, np.ones((size, size), dtype=bool)).astype(bool)
-
     def __repr__(self) -> str:
         return f"CubeLayout({self.name!r}, preset={self.preset!r})"

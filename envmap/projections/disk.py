@@ -42,12 +42,14 @@ class _Disk(Projection):
         disk_solid_angles(self.kind, SOLID_ANGLE_SUBDIVISIONS, out)
         return out
 
-    def valid_mask(self, shape: tuple[int, int]) -> np.ndarray:
-        """(H, W) bool: texels whose centre lies on the disk."""
+    def support_mask(self, shape: tuple[int, int]) -> np.ndarray:
+        """(H, W) bool: texels that overlap the disk (also rim texels whose centre is off it)."""
         height, width = shape
-        p = (np.arange(width) + 0.5) * (2.0 / width) - 1.0
-        q = 1.0 - (np.arange(height) + 0.5) * (2.0 / height)
-        return p[None, :] ** 2 + q[:, None] ** 2 <= 1.0
+        edges_p = np.arange(width + 1) * (2.0 / width) - 1.0
+        edges_q = 1.0 - np.arange(height + 1) * (2.0 / height)
+        near_p = np.clip(0.0, edges_p[:-1], edges_p[1:])
+        near_q = np.clip(0.0, edges_q[1:], edges_q[:-1])
+        return near_p[None, :] ** 2 + near_q[:, None] ** 2 < 1.0
 
 
 class MirrorBall(_Disk):

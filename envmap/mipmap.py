@@ -1,0 +1,132 @@
+"""Prefiltered pyramids (mip levels) of environment maps.
+
+Each level halves the previous one; a texel is the solid-angle-weighted mean
+of its 2 x 2 block, with invalid texels (off a disk, empty cross cells)
+weighted 0.  Flux is therefore kept level to level, lat-long rows near the
+poles count for what they cover, cube cells never mix (cells are aligned
+2 x 2 blocks), and disk images never pull in the black outside the disk.
+Levels are built while the image halves exactly.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .projections import Projection
+
+__all__ = ["Pyramid", "build_pyramid", "single_level"]
+
+
+@dataclass(frozen=True)
+class Pyramid:
+    """Every level of an image, packed for the kernels.
+
+    Attributes
+    ----------
+    levels : (M,) float32
+        Level pixels, flattened (H_l, W_l, C) one after another.
+    offsets : (L,) int64
+        Start of each level in ``levels``.
+    dims : (L, 3) int64
+        (height, width, face size) of each level (face size 0 unless a cube).
+    origins : (L, 6, 2) int64
+        Cube cell origins of each level (zeros for other projections).
+    """
+
+    levels: np.ndarray
+    offsets: np.ndarray
+    dims: np.ndarray
+    origins: np.ndarray
+
+    @property
+    def count(self) -> int:
+        """Number of levels."""
+        return int(self.offsets.shape[0])
+
+    def level(self, index: int) -> np.ndarray:
+        """(H_l, W_l, C) view of one level."""
+        height, width, _ = self.dims[index]
+        channels = self._channels()
+        start = self.offsets[index]
+        return self.levels[start:start + height * width * channels].reshape(height, width,
+                                                                            channels)
+
+    def _channels(self) -> int:
+        height, width, _ = self.dims[0]
+        end = self.offsets[1] if self.count > 1 else self.levels.shape[0]
+        return int(end // (height * width))
+
+
+def _level_dims(projection: Projection, shape: tuple[int, int]) -> tuple[int, int, int]:
+    tables = projection.tables(shape)
+    return int(shape[0]), int(shape[1]), int(tables.face_size)
+
+
+def single_level(projection: Projection, image: np.ndarray) -> Pyramid:
+    """A one-level "pyramid" that shares the image's memory (no copy)."""
+    shape = image.shape[:2]
+    tables = projection.tables(shape)
+    return Pyramid(
+        levels=image.reshape(-1),
+        offsets=np.zeros(1, dtype=np.int64),
+        dims=np.array([_level_dims(projection, shape)], dtype=np.int64),
+        origins=np.asarray(tables.origin, dtype=np.int64)[None].copy(),
+    )
+
+
+def build_pyramid(projection: Projection, image: np.ndarray,
+                  weights: np.ndarray | None = None) -> Pyramid:
+    """Build every level of ``image`` down to the smallest exact halving.
+
+    Parameters
+    ----------
+    projection : Projection
+        The image's projection (gives solid angles, validity and cells).
+    image : (H, W, C) float32
+    weights : (H, W) float64, optional
+        Texel weights of level 0; default: solid angle times validity.
+
+    Returns
+    -------
+    Pyramid
+    """
+    from .kernels.resample import downsample
+
+    shape = image.shape[:2]
+    if weights is None:
+        weights = projection.solid_angles(shape) * _sampling_validity(projection, shape)
+    levels = [np.ascontiguousarray(image, dtype=np.float32)]
+    dims = [_level_dims(projection, shape)]
+    origins = [np.asarray(projection.tables(shape).origin, dtype=np.int64)]
+    while _halves(dims[-1]):
+        height, width, face = dims[-1]
+        out = np.zeros((height // 2, width // 2, image.shape[2]), dtype=np.float32)
+        out_weights = np.zeros((height // 2, width // 2), dtype=np.float64)
+        downsample(levels[-1], weights, out, out_weights)
+        levels.append(out)
+        weights = out_weights
+        dims.append((height // 2, width // 2, face // 2))
+        origins.append(origins[-1] // 2)
+    sizes = [level.size for level in levels]
+    offsets = np.concatenate([[0], np.cumsum(sizes)[:-1]]).astype(np.int64)
+    return Pyramid(
+        levels=np.concatenate([level.reshape(-1) for level in levels]),
+        offsets=offsets,
+        dims=np.array(dims, dtype=np.int64),
+        origins=np.stack(origins).astype(np.int64),
+    )
+
+
+def _halves(dims: tuple[int, int, int]) -> bool:
+    height, width, face = dims
+    if face:
+        return face % 2 == 0 and face >= 2
+    return height % 2 == 0 and width % 2 == 0 and min(height, width) >= 2
+
+
+def _sampling_validity(projection: Projection, shape: tuple[int, int]) -> np.ndarray:
+    """Texels the kernels may read: centre on the disk, or inside a cube cell."""
+    _, valid = projection.texel_directions(shape)
+    return valid
