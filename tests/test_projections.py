@@ -112,6 +112,7 @@ def _roundtrip_tolerance(name, d):
 @settings(max_examples=300, deadline=None)
 @example(d=np.array([0.0, 0.0, -1.0]))
 @example(d=np.array([1e-30, 1.0, 0.0]))
+@example(d=np.array([0.0, 1.50758915e-156, -1.0]))  # x^2 + y^2 underflows near -Z
 def test_direction_uv_direction(name, d):
     proj = get_projection(name)
     uv, valid = proj.to_uv(d)

@@ -74,19 +74,25 @@ def latlong_direction(u: float, v: float) -> tuple[float, float, float, bool]:
 def mirrorball_uv(x: float, y: float, z: float) -> tuple[float, float]:
     """(u, v) of a unit direction on the mirror ball.
 
-    The normal is ``normalize(d + (0, 0, 1))``; near d = -Z, ``1 + z`` is
-    computed as ``(x^2 + y^2) / (1 - z)`` to avoid cancellation.  The single
-    direction -Z maps to the top of the rim, (0.5, 0).
+    The normal is ``normalize(d + (0, 0, 1))``.  For z < 0 it is written as
+    ``(x, y) / h`` scaled by ``h / |d + Z| = 1 / sqrt(1 + (h / (1 - z))^2)``,
+    with ``h = hypot(x, y)``: this avoids both the cancellation in ``1 + z``
+    and the underflow of ``x^2 + y^2`` near -Z.  The single direction -Z maps
+    to the top of the rim, (0.5, 0).
     """
-    s = x * x + y * y
-    if z < 0.0:
-        w = s / (1.0 - z)
-    else:
-        w = 1.0 + z
-    n = math.sqrt(s + w * w)
-    if n == 0.0:
+    if z >= 0.0:
+        n = math.sqrt(x * x + y * y + (1.0 + z) * (1.0 + z))
+        return 0.5 * (1.0 + x / n), 0.5 * (1.0 - y / n)
+    h = math.hypot(x, y)
+    if h == 0.0:
         return 0.5, 0.0
-    return 0.5 * (1.0 + x / n), 0.5 * (1.0 - y / n)
+    m = max(abs(x), abs(y))
+    cx = x / m
+    cy = y / m
+    hn = math.hypot(cx, cy)
+    t = h / (1.0 - z)
+    f = 1.0 / (hn * math.sqrt(1.0 + t * t))
+    return 0.5 * (1.0 + cx * f), 0.5 * (1.0 - cy * f)
 
 
 @jit
