@@ -79,17 +79,21 @@ def _check_extension(path: Path) -> None:
 @options.from_opt
 @options.from_preset_opt
 @options.size_opt
+@options.quality_opt
 @options.filter_opt
 @options.supersample_opt
+@options.nan_opt
 @options.rotate_opt
 @options.preset_opt
 @options.dtype_opt
 @options.compression_opt
 @options.linear_opt
+@options.linear_input_opt
 @options.overwrite_opt
 @click.pass_context
-def convert(ctx, in_path, out_path, to_layout, from_layout, from_preset, size, filter_name,
-            supersample, rotate, preset, dtype, compression, linear, overwrite):
+def convert(ctx, in_path, out_path, to_layout, from_layout, from_preset, size, quality,
+            filter_name, supersample, nan_policy, rotate, preset, dtype, compression, linear,
+            linear_input, overwrite):
     """Convert the environment map IN to the layout --to and write it to OUT.
 
     The format of OUT follows its extension (.exr, .hdr, .png, .jpg, .tif).
@@ -103,6 +107,7 @@ def convert(ctx, in_path, out_path, to_layout, from_layout, from_preset, size, f
       envmap convert sky.exr cross.png --to hcross
       envmap convert sky.exr sky_{face}.exr --to faces --preset gl --size 512
       envmap convert ball.hdr sky.exr --from mirrorball --to latlong --rotate 90,0,0
+      envmap convert big.exr thumb.png --to mirrorball --size 256 --quality best
     """
     from_layout = _check_arguments(ctx, in_path, out_path, to_layout, from_layout, size)
     targets = _output_paths(out_path, to_layout, preset)
@@ -112,10 +117,12 @@ def convert(ctx, in_path, out_path, to_layout, from_layout, from_preset, size, f
     import envmap
 
     start = time.perf_counter()
-    env = envmap.read(in_path, layout=from_layout, preset=from_preset)
+    env = envmap.read(in_path, layout=from_layout, preset=from_preset,
+                      linear=True if linear_input else None)
     log.debug("read %s: %r", in_path, env)
     out = envmap.convert(env, to_layout, size=size, filter=filter_name, rotate=rotate,
-                         preset=preset, supersample=supersample)
+                         preset=preset, quality=quality, supersample=supersample,
+                         nan=nan_policy)
     log.debug("converted in %.2f s: %r", time.perf_counter() - start, out)
     out.write(out_path, overwrite=overwrite, dtype=dtype, compression=compression,
               linear=True if linear else None)

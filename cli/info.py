@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import json
 import math
-from pathlib import Path
 from typing import Any
 
 import click
@@ -14,26 +13,6 @@ from . import options
 __all__ = ["info", "describe_file"]
 
 _SPHERICAL = ("latlong", "mirrorball", "angular")
-
-
-def _source_dtype(env) -> str:
-    """The sample type stored in the file(s) of ``env``: ``half``, ``uint8``...
-
-    :class:`envmap.EnvironmentMap` does not keep it, so the file is asked
-    again through :func:`envmap.io.read_image`; face files that differ are
-    listed as ``half/float``.
-    """
-    from envmap import io
-    from envmap.environment import FACE_TOKEN
-    from envmap.presets import PRESETS
-
-    source = str(env.source)
-    if env.layout == "faces":
-        paths = [source.replace(FACE_TOKEN, name) for name in PRESETS[env.preset].face_names]
-    else:
-        paths = [source]
-    dtypes = dict.fromkeys(io.read_image(Path(path)).source_dtype for path in paths)
-    return "/".join(dtypes)
 
 
 def _finite_or_none(values) -> list[float | None]:
@@ -66,7 +45,7 @@ def describe_file(path: str, layout: str | None, preset: str | None) -> dict[str
         "width": int(width),
         "height": int(height),
         "files": 6 if env.layout == "faces" else 1,
-        "dtype": _source_dtype(env),
+        "dtype": env.file_dtype,
         "channels": list(env.channel_names),
         "alpha_channel": env.alpha_channel,
         "valid_texels": int(valid.sum()),

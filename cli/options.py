@@ -36,7 +36,10 @@ __all__ = [
     "from_opt",
     "from_preset_opt",
     "size_opt",
+    "quality_opt",
     "filter_opt",
+    "nan_opt",
+    "linear_input_opt",
     "supersample_opt",
     "rotate_opt",
     "preset_opt",
@@ -201,13 +204,28 @@ size_opt = click.option(
     help="Output size: lat-long width (even), cube face edge, or mirror ball / angular "
          "edge. Default: keep the input's resolution.",
 )
+quality_opt = click.option(
+    "--quality", type=click.Choice(("fast", "balanced", "best")), default="balanced",
+    show_default=True,
+    help="Speed-accuracy trade: fast = one bilinear tap; balanced = bilinear from the mip "
+         "level matching each texel; best = clamped bicubic from mips, 2x2 samples per texel.",
+)
 filter_opt = click.option(
-    "--filter", "filter_name", type=click.Choice(tuple(FILTER_CODES)), default="bilinear",
-    show_default=True, help="Sampling filter.",
+    "--filter", "filter_name", type=click.Choice(tuple(FILTER_CODES)), default=None,
+    help="Sampling filter (overrides --quality).",
 )
 supersample_opt = click.option(
-    "--supersample", type=click.IntRange(min=1), default=1, show_default=True, metavar="K",
-    help="Average KxK samples per output texel (antialiasing when shrinking).",
+    "--supersample", type=click.IntRange(min=1), default=None, metavar="K",
+    help="Average KxK samples per output texel (overrides --quality).",
+)
+nan_opt = click.option(
+    "--nan", "nan_policy", type=click.Choice(("error", "zero", "keep")), default="error",
+    show_default=True,
+    help="NaN/Inf input: refuse (reporting count and first place), replace with 0, or keep.",
+)
+linear_input_opt = click.option(
+    "--linear-input", is_flag=True, default=False,
+    help="Read 8/16-bit input as linear instead of sRGB.",
 )
 rotate_opt = click.option(
     "--rotate", callback=parse_rotation, default=None, metavar="YAW,PITCH,ROLL",

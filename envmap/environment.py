@@ -10,7 +10,6 @@ from typing import Any
 import numpy as np
 
 from .errors import ImageIOError, LayoutError
-from .layouts import CUBE_LAYOUTS
 from .presets import get_preset
 from .projections import LAYOUT_NAMES, Projection, get_projection
 
@@ -74,6 +73,9 @@ class EnvironmentMap:
         Attributes read from the file (carried over when written).
     source : str or None
         Where the map was read from.
+    file_dtype : str or None
+        Sample type stored in the file(s) read (``half``, ``float``,
+        ``uint8``, ``uint16``; ``half/float`` when face files differ).
     """
 
     pixels: np.ndarray
@@ -83,6 +85,7 @@ class EnvironmentMap:
     alpha_channel: int | None = None
     metadata: dict[str, Any] = field(default_factory=dict)
     source: str | None = None
+    file_dtype: str | None = None
 
     @classmethod
     def from_array(
@@ -218,7 +221,8 @@ class EnvironmentMap:
 
     def with_pixels(self, pixels: np.ndarray, layout: str, preset: str) -> "EnvironmentMap":
         """A copy carrying this map's channels and metadata with new pixels."""
-        return replace(self, pixels=pixels, layout=layout, preset=preset, source=None)
+        return replace(self, pixels=pixels, layout=layout, preset=preset, source=None,
+                       file_dtype=None)
 
     def write(
         self,
@@ -340,6 +344,11 @@ def read(
     path_text = str(path)
     if layout is not None and layout not in LAYOUT_NAMES:
         get_projection(layout)
+    if FACE_TOKEN in path_text and layout not in (None, "faces"):
+        raise LayoutError(
+            f"{path_text}: a {FACE_TOKEN} pattern names six face files (layout 'faces'); "
+            f"got layout {layout!r}"
+        )
     if FACE_TOKEN in path_text or layout == "faces":
         return _read_faces(path_text, preset, linear)
     data = io.read_image(Path(path_text), linear=linear)
@@ -360,7 +369,7 @@ def read(
     metadata = {k: v for k, v in data.metadata.items()
                 if k not in (LAYOUT_ATTRIBUTE, PRESET_ATTRIBUTE)}
     return EnvironmentMap(data.pixels, layout, preset, tuple(data.channel_names),
-                          data.alpha_channel, metadata, path_text)
+                          data.alpha_channel, metadata, path_text, data.source_dtype)
 
 
 def _known_presets() -> tuple[str, ...]:
@@ -377,10 +386,11 @@ def _read_faces(pattern: str, preset: str | None, linear: bool | None) -> Enviro
             f"{pattern}: layout 'faces' needs a file-name pattern with a {FACE_TOKEN} token, "
             "e.g. sky_{face}.exr"
         )
-    preset = preset or "openexr"
+    names = get_preset(preset or "openexr").face_names
     faces = []
     first = None
-    for name in get_preset(preset).face_names:
+    dtypes: dict[str, None] = {}
+    for name in names:
         face_path = pattern.replace(FACE_TOKEN, name)
         data = io.read_image(Path(face_path), linear=linear)
         height, width = data.pixels.shape[:2]
@@ -395,9 +405,11 @@ def _read_faces(pattern: str, preset: str | None, linear: bool | None) -> Enviro
                 f"{width}x{height} with {data.pixels.shape[2]}"
             )
         faces.append(data.pixels)
+        dtypes[data.source_dtype] = None
+    if preset is None:
+        recorded = first.metadata.get(PRESET_ATTRIBUTE)
+        preset = recorded if recorded in _known_presets() else "openexr"
     metadata = {k: v for k, v in first.metadata.items()
                 if k not in (LAYOUT_ATTRIBUTE, PRESET_ATTRIBUTE)}
     return EnvironmentMap(np.stack(faces), "faces", preset, tuple(first.channel_names),
-                          first.alpha_channel, metadata, pattern)
-
-
+                          first.alpha_channel, metadata, pattern, "/".join(dtypes))

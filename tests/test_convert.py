@@ -237,3 +237,17 @@ def test_sample_along_directions_matches_conversion(layout):
     converted = envmap.convert(env, "latlong", size=64, quality="fast")
     np.testing.assert_allclose(direct, converted.pixels, atol=1e-6)
     assert np.all(envmap.sample(env, np.zeros((2, 3))) == 0)
+
+
+def test_gl_faces_written_and_read_back_keep_their_preset(tmp_path):
+    env = _direction_map(size=64)
+    faces = envmap.convert(env, "faces", size=16, preset="gl")
+    faces.write(tmp_path / "sky_{face}.exr")
+    back = envmap.read(tmp_path / "sky_{face}.exr")
+    assert back.preset == "gl" and back.file_dtype == "half"
+    np.testing.assert_allclose(back.pixels, faces.pixels, atol=2e-3)
+
+
+def test_a_face_pattern_with_another_layout_is_refused(tmp_path):
+    with pytest.raises(envmap.LayoutError, match="six face files"):
+        envmap.read(tmp_path / "sky_{face}.exr", layout="hcross")

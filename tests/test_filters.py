@@ -6,7 +6,6 @@ import numpy as np
 import pytest
 
 import envmap
-from envmap.mipmap import build_pyramid
 
 
 def _latlong(function, width):

@@ -7,7 +7,6 @@ import math
 import numpy as np
 import pytest
 from hypothesis import example, given, settings
-from hypothesis import strategies as st
 
 import envmap
 from envmap.kernels import geometry
