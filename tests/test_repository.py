@@ -1,0 +1,27 @@
+"""The repository's promises: the README's commands and examples work as written."""
+
+from __future__ import annotations
+
+import re
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+def test_ci_runs_the_readme_test_command():
+    readme = (ROOT / "README.md").read_text()
+    ci = (ROOT / ".ci" / "run").read_text()
+    command = 'pip install -e ".[test]" && pytest'
+    assert command in readme
+    assert command in ci.splitlines()
+
+
+def test_readme_python_example_runs(tmp_path, monkeypatch):
+    readme = (ROOT / "README.md").read_text()
+    block = re.search(r"## Python\n\n```python\n(.*?)```", readme, re.S).group(1)
+    monkeypatch.chdir(ROOT)
+    block = block.replace('"sky_cross.exr"', repr(str(tmp_path / "sky_cross.exr")))
+    block = block.replace('"out_{face}.exr"', repr(str(tmp_path / "out_{face}.exr")))
+    exec(compile(block, "README.md", "exec"), {})
+    assert (tmp_path / "sky_cross.exr").exists()
+    assert (tmp_path / "out_px.exr").exists()
