@@ -1,0 +1,373 @@
+"""What a bilinear lat-long -> cube conversion could cost on this machine.
+
+    python benchmarks/bound.py [--face N]
+
+Micro-benchmarks, each in ns per output texel of a lat-long 4N x 2N -> six
+N^2 faces conversion (N = 1024 by default), for 1 thread and for all threads:
+
+* ``copy``: streaming bandwidth (numpy and numba copies of a 1 GB array);
+* ``gather``: the memory part alone -- every output texel reads its 4 taps x 3
+  channels at the source positions the real conversion uses (precomputed) and
+  writes 3 floats; and the same with random tap positions (the worst case);
+* ``math``: the arithmetic part alone -- per texel the face direction (one
+  sqrt), a 3x3 rotation, atan2 x 2 + hypot, the floors and bilinear weights,
+  no source reads;
+* ``fused``: a minimal single-pass kernel doing both (float64 maths as in
+  envmap, fastmath off), checked against ``envmap.convert``; plus variants that
+  add one of the costs envmap's generic kernel has (an integer ``%`` per tap,
+  accumulating into the output array instead of registers).
+
+Writes ``benchmarks/results/bound.json``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+import time
+
+import numba
+import numpy as np
+from numba import njit, prange
+
+import _common as common
+
+# canonical faces (SPEC §2, OpenEXR): rows F, R, U for +X -X +Y -Y +Z -Z
+BASIS = np.array([
+    [[1, 0, 0], [0, 0, 1], [0, 1, 0]],
+    [[-1, 0, 0], [0, 0, -1], [0, 1, 0]],
+    [[0, 1, 0], [1, 0, 0], [0, 0, 1]],
+    [[0, -1, 0], [1, 0, 0], [0, 0, -1]],
+    [[0, 0, 1], [-1, 0, 0], [0, 1, 0]],
+    [[0, 0, -1], [1, 0, 0], [0, 1, 0]],
+], dtype=np.float64)
+
+FLAGS = {"cache": False, "nogil": True, "fastmath": False}
+
+
+# --- streaming ----------------------------------------------------------------
+
+
+@njit(parallel=True, **FLAGS)
+def _copy(src, dst):
+    for i in prange(src.size):
+        dst[i] = src[i]
+
+
+# --- memory part: gathers at given tap positions ------------------------------
+
+
+@njit(parallel=True, **FLAGS)
+def _gather(src, tap, weight, out):
+    """out[t] = sum of 4 taps x 3 channels; tap[t] = flat index of the top-left tap."""
+    height, width, _ = src.shape
+    flat = src.reshape(-1)
+    for t in prange(tap.shape[0]):
+        base = tap[t]
+        wx = weight[t, 0]
+        wy = weight[t, 1]
+        j = base // width
+        i = base - j * width
+        i1 = i + 1 if i + 1 < width else 0
+        j1 = j + 1 if j + 1 < height else height - 1
+        w00 = (1.0 - wx) * (1.0 - wy)
+        w01 = wx * (1.0 - wy)
+        w10 = (1.0 - wx) * wy
+        w11 = wx * wy
+        a = 3 * (j * width + i)
+        b = 3 * (j * width + i1)
+        c = 3 * (j1 * width + i)
+        d = 3 * (j1 * width + i1)
+        for ch in range(3):
+            out[t, ch] = (w00 * flat[a + ch] + w01 * flat[b + ch] + w10 * flat[c + ch]
+                          + w11 * flat[d + ch])
+
+
+# --- arithmetic part ------------------------------------------------------------
+
+
+@njit(parallel=True, **FLAGS)
+def _math(basis, rot, face, width, height, sums):
+    """Per texel: direction, rotation, lat-long coordinates and weights; no reads."""
+    rows = 6 * face
+    for r in prange(rows):
+        k = r // face
+        v = (r - k * face + 0.5) / face
+        b = 2.0 * v - 1.0
+        acc = 0.0
+        for c in range(face):
+            a = 2.0 * (c + 0.5) / face - 1.0
+            x = basis[k, 0, 0] + a * basis[k, 1, 0] - b * basis[k, 2, 0]
+            y = basis[k, 0, 1] + a * basis[k, 1, 1] - b * basis[k, 2, 1]
+            z = basis[k, 0, 2] + a * basis[k, 1, 2] - b * basis[k, 2, 2]
+            n = math.sqrt(x * x + y * y + z * z)
+            x /= n
+            y /= n
+            z /= n
+            sx = rot[0, 0] * x + rot[0, 1] * y + rot[0, 2] * z
+            sy = rot[1, 0] * x + rot[1, 1] * y + rot[1, 2] * z
+            sz = rot[2, 0] * x + rot[2, 1] * y + rot[2, 2] * z
+            lon = math.atan2(sx, sz)
+            lat = math.atan2(sy, math.hypot(sx, sz))
+            col = (0.5 - lon / (2.0 * math.pi)) * width - 0.5
+            row = (0.5 - lat / math.pi) * height - 0.5
+            i0 = math.floor(col)
+            j0 = math.floor(row)
+            tx = col - i0
+            ty = row - j0
+            acc += (1.0 - tx) * (1.0 - ty) + tx * ty + i0 + j0
+        sums[r] = acc
+
+
+@njit(**FLAGS)
+def _atan2_loop(n):
+    acc = 0.0
+    for i in range(n):
+        acc += math.atan2(1.0 + i * 1e-9, 0.5)
+    return acc
+
+
+@njit(**FLAGS)
+def _hypot_loop(n):
+    acc = 0.0
+    for i in range(n):
+        acc += math.hypot(1.0 + i * 1e-9, 0.5)
+    return acc
+
+
+@njit(**FLAGS)
+def _sqrt_loop(n):
+    acc = 0.0
+    for i in range(n):
+        acc += math.sqrt(1.0 + i * 1e-9)
+    return acc
+
+
+@njit(**FLAGS)
+def _empty_loop(n):
+    acc = 0.0
+    for i in range(n):
+        acc += 1.0 + i * 1e-9
+    return acc
+
+
+# --- both: a minimal fused kernel and variants ------------------------------------
+
+
+@njit(parallel=True, **FLAGS)
+def _fused(src, basis, rot, out, modulo, accumulate_in_out):
+    """Lat-long -> faces, bilinear, periodic in u, clamped rows.
+
+    ``modulo``: wrap every tap with an integer ``%`` (as a generic kernel does)
+    instead of a compare.  ``accumulate_in_out``: add each tap into ``out``
+    (zero-filled) instead of a register.
+    """
+    height, width, channels = src.shape
+    face = out.shape[1]
+    rows = 6 * face
+    for r in prange(rows):
+        k = r // face
+        rr = r - k * face
+        b = 2.0 * (rr + 0.5) / face - 1.0
+        for c in range(face):
+            a = 2.0 * (c + 0.5) / face - 1.0
+            x = basis[k, 0, 0] + a * basis[k, 1, 0] - b * basis[k, 2, 0]
+            y = basis[k, 0, 1] + a * basis[k, 1, 1] - b * basis[k, 2, 1]
+            z = basis[k, 0, 2] + a * basis[k, 1, 2] - b * basis[k, 2, 2]
+            n = math.sqrt(x * x + y * y + z * z)
+            x /= n
+            y /= n
+            z /= n
+            sx = rot[0, 0] * x + rot[0, 1] * y + rot[0, 2] * z
+            sy = rot[1, 0] * x + rot[1, 1] * y + rot[1, 2] * z
+            sz = rot[2, 0] * x + rot[2, 1] * y + rot[2, 2] * z
+            lon = math.atan2(sx, sz)
+            lat = math.atan2(sy, math.hypot(sx, sz))
+            col = (0.5 - lon / (2.0 * math.pi)) * width - 0.5
+            row = (0.5 - lat / math.pi) * height - 0.5
+            fi = math.floor(col)
+            fj = math.floor(row)
+            tx = col - fi
+            ty = row - fj
+            i0 = int(fi)
+            j0 = int(fj)
+            if modulo:
+                i1 = (i0 + 1) % width
+                i0 = i0 % width
+            else:
+                if i0 < 0:
+                    i0 += width
+                i1 = i0 + 1
+                if i1 >= width:
+                    i1 -= width
+            j1 = min(j0 + 1, height - 1)
+            j0 = max(j0, 0)
+            w00 = (1.0 - tx) * (1.0 - ty)
+            w01 = tx * (1.0 - ty)
+            w10 = (1.0 - tx) * ty
+            w11 = tx * ty
+            if accumulate_in_out:
+                for ch in range(channels):
+                    out[k, rr, c, ch] += w00 * src[j0, i0, ch]
+                for ch in range(channels):
+                    out[k, rr, c, ch] += w01 * src[j0, i1, ch]
+                for ch in range(channels):
+                    out[k, rr, c, ch] += w10 * src[j1, i0, ch]
+                for ch in range(channels):
+                    out[k, rr, c, ch] += w11 * src[j1, i1, ch]
+            else:
+                for ch in range(channels):
+                    out[k, rr, c, ch] = (w00 * src[j0, i0, ch] + w01 * src[j0, i1, ch]
+                                         + w10 * src[j1, i0, ch] + w11 * src[j1, i1, ch])
+
+
+# --- driver ---------------------------------------------------------------------
+
+
+def tap_positions(face: int, width: int) -> tuple[np.ndarray, np.ndarray]:
+    """Flat top-left tap index and (tx, ty) of every output texel of the real conversion."""
+    import envmap
+
+    dirs, _ = envmap.texel_directions("faces", face)
+    d = dirs.reshape(-1, 3).astype(np.float64)
+    height = width // 2
+    lon = np.arctan2(d[:, 0], d[:, 2])
+    lat = np.arctan2(d[:, 1], np.hypot(d[:, 0], d[:, 2]))
+    col = (0.5 - lon / (2 * np.pi)) * width - 0.5
+    row = (0.5 - lat / np.pi) * height - 0.5
+    i0 = np.floor(col)
+    j0 = np.floor(row)
+    weight = np.stack([col - i0, row - j0], axis=1)
+    i0 = i0.astype(np.int64) % width
+    j0 = np.clip(j0.astype(np.int64), 0, height - 1)
+    return j0 * width + i0, weight
+
+
+def best(function, repeats: int = 5) -> float:
+    return common.timed(function, repeats=repeats, warmup=1)["median_s"]
+
+
+def measure(face: int, threads: int) -> dict[str, float]:
+    numba.set_num_threads(threads)
+    texels = 6 * face * face
+    width = 4 * face
+    height = width // 2
+    per = 1e9 / texels
+    out: dict[str, float] = {}
+
+    src = common.latlong_scene(width)
+    tap, weight = tap_positions(face, width)
+    dst = np.empty((texels, 3), dtype=np.float32)
+    out["gather_real_ns"] = best(lambda: _gather(src, tap, weight, dst)) * per
+    rng = np.random.default_rng(1)
+    random_tap = rng.integers(0, height * width, size=texels)
+    out["gather_random_ns"] = best(lambda: _gather(src, random_tap, weight, dst)) * per
+    del tap, weight, random_tap, dst
+
+    rot = np.eye(3)
+    sums = np.empty(6 * face)
+    out["math_ns"] = best(lambda: _math(BASIS, rot, face, width, height, sums)) * per
+
+    faces = np.empty((6, face, face, 3), dtype=np.float32)
+    out["fused_ns"] = best(lambda: _fused(src, BASIS, rot, faces, False, False)) * per
+    out["fused_modulo_ns"] = best(lambda: _fused(src, BASIS, rot, faces, True, False)) * per
+    out["fused_accumulate_ns"] = best(lambda: (faces.fill(0.0),
+                                               _fused(src, BASIS, rot, faces, False, True))) * per
+    out["zero_fill_ns"] = best(lambda: faces.fill(0.0)) * per
+    out["fused_fresh_output_ns"] = best(
+        lambda: _fused(src, BASIS, rot, np.empty((6, face, face, 3), np.float32), False,
+                       False)) * per
+    return out
+
+
+def check_fused(face: int = 128) -> float:
+    """Mean |fused - envmap.convert| on a small map (they must compute the same thing)."""
+    import envmap
+
+    width = 4 * face
+    src = common.latlong_scene(width)
+    faces = np.empty((6, face, face, 3), dtype=np.float32)
+    _fused(src, BASIS, np.eye(3), faces, False, False)
+    env = envmap.EnvironmentMap.from_array(src, "latlong")
+    ref = envmap.convert(env, "faces", size=face).pixels
+    return float(np.abs(faces - ref).mean())
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--face", type=int, default=1024)
+    args = parser.parse_args(argv)
+    face = args.face
+    threads = numba.get_num_threads()
+    load_before = common.os.getloadavg()
+
+    # streaming bandwidth
+    n = 256 * 1024 * 1024  # 1 GiB of float32
+    a = np.ones(n, dtype=np.float32)
+    b = np.ones(n, dtype=np.float32)
+    numpy_copy = best(lambda: np.copyto(b, a), repeats=5)
+    numba.set_num_threads(threads)
+    numba_copy = best(lambda: _copy(a, b), repeats=5)
+    numba.set_num_threads(1)
+    numba_copy_1 = best(lambda: _copy(a, b), repeats=5)
+    numba.set_num_threads(threads)
+    bandwidth = {"numpy_copy_GBps": 2 * a.nbytes / numpy_copy / 1e9,
+                 "numba_copy_GBps": 2 * a.nbytes / numba_copy / 1e9,
+                 "numba_copy_1thread_GBps": 2 * a.nbytes / numba_copy_1 / 1e9}
+    del a, b
+
+    # single operations, serial
+    count = 20_000_000
+    empty = best(lambda: _empty_loop(count)) / count * 1e9
+    ops = {"atan2_ns": best(lambda: _atan2_loop(count)) / count * 1e9 - empty,
+           "hypot_ns": best(lambda: _hypot_loop(count)) / count * 1e9 - empty,
+           "sqrt_ns": best(lambda: _sqrt_loop(count)) / count * 1e9 - empty,
+           "loop_ns": empty}
+
+    results = {"1": measure(face, 1), str(threads): measure(face, threads)}
+    numba.set_num_threads(threads)
+    check = check_fused()
+
+    # envmap itself on the same conversion
+    import envmap
+
+    env = envmap.EnvironmentMap.from_array(common.latlong_scene(4 * face), "latlong")
+    envmap.convert(envmap.EnvironmentMap.from_array(common.latlong_scene(256), "latlong"),
+                   "faces", size=64)
+    texels = 6 * face * face
+    envmap_ns = {}
+    for t in (1, threads):
+        numba.set_num_threads(t)
+        envmap_ns[str(t)] = best(lambda: envmap.convert(env, "faces", size=face)) / texels * 1e9
+    numba.set_num_threads(threads)
+
+    # bytes per output texel at the natural size: read 4/3 source texels, write one
+    # (plus the write-allocate read of the output line)
+    bytes_per_texel = 12 * (4 / 3) + 12 + 12
+    memory_floor = {f"{t}_threads_ns": bytes_per_texel / bw
+                    for t, bw in (("1", bandwidth["numba_copy_1thread_GBps"]),
+                                  (str(threads), bandwidth["numba_copy_GBps"]))}
+    data = {"face": face, "threads": threads, "bandwidth": bandwidth, "ops_serial": ops,
+            "per_texel": results, "fused_vs_envmap_mad": check, "envmap_ns": envmap_ns,
+            "bytes_per_texel": bytes_per_texel, "memory_floor_ns": memory_floor,
+            "loadavg_before": load_before, "loadavg_after": common.os.getloadavg()}
+    path = common.write_json("bound", data)
+
+    print(f"streaming copy: numpy {bandwidth['numpy_copy_GBps']:.1f} GB/s, numba "
+          f"{bandwidth['numba_copy_GBps']:.1f} GB/s ({threads} threads), "
+          f"{bandwidth['numba_copy_1thread_GBps']:.1f} GB/s (1 thread)")
+    print("serial ns per call: " + ", ".join(f"{k[:-3]} {v:.1f}" for k, v in ops.items()))
+    print(f"memory floor at {bytes_per_texel:.0f} B/texel: "
+          + ", ".join(f"{v:.2f} ns ({k.split('_')[0]} thr)" for k, v in memory_floor.items()))
+    keys = list(results["1"])
+    rows = [[k[:-3]] + [f"{results[t][k]:.1f}" for t in results] for k in keys]
+    rows.append(["envmap.convert"] + [f"{envmap_ns[t]:.1f}" for t in results])
+    print(common.format_table(["ns per output texel"] + [f"{t} thr" for t in results], rows))
+    print(f"fused kernel vs envmap.convert: mean |diff| {check:.2e}")
+    print(f"wrote {path}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
