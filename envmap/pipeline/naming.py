@@ -1,0 +1,180 @@
+"""Output file names: templates, their tokens, and the rule that keeps them inside OUTDIR.
+
+A name template is a relative path with tokens in braces:
+
+``{stem}``
+    The input's file name without its extension (``sky`` for ``sky.exr``;
+    ``sky`` for the face set ``sky_{face}.exr``).
+``{layout}``
+    The output layout (``vstrip``, ``latlong``...).
+``{size}``
+    The output size: lat-long width, cube face edge, ball or probe edge.
+``{face}``
+    The face name (``px`` ... ``nz``); required in, and only allowed in, the
+    name of a ``faces`` output, which is six files.
+``{ext}``
+    The extension of the output format, without the dot (``exr``, ``png``).
+``{dir}``
+    The input's folder relative to the folder or glob it was found through
+    (``.`` for files named directly), to mirror a tree of inputs.
+
+Integer tokens take a format spec (``{size:04d}``).  A rendered name must be
+a relative path that stays inside OUTDIR: absolute paths, ``..`` and
+backslashes are refused, and so is a name that would leave OUTDIR through a
+symbolic link.
+"""
+
+from __future__ import annotations
+
+import os
+import string
+from dataclasses import dataclass
+from pathlib import Path, PurePosixPath, PureWindowsPath
+
+from envmap.environment import FACE_TOKEN
+
+__all__ = [
+    "NAME_TOKENS",
+    "DEFAULT_NAME",
+    "TemplateError",
+    "check_template",
+    "render_name",
+    "check_relative_name",
+    "safe_target",
+    "input_stem",
+]
+
+NAME_TOKENS: tuple[str, ...] = ("stem", "layout", "size", "face", "ext", "dir")
+"""Tokens a name template may use."""
+
+DEFAULT_NAME = "{stem}_{layout}.{ext}"
+"""Name of an output when neither the output nor the recipe's defaults give one."""
+
+_FORMATTER = string.Formatter()
+
+
+class TemplateError(ValueError):
+    """A template or a rendered name is not acceptable; the message says why."""
+
+
+@dataclass(frozen=True)
+class _Field:
+    literal: str
+    name: str | None
+    spec: str
+
+
+def _fields(template: str) -> list[_Field]:
+    """Split a template into literal text and tokens, refusing anything but plain tokens."""
+    if "{{" in template or "}}" in template:
+        raise TemplateError(f"braces are only for tokens; got {template!r}")
+    try:
+        parsed = list(_FORMATTER.parse(template))
+    except ValueError as error:
+        raise TemplateError(f"{error} in {template!r}") from None
+    fields = []
+    for literal, name, spec, conversion in parsed:
+        if name is not None:
+            if name not in NAME_TOKENS:
+                raise TemplateError(
+                    f"unknown token {{{name}}} in {template!r}; expected "
+                    + ", ".join(f"{{{token}}}" for token in NAME_TOKENS))
+            if conversion:
+                raise TemplateError(f"token {{{name}!{conversion}}} in {template!r}: "
+                                 "conversions (!r, !s) are not allowed")
+            if "{" in (spec or ""):
+                raise TemplateError(f"nested braces in {{{name}:{spec}}} in {template!r}")
+        fields.append(_Field(literal, name, spec or ""))
+    return fields
+
+
+def render_name(template: str, *, stem: str, layout: str, size: int | None, ext: str,
+                dir: str = ".") -> str:
+    """Fill a template; ``{face}`` (and ``{size}`` when ``size`` is None) are kept as written.
+
+    Returns the name as a normalised relative POSIX path, checked with
+    :func:`check_relative_name`.
+
+    Raises
+    ------
+    TemplateError
+        Unknown tokens, bad format specs, or a name that would leave OUTDIR.
+    """
+    values: dict[str, object] = {"stem": stem, "layout": layout, "size": size, "ext": ext,
+                                 "dir": dir or "."}
+    parts = []
+    for field in _fields(template):
+        parts.append(field.literal)
+        if field.name is None:
+            continue
+        value = values.get(field.name)
+        if field.name == "face" or value is None:
+            parts.append("{" + field.name + (":" + field.spec if field.spec else "") + "}")
+            continue
+        try:
+            parts.append(format(value, field.spec))
+        except (ValueError, TypeError) as error:
+            raise TemplateError(f"{{{field.name}:{field.spec}}} in {template!r}: {error}") from None
+    return check_relative_name("".join(parts), template)
+
+
+def check_relative_name(name: str, template: str | None = None) -> str:
+    """Return ``name`` normalised if it is a relative path that cannot leave its folder."""
+    shown = f"{name!r}" if template is None or template == name else f"{name!r} (from {template!r})"
+    if not name.strip():
+        raise TemplateError(f"an output name must not be empty; got {shown}")
+    if "\\" in name:
+        raise TemplateError(f"use / between folders; backslashes are refused in {shown}")
+    if "\0" in name:
+        raise TemplateError(f"NUL characters are refused in {shown}")
+    posix = PurePosixPath(name)
+    if posix.is_absolute() or PureWindowsPath(name).drive:
+        raise TemplateError(f"an output name must be relative to OUTDIR; got the absolute {shown}")
+    if ".." in posix.parts:
+        raise TemplateError(f"an output name must stay inside OUTDIR; '..' is refused in {shown}")
+    if name.endswith("/") or not posix.parts:
+        raise TemplateError(f"an output name must end with a file name; got {shown}")
+    return posix.as_posix()
+
+
+def safe_target(outdir: Path, name: str) -> Path:
+    """``outdir / name``, refused if it resolves outside ``outdir`` (through a symlink)."""
+    name = check_relative_name(name)
+    target = outdir / name
+    root = outdir.resolve()
+    resolved = target.resolve()
+    if resolved != root and root not in resolved.parents:
+        raise TemplateError(f"output {name!r} resolves to {resolved}, outside OUTDIR {root} "
+                         "(through a symbolic link)")
+    return target
+
+
+def check_template(template: str, *, layout: str, ext: str) -> None:
+    """Check a template once, before any input is seen.
+
+    Raises
+    ------
+    TemplateError
+        Unknown tokens; a ``faces`` name without ``{face}`` or another name
+        with it; a name that leaves OUTDIR whatever the input.
+    """
+    fields = _fields(template)
+    names = {field.name for field in fields}
+    if layout == "faces" and "face" not in names:
+        raise TemplateError(f"a 'faces' output is six files; its name needs a {FACE_TOKEN} token, "
+                         f"e.g. '{{stem}}_{FACE_TOKEN}.{{ext}}'; got {template!r}")
+    if layout != "faces" and "face" in names:
+        raise TemplateError(f"the {FACE_TOKEN} token is only for 'faces' outputs; this one is "
+                         f"{layout!r}: {template!r}")
+    rendered = render_name(template, stem="x", layout=layout, size=1, ext=ext)
+    if rendered.endswith("/" + FACE_TOKEN) or rendered == FACE_TOKEN:
+        raise TemplateError(f"{template!r} gives a folder per face and no file name")
+
+
+def input_stem(path: str) -> str:
+    """The ``{stem}`` of an input: its file name without extension (and without ``{face}``)."""
+    name = os.path.basename(path)
+    if FACE_TOKEN in name:
+        stem = Path(name.replace(FACE_TOKEN, "")).stem.rstrip("_-. ")
+        return stem or "cube"
+    return Path(name).stem

@@ -1,0 +1,616 @@
+"""Batch recipes: what to make of every input, read from TOML.
+
+A recipe lists outputs, and optionally per-input rules and defaults::
+
+    [defaults]                      # any output key but layout
+    quality = "balanced"
+
+    [[inputs]]                      # rules for the inputs whose name matches
+    glob = "*mirrorball*"
+    from = "mirrorball"             # their layout (square images need it)
+
+    [[outputs]]
+    layout = "vstrip"
+    format = "exr"
+    dtype = "float"
+    name = "engine/{stem}.{ext}"
+
+    [[outputs]]
+    layout = "hcross"
+    size = 512
+    format = "png"
+
+Output keys: ``layout`` (required), ``name``, ``format``, ``size``, ``dtype``,
+``compression``, ``linear``, ``quality``, ``filter``, ``supersample``,
+``prefilter``, ``lod_bias``, ``rotate``, ``preset``, ``fill``, ``nan``.
+Input-rule keys: ``glob`` (required), ``from``, ``from_preset``, ``linear``,
+``skip``.  Every input rule whose glob matches applies, in order, a later
+one's keys overriding an earlier one's.  A glob without ``/`` matches the
+file name; with ``/`` it matches the path.
+
+Every mistake is a :class:`~envmap.pipeline.errors.RecipeError` whose message
+starts with ``FILE:LINE:`` and names the key.
+
+- :class:`Recipe` -- the parsed recipe; :meth:`Recipe.single` builds a one-output one.
+- :class:`OutputSpec` -- one output.
+- :class:`InputRule`, :class:`InputOptions` -- per-input reading options.
+- :func:`load_recipe` -- read a TOML file.
+"""
+
+from __future__ import annotations
+
+import difflib
+import fnmatch
+import inspect
+import math
+import os
+import re
+import sys
+from collections.abc import Mapping
+from dataclasses import asdict, dataclass, field, replace
+from pathlib import Path
+from typing import Any
+
+from envmap.environment import FACE_TOKEN
+from envmap.presets import PRESETS
+from envmap.projections import LAYOUT_NAMES
+
+from .errors import RecipeError
+from .naming import DEFAULT_NAME, TemplateError, check_template, render_name
+
+if sys.version_info >= (3, 11):
+    import tomllib
+else:  # pragma: no cover - exercised on Python 3.10 only
+    import tomli as tomllib
+
+__all__ = ["Recipe", "OutputSpec", "InputRule", "InputOptions", "load_recipe", "FORMATS",
+           "QUALITIES", "NAN_POLICIES"]
+
+FORMATS: dict[str, str] = {"exr": "exr", "hdr": "hdr", "png": "png", "jpg": "jpg",
+                           "jpeg": "jpg", "tif": "tif", "tiff": "tif"}
+"""Output ``format`` names -> the extension written (``{ext}``)."""
+
+QUALITIES = ("fast", "balanced", "best")
+"""Values of ``quality`` (see :func:`envmap.convert`)."""
+
+NAN_POLICIES = ("error", "zero", "keep")
+"""Values of ``nan`` (see :func:`envmap.convert`)."""
+
+_OUTPUT_KEYS = ("layout", "name", "format", "size", "dtype", "compression", "linear", "quality",
+                "filter", "supersample", "prefilter", "lod_bias", "rotate", "preset", "fill",
+                "nan")
+_INPUT_KEYS = ("glob", "from", "from_preset", "linear", "skip")
+_TOP_KEYS = ("version", "defaults", "inputs", "outputs")
+_CONVERT_KEYS = ("quality", "filter", "supersample", "prefilter", "lod_bias", "rotate", "fill",
+                 "nan")
+"""Output keys passed on to :func:`envmap.convert` when set."""
+
+
+@dataclass(frozen=True)
+class OutputSpec:
+    """One output of every input.
+
+    Attributes
+    ----------
+    layout : str
+        Output layout.
+    name : str
+        Name template, relative to OUTDIR (see :mod:`envmap.pipeline.naming`).
+    format : str
+        Extension written: ``exr``, ``hdr``, ``png``, ``jpg`` or ``tif``.
+    size : int or None
+        Output size; None keeps the input's resolution.
+    dtype, compression, linear
+        As for :meth:`envmap.EnvironmentMap.write` (None: the format's default).
+    preset : str
+        Face convention of faces and strips.
+    convert : dict
+        The options passed to :func:`envmap.convert` (only those set).
+    """
+
+    layout: str
+    name: str = DEFAULT_NAME
+    format: str = "exr"
+    size: int | None = None
+    dtype: str | None = None
+    compression: str | None = None
+    linear: bool | None = None
+    preset: str = "openexr"
+    convert: Mapping[str, Any] = field(default_factory=dict)
+
+    def settings(self) -> dict[str, Any]:
+        """Everything that decides the output's content and name, JSON-ready."""
+        data = asdict(self)
+        data["convert"] = {key: (list(value) if isinstance(value, tuple) else value)
+                           for key, value in sorted(self.convert.items())}
+        return data
+
+    def convert_options(self) -> dict[str, Any]:
+        """Keyword arguments for :func:`envmap.convert` (beyond ``to``)."""
+        options = dict(self.convert)
+        options["preset"] = self.preset
+        if self.size is not None:
+            options["size"] = self.size
+        return options
+
+
+@dataclass(frozen=True)
+class InputRule:
+    """Reading options for the inputs whose name matches ``glob``."""
+
+    glob: str
+    from_layout: str | None = None
+    from_preset: str | None = None
+    linear: bool | None = None
+    skip: bool | None = None
+
+    def matches(self, path: str) -> bool:
+        """Whether the rule applies to an input path (a ``/`` in the glob matches the path)."""
+        posix = path.replace(os.sep, "/")
+        if "/" in self.glob:
+            absolute = os.path.abspath(path).replace(os.sep, "/")
+            return fnmatch.fnmatchcase(posix, self.glob) or fnmatch.fnmatchcase(absolute,
+                                                                                 self.glob)
+        return fnmatch.fnmatchcase(posix.rsplit("/", 1)[-1], self.glob)
+
+
+@dataclass(frozen=True)
+class InputOptions:
+    """How one input is read: its layout (None: recorded or by aspect), preset, linearity."""
+
+    from_layout: str | None = None
+    from_preset: str | None = None
+    linear: bool | None = None
+    skip: bool = False
+
+    def settings(self) -> dict[str, Any]:
+        """The options as they enter the settings hash, JSON-ready."""
+        return {"from": self.from_layout, "from_preset": self.from_preset, "linear": self.linear}
+
+
+@dataclass(frozen=True)
+class Recipe:
+    """A parsed, validated recipe.
+
+    Attributes
+    ----------
+    outputs : tuple of OutputSpec
+        What every input becomes (at least one).
+    inputs : tuple of InputRule
+        Per-input reading options.
+    source : str or None
+        The file it was read from.
+    """
+
+    outputs: tuple[OutputSpec, ...]
+    inputs: tuple[InputRule, ...] = ()
+    source: str | None = None
+
+    # --- construction ---------------------------------------------------------
+
+    @classmethod
+    def from_toml(cls, text: str, source: str | None = None) -> "Recipe":
+        """Parse TOML text (``source`` names it in messages)."""
+        try:
+            data = tomllib.loads(text)
+        except tomllib.TOMLDecodeError as error:
+            message = str(error)
+            match = re.search(r"\(at line (\d+), column \d+\)", message)
+            line = int(match.group(1)) if match else None
+            message = re.sub(r"\s*\(at line \d+, column \d+\)", "", message)
+            raise RecipeError(f"not valid TOML: {message}", source=source or "recipe",
+                              line=line) from None
+        return cls.from_dict(data, source=source, _lines=_KeyLines(text))
+
+    @classmethod
+    def from_file(cls, path: str | os.PathLike[str]) -> "Recipe":
+        """Read a TOML recipe file."""
+        return load_recipe(path)
+
+    @classmethod
+    def from_dict(cls, data: Mapping[str, Any], source: str | None = None, *,
+                  _lines: "_KeyLines | None" = None) -> "Recipe":
+        """Build a recipe from the structure the TOML holds (a dict of tables)."""
+        checker = _Checker(source, _lines or _KeyLines(""))
+        return checker.recipe(data)
+
+    @classmethod
+    def single(cls, layout: str, **options: Any) -> "Recipe":
+        """A one-output recipe: ``Recipe.single("hcross", size=512, format="png")``.
+
+        ``from``/``from_preset`` (as ``from_layout``, ``from_preset``) and
+        ``linear_input`` give the reading options of every input.
+        """
+        inputs = {}
+        for key, toml_key in (("from_layout", "from"), ("from_preset", "from_preset"),
+                              ("linear_input", "linear")):
+            value = options.pop(key, None)
+            if value is not None:
+                inputs[toml_key] = value
+        output = {"layout": layout, **{k: v for k, v in options.items() if v is not None}}
+        data: dict[str, Any] = {"outputs": [output]}
+        if inputs:
+            data["inputs"] = [{"glob": "*", **inputs}]
+        return cls.from_dict(data)
+
+    # --- use --------------------------------------------------------------------
+
+    def options_for(self, path: str) -> InputOptions:
+        """Reading options of one input: every matching rule, later ones winning."""
+        merged: dict[str, Any] = {}
+        for rule in self.inputs:
+            if rule.matches(path):
+                merged.update({key: value for key, value in asdict(rule).items()
+                               if key != "glob" and value is not None})
+        merged["skip"] = bool(merged.get("skip", False))
+        return InputOptions(**merged)
+
+    def with_input_options(self, from_layout: str | None = None,
+                           from_preset: str | None = None) -> "Recipe":
+        """A copy whose last rule sets ``from``/``from_preset`` for every input."""
+        if from_layout is None and from_preset is None:
+            return self
+        rule = InputRule("*", from_layout=from_layout, from_preset=from_preset)
+        return replace(self, inputs=self.inputs + (rule,))
+
+    def with_default_name(self, name: str) -> "Recipe":
+        """A copy in which outputs that use the default name use ``name`` instead."""
+        outputs = []
+        for number, output in enumerate(self.outputs, 1):
+            if output.name == DEFAULT_NAME:
+                try:
+                    check_template(name, layout=output.layout, ext=output.format)
+                except TemplateError as error:
+                    raise RecipeError(f"--name: {error}") from None
+                output = replace(output, name=name)
+            outputs.append(output)
+        recipe = replace(self, outputs=tuple(outputs))
+        _Checker(None, _KeyLines("")).check_distinct_names(recipe.outputs)
+        return recipe
+
+    def to_dict(self) -> dict[str, Any]:
+        """A JSON-ready description (as recorded in the manifest)."""
+        return {
+            "source": self.source,
+            "outputs": [output.settings() for output in self.outputs],
+            "inputs": [{("from" if k == "from_layout" else k): v
+                        for k, v in asdict(rule).items() if v is not None}
+                       for rule in self.inputs],
+        }
+
+
+def load_recipe(path: str | os.PathLike[str]) -> Recipe:
+    """Read and check a TOML recipe file.
+
+    Raises
+    ------
+    RecipeError
+        The file cannot be read, is not TOML, or a key is wrong; the message
+        gives the file, the line and the key.
+    """
+    source = os.fspath(path)
+    try:
+        text = Path(source).read_text(encoding="utf-8")
+    except (OSError, UnicodeDecodeError) as error:
+        reason = error.strerror if isinstance(error, OSError) and error.strerror else str(error)
+        raise RecipeError(f"cannot read the recipe ({reason})", source=source) from None
+    return Recipe.from_toml(text, source=source)
+
+
+# --- checking -------------------------------------------------------------------
+
+
+class _KeyLines:
+    """The line of each table and key of a TOML text, found by a light scan.
+
+    ``[[outputs]]`` headers are counted, so ``("outputs", 1, "size")`` is the
+    ``size`` key of the second output.  Keys inside multi-line values or
+    inline tables are not found; their table's line is used instead.
+    """
+
+    _ARRAY = re.compile(r"\[\[\s*([^\[\]]+?)\s*\]\]")
+    _TABLE = re.compile(r"\[\s*([^\[\]]+?)\s*\]")
+    _KEY = re.compile(r"""([A-Za-z0-9_\-]+|"[^"]*"|'[^']*')\s*=""")
+
+    def __init__(self, text: str) -> None:
+        self.lines: dict[tuple[Any, ...], int] = {}
+        counters: dict[str, int] = {}
+        table: tuple[Any, ...] = ()
+        for number, raw in enumerate(text.splitlines(), 1):
+            line = raw.strip()
+            if not line or line.startswith("#"):
+                continue
+            if match := self._ARRAY.match(line):
+                name = match.group(1).strip()
+                index = counters.get(name, 0)
+                counters[name] = index + 1
+                table = (name, index)
+            elif match := self._TABLE.match(line):
+                table = (match.group(1).strip(),)
+            elif match := self._KEY.match(line):
+                self.lines.setdefault(table + (match.group(1).strip("\"'"),), number)
+                continue
+            else:
+                continue
+            self.lines.setdefault(table, number)
+
+    def line(self, *path: Any) -> int | None:
+        """Line of the key at ``path``, else of the nearest enclosing table or key."""
+        for end in range(len(path), 0, -1):
+            if path[:end] in self.lines:
+                return self.lines[path[:end]]
+        return None
+
+
+def _expected(choices) -> str:
+    return ", ".join(repr(choice) for choice in choices)
+
+
+def _suggestion(word: str, choices) -> str:
+    close = difflib.get_close_matches(str(word), list(choices), n=1)
+    return f" (did you mean {close[0]!r}?)" if close else ""
+
+
+def _kind(value: Any) -> str:
+    return {bool: "a boolean", int: "an integer", float: "a number", str: "a string",
+            list: "an array", dict: "a table"}.get(type(value), type(value).__name__)
+
+
+class _Checker:
+    """Validates the TOML structure, raising :class:`RecipeError` with file, line and key."""
+
+    def __init__(self, source: str | None, lines: _KeyLines) -> None:
+        self.source = source
+        self.lines = lines
+        self.convert_parameters = _convert_parameters()
+
+    # -- errors
+
+    def fail(self, message: str, *path: Any) -> RecipeError:
+        where = self._where(path)
+        key = ".".join(str(p + 1) if isinstance(p, int) else str(p) for p in path) or None
+        return RecipeError(where + message, source=self.source, line=self.lines.line(*path),
+                           key=key)
+
+    @staticmethod
+    def _where(path: tuple[Any, ...]) -> str:
+        if len(path) >= 2 and isinstance(path[1], int):
+            return f"[[{path[0]}]] #{path[1] + 1}: "
+        if path and path[0] == "defaults":
+            return "[defaults]: "
+        return ""
+
+    # -- the whole recipe
+
+    def recipe(self, data: Mapping[str, Any]) -> Recipe:
+        if not isinstance(data, Mapping):
+            raise self.fail(f"a recipe is a table of tables; got {_kind(data)}")
+        for key in data:
+            if key not in _TOP_KEYS:
+                raise self.fail(f"unknown key `{key}`{_suggestion(key, _TOP_KEYS)}; "
+                                f"expected {_expected(_TOP_KEYS)}", key)
+        version = data.get("version", 1)
+        if version != 1 or isinstance(version, bool):
+            raise self.fail(f"`version` must be 1; got {version!r}", "version")
+        defaults = data.get("defaults", {})
+        if not isinstance(defaults, Mapping):
+            raise self.fail(f"`defaults` must be a table ([defaults]); got {_kind(defaults)}",
+                            "defaults")
+        for key in defaults:
+            if key == "layout":
+                raise self.fail("`layout` is given per output, not in [defaults]",
+                                "defaults", key)
+            self._known_key(key, _OUTPUT_KEYS, "defaults", key)
+        outputs = data.get("outputs")
+        if outputs is None:
+            raise self.fail("a recipe needs at least one [[outputs]] table with a `layout`")
+        if not isinstance(outputs, list) or not outputs:
+            raise self.fail("`outputs` must be one or more [[outputs]] tables", "outputs")
+        specs = tuple(self.output(table, number, defaults) for number, table in
+                      enumerate(outputs))
+        self.check_distinct_names(specs)
+        rules = data.get("inputs", [])
+        if not isinstance(rules, list):
+            raise self.fail("`inputs` must be [[inputs]] tables", "inputs")
+        return Recipe(specs, tuple(self.rule(table, number) for number, table in
+                                   enumerate(rules)), self.source)
+
+    def _known_key(self, key: str, known: tuple[str, ...], *path: Any) -> None:
+        if key not in known:
+            raise self.fail(f"unknown key `{key}`{_suggestion(key, known)}; expected one of "
+                            f"{', '.join(known)}", *path)
+
+    # -- one output
+
+    def output(self, table: Any, number: int, defaults: Mapping[str, Any]) -> OutputSpec:
+        path = ("outputs", number)
+        if not isinstance(table, Mapping):
+            raise self.fail(f"expected a table of output keys; got {_kind(table)}", *path)
+        for key in table:
+            self._known_key(key, _OUTPUT_KEYS, *path, key)
+        merged = {**defaults, **table}
+
+        def where(key: str) -> tuple[Any, ...]:
+            return (*path, key) if key in table else ("defaults", key)
+
+        if "layout" not in table:
+            raise self.fail(f"`layout` is required; expected one of {', '.join(LAYOUT_NAMES)}",
+                            *path)
+        layout = self.choice(merged["layout"], LAYOUT_NAMES, "layout", where("layout"))
+        name = self.string(merged.get("name", DEFAULT_NAME), "name", where("name"))
+        file_format = self.output_format(merged, name, where)
+        size = merged.get("size")
+        if size is not None:
+            if isinstance(size, bool) or not isinstance(size, int) or size < 1:
+                raise self.fail(f"`size` must be a positive integer; got {size!r}",
+                                *where("size"))
+            if layout == "latlong" and size % 2:
+                raise self.fail(f"`size` of a lat-long is its width and must be even; got {size}",
+                                *where("size"))
+        try:
+            check_template(name, layout=layout, ext=file_format)
+        except TemplateError as error:
+            raise self.fail(f"`name`: {error}", *where("name")) from None
+        spec = _file_format(file_format)
+        dtype = merged.get("dtype")
+        if dtype is not None:
+            dtype = self.choice(dtype, spec.dtypes, "dtype", where("dtype"),
+                                f" for {file_format} files")
+        compression = merged.get("compression")
+        if compression is not None:
+            if not spec.compressions:
+                raise self.fail(f"`compression`: {file_format} files offer no compression choice; "
+                                f"got {compression!r}", *where("compression"))
+            compression = self.choice(compression, spec.compressions, "compression",
+                                      where("compression"), f" for {file_format} files")
+        linear = self.boolean(merged.get("linear"), "linear", where("linear"))
+        preset = self.choice(merged.get("preset", "openexr"), tuple(PRESETS), "preset",
+                             where("preset"))
+        convert = self.convert_options(merged, where)
+        return OutputSpec(layout, name, file_format, size, dtype, compression, linear, preset,
+                          convert)
+
+    def output_format(self, merged, name: str, where) -> str:
+        """The output's extension, from ``format`` or from the name's own extension."""
+        given = merged.get("format")
+        if given is not None:
+            text = self.string(given, "format", where("format")).lower().lstrip(".")
+            if text not in FORMATS:
+                raise self.fail(f"`format` must be one of {', '.join(FORMATS)}; got {given!r}"
+                                f"{_suggestion(text, FORMATS)}", *where("format"))
+            given = FORMATS[text]
+        if name.endswith("{ext}"):
+            return given or "exr"
+        suffix = os.path.splitext(name)[1].lower().lstrip(".")
+        if suffix not in FORMATS:
+            raise self.fail(
+                f"`name` must end with .{{ext}} or an image extension "
+                f"({', '.join('.' + f for f in FORMATS)}); got {name!r}", *where("name"))
+        if given is not None and FORMATS[suffix] != given:
+            raise self.fail(f"`name` {name!r} ends with .{suffix} but `format` is {given!r}; "
+                            "use .{ext} in the name or drop one of them", *where("format"))
+        return FORMATS[suffix]
+
+    def convert_options(self, merged, where) -> dict[str, Any]:
+        options: dict[str, Any] = {}
+        for key in _CONVERT_KEYS:
+            if key not in merged:
+                continue
+            value = merged[key]
+            if key not in self.convert_parameters:
+                raise self.fail(f"`{key}` is not an option of this version of envmap.convert",
+                                *where(key))
+            if key == "quality":
+                value = self.choice(value, QUALITIES, key, where(key))
+            elif key == "filter":
+                value = self.choice(value, _filters(), key, where(key))
+            elif key == "nan":
+                value = self.choice(value, NAN_POLICIES, key, where(key))
+            elif key == "supersample":
+                if isinstance(value, bool) or not isinstance(value, int) or value < 1:
+                    raise self.fail(f"`supersample` must be a positive integer; got {value!r}",
+                                    *where(key))
+            elif key == "prefilter":
+                value = self.boolean(value, key, where(key))
+            elif key in ("fill", "lod_bias"):
+                value = self.number(value, key, where(key))
+            elif key == "rotate":
+                value = self.rotation(value, where(key))
+            options[key] = value
+        return options
+
+    # -- one input rule
+
+    def rule(self, table: Any, number: int) -> InputRule:
+        path = ("inputs", number)
+        if not isinstance(table, Mapping):
+            raise self.fail(f"expected a table of input keys; got {_kind(table)}", *path)
+        for key in table:
+            self._known_key(key, _INPUT_KEYS, *path, key)
+        if "glob" not in table:
+            raise self.fail("`glob` is required: the input names the rule applies to, "
+                            "e.g. glob = \"*mirrorball*\"", *path)
+        glob = self.string(table["glob"], "glob", (*path, "glob"))
+        from_layout = table.get("from")
+        if from_layout is not None:
+            from_layout = self.choice(from_layout, LAYOUT_NAMES, "from", (*path, "from"))
+        from_preset = table.get("from_preset")
+        if from_preset is not None:
+            from_preset = self.choice(from_preset, tuple(PRESETS), "from_preset",
+                                      (*path, "from_preset"))
+        linear = self.boolean(table.get("linear"), "linear", (*path, "linear"))
+        skip = self.boolean(table.get("skip"), "skip", (*path, "skip"))
+        return InputRule(glob, from_layout, from_preset, linear, skip)
+
+    # -- names across outputs
+
+    def check_distinct_names(self, outputs: tuple[OutputSpec, ...]) -> None:
+        """Refuse two outputs that would write the same file for the same input."""
+        seen: dict[str, int] = {}
+        for number, output in enumerate(outputs):
+            rendered = render_name(output.name, stem="x", layout=output.layout,
+                                   size=output.size, ext=output.format)
+            names = [rendered]
+            if FACE_TOKEN in rendered:
+                names = [rendered.replace(FACE_TOKEN, face)
+                         for face in PRESETS[output.preset].face_names]
+            for name in names:
+                key = os.path.normcase(name)
+                if key in seen:
+                    raise self.fail(
+                        f"this output has the same name as [[outputs]] #{seen[key] + 1} "
+                        f"({output.name!r} gives {name!r} for both); put {{layout}} or "
+                        "{size} in the names, or name them apart", "outputs", number, "name")
+                seen[key] = number
+
+    # -- value checkers
+
+    def choice(self, value: Any, choices, key: str, path, context: str = "") -> Any:
+        if value not in choices or isinstance(value, bool):
+            raise self.fail(f"`{key}` must be one of {', '.join(map(str, choices))}{context}; "
+                            f"got {value!r}{_suggestion(value, choices)}", *path)
+        return value
+
+    def string(self, value: Any, key: str, path) -> str:
+        if not isinstance(value, str):
+            raise self.fail(f"`{key}` must be a string; got {_kind(value)} {value!r}", *path)
+        return value
+
+    def boolean(self, value: Any, key: str, path) -> bool | None:
+        if value is not None and not isinstance(value, bool):
+            raise self.fail(f"`{key}` must be true or false; got {value!r}", *path)
+        return value
+
+    def number(self, value: Any, key: str, path) -> float:
+        if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(
+                value):
+            raise self.fail(f"`{key}` must be a finite number; got {value!r}", *path)
+        return float(value)
+
+    def rotation(self, value: Any, path) -> tuple[float, float, float]:
+        if (not isinstance(value, (list, tuple)) or len(value) != 3
+                or not all(isinstance(v, (int, float)) and not isinstance(v, bool)
+                           and math.isfinite(v) for v in value)):
+            raise self.fail("`rotate` must be three finite angles in degrees, "
+                            f"[yaw, pitch, roll]; got {value!r}", *path)
+        return tuple(float(v) for v in value)  # type: ignore[return-value]
+
+
+def _convert_parameters() -> frozenset[str]:
+    """Keyword parameters the installed :func:`envmap.convert` accepts."""
+    from envmap.convert import convert
+
+    return frozenset(inspect.signature(convert).parameters)
+
+
+def _filters() -> tuple[str, ...]:
+    from envmap.conventions import FILTER_CODES
+
+    return tuple(FILTER_CODES)
+
+
+def _file_format(extension: str):
+    from envmap.io._formats import format_for_path
+
+    return format_for_path("x." + extension, "write")
+

@@ -1,0 +1,679 @@
+"""Running a batch: :func:`run`, its result, its progress reports, and local workers.
+
+A batch is one task per input (:func:`envmap.pipeline.worker.process`), so an
+input is read once however many outputs it has.  Tasks run in this process
+(``jobs=1``), in local worker processes (``jobs=N``, a
+``concurrent.futures.ProcessPoolExecutor`` started with ``forkserver`` or
+``spawn``: numba and ``fork`` do not mix), or on a Dask cluster
+(``scheduler=``, see :mod:`envmap.pipeline.dask_backend`).  Only small
+records travel back; workers read and write the files themselves.
+
+While it runs, a batch holds a lock on OUTDIR (and on the manifest's folder),
+so two batches cannot write the same outputs; it first removes the hidden
+temporary files a killed run may have left there.  The manifest is saved
+atomically every few seconds and at the end, and also when the batch is
+interrupted.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import errno
+import logging
+import multiprocessing
+import os
+import re
+import signal
+import sys
+import threading
+import time
+from collections.abc import Callable, Iterable, Iterator, Mapping
+from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
+from concurrent.futures.process import BrokenProcessPool
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from .errors import ManifestError, PipelineError
+from .inputs import InputItem, expand_inputs
+from .manifest import (DEFAULT_MANIFEST_NAME, InputRecord, Manifest, load_manifest, utc_now)
+from .naming import TemplateError, input_stem, render_name
+from .recipe import Recipe, load_recipe
+from .worker import Job, configure_threads, process
+
+__all__ = ["run", "BatchResult", "Progress", "BatchInterrupted", "TEMPORARY_FILE"]
+
+log = logging.getLogger("envmap")
+
+TEMPORARY_FILE = re.compile(r"^\..+\.tmp-[0-9a-f]{16}(\.[A-Za-z0-9]+)?$")
+"""Names of the hidden temporary files envmap writes before renaming them into place."""
+
+_SAVE_INTERVAL = 2.0
+"""Least seconds between two manifest saves while a batch runs."""
+
+ProgressCallback = Callable[["Progress"], Any]
+
+
+@dataclass(frozen=True)
+class Progress:
+    """A progress report, passed to the ``progress`` callback of :func:`run`.
+
+    Attributes
+    ----------
+    event : str
+        ``"start"`` when an input is handed to a worker, ``"done"`` when its
+        record comes back.
+    current : str
+        The input concerned (as found).
+    done, total : int
+        Inputs finished so far, and in all.
+    converted, skipped, failed : int
+        Counts so far (``skipped`` includes inputs already up to date).
+    elapsed : float
+        Seconds since the batch started.
+    eta : float or None
+        Estimated seconds left (None until an input has finished).
+    record : InputRecord or None
+        The finished input's record (``"done"`` events only).
+    """
+
+    event: str
+    current: str
+    done: int
+    total: int
+    converted: int
+    skipped: int
+    failed: int
+    elapsed: float
+    eta: float | None
+    record: InputRecord | None = None
+
+
+@dataclass(frozen=True)
+class BatchResult:
+    """What a batch did.
+
+    Attributes
+    ----------
+    records : tuple of InputRecord
+        One per input, in input order (only those finished, if interrupted).
+    outdir : Path
+    manifest_path : Path or None
+        Where the manifest was saved (None for a dry run).
+    seconds : float
+        Wall-clock duration.
+    dry_run : bool
+    interrupted : bool
+        The batch was stopped before every input was done.
+    total : int
+        Number of inputs.
+    """
+
+    records: tuple[InputRecord, ...]
+    outdir: Path
+    manifest_path: Path | None
+    seconds: float
+    dry_run: bool = False
+    interrupted: bool = False
+    total: int = 0
+
+    def _with(self, *statuses: str) -> tuple[InputRecord, ...]:
+        return tuple(record for record in self.records if record.status in statuses)
+
+    @property
+    def converted(self) -> tuple[InputRecord, ...]:
+        """Inputs with at least one output written (or planned, in a dry run)."""
+        return self._with("converted", "planned")
+
+    @property
+    def up_to_date(self) -> tuple[InputRecord, ...]:
+        """Inputs whose outputs were all up to date."""
+        return self._with("up-to-date")
+
+    @property
+    def skipped(self) -> tuple[InputRecord, ...]:
+        """Inputs not converted: up to date, not images, or skipped by the recipe."""
+        return self._with("up-to-date", "skipped")
+
+    @property
+    def failed(self) -> tuple[InputRecord, ...]:
+        """Inputs with an error (possibly after writing some outputs)."""
+        return self._with("failed")
+
+    @property
+    def ok(self) -> bool:
+        """No input failed and the batch was not interrupted."""
+        return not self.failed and not self.interrupted
+
+    @property
+    def outputs_written(self) -> int:
+        """Outputs written by this run."""
+        return sum(len(record.written) for record in self.records)
+
+    def summary(self) -> str:
+        """One line: ``3 converted, 2 skipped (2 up to date), 1 failed in 4.2 s ...``."""
+        up_to_date = len(self.up_to_date)
+        skipped = f"{len(self.skipped)} skipped"
+        if self.skipped:
+            parts = []
+            if up_to_date:
+                parts.append(f"{up_to_date} up to date")
+            others = len(self.skipped) - up_to_date
+            if others:
+                parts.append(f"{others} not converted")
+            skipped += f" ({', '.join(parts)})"
+        verb = "to convert" if self.dry_run else "converted"
+        text = (f"{len(self.converted)} {verb}, {skipped}, {len(self.failed)} failed "
+                f"in {self.seconds:.1f} s")
+        if not self.dry_run:
+            text += f" ({self.outputs_written} outputs written"
+            done = len(self.converted)
+            if done and self.seconds > 0:
+                text += f", {60.0 * done / self.seconds:.1f} maps/min"
+            text += ")"
+        if self.interrupted:
+            text += f"; interrupted with {self.total - len(self.records)} inputs left"
+        return text
+
+
+class BatchInterrupted(KeyboardInterrupt):
+    """The batch was interrupted (Ctrl-C, SIGTERM); ``result`` says what was done.
+
+    The manifest was saved first, so a rerun goes on from there.
+    """
+
+    def __init__(self, result: BatchResult) -> None:
+        super().__init__("batch interrupted")
+        self.result = result
+
+
+# --- the entry point --------------------------------------------------------------
+
+
+def run(
+    recipe: Recipe | str | os.PathLike[str] | Mapping[str, Any],
+    inputs: str | os.PathLike[str] | Iterable[str | os.PathLike[str]],
+    outdir: str | os.PathLike[str],
+    *,
+    jobs: int = 1,
+    scheduler: Any = None,
+    force: bool = False,
+    dry_run: bool = False,
+    manifest: str | os.PathLike[str] | None = None,
+    progress: ProgressCallback | None = None,
+    threads: int | None = None,
+) -> BatchResult:
+    """Convert every input as the recipe says, skipping outputs that are up to date.
+
+    Parameters
+    ----------
+    recipe : Recipe, path of a TOML file, or mapping
+        What to make of each input (:class:`~envmap.pipeline.recipe.Recipe`).
+    inputs : path, glob, or iterable of them
+        Files, folders (their files), globs (``**`` recurses) and ``{face}``
+        patterns.  Non-image files found through folders and globs are
+        skipped; six face files found together are one input.
+    outdir : path
+        Where outputs go (created if needed).  Names come from the recipe
+        and never leave it.
+    jobs : int
+        Local worker processes; 1 runs in this process, 0 means one per CPU.
+    scheduler : str or distributed.Client, optional
+        Run on a Dask cluster instead: a scheduler address
+        (``tcp://host:8786``) or a client.  Workers must see the inputs and
+        OUTDIR at the same paths.
+    force : bool
+        Redo every output, even those up to date.
+    dry_run : bool
+        Hash and read the inputs and decide what to do, but write nothing.
+    manifest : path, optional
+        The manifest file (default ``OUTDIR/manifest.json``).
+    progress : callable, optional
+        Called with a :class:`Progress` when an input starts and when it is done.
+    threads : int, optional
+        Compute threads per conversion.  Default: all of them in this
+        process; CPUs / jobs in local workers; CPUs / worker threads of the
+        host on Dask.
+
+    Returns
+    -------
+    BatchResult
+        One record per input; ``result.ok`` is False if any failed.
+
+    Raises
+    ------
+    RecipeError
+        The recipe is invalid (file, line and key named).
+    PipelineError
+        An input does not exist, outputs would collide, OUTDIR is locked by
+        another batch, or Dask is missing.
+    ManifestError
+        The manifest exists but is not one (pass ``force=True`` to replace it).
+    BatchInterrupted
+        On ``KeyboardInterrupt``; the manifest is saved first.
+    """
+    started = time.perf_counter()
+    started_at = utc_now()
+    recipe = _as_recipe(recipe)
+    jobs = _check_jobs(jobs, scheduler)
+    if threads is not None and (isinstance(threads, bool) or int(threads) != threads
+                                or threads < 1):
+        raise PipelineError(f"`threads` must be a positive integer; got {threads!r}")
+    out = Path(outdir)
+    if out.exists() and not out.is_dir():
+        raise PipelineError(f"{out}: OUTDIR must be a folder; found a file")
+    manifest_path = Path(manifest) if manifest is not None else out / DEFAULT_MANIFEST_NAME
+    if not dry_run:
+        out.mkdir(parents=True, exist_ok=True)
+    outdir_abs = os.path.normpath(os.path.abspath(out))
+
+    with contextlib.ExitStack() as stack:
+        if not dry_run:
+            stack.enter_context(_locked(out))
+            if manifest_path.parent.resolve() != out.resolve():
+                manifest_path.parent.mkdir(parents=True, exist_ok=True)
+                stack.enter_context(_locked(manifest_path.parent))
+        book = _previous_manifest(manifest_path, outdir_abs, force)
+        if not dry_run:
+            _remove_leftovers(out)
+        exclude = book.output_files() | {os.path.abspath(manifest_path)}
+        items = expand_inputs(inputs, exclude=exclude)
+        plan = [_job(recipe, item, outdir_abs, book, force, dry_run) for item in items]
+        _check_collisions(plan, outdir_abs)
+
+        tracker = _Tracker(len(plan), started, progress)
+        records: dict[str, InputRecord] = {}
+        saver = _Saver(book, manifest_path, enabled=not dry_run)
+        book.outdir = outdir_abs
+        book.recipe = recipe.to_dict()
+        book.envmap_version = _envmap_version()
+        executor = _executor(jobs, scheduler, threads)
+        interrupted = False
+        try:
+            for event, job, record in executor(plan):
+                if event == "start":
+                    tracker.start(job.item.path)
+                    continue
+                records[job.item.key] = record
+                if not dry_run:
+                    book.inputs[record.key] = record
+                tracker.done(job.item.path, record)
+                saver.maybe_save()
+        except KeyboardInterrupt:
+            interrupted = True
+        seconds = time.perf_counter() - started
+        ordered = tuple(records[job.item.key] for job in plan if job.item.key in records)
+        result = BatchResult(ordered, out, None if dry_run else manifest_path, seconds,
+                             dry_run, interrupted, len(plan))
+        book.last_run = _run_summary(result, started_at, jobs, scheduler)
+        saver.save()
+    if interrupted:
+        raise BatchInterrupted(result)
+    return result
+
+
+# --- preparing ----------------------------------------------------------------------
+
+
+def _as_recipe(recipe) -> Recipe:
+    if isinstance(recipe, Recipe):
+        return recipe
+    if isinstance(recipe, Mapping):
+        return Recipe.from_dict(recipe)
+    if isinstance(recipe, (str, os.PathLike)):
+        return load_recipe(recipe)
+    raise PipelineError(f"`recipe` must be a Recipe, a TOML file or a mapping; "
+                        f"got {type(recipe).__name__}")
+
+
+def _check_jobs(jobs: int, scheduler: Any) -> int:
+    if isinstance(jobs, bool) or not isinstance(jobs, int) or jobs < 0:
+        raise PipelineError(f"`jobs` must be a non-negative integer; got {jobs!r}")
+    if scheduler is not None and jobs not in (0, 1):
+        raise PipelineError("`jobs` sets local worker processes; with a Dask `scheduler` the "
+                            "cluster's workers do the work (leave jobs at 1)")
+    return jobs or (os.cpu_count() or 1)
+
+
+def _envmap_version() -> str:
+    from envmap import __version__
+
+    return __version__
+
+
+def _previous_manifest(path: Path, outdir: str, force: bool) -> Manifest:
+    """The manifest to update: the existing one, or a new one."""
+    if not path.exists():
+        return Manifest(path=path, outdir=outdir)
+    try:
+        book = load_manifest(path)
+    except ManifestError as error:
+        if force:
+            log.warning("%s; replacing it (--force)", error)
+            return Manifest(path=path, outdir=outdir)
+        raise ManifestError(f"{error}; or pass --force (force=True) to replace it") from None
+    if book.outdir is not None and os.path.normcase(book.outdir) != os.path.normcase(outdir):
+        raise ManifestError(f"{path}: this manifest records the outputs of {book.outdir}, not "
+                            f"{outdir}; give each OUTDIR its own manifest")
+    book.path = path
+    return book
+
+
+def _job(recipe: Recipe, item: InputItem, outdir: str, book: Manifest, force: bool,
+         dry_run: bool) -> Job:
+    previous = book.inputs.get(item.key)
+    return Job(item, outdir, recipe.outputs, recipe.options_for(item.path), previous, force,
+               dry_run)
+
+
+def _check_collisions(plan: list[Job], outdir: str) -> None:
+    """Refuse, before any work, two outputs with one name, or an output that is an input.
+
+    Names are compared with ``{size}`` filled in where the recipe fixes the
+    size and kept as a placeholder where it follows the input.
+    """
+    from envmap.environment import FACE_TOKEN
+    from envmap.presets import PRESETS
+
+    owners: dict[str, str] = {}
+    inputs = {os.path.normcase(path): job.item.path for job in plan for path in job.item.files}
+    for job in plan:
+        item = job.item
+        if item.skip_reason or item.error or job.options.skip:
+            continue
+        for output in job.outputs:
+            try:
+                name = render_name(output.name, stem=input_stem(item.path), layout=output.layout,
+                                   size=output.size, ext=output.format, dir=item.dir)
+            except TemplateError as error:
+                raise PipelineError(f"{item.path}: {error}") from None
+            names = [name]
+            if output.layout == "faces":
+                names = [name.replace(FACE_TOKEN, f) for f in PRESETS[output.preset].face_names]
+            for each in names:
+                target = os.path.normcase(os.path.normpath(os.path.join(outdir, each)))
+                if target in inputs:
+                    raise PipelineError(f"{item.path}: its output {each!r} would overwrite the "
+                                        f"input {inputs[target]}; choose another OUTDIR or name")
+                if target in owners and owners[target] != item.path:
+                    raise PipelineError(
+                        f"{owners[target]} and {item.path} would both write {each!r}; put "
+                        "{dir} in the name (to mirror the input folders) or rename one input")
+                owners[target] = item.path
+
+
+def _remove_leftovers(outdir: Path) -> None:
+    """Delete the hidden temporary files a killed batch left anywhere under OUTDIR."""
+    removed = 0
+    for folder, _, names in os.walk(outdir):
+        for name in names:
+            if TEMPORARY_FILE.match(name):
+                with contextlib.suppress(OSError):
+                    os.unlink(os.path.join(folder, name))
+                    removed += 1
+    if removed:
+        log.debug("removed %d temporary files left by an interrupted run", removed)
+
+
+@contextlib.contextmanager
+def _locked(folder: Path) -> Iterator[None]:
+    """Hold an exclusive advisory lock on a folder while a batch writes into it."""
+    try:
+        import fcntl
+    except ImportError:  # pragma: no cover - not POSIX: no locking
+        yield
+        return
+    descriptor = os.open(folder, os.O_RDONLY)
+    try:
+        try:
+            fcntl.flock(descriptor, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except OSError as error:
+            if error.errno in (errno.EWOULDBLOCK, errno.EAGAIN, errno.EACCES):
+                raise PipelineError(f"{folder}: another envmap batch is writing here; wait for "
+                                    "it to finish") from None
+            log.debug("%s: cannot lock (%s); going on without a lock", folder, error.strerror)
+        yield
+    finally:
+        os.close(descriptor)
+
+
+def _run_summary(result: BatchResult, started: str, jobs: int, scheduler: Any) -> dict[str, Any]:
+    where = None
+    if scheduler is not None:
+        where = scheduler if isinstance(scheduler, str) else getattr(scheduler, "scheduler_info",
+                                                                     lambda: {})().get("address")
+    return {
+        "started": started,
+        "finished": utc_now(),
+        "seconds": round(result.seconds, 3),
+        "inputs": result.total,
+        "converted": len(result.converted),
+        "up_to_date": len(result.up_to_date),
+        "skipped": len(result.skipped) - len(result.up_to_date),
+        "failed": len(result.failed),
+        "outputs_written": result.outputs_written,
+        "interrupted": result.interrupted,
+        "jobs": None if scheduler is not None else jobs,
+        "scheduler": where,
+        "argv": list(sys.argv),
+    }
+
+
+class _Saver:
+    """Saves the manifest now and then while the batch runs, and at the end."""
+
+    def __init__(self, book: Manifest, path: Path, enabled: bool) -> None:
+        self.book = book
+        self.path = path
+        self.enabled = enabled
+        self.last = time.perf_counter()
+        self.interval = _SAVE_INTERVAL
+        self.dirty = False
+
+    def maybe_save(self) -> None:
+        self.dirty = True
+        if self.enabled and time.perf_counter() - self.last >= self.interval:
+            self.save()
+
+    def save(self) -> None:
+        if not self.enabled:
+            return
+        clock = time.perf_counter()
+        self.book.save(self.path)
+        took = time.perf_counter() - clock
+        self.last = time.perf_counter()
+        # A big manifest is saved less often: never more than ~10% of the time.
+        self.interval = max(_SAVE_INTERVAL, 10.0 * took)
+        self.dirty = False
+
+
+class _Tracker:
+    """Counts and ETA for progress reports."""
+
+    def __init__(self, total: int, started: float, callback: ProgressCallback | None) -> None:
+        self.total = total
+        self.started = started
+        self.callback = callback
+        self.done_count = 0
+        self.counts = {"converted": 0, "skipped": 0, "failed": 0}
+
+    def _report(self, event: str, current: str, record: InputRecord | None) -> None:
+        if self.callback is None:
+            return
+        elapsed = time.perf_counter() - self.started
+        eta = None
+        if self.done_count:
+            eta = elapsed / self.done_count * (self.total - self.done_count)
+        self.callback(Progress(event, current, self.done_count, self.total,
+                               self.counts["converted"], self.counts["skipped"],
+                               self.counts["failed"], elapsed, eta, record))
+
+    def start(self, current: str) -> None:
+        self._report("start", current, None)
+
+    def done(self, current: str, record: InputRecord) -> None:
+        self.done_count += 1
+        if record.status in ("converted", "planned"):
+            self.counts["converted"] += 1
+        elif record.status == "failed":
+            self.counts["failed"] += 1
+        else:
+            self.counts["skipped"] += 1
+        self._report("done", current, record)
+
+
+# --- executing --------------------------------------------------------------------
+
+Events = Iterator[tuple[str, Job, Any]]
+
+
+def _executor(jobs: int, scheduler: Any, threads: int | None) -> Callable[[list[Job]], Events]:
+    if scheduler is not None:
+        from .dask_backend import dask_executor
+
+        return dask_executor(scheduler, threads)
+    if jobs == 1:
+        return lambda plan: _in_this_process(plan, threads)
+    cpus = os.cpu_count() or 1
+    per_worker = threads if threads is not None else max(1, cpus // jobs)
+    return lambda plan: _in_local_workers(plan, jobs, per_worker)
+
+
+def _in_this_process(plan: list[Job], threads: int | None) -> Events:
+    if threads is not None:
+        configure_threads(threads)
+    for job in plan:
+        yield "start", job, None
+        yield "done", job, process(job)
+
+
+def _context():
+    """``forkserver`` where there is one (fast, and safe with numba), else ``spawn``."""
+    methods = multiprocessing.get_all_start_methods()
+    return multiprocessing.get_context("forkserver" if "forkserver" in methods else "spawn")
+
+
+def _init_worker(threads: int, parent: int) -> None:
+    """Set up a local worker: quiet on Ctrl-C, clean on SIGTERM, gone when the batch is."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)  # the batch process decides what to do
+    signal.signal(signal.SIGTERM, _exit_on_signal)
+    configure_threads(threads)
+    try:
+        import OpenImageIO
+
+        OpenImageIO.attribute("threads", threads)
+        OpenImageIO.attribute("exr_threads", threads)
+    except Exception:  # pragma: no cover - thread settings are an optimisation
+        pass
+    original = os.getppid()
+
+    def watch() -> None:
+        # If the batch process is killed (SIGKILL), the pool cannot tell us; our
+        # parent changes (or the forkserver goes).  Unwind the task in hand (so
+        # its temporary file is removed), then leave.
+        while os.getppid() == original and _alive(parent):
+            time.sleep(0.5)
+        os.kill(os.getpid(), signal.SIGTERM)
+        time.sleep(5.0)
+        os._exit(1)
+
+    threading.Thread(target=watch, name="envmap-batch-watchdog", daemon=True).start()
+
+
+def _alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:  # pragma: no cover
+        return True
+    return True
+
+
+def _exit_on_signal(signum, frame) -> None:
+    # Raising here unwinds the task, so the atomic writer removes its temporary file.
+    raise SystemExit(128 + signum)
+
+
+def _in_local_workers(plan: list[Job], workers: int, threads: int) -> Events:
+    """Run jobs on ``workers`` processes, at most two per worker handed out at a time.
+
+    A worker that dies (a crash in a decoder, the out-of-memory killer) fails
+    the inputs it and its pool had in hand; a new pool takes over the rest.
+    """
+    window = 2 * workers
+    count = min(workers, max(1, len(plan)))
+
+    def new_pool() -> ProcessPoolExecutor:
+        return ProcessPoolExecutor(max_workers=count, mp_context=_context(),
+                                   initializer=_init_worker, initargs=(threads, os.getpid()))
+
+    executor = new_pool()
+    pending: dict[Future, Job] = {}
+    queue = iter(plan)
+    try:
+        while True:
+            while len(pending) < window:
+                job = next(queue, None)
+                if job is None:
+                    break
+                pending[executor.submit(process, job)] = job
+                yield "start", job, None
+            if not pending:
+                break
+            finished, _ = wait(pending, return_when=FIRST_COMPLETED)
+            broken = False
+            for future in finished:
+                job = pending.pop(future)
+                broken |= isinstance(future.exception(), BrokenProcessPool)
+                yield "done", job, _result(future, job)
+            if broken:
+                for future, job in list(pending.items()):
+                    yield "done", job, _result(future, job)
+                pending.clear()
+                executor.shutdown(wait=False, cancel_futures=True)
+                executor = new_pool()
+    except KeyboardInterrupt:
+        # Hand out nothing more; let the inputs in progress finish (their
+        # outputs are written atomically either way) and record them.
+        for future in pending:
+            future.cancel()
+        try:
+            running = [future for future in pending if not future.cancelled()]
+            if running:
+                log.warning("interrupted: finishing %d input(s) in progress (Ctrl-C again to "
+                            "stop at once)", len(running))
+            for future in running:
+                job = pending[future]
+                yield "done", job, _result(future, job)
+        except KeyboardInterrupt:
+            _terminate(executor)
+        raise
+    finally:
+        executor.shutdown(wait=True, cancel_futures=True)
+
+
+def _result(future: Future, job: Job) -> InputRecord:
+    """A finished task's record; a worker that died becomes a failure of that input."""
+    try:
+        return future.result()
+    except (KeyboardInterrupt, SystemExit):
+        raise
+    except BrokenProcessPool:
+        reason = ("a worker process died while this input was in hand (a crash, or out of "
+                  "memory); rerun to retry it")
+    except Exception as error:
+        reason = f"worker failed: {type(error).__name__}: {error}"
+    return InputRecord(path=job.item.path, key=job.item.key, status="failed", reason=reason,
+                       finished=utc_now())
+
+
+def _terminate(executor: ProcessPoolExecutor) -> None:
+    """Stop every worker now (SIGTERM: each removes its temporary files as it exits)."""
+    stop = getattr(executor, "terminate_workers", None)  # Python >= 3.14
+    if stop is not None:
+        stop()
+        return
+    for process_ in list(getattr(executor, "_processes", {}).values()):
+        with contextlib.suppress(Exception):
+            process_.terminate()
