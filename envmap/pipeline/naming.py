@@ -175,6 +175,7 @@ def input_stem(path: str) -> str:
     """The ``{stem}`` of an input: its file name without extension (and without ``{face}``)."""
     name = os.path.basename(path)
     if FACE_TOKEN in name:
-        stem = Path(name.replace(FACE_TOKEN, "")).stem.rstrip("_-. ")
+        suffix = Path(name).suffix
+        stem = name[:len(name) - len(suffix)].replace(FACE_TOKEN, "").strip("_-. ")
         return stem or "cube"
     return Path(name).stem

@@ -438,6 +438,11 @@ class _Checker:
                             *path)
         layout = self.choice(merged["layout"], LAYOUT_NAMES, "layout", where("layout"))
         name = self.string(merged.get("name", DEFAULT_NAME), "name", where("name"))
+        if "name" in table and "format" not in table:
+            # The output's own name with an extension wins over a default format.
+            suffix = os.path.splitext(name)[1].lower().lstrip(".")
+            if not name.endswith("{ext}") and suffix in FORMATS:
+                merged.pop("format", None)
         file_format = self.output_format(merged, name, where)
         size = merged.get("size")
         if size is not None:

@@ -252,6 +252,9 @@ def run(
     BatchInterrupted
         On ``KeyboardInterrupt``; the manifest is saved first.
     """
+    if getattr(sys.modules.get("__main__"), "__name__", None) == "__mp_main__":
+        raise PipelineError("envmap.pipeline.run was called while a worker process imported "
+                            "the main script; call it under if __name__ == \"__main__\":")
     started = time.perf_counter()
     started_at = utc_now()
     recipe = _as_recipe(recipe)
@@ -548,9 +551,18 @@ def _in_this_process(plan: list[Job], threads: int | None) -> Events:
 
 
 def _context():
-    """``forkserver`` where there is one (fast, and safe with numba), else ``spawn``."""
-    methods = multiprocessing.get_all_start_methods()
-    return multiprocessing.get_context("forkserver" if "forkserver" in methods else "spawn")
+    """``forkserver`` where there is one (fast, and safe with numba), else ``spawn``.
+
+    The fork server preloads only the worker module, not the caller's
+    ``__main__``: a script that calls :func:`run` without an
+    ``if __name__ == "__main__":`` guard then still works.  (With ``spawn``
+    it needs the guard, as every multiprocessing program does.)
+    """
+    if "forkserver" in multiprocessing.get_all_start_methods():
+        context = multiprocessing.get_context("forkserver")
+        context.set_forkserver_preload(["envmap.pipeline.worker"])
+        return context
+    return multiprocessing.get_context("spawn")
 
 
 def _init_worker(threads: int, parent: int) -> None:
@@ -660,8 +672,9 @@ def _result(future: Future, job: Job) -> InputRecord:
     except (KeyboardInterrupt, SystemExit):
         raise
     except BrokenProcessPool:
-        reason = ("a worker process died while this input was in hand (a crash, or out of "
-                  "memory); rerun to retry it")
+        reason = ("a worker process died while this input was in hand (a crash, out of "
+                  "memory, or a main script without an if __name__ == \"__main__\": guard); "
+                  "rerun to retry it")
     except Exception as error:
         reason = f"worker failed: {type(error).__name__}: {error}"
     return InputRecord(path=job.item.path, key=job.item.key, status="failed", reason=reason,
