@@ -12,6 +12,7 @@ import logging
 import click
 
 from . import options
+from .batch import batch
 from .convert import convert
 from .info import info
 
@@ -109,3 +110,4 @@ def cli(ctx: click.Context, verbose: int, quiet: int) -> None:
 
 cli.add_command(convert)
 cli.add_command(info)
+cli.add_command(batch)
