@@ -22,6 +22,12 @@ _CONVERSION_OPTIONS = ("to_layout", "size", "quality", "filter_name", "supersamp
                        "rotate", "preset", "dtype", "compression", "linear", "out_format")
 """Parameters that describe the one output of a batch without a recipe."""
 
+_KEY_FLAGS = {"size": "--size", "format": "--format", "dtype": "--dtype", "name": "--name",
+              "compression": "--compression", "quality": "--quality", "filter": "--filter",
+              "supersample": "--supersample", "rotate": "--rotate", "preset": "--preset",
+              "nan": "--nan", "linear": "--linear"}
+"""Recipe keys and the ``envmap batch`` options that set them, for messages."""
+
 EXIT_FAILED = 1
 """Exit status when some inputs failed (the others were done)."""
 
@@ -81,8 +87,10 @@ def _build_recipe(ctx: click.Context, params: dict):
             recipe = Recipe.single(params["to_layout"], from_layout=params["from_layout"],
                                    from_preset=params["from_preset"], **output)
         except RecipeError as error:
-            # A one-output recipe's message points at the recipe keys; name the flags.
+            # A one-output recipe's message names recipe keys; name the flags instead.
             message = str(error).replace("[[outputs]] #1: ", "")
+            for key, flag in _KEY_FLAGS.items():
+                message = message.replace(f"`{key}`", flag)
             raise click.UsageError(message, ctx=ctx) from None
     if params["linear_input"]:
         from dataclasses import replace
@@ -100,7 +108,7 @@ class _ProgressDisplay:
         self.enabled = enabled
         self.verbosity = verbosity
         self.bar = None
-        self.current = ""
+        self.in_flight: dict[str, None] = {}
         self.tty = sys.stderr.isatty()
 
     def __call__(self, progress) -> None:
@@ -111,14 +119,19 @@ class _ProgressDisplay:
                 width=24)
             self.bar.__enter__()
         if progress.event == "start":
-            self.current = progress.current
+            self.in_flight[progress.current] = None
             if self.bar is not None:
-                self.bar.update(0, self._short(progress.current))
+                self.bar.update(0, self._current())
             return
-        record = progress.record
-        self._report(record)
+        self.in_flight.pop(progress.current, None)
+        self._report(progress.record)
         if self.bar is not None:
-            self.bar.update(1, self._short(self.current))
+            self.bar.update(1, self._current())
+
+    def _current(self) -> str:
+        """The oldest input in progress: the one a worker has most likely started on."""
+        current = next(iter(self.in_flight), "")
+        return self._short(current)
 
     @staticmethod
     def _short(path: str) -> str:
@@ -132,10 +145,9 @@ class _ProgressDisplay:
         if record.status == "failed":
             self._echo_above()
             log.error("%s: %s", record.path, record.reason)
-        elif record.status == "skipped" and self.verbosity >= 0:
-            if self.verbosity > 0:
-                self._echo_above()
-                log.info("%s: skipped: %s", record.path, record.reason)
+        elif record.status == "skipped" and self.verbosity > 0:
+            self._echo_above()
+            log.info("%s: skipped: %s", record.path, record.reason)
         for output in record.outputs:
             for warning in output.warnings:
                 self._echo_above()
@@ -143,7 +155,7 @@ class _ProgressDisplay:
         if self.verbosity > 0 and record.status in ("converted", "up-to-date"):
             self._echo_above()
             made = ", ".join(f"{o.name} ({o.status})" for o in record.outputs)
-            log.debug("%s: %s in %.2f s: %s", record.path, record.status,
+            log.info("%s: %s in %.2f s: %s", record.path, record.status,
                       record.timings.get("total", 0.0), made)
 
     def close(self) -> None:

@@ -187,5 +187,8 @@ def expand_inputs(inputs: str | os.PathLike[str] | Iterable[str | os.PathLike[st
             raise PipelineError(f"{given}: no such file or folder")
     unique: dict[str, InputItem] = {}
     for item in items:
-        unique.setdefault(os.path.normcase(item.key), item)
+        key = os.path.normcase(item.key)
+        # A file named directly counts as named, even when a folder listed it first.
+        if key not in unique or (unique[key].skip_reason and not item.skip_reason):
+            unique[key] = item
     return list(unique.values())
