@@ -55,6 +55,40 @@ def once(function: Callable[[], Any]) -> tuple[float, Any]:
     return time.perf_counter() - start, result
 
 
+def cpu_busy(interval: float = 1.0) -> float:
+    """Fraction of all CPUs busy over ``interval`` seconds (from /proc/stat)."""
+    def sample():
+        with open("/proc/stat", encoding="ascii") as handle:
+            fields = [int(v) for v in handle.readline().split()[1:]]
+        idle = fields[3] + fields[4]
+        return sum(fields), idle
+
+    try:
+        total0, idle0 = sample()
+        time.sleep(interval)
+        total1, idle1 = sample()
+    except OSError:
+        return float("nan")
+    return 1.0 - (idle1 - idle0) / max(1, total1 - total0)
+
+
+def wait_for_quiet(max_wait: float, threshold: float = 0.15) -> dict[str, float]:
+    """Wait (up to ``max_wait`` s) until other processes leave the CPUs idle.
+
+    Benchmarks on a shared machine are only as good as the moment they run
+    in; returns the busy fraction seen last and how long it waited.
+    """
+    start = time.perf_counter()
+    busy = cpu_busy()
+    while busy > threshold and time.perf_counter() - start < max_wait:
+        busy = cpu_busy(2.0)
+    waited = time.perf_counter() - start
+    if busy > threshold:
+        print(f"note: CPUs {busy:.0%} busy with other work; figures will be slower "
+              "and noisier", flush=True)
+    return {"busy_before": busy, "waited_s": waited}
+
+
 # --- memory -----------------------------------------------------------------
 
 
@@ -140,6 +174,30 @@ def worker_reply(payload: dict[str, Any]) -> None:
     payload.setdefault("self_ru_maxrss_mb",
                        resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024 / 1e6)
     print(json.dumps(payload), flush=True)
+
+
+# --- envmap ---------------------------------------------------------------------
+
+
+def plain_bilinear() -> dict[str, Any]:
+    """Keyword arguments of ``envmap.convert`` for one bilinear tap per texel.
+
+    That is what the other libraries do: no supersampling, no mip pyramid
+    (``quality="fast"`` where convert has quality levels).
+    """
+    import inspect
+
+    import envmap
+
+    params = inspect.signature(envmap.convert).parameters
+    kwargs: dict[str, Any] = {"filter": "bilinear"}
+    if "quality" in params:
+        kwargs["quality"] = "fast"
+    if "supersample" in params:
+        kwargs["supersample"] = 1
+    if "prefilter" in params:
+        kwargs["prefilter"] = False
+    return kwargs
 
 
 # --- inputs -----------------------------------------------------------------

@@ -25,7 +25,6 @@ from __future__ import annotations
 import argparse
 import math
 import sys
-import time
 
 import numba
 import numpy as np
@@ -222,6 +221,109 @@ def _fused(src, basis, rot, out, modulo, accumulate_in_out):
                                          + w10 * src[j1, i0, ch] + w11 * src[j1, i1, ch])
 
 
+# --- envmap's own kernel pieces, stage by stage ----------------------------------
+
+
+def envmap_stages():
+    """Kernels that run envmap's compiled pieces one stage at a time.
+
+    Built from ``envmap.kernels`` at run time; returns None when those
+    internals have changed shape (the rest of this script does not need them).
+    """
+    try:
+        from envmap.kernels.geometry import image_point, texel_direction
+        from envmap.kernels.resample import sample_weighted
+    except ImportError:
+        return None
+
+    @njit(parallel=True, **FLAGS)
+    def directions(kind, height, width, basis, grid, face, sums):
+        for r in prange(height):
+            acc = 0.0
+            for c in range(width):
+                x, y, z, ok = texel_direction(kind, c + 0.5, r + 0.5, height, width, basis,
+                                              grid, face)
+                acc += x + y + z
+            sums[r] = acc
+
+    @njit(parallel=True, **FLAGS)
+    def coordinates(kind, height, width, basis, grid, face, rot, src_kind, src_h, src_w,
+                    src_basis, src_origin, src_axis_cell, src_face, sums):
+        for r in prange(height):
+            acc = 0.0
+            for c in range(width):
+                x, y, z, ok = texel_direction(kind, c + 0.5, r + 0.5, height, width, basis,
+                                              grid, face)
+                tx = rot[0, 0] * x + rot[0, 1] * y + rot[0, 2] * z
+                ty = rot[1, 0] * x + rot[1, 1] * y + rot[1, 2] * z
+                tz = rot[2, 0] * x + rot[2, 1] * y + rot[2, 2] * z
+                col, row, k = image_point(src_kind, tx, ty, tz, src_h, src_w, src_basis,
+                                          src_origin, src_axis_cell, src_face)
+                acc += col + row + k
+            sums[r] = acc
+
+    @njit(parallel=True, **FLAGS)
+    def sampled(kind, basis, grid, face, rot, src_kind, src, src_basis, src_origin,
+                src_axis_cell, src_face, out):
+        height, width, channels = out.shape
+        for r in prange(height):
+            for c in range(width):
+                x, y, z, ok = texel_direction(kind, c + 0.5, r + 0.5, height, width, basis,
+                                              grid, face)
+                tx = rot[0, 0] * x + rot[0, 1] * y + rot[0, 2] * z
+                ty = rot[1, 0] * x + rot[1, 1] * y + rot[1, 2] * z
+                tz = rot[2, 0] * x + rot[2, 1] * y + rot[2, 2] * z
+                col, row, k = image_point(src_kind, tx, ty, tz, src.shape[0], src.shape[1],
+                                          src_basis, src_origin, src_axis_cell, src_face)
+                w = sample_weighted(src, src_kind, col, row, k, 1, src_basis, src_origin,
+                                    src_axis_cell, src_face, 1.0, out, r, c)
+                for ch in range(channels):
+                    out[r, c, ch] /= w
+
+    return directions, coordinates, sampled
+
+
+def measure_stages(face: int) -> dict[str, float] | None:
+    """ns per texel of envmap's direction, coordinate and sampling stages (cumulative)."""
+    import envmap
+    from envmap.projections import get_projection
+
+    kernels = envmap_stages()
+    if kernels is None:
+        return None
+    directions, coordinates, sampled = kernels
+    try:
+        width = 4 * face
+        src = common.latlong_scene(width)
+        source = get_projection("latlong", "openexr")
+        target = get_projection("faces", "openexr")
+        st = source.tables(src.shape[:2])
+        height_d, width_d = target.image_shape(face)
+        tt = target.tables((height_d, width_d))
+        rot = np.eye(3)
+        texels = height_d * width_d
+        per = 1e9 / texels
+        sums = np.empty(height_d)
+        out = {}
+        out["directions_ns"] = best(lambda: directions(target.kind, height_d, width_d, tt.basis,
+                                                       tt.grid, tt.face_size, sums)) * per
+        out["plus_coordinates_ns"] = best(lambda: coordinates(
+            target.kind, height_d, width_d, tt.basis, tt.grid, tt.face_size, rot, source.kind,
+            src.shape[0], src.shape[1], st.basis, st.origin, st.axis_cell, st.face_size,
+            sums)) * per
+        dst = np.zeros((height_d, width_d, 3), np.float32)
+        out["plus_sampling_ns"] = best(lambda: (dst.fill(0.0), sampled(
+            target.kind, tt.basis, tt.grid, tt.face_size, rot, source.kind, src, st.basis,
+            st.origin, st.axis_cell, st.face_size, dst))) * per
+        ref = envmap.convert(envmap.EnvironmentMap.from_array(src, "latlong"), "faces",
+                             size=face, **common.plain_bilinear()).pixels
+        out["stages_vs_envmap_mad"] = float(np.abs(dst.reshape(ref.shape) - ref).mean())
+        return out
+    except Exception as error:  # internals changed: report, do not fail the script
+        print(f"note: envmap stage timing skipped ({type(error).__name__}: {error})")
+        return None
+
+
 # --- driver ---------------------------------------------------------------------
 
 
@@ -290,14 +392,17 @@ def check_fused(face: int = 128) -> float:
     faces = np.empty((6, face, face, 3), dtype=np.float32)
     _fused(src, BASIS, np.eye(3), faces, False, False)
     env = envmap.EnvironmentMap.from_array(src, "latlong")
-    ref = envmap.convert(env, "faces", size=face).pixels
+    ref = envmap.convert(env, "faces", size=face, **common.plain_bilinear()).pixels
     return float(np.abs(faces - ref).mean())
 
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--face", type=int, default=1024)
+    parser.add_argument("--wait-quiet", type=float, default=300.0, metavar="S",
+                        help="wait up to S seconds for idle CPUs first (default 300)")
     args = parser.parse_args(argv)
+    quiet = common.wait_for_quiet(args.wait_quiet)
     face = args.face
     threads = numba.get_num_threads()
     load_before = common.os.getloadavg()
@@ -326,6 +431,10 @@ def main(argv: list[str] | None = None) -> int:
            "loop_ns": empty}
 
     results = {"1": measure(face, 1), str(threads): measure(face, threads)}
+    stages = {}
+    for t in (1, threads):
+        numba.set_num_threads(t)
+        stages[str(t)] = measure_stages(face)
     numba.set_num_threads(threads)
     check = check_fused()
 
@@ -333,13 +442,14 @@ def main(argv: list[str] | None = None) -> int:
     import envmap
 
     env = envmap.EnvironmentMap.from_array(common.latlong_scene(4 * face), "latlong")
+    kwargs = common.plain_bilinear()
     envmap.convert(envmap.EnvironmentMap.from_array(common.latlong_scene(256), "latlong"),
-                   "faces", size=64)
+                   "faces", size=64, **kwargs)
     texels = 6 * face * face
     envmap_ns = {}
     for t in (1, threads):
         numba.set_num_threads(t)
-        envmap_ns[str(t)] = best(lambda: envmap.convert(env, "faces", size=face)) / texels * 1e9
+        envmap_ns[str(t)] = best(lambda: envmap.convert(env, "faces", size=face, **kwargs)) / texels * 1e9
     numba.set_num_threads(threads)
 
     # bytes per output texel at the natural size: read 4/3 source texels, write one
@@ -348,8 +458,9 @@ def main(argv: list[str] | None = None) -> int:
     memory_floor = {f"{t}_threads_ns": bytes_per_texel / bw
                     for t, bw in (("1", bandwidth["numba_copy_1thread_GBps"]),
                                   (str(threads), bandwidth["numba_copy_GBps"]))}
-    data = {"face": face, "threads": threads, "bandwidth": bandwidth, "ops_serial": ops,
-            "per_texel": results, "fused_vs_envmap_mad": check, "envmap_ns": envmap_ns,
+    data = {"quiet": quiet, "face": face, "threads": threads, "bandwidth": bandwidth, "ops_serial": ops,
+            "per_texel": results, "fused_vs_envmap_mad": check,
+            "envmap_stages": stages, "envmap_ns": envmap_ns,
             "bytes_per_texel": bytes_per_texel, "memory_floor_ns": memory_floor,
             "loadavg_before": load_before, "loadavg_after": common.os.getloadavg()}
     path = common.write_json("bound", data)
@@ -362,6 +473,10 @@ def main(argv: list[str] | None = None) -> int:
           + ", ".join(f"{v:.2f} ns ({k.split('_')[0]} thr)" for k, v in memory_floor.items()))
     keys = list(results["1"])
     rows = [[k[:-3]] + [f"{results[t][k]:.1f}" for t in results] for k in keys]
+    if all(stages.get(t) for t in results):
+        for key in ("directions_ns", "plus_coordinates_ns", "plus_sampling_ns"):
+            rows.append([f"envmap {key[:-3].replace('_', ' ')}"]
+                        + [f"{stages[t][key]:.1f}" for t in results])
     rows.append(["envmap.convert"] + [f"{envmap_ns[t]:.1f}" for t in results])
     print(common.format_table(["ns per output texel"] + [f"{t} thr" for t in results], rows))
     print(f"fused kernel vs envmap.convert: mean |diff| {check:.2e}")

@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import argparse
 import gc
+import os
 import sys
 import time
 from typing import Any, Callable
@@ -89,19 +90,25 @@ def faces_from_py360(cube: dict[str, np.ndarray]) -> np.ndarray:
 # --- the libraries ----------------------------------------------------------
 
 
-def envmap_runner(inputs: Inputs):
+def envmap_runner(inputs: Inputs, defaults: bool = False):
     import envmap
 
     latlong = inputs.env_latlong()
     faces = inputs.env_faces()
+    kwargs = {} if defaults else common.plain_bilinear()
 
     def e2c():
-        return envmap.convert(latlong, "faces", size=inputs.face, preset="gl").pixels
+        return envmap.convert(latlong, "faces", size=inputs.face, preset="gl", **kwargs).pixels
 
     def c2e():
-        return envmap.convert(faces, "latlong", size=inputs.width).pixels
+        return envmap.convert(faces, "latlong", size=inputs.width, **kwargs).pixels
 
     return e2c, c2e
+
+
+def envmap_default_runner(inputs: Inputs):
+    """envmap.convert with its default quality (mip pyramid where the output minifies)."""
+    return envmap_runner(inputs, defaults=True)
 
 
 def py360_runner(inputs: Inputs):
@@ -143,6 +150,7 @@ def equilib_runner(inputs: Inputs):
 
 RUNNERS: dict[str, Callable[[Inputs], tuple[Callable, Callable]]] = {
     "envmap": envmap_runner,
+    "envmap-default": envmap_default_runner,
     "py360convert": py360_runner,
     "equilib": equilib_runner,
 }
@@ -284,6 +292,34 @@ def worker_rss(lib: str, direction: str, width: int, face: int, no_cv2: bool) ->
 # --- main -------------------------------------------------------------------
 
 
+def memory_cases(script: str, sizes: dict[str, Any], big: bool) -> list[dict[str, Any]]:
+    """Peak RSS of single conversions, one child process each."""
+    print("peak memory (one child process per conversion) ...", flush=True)
+    memory = []
+    w, f = sizes["width"], sizes["face"]
+    cases = [("envmap", "e2c", w, f, False), ("envmap", "c2e", w, f, False),
+             ("py360convert", "e2c", w, f, False), ("py360convert", "c2e", w, f, False),
+             ("py360convert", "e2c", w, f, True), ("py360convert", "c2e", w, f, True),
+             ("equilib", "e2c", w, f, False), ("equilib", "c2e", w, f, False)]
+    if big:
+        cases.append(("envmap", "e2c", 16384, 4096, False))
+    for lib, direction, width, face, no_cv2 in cases:
+        print(f"  {lib} {direction} {width}/{face}{' no cv2' if no_cv2 else ''}", flush=True)
+        memory.append(common.run_worker(
+            [script, "--worker", "rss", "--lib", lib, "--direction", direction,
+             "--width", str(width), "--face", str(face)] + (["--no-cv2"] if no_cv2 else [])))
+    return memory
+
+
+def memory_table(memory: list[dict[str, Any]]) -> str:
+    rows = [[m["lib"], m["direction"], f"{m['width']}/{m['face']}", f"{m['input_mb']:.0f}",
+             f"{m['output_mb']:.0f}", f"{m['rss_before_mb']:.0f}", f"{m['peak_rss_mb']:.0f}",
+             f"{m['extra_mb']:.0f}", f"{m['seconds']:.2f}"] for m in memory]
+    return ("peak RSS of one conversion (MB; extra = peak - RSS before - output)\n"
+            + common.format_table(["library", "dir", "size", "input", "output", "before",
+                                   "peak", "extra", "s"], rows))
+
+
 def sizes_for(quick: bool) -> dict[str, Any]:
     if quick:
         return {"width": 2048, "face": 512, "new_width": 2000, "new_face": 500,
@@ -311,7 +347,11 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--big", action="store_true",
                         help="also the 16384x8192 -> 4096^2 peak-memory test (~3 GB)")
     parser.add_argument("--repeats", type=int, default=None, help="timed runs per case")
+    parser.add_argument("--memory-only", action="store_true",
+                        help="only the peak-memory cases (writes peers-memory.json)")
     parser.add_argument("--worker", help=argparse.SUPPRESS)
+    parser.add_argument("--wait-quiet", type=float, default=300.0, metavar="S",
+                        help="wait up to S seconds for idle CPUs first (default 300)")
     parser.add_argument("--lib", help=argparse.SUPPRESS)
     parser.add_argument("--direction", help=argparse.SUPPRESS)
     parser.add_argument("--width", type=int, help=argparse.SUPPRESS)
@@ -328,7 +368,15 @@ def main(argv: list[str] | None = None) -> int:
         worker_rss(args.lib, args.direction, args.width, args.face, args.no_cv2)
         return 0
 
+    quiet = common.wait_for_quiet(args.wait_quiet)
     script = __file__
+    if args.memory_only:
+        memory = memory_cases(script, sizes, args.big)
+        data = {"quiet": quiet, "sizes": sizes, "versions": versions(), "memory": memory}
+        path = common.write_json("peers-memory", data)
+        print(memory_table(memory))
+        print(f"wrote {path}")
+        return 0
     print(f"sizes: lat-long {sizes['width']}x{sizes['width'] // 2} <-> faces "
           f"6x{sizes['face']}^2; new geometry {sizes['new_width']} / {sizes['new_face']}; "
           f"{repeats} warm runs", flush=True)
@@ -350,6 +398,14 @@ def main(argv: list[str] | None = None) -> int:
     timing["envmap (1 thread)"] = measure("envmap", sizes, repeats, threads=1)
     numba.set_num_threads(threads)
     backends["envmap (1 thread)"] = "numba, 1 thread"
+
+    print("envmap, default quality ...", flush=True)
+    timing["envmap, default quality"] = measure("envmap-default", sizes, repeats,
+                                                keep_outputs=True)
+    acc["envmap, default quality"] = accuracy(
+        main_inputs, timing["envmap, default quality"]["e2c"].pop("output"),
+        timing["envmap, default quality"]["c2e"].pop("output"), reference)
+    backends["envmap, default quality"] = "numba, parallel, convert() defaults"
 
     print("py360convert + OpenCV ...", flush=True)
     backends["py360convert + OpenCV"] = check_py360_backend(expect_cv2=True)
@@ -375,22 +431,9 @@ def main(argv: list[str] | None = None) -> int:
     del reference, main_inputs
     gc.collect()
 
-    print("peak memory (one child process per conversion) ...", flush=True)
-    memory = []
-    w, f = sizes["width"], sizes["face"]
-    cases = [("envmap", "e2c", w, f, False), ("envmap", "c2e", w, f, False),
-             ("py360convert", "e2c", w, f, False), ("py360convert", "c2e", w, f, False),
-             ("py360convert", "e2c", w, f, True), ("py360convert", "c2e", w, f, True),
-             ("equilib", "e2c", w, f, False), ("equilib", "c2e", w, f, False)]
-    if args.big:
-        cases.append(("envmap", "e2c", 16384, 4096, False))
-    for lib, direction, width, face, no_cv2 in cases:
-        print(f"  {lib} {direction} {width}/{face}{' no cv2' if no_cv2 else ''}", flush=True)
-        memory.append(common.run_worker(
-            [script, "--worker", "rss", "--lib", lib, "--direction", direction,
-             "--width", str(width), "--face", str(face)] + (["--no-cv2"] if no_cv2 else [])))
+    memory = memory_cases(script, sizes, args.big)
 
-    data = {"sizes": sizes, "repeats": repeats, "versions": versions(), "backends": backends,
+    data = {"quiet": quiet, "loadavg_after": os.getloadavg(), "sizes": sizes, "repeats": repeats, "versions": versions(), "backends": backends,
             "timing": timing, "accuracy": acc, "memory": memory}
     path = common.write_json("peers-quick" if args.quick else "peers", data)
     print()
@@ -427,12 +470,7 @@ def report(data: dict[str, Any]) -> str:
                      f"{a['c2e_mad_vs_truth']:.2e}"])
     lines.append(common.format_table(["library", "e2c vs envmap", "e2c vs truth",
                                       "c2e vs envmap", "c2e vs truth"], rows))
-    lines += ["", "peak RSS of one conversion (MB; extra = peak - RSS before - output)"]
-    rows = [[m["lib"], m["direction"], f"{m['width']}/{m['face']}", f"{m['input_mb']:.0f}",
-             f"{m['output_mb']:.0f}", f"{m['rss_before_mb']:.0f}", f"{m['peak_rss_mb']:.0f}",
-             f"{m['extra_mb']:.0f}", f"{m['seconds']:.2f}"] for m in data["memory"]]
-    lines.append(common.format_table(["library", "dir", "size", "input", "output", "before",
-                                      "peak", "extra", "s"], rows))
+    lines += ["", memory_table(data["memory"])]
     return "\n".join(lines)
 
 

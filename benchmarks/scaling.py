@@ -50,6 +50,7 @@ def series(kind: str, faces: list[int]) -> list[dict]:
     import envmap
 
     out = []
+    kwargs = common.plain_bilinear()
     fixed = None
     if kind == "fixed":
         fixed = envmap.EnvironmentMap.from_array(common.latlong_scene(FIXED_WIDTH), "latlong")
@@ -59,7 +60,7 @@ def series(kind: str, faces: list[int]) -> list[dict]:
         else:
             source = fixed
         load = os.getloadavg()[0]
-        median, runs = adaptive(lambda: envmap.convert(source, "faces", size=face))
+        median, runs = adaptive(lambda: envmap.convert(source, "faces", size=face, **kwargs))
         texels = 6 * face * face
         row = {"face": face, "source_width": source.pixels.shape[1], "output_texels": texels,
                "median_s": median, "min_s": runs[0], "runs": len(runs),
@@ -132,10 +133,13 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--max-face", type=int, default=None)
     parser.add_argument("--threads", type=int, default=None, help="numba threads")
     parser.add_argument("--no-plot", action="store_true")
+    parser.add_argument("--wait-quiet", type=float, default=300.0, metavar="S",
+                        help="wait up to S seconds for idle CPUs first (default 300)")
     args = parser.parse_args(argv)
     max_face = args.max_face or (1024 if args.quick else 4096)
     faces = [f for f in (64, 128, 256, 512, 1024, 2048, 4096) if f <= max_face]
 
+    quiet = common.wait_for_quiet(args.wait_quiet)
     import numba
 
     import envmap
@@ -144,9 +148,9 @@ def main(argv: list[str] | None = None) -> int:
         numba.set_num_threads(args.threads)
     # JIT warm-up on a size the series does not use
     warm = envmap.EnvironmentMap.from_array(common.latlong_scene(200), "latlong")
-    envmap.convert(warm, "faces", size=50)
+    envmap.convert(warm, "faces", size=50, **common.plain_bilinear())
 
-    data = {"threads": numba.get_num_threads(), "faces": faces}
+    data = {"quiet": quiet, "convert_kwargs": common.plain_bilinear(), "threads": numba.get_num_threads(), "faces": faces}
     print("natural-size source:", flush=True)
     data["natural"] = series("natural", faces)
     print(f"fixed {FIXED_WIDTH}-wide source:", flush=True)

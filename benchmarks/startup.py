@@ -87,12 +87,15 @@ def slowest_imports(module: str, count: int = 12) -> list[dict]:
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--quick", action="store_true", help="3 runs, 1 cold run")
+    parser.add_argument("--wait-quiet", type=float, default=300.0, metavar="S",
+                        help="wait up to S seconds for idle CPUs first (default 300)")
     args = parser.parse_args(argv)
     runs = 3 if args.quick else 5
     cold_runs = 1 if args.quick else 3
     if not SAMPLE.exists():
         raise SystemExit(f"missing {SAMPLE}")
 
+    quiet = common.wait_for_quiet(args.wait_quiet)
     work = Path(tempfile.mkdtemp(prefix="envmap-startup-"))
     out_png = work / "x.png"
     convert = CLI[:] + ["convert", str(SAMPLE), str(out_png), "--to", "hcross", "--size", "128",
@@ -134,7 +137,7 @@ def main(argv: list[str] | None = None) -> int:
 
     data = {"command": " ".join(["envmap"] + convert[len(CLI):]).replace(str(out_png), "OUT.png")
             .replace(str(common.REPO) + "/", ""), "runs": runs, "cold_runs": cold_runs,
-            "loadavg": os.getloadavg(), "results": results}
+            "quiet": quiet, "loadavg": os.getloadavg(), "results": results}
     path = common.write_json("startup-quick" if args.quick else "startup", data)
     rows = [["envmap --help", common.ms(results["help"]["median_s"])],
             ["python -c pass", common.ms(results["python_bare"]["median_s"])],
