@@ -444,15 +444,18 @@ def texel_extent_deg(layout: str, size: int) -> float:
     return math.degrees(2.0 / size)
 
 
-def default_samples(layout: str, size: int, spacing_deg: float = DEFAULT_SPACING_DEG) -> int:
+def default_samples(
+    layout: str, size: int, spacing_deg: float = DEFAULT_SPACING_DEG,
+    min_samples: int = MIN_SAMPLES,
+) -> int:
     """Quadrature points per texel edge so that they are at most `spacing_deg` apart.
 
-    Clamped to [:data:`MIN_SAMPLES`, :data:`MAX_SAMPLES`].  The cost of
+    Clamped to [`min_samples`, :data:`MAX_SAMPLES`].  The cost of
     :func:`exact_texels` is then about ``4 pi / spacing^2`` evaluations at
     every size but the largest.
     """
     k = math.ceil(texel_extent_deg(layout, size) / spacing_deg)
-    return int(min(max(k, MIN_SAMPLES), MAX_SAMPLES))
+    return int(min(max(k, min_samples), MAX_SAMPLES))
 
 
 def exact_texels(
@@ -464,6 +467,8 @@ def exact_texels(
     scene: AnalyticEnvironment = SCENE,
     spacing_deg: float = DEFAULT_SPACING_DEG,
     rule: str = "gauss",
+    rows: slice | None = None,
+    min_samples: int = MIN_SAMPLES,
     return_solid_angles: bool = False,
     chunk_points: int = CHUNK_POINTS,
 ) -> NDArray[np.float64] | tuple[NDArray[np.float64], NDArray[np.float64]]:
@@ -497,6 +502,13 @@ def exact_texels(
     spacing_deg : float
         Largest spacing of the sharp parts' quadrature points when `samples`
         is not given.
+    rule : {"gauss", "midpoint"}
+        Quadrature rule along each texel edge (:func:`quadrature_offsets`).
+    rows : slice, optional
+        Compute only these rows of the layout image (of the (6N, N) stack
+        for ``faces``); the others are left 0.
+    min_samples : int
+        Fewest points per texel edge when `samples` is not given.
     return_solid_angles : bool
         Also return the quadrature's solid angle of each texel.
     chunk_points : int
@@ -529,13 +541,13 @@ def exact_texels(
     else:
         passes = [
             (scene.only(*SMOOTH_PARTS),
-             default_samples(layout, size, SMOOTH_SPACING_FACTOR * spacing_deg)),
-            (scene.only(*SHARP_PARTS), default_samples(layout, size, spacing_deg)),
+             default_samples(layout, size, SMOOTH_SPACING_FACTOR * spacing_deg, min_samples)),
+            (scene.only(*SHARP_PARTS), default_samples(layout, size, spacing_deg, min_samples)),
         ]
     texels = None
     omega = None
     for part, k in passes:
-        means, weights = _texel_means(layout, size, preset, k, part, chunk_points, rule)
+        means, weights = _texel_means(layout, size, preset, k, part, chunk_points, rule, rows)
         texels = means if texels is None else texels + means
         omega = weights  # the last pass is the finest
     assert texels is not None and omega is not None
@@ -565,7 +577,7 @@ def quadrature_offsets(k: int, rule: str = "gauss") -> NDArray[np.float64]:
 
 def _texel_means(
     layout: str, size: int, preset: str, k: int, scene: AnalyticEnvironment, chunk_points: int,
-    rule: str = "gauss",
+    rule: str = "gauss", rows: slice | None = None,
 ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     """(H, W, 3) texel means of `scene` and (H, W) solid angles, k x k points per texel."""
     projection = get_projection(layout, preset)
@@ -576,8 +588,9 @@ def _texel_means(
     rows_per_chunk = max(1, chunk_points // (width * k * k))
     texels = np.zeros((height, width, 3))
     omega = np.zeros((height, width))
-    for first in range(0, height, rows_per_chunk):
-        last = min(height, first + rows_per_chunk)
+    start, stop, _ = (rows or slice(None)).indices(height)
+    for first in range(start, stop, rows_per_chunk):
+        last = min(stop, first + rows_per_chunk)
         n = last - first
         sub_rows = (np.arange(first, last)[:, None] + offsets).ravel()  # (n k,)
         points = np.stack(np.broadcast_arrays(sub_cols[None, :], sub_rows[:, None]), axis=-1)
