@@ -21,17 +21,23 @@ QualityName = Literal["fast", "balanced", "best"]
 NanPolicy = Literal["error", "zero", "keep"]
 
 QUALITY_LEVELS: dict[str, dict[str, object]] = {
-    "fast": {"filter": "bilinear", "supersample": 1, "prefilter": False},
-    "balanced": {"filter": "bilinear", "supersample": 1, "prefilter": True},
-    "best": {"filter": "bicubic", "supersample": 2, "prefilter": True},
+    "fast": {"filter": "bilinear", "supersample": 1, "prefilter": False, "lod_bias": 0.0},
+    "balanced": {"filter": "bilinear", "supersample": 1, "prefilter": True, "lod_bias": 0.5},
+    "best": {"filter": "bilinear", "supersample": "adaptive", "prefilter": True,
+             "lod_bias": 0.0},
 }
 """What each ``quality`` means.
 
 * ``fast``: one bilinear tap per texel; aliases when the output is smaller.
-* ``balanced``: bilinear taps from the mip level that matches each texel's
-  footprint (trilinear), so minification is antialiased at little cost.
-* ``best``: clamped bicubic taps from the matching mip level, 2 x 2
-  stratified samples per texel.
+* ``balanced``: one trilinear tap from the mip pyramid, half a level blurrier
+  than the footprint's solid angle says (measured: it halves the flux error
+  of small HDR suns at little cost in sharpness).
+* ``best``: adaptive supersampling, about two bilinear samples per source
+  texel under each output texel (2 x 2 to 8 x 8), with mips beyond that: the
+  texel means, hence the flux, are integrated.
+
+Bicubic (``filter="bicubic"``) is sharper when magnifying but its clamp
+trades energy near highlights, so no level uses it by default.
 
 ``filter=`` and ``supersample=`` override a level's choice.  The README's
 speed-accuracy section gives the measurements behind them.
@@ -66,9 +72,9 @@ def convert(
     preset: str = "openexr",
     *,
     quality: QualityName = "balanced",
-    supersample: int | None = None,
+    supersample: int | Literal["adaptive"] | None = None,
     prefilter: bool | None = None,
-    lod_bias: float = 0.0,
+    lod_bias: float | None = None,
     nan: NanPolicy = "error",
     fill: float = 0.0,
 ) -> EnvironmentMap:
@@ -98,13 +104,15 @@ def convert(
         Face convention of the output's faces and strips (``openexr``, ``gl``).
     quality : {"fast", "balanced", "best"}
         Speed-accuracy trade (see :data:`QUALITY_LEVELS`).
-    supersample : int, optional
-        Average a k x k grid of samples per output texel.
+    supersample : int or "adaptive", optional
+        Average a k x k grid of samples per output texel; ``"adaptive"``
+        picks k per texel from its footprint on the source.
     prefilter : bool, optional
         Sample a mip pyramid at each texel's footprint (default: the quality
         level's).  The pyramid is built only when the output minifies.
-    lod_bias : float
-        Added to every mip level of detail (positive blurs, negative sharpens).
+    lod_bias : float, optional
+        Added to the mip level of detail of minified samples (positive blurs,
+        negative sharpens).
     nan : {"error", "zero", "keep"}
         What to do with NaN or infinite input values: refuse (the message
         gives their count and the first one's place), replace them with 0, or
@@ -129,6 +137,7 @@ def convert(
     filter = level["filter"] if filter is None else filter
     supersample = level["supersample"] if supersample is None else supersample
     prefilter = level["prefilter"] if prefilter is None else prefilter
+    lod_bias = level["lod_bias"] if lod_bias is None else lod_bias
     if filter not in FILTER_CODES:
         raise EnvmapError(
             f"unknown filter {filter!r}; expected one of {', '.join(FILTER_CODES)}")
@@ -139,8 +148,12 @@ def convert(
         raise EnvmapError(f"`size` must be a positive integer; got {size!r}")
     if to == "latlong" and size % 2:
         raise EnvmapError(f"`size` of a lat-long is its width and must be even; got {size}")
-    if int(supersample) != supersample or supersample < 1:
-        raise EnvmapError(f"`supersample` must be a positive integer; got {supersample!r}")
+    if supersample == "adaptive":
+        supersample = 0
+    elif (isinstance(supersample, str) or int(supersample) != supersample
+          or supersample < 1):
+        raise EnvmapError(
+            f"`supersample` must be a positive integer or 'adaptive'; got {supersample!r}")
     supersample = int(supersample)
     rotation = as_rotation(rotate)
 
@@ -148,7 +161,8 @@ def convert(
     source = env.projection
     target = get_projection(to, preset)
     height, width = target.image_shape(int(size))
-    use_mip = bool(prefilter) and _minifies(source_image.shape, (height, width))
+    use_mip = bool(prefilter) and _minifies(source, source_image.shape, target,
+                                            (height, width))
     if use_mip and source_image is env.image:
         pyramid = env.pyramid
     elif use_mip:
@@ -172,10 +186,20 @@ def convert(
     return env.with_pixels(out, to, preset)
 
 
-def _minifies(source_shape: tuple[int, ...], target_shape: tuple[int, int]) -> bool:
+def _sphere_texels(projection, shape: tuple[int, int]) -> float:
+    """How many texels of an image of ``shape`` hold the sphere (about)."""
+    height, width = shape[0], shape[1]
+    if projection.kind == 3:
+        return 6.0 * projection.size_of(shape) ** 2
+    if projection.kind in (1, 2):
+        return 0.25 * np.pi * height * width
+    return float(height * width)
+
+
+def _minifies(source, source_shape, target, target_shape) -> bool:
     """True when the output's texels are on average much larger than the source's."""
-    source_texels = source_shape[0] * source_shape[1]
-    return source_texels > MIP_THRESHOLD * target_shape[0] * target_shape[1]
+    return (_sphere_texels(source, source_shape)
+            > MIP_THRESHOLD * _sphere_texels(target, target_shape))
 
 
 def _finite_source(env: EnvironmentMap, policy: str) -> np.ndarray:

@@ -87,7 +87,7 @@ def test_cube_mips_stay_seamless():
     """Minifying a cube through its pyramid: texels next to face edges are as good as others."""
     dirs, _ = envmap.texel_directions("hcross", 128)
     env = envmap.EnvironmentMap.from_array((dirs + 1) / 2, "hcross")
-    out = envmap.convert(env, "latlong", size=64, quality="balanced")
+    out = envmap.convert(env, "latlong", size=64, prefilter=True, lod_bias=0.0)
     truth, _ = envmap.texel_directions("latlong", 64)
     got = out.pixels * 2 - 1
     got /= np.linalg.norm(got, axis=-1, keepdims=True)
@@ -96,12 +96,13 @@ def test_cube_mips_stay_seamless():
     assert err.max() < 0.25 * pitch
 
 
-def test_balanced_quality_gives_exact_texel_means_at_8x_minification():
+def test_mip_sampling_gives_exact_texel_means_at_8x_minification():
     """A 1-degree checker shrunk 8x: each output texel should be its 8 x 8 block's mean.
 
     Lat-long to lat-long at exactly 8x lands every output texel centre on a
     texel centre of pyramid level 3, the solid-angle-weighted block mean, so
-    ``balanced`` must be exact there; single taps (``fast``) alias.
+    unbiased mip sampling must be exact there; single taps (``fast``) alias,
+    and both antialiased qualities do far better.
     """
     source = _latlong(_checker, 2048)
     omega = envmap.solid_angles("latlong", 2048)[..., None]
@@ -111,8 +112,10 @@ def test_balanced_quality_gives_exact_texel_means_at_8x_minification():
     for quality in ("fast", "balanced", "best"):
         out = envmap.convert(source, "latlong", size=256, quality=quality)
         errors[quality] = np.abs(out.pixels - exact).mean()
+    unbiased = envmap.convert(source, "latlong", size=256, prefilter=True, lod_bias=0.0)
     assert errors["fast"] > 0.2
-    assert errors["balanced"] < 1e-5
+    assert np.abs(unbiased.pixels - exact).mean() < 1e-5
+    assert errors["balanced"] < errors["fast"] / 4
     assert errors["best"] < errors["fast"] / 4
 
 

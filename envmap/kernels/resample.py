@@ -19,7 +19,7 @@ from __future__ import annotations
 import math
 
 from .._jit import jit, jit_parallel, prange
-from .footprint import texel_extent
+from .footprint import texel_solid_angle
 from .geometry import cube_face_direction, cube_face_uv, image_point, normalize as normalize_direction, texel_direction
 
 
@@ -250,6 +250,41 @@ def disk_rim_point(col, row, height, width):
     return 0.5 * (p / radius + 1.0) * width, 0.5 * (1.0 - q / radius) * height, True
 
 
+ADAPTIVE_MIN = 2
+"""Fewest samples per axis that adaptive supersampling takes."""
+ADAPTIVE_MAX = 8
+"""Most samples per axis that adaptive supersampling takes; beyond, mips take over."""
+
+
+@jit
+def adaptive_count(src_kind, dst_kind, col, row, height, width, dst_basis, dst_grid,
+                   dst_origin, dst_face, src_from_dst, src_height, src_width, src_basis,
+                   src_origin, src_axis_cell, src_face):
+    """Samples per axis for a destination texel: two per source texel it spans.
+
+    ``k = ceil(2 sqrt(Omega_dst / Omega_src))`` at the texel centre, within
+    [ADAPTIVE_MIN, ADAPTIVE_MAX], so that every source texel under the
+    footprint is sampled and the texel's mean (hence the flux) is integrated.
+    """
+    x, y, z, ok = texel_direction(dst_kind, col, row, height, width, dst_basis, dst_grid,
+                                  dst_face)
+    if not ok:
+        return ADAPTIVE_MIN
+    tx = src_from_dst[0, 0] * x + src_from_dst[0, 1] * y + src_from_dst[0, 2] * z
+    ty = src_from_dst[1, 0] * x + src_from_dst[1, 1] * y + src_from_dst[1, 2] * z
+    tz = src_from_dst[2, 0] * x + src_from_dst[2, 1] * y + src_from_dst[2, 2] * z
+    scol, srow, k = image_point(src_kind, tx, ty, tz, src_height, src_width, src_basis,
+                                src_origin, src_axis_cell, src_face)
+    kd = 0
+    if dst_kind == 3:
+        kd = dst_grid[int(row // dst_face), int(col // dst_face)]
+    ratio = (texel_solid_angle(dst_kind, col, row, height, width, dst_face, dst_origin, kd)
+             / texel_solid_angle(src_kind, scol, srow, src_height, src_width, src_face,
+                                 src_origin, k))
+    count = int(math.ceil(2.0 * math.sqrt(ratio)))
+    return min(max(count, ADAPTIVE_MIN), ADAPTIVE_MAX)
+
+
 @jit_parallel
 def resample(levels, offsets, dims, origins, src_kind, src_basis, src_axis_cell,
              out, dst_kind, dst_basis, dst_grid, dst_origin, dst_face,
@@ -281,12 +316,15 @@ def resample(levels, offsets, dims, origins, src_kind, src_basis, src_axis_cell,
     filter_code : int
         0 nearest, 1 bilinear, 2 bicubic.
     supersample : int
-        k: each destination texel averages a k x k grid of stratified samples.
+        k: each destination texel averages a k x k grid of stratified samples;
+        0 chooses k per texel from its footprint (:func:`adaptive_count`).
     use_mip : bool
-        Choose a pyramid level per sample from the ratio of the destination
-        sample's footprint to the source texel's (trilinear blend).
+        Choose a pyramid level per sample from the ratio of the solid angle
+        of the destination sample to that of the source texel (trilinear).
     lod_bias : float
-        Added to every level of detail (positive blurs, negative sharpens).
+        Added to the level of detail of minified samples (positive blurs,
+        negative sharpens); it fades in over the first level, so samples that
+        are not minified are unaffected.
     alpha_channel : int
         Index of the alpha channel, or -1.  Texels that see no direction get
         ``fill`` in every other channel and 0 in alpha.
@@ -298,7 +336,6 @@ def resample(levels, offsets, dims, origins, src_kind, src_basis, src_axis_cell,
     sphere keeps its energy.
     """
     height, width, channels = out.shape
-    inv = 1.0 / supersample
     src_height = dims[0, 0]
     src_width = dims[0, 1]
     src_face = dims[0, 2]
@@ -307,9 +344,16 @@ def resample(levels, offsets, dims, origins, src_kind, src_basis, src_axis_cell,
     src_origin = origins[0]
     for r in prange(height):
         for c in range(width):
+            count = supersample
+            if supersample == 0:
+                count = adaptive_count(src_kind, dst_kind, c + 0.5, r + 0.5, height, width,
+                                       dst_basis, dst_grid, dst_origin, dst_face, src_from_dst,
+                                       src_height, src_width, src_basis, src_origin,
+                                       src_axis_cell, src_face)
+            inv = 1.0 / count
             weight = 0.0
-            for sy in range(supersample + 1):
-                if sy == supersample:
+            for sy in range(count + 1):
+                if sy == count:
                     # no sample saw a direction: a disk texel overlapping the rim
                     # takes the rim value, anything else keeps weight 0
                     if weight > 0.0 or not (dst_kind == 1 or dst_kind == 2):
@@ -320,9 +364,9 @@ def resample(levels, offsets, dims, origins, src_kind, src_basis, src_axis_cell,
                     count_x = 1
                 else:
                     row = r + (sy + 0.5) * inv
-                    count_x = supersample
+                    count_x = count
                 for sx in range(count_x):
-                    if sy < supersample:
+                    if sy < count:
                         col = c + (sx + 0.5) * inv
                     x, y, z, ok = texel_direction(dst_kind, col, row, height, width,
                                                   dst_basis, dst_grid, dst_face)
@@ -337,11 +381,14 @@ def resample(levels, offsets, dims, origins, src_kind, src_basis, src_axis_cell,
                         kd = 0
                         if dst_kind == 3:
                             kd = dst_grid[int(row // dst_face), int(col // dst_face)]
-                        reach = texel_extent(dst_kind, col, row, height, width, dst_face,
-                                             dst_origin, kd) * inv
-                        grain = texel_extent(src_kind, scol, srow, src_height, src_width,
-                                             src_face, src_origin, k)
-                        lod = math.log2(max(reach / grain, 1e-30)) + lod_bias
+                        reach = texel_solid_angle(dst_kind, col, row, height, width, dst_face,
+                                                  dst_origin, kd) * inv * inv
+                        grain = texel_solid_angle(src_kind, scol, srow, src_height, src_width,
+                                                  src_face, src_origin, k)
+                        lod = 0.5 * math.log2(max(reach / grain, 1e-30))
+                        # the bias fades in over the first level of minification,
+                        # so magnification and 1:1 conversions stay sharp
+                        lod += lod_bias * min(max(lod, 0.0), 1.0)
                         weight += sample_mip(levels, offsets, dims, origins, src_kind, scol,
                                              srow, k, lod, filter_code, src_basis,
                                              src_axis_cell, out, r, c)
