@@ -105,7 +105,8 @@ def dask_executor(scheduler: Any, threads: int | None) -> Callable[[list[Job]], 
                 raise PipelineError(f"`scheduler` must be an address like tcp://host:8786 or a "
                                     f"distributed.Client; got {type(scheduler).__name__}")
             try:
-                client = distributed.Client(scheduler, timeout="20s", set_as_default=False)
+                # The wait is dask's ``distributed.comm.timeouts.connect`` (30 s by default).
+                client = distributed.Client(scheduler, set_as_default=False)
             except (OSError, TimeoutError) as error:
                 raise PipelineError(f"cannot reach the Dask scheduler at {scheduler} "
                                     f"({error})") from None
@@ -136,26 +137,29 @@ def _execute(client, plan: list[Job], threads: int | None, distributed) -> Itera
     window = max(2, _TASKS_PER_THREAD * max(1, total_threads))
     pending: dict[Any, Job] = {}
     queue = iter(plan)
-    completed = distributed.as_completed()
 
-    def submit(job: Job) -> None:
+    def submit(job: Job):
         future = client.submit(run_task, job, threads, per_worker, pure=False,
                                key=f"envmap-batch-{os.urandom(8).hex()}")
         pending[future] = job
-        completed.add(future)
+        return future
 
     try:
+        first = []
         for job in queue:
-            submit(job)
+            first.append(submit(job))
             yield "start", job, None
-            if len(pending) >= window:
+            if len(first) >= window:
                 break
+        if not first:
+            return
+        completed = distributed.as_completed(first, loop=client.loop)
         for future in completed:
             job = pending.pop(future)
             yield "done", job, _record(future, job)
             following = next(queue, None)
             if following is not None:
-                submit(following)
+                completed.add(submit(following))
                 yield "start", following, None
     except KeyboardInterrupt:
         # Tasks already running finish on their workers (atomically); the rest

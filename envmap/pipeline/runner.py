@@ -565,10 +565,14 @@ def _context():
     return multiprocessing.get_context("spawn")
 
 
+_STOPPING = False
+"""Set in a local worker when it must leave (SIGTERM, or its batch process is gone)."""
+
+
 def _init_worker(threads: int, parent: int) -> None:
-    """Set up a local worker: quiet on Ctrl-C, clean on SIGTERM, gone when the batch is."""
+    """Set up a local worker: deaf to Ctrl-C, clean on SIGTERM, gone when its batch is."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # the batch process decides what to do
-    signal.signal(signal.SIGTERM, _exit_on_signal)
+    signal.signal(signal.SIGTERM, _stop_on_signal)
     configure_threads(threads)
     try:
         import OpenImageIO
@@ -577,19 +581,27 @@ def _init_worker(threads: int, parent: int) -> None:
         OpenImageIO.attribute("exr_threads", threads)
     except Exception:  # pragma: no cover - thread settings are an optimisation
         pass
-    original = os.getppid()
+    threading.Thread(target=_watch_parent, args=(parent,), name="envmap-batch-watchdog",
+                     daemon=True).start()
 
-    def watch() -> None:
-        # If the batch process is killed (SIGKILL), the pool cannot tell us; our
-        # parent changes (or the forkserver goes).  Unwind the task in hand (so
-        # its temporary file is removed), then leave.
-        while os.getppid() == original and _alive(parent):
+
+def _watch_parent(parent: int) -> None:
+    """Leave when the batch process dies, even by SIGKILL (which the pool cannot report).
+
+    The wait is on multiprocessing's parent sentinel, a pipe that reaches end of
+    file the moment the batch process dies (before it is reaped).  Then the task
+    in hand is unwound by SIGTERM, so its temporary file is removed, and the
+    worker exits instead of taking the next queued input.
+    """
+    sentinel_owner = multiprocessing.parent_process()
+    if sentinel_owner is not None and getattr(sentinel_owner, "pid", None) == parent:
+        sentinel_owner.join()
+    else:  # pragma: no cover - a start method without a parent sentinel
+        while _alive(parent):
             time.sleep(0.5)
-        os.kill(os.getpid(), signal.SIGTERM)
-        time.sleep(5.0)
-        os._exit(1)
-
-    threading.Thread(target=watch, name="envmap-batch-watchdog", daemon=True).start()
+    os.kill(os.getpid(), signal.SIGTERM)
+    time.sleep(10.0)
+    os._exit(1)  # the task would not unwind (stuck in native code)
 
 
 def _alive(pid: int) -> bool:
@@ -602,9 +614,21 @@ def _alive(pid: int) -> bool:
     return True
 
 
-def _exit_on_signal(signum, frame) -> None:
-    # Raising here unwinds the task, so the atomic writer removes its temporary file.
+def _stop_on_signal(signum, frame) -> None:
+    # Raising here unwinds the task in hand, so the atomic writer removes its
+    # temporary file; _local_task then ends the process.
+    global _STOPPING
+    _STOPPING = True
     raise SystemExit(128 + signum)
+
+
+def _local_task(job: Job) -> InputRecord:
+    """:func:`process` in a local worker, which leaves after a task cut short by SIGTERM."""
+    try:
+        return process(job)
+    finally:
+        if _STOPPING:
+            os._exit(128 + signal.SIGTERM)
 
 
 def _in_local_workers(plan: list[Job], workers: int, threads: int) -> Events:
@@ -629,7 +653,7 @@ def _in_local_workers(plan: list[Job], workers: int, threads: int) -> Events:
                 job = next(queue, None)
                 if job is None:
                     break
-                pending[executor.submit(process, job)] = job
+                pending[executor.submit(_local_task, job)] = job
                 yield "start", job, None
             if not pending:
                 break
