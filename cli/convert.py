@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+import contextlib
 import logging
+import sys
 import time
 from pathlib import Path
 
@@ -72,6 +74,40 @@ def _check_extension(path: Path) -> None:
             f"{', '.join(SUPPORTED_EXTENSIONS)}")
 
 
+PROGRESS_MIN_TEXELS = 4_000_000
+"""Conversions with at least this many output texels show a progress bar."""
+
+
+def _announce_first_compile() -> None:
+    """Say why the very first conversion after installing takes longer."""
+    from envmap._jit import cache_is_warm
+    from envmap.kernels.resample import resample
+
+    if not cache_is_warm(resample):
+        log.info("compiling envmap's kernels (first run only; cached for later runs)...")
+
+
+@contextlib.contextmanager
+def _progress_bar(ctx, env, to_layout, size, preset):
+    """A click progress bar on stderr for large conversions (None otherwise)."""
+    import envmap
+
+    verbosity = (ctx.obj or {}).get("verbosity", 0)
+    size = size or envmap.natural_size(env, to_layout)
+    height, width = envmap.get_projection(to_layout, preset).image_shape(size)
+    if verbosity < 0 or height * width < PROGRESS_MIN_TEXELS:
+        yield None
+        return
+    with click.progressbar(length=height, label="converting", file=sys.stderr) as bar:
+        done = [0]
+
+        def report(rows_done: int, rows_total: int) -> None:
+            bar.update(rows_done - done[0])
+            done[0] = rows_done
+
+        yield report
+
+
 @click.command(short_help="Convert an environment map to another layout.")
 @options.input_arg
 @options.output_arg
@@ -120,9 +156,11 @@ def convert(ctx, in_path, out_path, to_layout, from_layout, from_preset, size, q
     env = envmap.read(in_path, layout=from_layout, preset=from_preset,
                       linear=True if linear_input else None)
     log.debug("read %s: %r", in_path, env)
-    out = envmap.convert(env, to_layout, size=size, filter=filter_name, rotate=rotate,
-                         preset=preset, quality=quality, supersample=supersample,
-                         nan=nan_policy)
+    _announce_first_compile()
+    with _progress_bar(ctx, env, to_layout, size, preset) as report:
+        out = envmap.convert(env, to_layout, size=size, filter=filter_name, rotate=rotate,
+                             preset=preset, quality=quality, supersample=supersample,
+                             nan=nan_policy, progress=report)
     log.debug("converted in %.2f s: %r", time.perf_counter() - start, out)
     out.write(out_path, overwrite=overwrite, dtype=dtype, compression=compression,
               linear=True if linear else None)

@@ -7,6 +7,8 @@ plain Python (slow, but useful for coverage and debugging).
 
 from __future__ import annotations
 
+import os
+from pathlib import Path
 from typing import Callable, TypeVar
 
 import numba
@@ -30,3 +32,19 @@ def jit_parallel(function: F) -> F:
 
 prange = numba.prange
 """Parallel range for use inside :func:`jit_parallel` kernels."""
+
+
+def cache_is_warm(function) -> bool:
+    """Whether a compiled kernel's on-disk cache already holds an entry.
+
+    False on the first run after installing (or after an upgrade), when the
+    first call must compile: callers use it to tell the user why they wait.
+    """
+    source = Path(function.py_func.__code__.co_filename)
+    pattern = f"{source.stem}.{function.py_func.__name__}-*.nbi"
+    if os.environ.get("NUMBA_CACHE_DIR"):
+        places = [Path(os.environ["NUMBA_CACHE_DIR"])]
+    else:
+        places = [source.parent / "__pycache__"]
+    return any(next(place.rglob(pattern), None) is not None
+               for place in places if place.is_dir())

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from typing import Literal
+from typing import Callable, Literal
 
 import numpy as np
 
@@ -43,6 +43,9 @@ trades energy near highlights, so no level uses it by default.
 speed-accuracy section gives the measurements behind them.
 """
 
+PROGRESS_BANDS = 20
+"""Bands of rows a conversion is split into when progress is reported."""
+
 MIP_THRESHOLD = 1.5
 """Build a pyramid only when output texels are this many times larger (in
 solid angle, on average) than source texels: below it no sample needs one."""
@@ -77,6 +80,7 @@ def convert(
     lod_bias: float | None = None,
     nan: NanPolicy = "error",
     fill: float = 0.0,
+    progress: Callable[[int, int], None] | None = None,
 ) -> EnvironmentMap:
     """Resample an environment map into another layout.
 
@@ -120,6 +124,9 @@ def convert(
     fill : float
         Value of output texels wholly outside the disk of a mirror ball or
         angular map and of empty cells of a cross; alpha there is 0.
+    progress : callable, optional
+        Called as ``progress(rows_done, rows_total)`` while the output is
+        filled in bands (for progress bars on large conversions).
 
     Returns
     -------
@@ -173,7 +180,7 @@ def convert(
     target_tables = target.tables((height, width))
     out = np.zeros((height, width, env.channels), dtype=np.float32)
     alpha = -1 if env.alpha_channel is None else env.alpha_channel
-    resample(
+    arguments = (
         pyramid.levels, pyramid.offsets, pyramid.dims, pyramid.origins,
         source.kind, source_tables.basis, source_tables.axis_cell,
         out, target.kind, target_tables.basis, target_tables.grid, target_tables.origin,
@@ -181,6 +188,12 @@ def convert(
         np.ascontiguousarray(rotation.T), FILTER_CODES[filter], supersample, use_mip,
         float(lod_bias), alpha, float(fill),
     )
+    bands = PROGRESS_BANDS if progress is not None else 1
+    edges = np.linspace(0, height, bands + 1).astype(int)
+    for start, stop in zip(edges[:-1], edges[1:]):
+        resample(*arguments, int(start), int(stop))
+        if progress is not None:
+            progress(int(stop), height)
     if to == "faces":
         out = out.reshape(6, int(size), int(size), env.channels)
     return env.with_pixels(out, to, preset)

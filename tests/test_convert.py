@@ -185,7 +185,7 @@ def test_resample_kernel_matches_its_python_source_on_a_small_case():
             tables.axis_cell)
     for filter_code, use_mip in ((0, False), (1, True), (2, True), (2, False)):
         rest = (target.kind, t_tables.basis, t_tables.grid, t_tables.origin, t_tables.face_size,
-                np.eye(3), filter_code, 2, use_mip, 0.0, -1, 0.0)
+                np.eye(3), filter_code, 2, use_mip, 0.0, -1, 0.0, 0, 6)
         compiled = np.zeros((6, 6, 3), np.float32)
         python = np.zeros((6, 6, 3), np.float32)
         kernels.resample(*head, compiled, *rest)
@@ -251,3 +251,14 @@ def test_gl_faces_written_and_read_back_keep_their_preset(tmp_path):
 def test_a_face_pattern_with_another_layout_is_refused(tmp_path):
     with pytest.raises(envmap.LayoutError, match="six face files"):
         envmap.read(tmp_path / "sky_{face}.exr", layout="hcross")
+
+
+def test_progress_is_reported_in_bands_and_gives_the_same_result():
+    env = _direction_map(size=64)
+    calls = []
+    banded = envmap.convert(env, "hcross", size=32, progress=lambda done, total: calls.append(
+        (done, total)))
+    whole = envmap.convert(env, "hcross", size=32)
+    np.testing.assert_array_equal(banded.pixels, whole.pixels)
+    assert calls[-1] == (96, 96) and len(calls) > 1
+    assert all(a[0] <= b[0] for a, b in zip(calls, calls[1:]))

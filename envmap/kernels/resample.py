@@ -288,7 +288,8 @@ def adaptive_count(src_kind, dst_kind, col, row, height, width, dst_basis, dst_g
 @jit_parallel
 def resample(levels, offsets, dims, origins, src_kind, src_basis, src_axis_cell,
              out, dst_kind, dst_basis, dst_grid, dst_origin, dst_face,
-             src_from_dst, filter_code, supersample, use_mip, lod_bias, alpha_channel, fill):
+             src_from_dst, filter_code, supersample, use_mip, lod_bias, alpha_channel, fill,
+             row_start, row_stop):
     """Fill ``out`` by sampling the source along every destination texel's direction.
 
     Parameters
@@ -330,6 +331,8 @@ def resample(levels, offsets, dims, origins, src_kind, src_basis, src_axis_cell,
         ``fill`` in every other channel and 0 in alpha.
     fill : float
         Value of texels wholly outside a disk and of empty cells of a cross.
+    row_start, row_stop : int
+        The band of destination rows to fill (the whole image: 0, Hd).
 
     Disk texels whose centre is off the disk but which overlap it take the
     value at the rim point nearest their centre, so their share of the
@@ -342,7 +345,7 @@ def resample(levels, offsets, dims, origins, src_kind, src_basis, src_axis_cell,
     level0 = levels[0:src_height * src_width * channels].reshape((src_height, src_width,
                                                                   channels))
     src_origin = origins[0]
-    for r in prange(height):
+    for r in prange(row_start, row_stop):
         for c in range(width):
             count = supersample
             if supersample == 0:
