@@ -2,7 +2,7 @@
 
 Layouts: ``latlong``, ``mirrorball``, ``angular``, ``faces``, ``hcross``,
 ``vcross``, ``hstrip``, ``vstrip``.  The frame is right-handed with +Y up;
-see the README's conventions section.
+see docs/conventions.md.
 
 Importing envmap does not import numba: kernels are compiled (and cached)
 the first time a conversion needs them.
