@@ -281,6 +281,12 @@ class AnalyticEnvironment:
         empty = AnalyticEnvironment()
         return replace(empty, **{name: getattr(self, name) for name in parts})
 
+    @property
+    def is_empty(self) -> bool:
+        """True when every part is absent (the radiance is 0 everywhere)."""
+        return (not any(self.base) and not self.band and not self.lobes and not self.suns
+                and self.checker is None)
+
     def __call__(self, dirs: ArrayLike) -> NDArray[np.float64]:
         """Radiance along directions.
 
@@ -544,6 +550,7 @@ def exact_texels(
              default_samples(layout, size, SMOOTH_SPACING_FACTOR * spacing_deg, min_samples)),
             (scene.only(*SHARP_PARTS), default_samples(layout, size, spacing_deg, min_samples)),
         ]
+    passes = [(part, k) for part, k in passes if not part.is_empty] or passes[-1:]
     texels = None
     omega = None
     for part, k in passes:
