@@ -22,7 +22,7 @@ The default environment, :data:`SCENE`, is the sum of five parts:
     peaks up to 1e4: sharp, yet analytic, so that the quadrature converges.
 ``checker``
     A sharp checker of 10-degree cells in longitude and latitude,
-    ``tanh(beta sin(m lon) sin(m lat))`` with edges about 0.2 degree wide,
+    ``tanh(beta sin(m lon) sin(m lat))`` with edges about 0.13 degree wide,
     faded out towards the poles.  It has zero mean over every longitude
     circle.
 
@@ -34,7 +34,8 @@ Public names
     The default environment and the names of its parts.
 :func:`environment`, :func:`analytic_flux`
     The default environment's radiance and exact total flux.
-:func:`exact_texels`, :func:`default_samples`, :func:`solid_angle_density`
+:func:`exact_texels`, :func:`default_samples`, :func:`quadrature_offsets`,
+:func:`solid_angle_density`, :func:`texel_extent_deg`
     Texel means by dense quadrature.
 :func:`flux`, :func:`flux_error`, :func:`relative_l1`, :func:`psnr_linear`,
 :func:`psnr_tonemapped`, :func:`tonemap`
@@ -67,6 +68,7 @@ __all__ = [
     "solid_angle_density",
     "default_samples",
     "exact_texels",
+    "quadrature_offsets",
     "texel_extent_deg",
     "flux",
     "flux_error",
@@ -76,6 +78,12 @@ __all__ = [
     "tonemap",
     "TONEMAP_GAMMA",
     "DEFAULT_SPACING_DEG",
+    "MIN_SAMPLES",
+    "MAX_SAMPLES",
+    "LOBE_CUTOFF",
+    "SMOOTH_PARTS",
+    "SHARP_PARTS",
+    "SMOOTH_SPACING_FACTOR",
 ]
 
 PARTS: tuple[str, ...] = ("base", "band", "lobes", "suns", "checker")
@@ -358,8 +366,9 @@ SCENE = AnalyticEnvironment(
 )
 """The default analytic environment (all of :data:`PARTS`).
 
-Values lie between about 0.2 and 1e4.  The suns are 0.29, 0.52 and 1.05
-degrees wide (``1 / sqrt(kappa)``) and carry about a sixth of the total flux.
+Values lie between about 0.4 and 1e4.  The suns are 0.29, 0.52 and 1.05
+degrees wide (``1 / sqrt(kappa)``) and carry a fifth of the total flux
+(18.8, 18.7 and 19.4 in R, G and B).
 """
 
 
@@ -480,13 +489,14 @@ def exact_texels(
 ) -> NDArray[np.float64] | tuple[NDArray[np.float64], NDArray[np.float64]]:
     """The mean of `scene` over each texel's solid angle, by dense quadrature.
 
-    Each texel is split into ``k x k`` equal cells in its own image
-    coordinates.  The scene is evaluated at each cell centre's direction
-    (``Projection.to_direction``) and weighted by the solid-angle density
-    there (:func:`solid_angle_density`, the projection's Jacobian); the
-    texel's value is the weighted mean (the midpoint rule).  Cells off a disk
-    carry no weight, so a rim texel holds the mean over its part inside the
-    disk.
+    Each texel gets ``k x k`` points in its own image coordinates
+    (:func:`quadrature_offsets`: by default two Gauss-Legendre points per
+    axis in each of ``k/2 x k/2`` equal cells, error O(h^4)).  The scene is
+    evaluated at each point's direction (``Projection.to_direction``) and
+    weighted by the solid-angle density there (:func:`solid_angle_density`,
+    the projection's Jacobian); the texel's value is the weighted mean.
+    Points off a disk carry no weight, so a rim texel holds the mean over
+    its part inside the disk.
 
     By default the sharp parts (:data:`SHARP_PARTS`) use ``k =
     default_samples(layout, size, spacing_deg)`` and the smooth parts
