@@ -355,3 +355,20 @@ def test_unreachable_scheduler_is_an_error(runner, folder, tmp_path):
                                      "vstrip", "--scheduler", "tcp://127.0.0.1:9"])
     assert result.exit_code == 2
     assert "cannot reach the Dask scheduler at tcp://127.0.0.1:9" in result.stderr
+
+
+def test_a_script_without_a_main_guard_fails_cleanly(folder, tmp_path):
+    """Workers import the main script; run() refuses to start a batch there."""
+    script = tmp_path / "unguarded.py"
+    script.write_text(
+        "from envmap import pipeline\n"
+        f"result = pipeline.run({{'outputs': [{{'layout': 'hcross', 'size': 8}}]}}, "
+        f"[{str(folder / 'one.exr')!r}, {str(folder / 'two.exr')!r}], {str(tmp_path / 'out')!r}, "
+        "jobs=2)\n"
+        "print(result.summary())\n"
+        "print(result.failed[0].reason)\n")
+    done = subprocess.run([sys.executable, str(script)], capture_output=True, text=True,
+                          timeout=120)
+    assert done.returncode == 0, done.stderr
+    assert "0 converted, 0 skipped, 2 failed" in done.stdout
+    assert 'if __name__ == "__main__"' in done.stdout

@@ -252,7 +252,7 @@ def run(
     BatchInterrupted
         On ``KeyboardInterrupt``; the manifest is saved first.
     """
-    if getattr(sys.modules.get("__main__"), "__name__", None) == "__mp_main__":
+    if _importing_main_in_a_worker():
         raise PipelineError("envmap.pipeline.run was called while a worker process imported "
                             "the main script; call it under if __name__ == \"__main__\":")
     started = time.perf_counter()
@@ -316,6 +316,21 @@ def run(
 
 
 # --- preparing ----------------------------------------------------------------------
+
+
+def _importing_main_in_a_worker() -> bool:
+    """Whether this call comes from a worker process importing the main script.
+
+    multiprocessing runs the main script as ``__mp_main__`` in every worker it
+    starts; a script without a ``__main__`` guard would start a batch there.
+    """
+    frame = sys._getframe(1)
+    while frame is not None:
+        if frame.f_globals.get("__name__") == "__mp_main__":
+            return True
+        frame = frame.f_back
+    return False
+
 
 
 def _as_recipe(recipe) -> Recipe:
@@ -553,10 +568,10 @@ def _in_this_process(plan: list[Job], threads: int | None) -> Events:
 def _context():
     """``forkserver`` where there is one (fast, and safe with numba), else ``spawn``.
 
-    The fork server preloads only the worker module, not the caller's
-    ``__main__``: a script that calls :func:`run` without an
-    ``if __name__ == "__main__":`` guard then still works.  (With ``spawn``
-    it needs the guard, as every multiprocessing program does.)
+    The fork server preloads the worker module, so each worker starts with
+    envmap imported.  Workers still import the caller's main script, which
+    therefore needs an ``if __name__ == "__main__":`` guard around
+    :func:`run`, as every multiprocessing program does.
     """
     if "forkserver" in multiprocessing.get_all_start_methods():
         context = multiprocessing.get_context("forkserver")
@@ -645,6 +660,7 @@ def _in_local_workers(plan: list[Job], workers: int, threads: int) -> Events:
                                    initializer=_init_worker, initargs=(threads, os.getpid()))
 
     executor = new_pool()
+    completed_here = 0
     pending: dict[Future, Job] = {}
     queue = iter(plan)
     try:
@@ -662,13 +678,21 @@ def _in_local_workers(plan: list[Job], workers: int, threads: int) -> Events:
             for future in finished:
                 job = pending.pop(future)
                 broken |= isinstance(future.exception(), BrokenProcessPool)
+                completed_here += not broken
                 yield "done", job, _result(future, job)
             if broken:
                 for future, job in list(pending.items()):
                     yield "done", job, _result(future, job)
                 pending.clear()
                 executor.shutdown(wait=False, cancel_futures=True)
+                if not completed_here:
+                    # A pool that dies before finishing anything would die again.
+                    for job in queue:
+                        yield "start", job, None
+                        yield "done", job, _failed(job, _POOL_DIED)
+                    break
                 executor = new_pool()
+                completed_here = 0
     except KeyboardInterrupt:
         # Hand out nothing more; let the inputs in progress finish (their
         # outputs are written atomically either way) and record them.
@@ -689,6 +713,16 @@ def _in_local_workers(plan: list[Job], workers: int, threads: int) -> Events:
         executor.shutdown(wait=True, cancel_futures=True)
 
 
+_POOL_DIED = ("a worker process died while this input was in hand (a crash, out of memory, "
+              "or a main script without an if __name__ == \"__main__\": guard); rerun to "
+              "retry it")
+
+
+def _failed(job: Job, reason: str) -> InputRecord:
+    return InputRecord(path=job.item.path, key=job.item.key, status="failed", reason=reason,
+                       finished=utc_now())
+
+
 def _result(future: Future, job: Job) -> InputRecord:
     """A finished task's record; a worker that died becomes a failure of that input."""
     try:
@@ -696,13 +730,9 @@ def _result(future: Future, job: Job) -> InputRecord:
     except (KeyboardInterrupt, SystemExit):
         raise
     except BrokenProcessPool:
-        reason = ("a worker process died while this input was in hand (a crash, out of "
-                  "memory, or a main script without an if __name__ == \"__main__\": guard); "
-                  "rerun to retry it")
+        return _failed(job, _POOL_DIED)
     except Exception as error:
-        reason = f"worker failed: {type(error).__name__}: {error}"
-    return InputRecord(path=job.item.path, key=job.item.key, status="failed", reason=reason,
-                       finished=utc_now())
+        return _failed(job, f"worker failed: {type(error).__name__}: {error}")
 
 
 def _terminate(executor: ProcessPoolExecutor) -> None:
