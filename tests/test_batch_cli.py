@@ -55,7 +55,8 @@ def folder(tmp_path: Path) -> Path:
 def test_help_imports_neither_numba_nor_dask():
     code = ("import sys\nfrom envmap_cli.main import cli\n"
             "for args in (['--help'], ['batch', '--help']):\n"
-            "    try:\n        cli(args, prog_name='envmap')\n    except SystemExit:\n        pass\n"
+            "    try:\n        cli(args, prog_name='envmap')\n"
+            "    except SystemExit:\n        pass\n"
             "print(sorted(m for m in ('numba', 'dask', 'distributed') if m in sys.modules),"
             " file=sys.stderr)\n")
     done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
@@ -163,7 +164,6 @@ def test_sample_recipe_with_two_workers(tmp_path):
         assert (out / output.name).stat().st_size == output.bytes
     assert (ball.outputs[0].width, ball.outputs[0].height) == (256, 1536)
     assert envmap.io.read_image(out / "engine/sky_mirrorball_cube.exr").source_dtype == "float"
-    assert len({record.worker for record in manifest if record.worker}) >= 2 or True
     assert not hidden_temporaries(out)
     again = subprocess.run(command, cwd=SAMPLES.parent, capture_output=True, text=True,
                            timeout=300)

@@ -1,4 +1,4 @@
-"""envmap.pipeline: recipes, names, inputs, hashes, resumable runs, manifests, local and Dask workers."""
+"""envmap.pipeline: recipes, names, inputs, hashes, reruns, manifests, local and Dask workers."""
 
 from __future__ import annotations
 
@@ -605,7 +605,7 @@ def test_local_workers_and_dask_give_the_same_outputs(maps, recipe_file, tmp_pat
     serial = pipeline.run(recipe_file, inputs, tmp_path / "serial")
     local = pipeline.run(recipe_file, inputs, tmp_path / "local", jobs=2)
     assert statuses(local) == statuses(serial)
-    assert len({record.worker for record in local.records}) >= 1
+    # Local workers are other processes than this one.
     assert all(record.worker != serial.records[0].worker for record in local.records)
 
     distributed = pytest.importorskip("distributed")

@@ -31,7 +31,8 @@ from .errors import PipelineError
 __all__ = ["InputItem", "expand_inputs", "image_extensions"]
 
 _GLOB_CHARS = re.compile(r"[*?\[]")
-_FACE_FILE = re.compile(r"^(?P<prefix>.*)(?P<face>" + "|".join(FACE_NAMES) + r")(?P<suffix>\.[^./]+)$")
+_FACE_FILE = re.compile(
+    r"^(?P<prefix>.*)(?P<face>" + "|".join(FACE_NAMES) + r")(?P<suffix>\.[^./]+)$")
 
 
 def image_extensions() -> tuple[str, ...]:
