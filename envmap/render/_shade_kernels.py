@@ -1,0 +1,333 @@
+"""Shading kernels: per-sample mirror shading fused with rasterization.
+
+:func:`render_bands` draws the image band by band. Each worker owns a
+scratch z-buffer for one band of sample rows; it rasterizes the band's
+triangles into it (:func:`envmap.render._raster_kernels.raster_triangle`),
+then shades every sample of the band and box-filters the k x k samples of
+each pixel into the output. Only samples a triangle covers are shaded as
+mirror; the others take the background. Nothing is allocated per band or
+per sample.
+
+Per covered sample (:func:`shade_surface`):
+
+1. the camera ray through the sample centre (:func:`camera_ray`);
+2. its intersection with the plane of the source triangle gives the
+   barycentric coordinates -- perspective-correct by construction, and
+   unaffected by clipping (the original triangle is used, not its clipped
+   fan);
+3. the normal is interpolated from the vertex normals and normalised;
+   on a back face (geometric normal facing away from the eye) it is
+   negated: the inside of the mirror;
+4. ``reflect`` mode: ``r = d - 2 (d . n) n`` is looked up in the
+   environment in its own layout (:func:`envmap.kernels.resample.sample_direction`);
+   ``spheremap`` mode: per-vertex sphere-map coordinates are interpolated
+   with the same barycentrics (flipped to ``1 - st`` on back faces) and
+   looked up in the mirror-ball image;
+5. the colour is multiplied by the tint and, optionally, by Schlick's
+   Fresnel term ``F0 + (1 - F0) (1 - |d . n|)^5``.
+"""
+
+from __future__ import annotations
+
+import math
+
+from .._jit import jit, jit_parallel, prange
+from ..kernels.geometry import normalize
+from ..kernels.resample import sample_direction, sample_point
+from ._raster_kernels import raster_triangle
+
+REFLECT = 0
+"""Mode code: per-pixel reflection vector, environment in its own layout."""
+SPHEREMAP = 1
+"""Mode code: interpolated sphere-map coordinates, mirror-ball lookup."""
+
+BACKGROUND_ENV = 0
+"""Background code: the environment along the view ray."""
+BACKGROUND_TRANSPARENT = 1
+"""Background code: nothing (alpha 0)."""
+BACKGROUND_COLOUR = 2
+"""Background code: a constant colour."""
+
+MIRRORBALL_KIND = 1
+"""Projection code of the mirror ball (see ``envmap.conventions``)."""
+
+
+@jit
+def lookup_direction(env, kind, basis, origin, axis_cell, face_size, x, y, z, filter_code,
+                     acc, slot):
+    """:func:`sample_direction` into acc[slot, 0]; returns the weight.
+
+    The commonest case, a bilinear lat-long, is called with constant codes so
+    the compiler specialises it (about 1.5 times faster); other layouts and
+    filters go through one general call, which keeps compilation short.
+    """
+    if kind == 0 and filter_code == 1:
+        return sample_direction(env, 0, basis, origin, axis_cell, 0, x, y, z, 1, acc, slot, 0)
+    return sample_direction(env, kind, basis, origin, axis_cell, face_size, x, y, z,
+                            filter_code, acc, slot, 0)
+
+
+@jit
+def lookup_ball(ball, col, row, filter_code, basis, origin, axis_cell, acc, slot):
+    """:func:`sample_point` on a mirror-ball image into acc[slot, 0]; returns the weight."""
+    return sample_point(ball, MIRRORBALL_KIND, col, row, -1, filter_code, basis, origin,
+                        axis_cell, 0, acc, slot, 0)
+
+
+@jit
+def barycentrics(ox, oy, oz, dx, dy, dz, p0x, p0y, p0z, e1x, e1y, e1z, e2x, e2y, e2z):
+    """(u, v) of the ray's meeting point with a triangle's plane (Moller-Trumbore).
+
+    ``u`` weighs corner 1 and ``v`` corner 2. Values are clamped into the
+    triangle (a covered sample can lie a fraction of a fixed-point step
+    outside it); a ray parallel to the plane gets the centroid.
+    """
+    px = dy * e2z - dz * e2y
+    py = dz * e2x - dx * e2z
+    pz = dx * e2y - dy * e2x
+    det = e1x * px + e1y * py + e1z * pz
+    if det == 0.0 or not math.isfinite(det):
+        return 1.0 / 3.0, 1.0 / 3.0
+    inv = 1.0 / det
+    tx = ox - p0x
+    ty = oy - p0y
+    tz = oz - p0z
+    u = (tx * px + ty * py + tz * pz) * inv
+    qx = ty * e1z - tz * e1y
+    qy = tz * e1x - tx * e1z
+    qz = tx * e1y - ty * e1x
+    v = (dx * qx + dy * qy + dz * qz) * inv
+    if not (math.isfinite(u) and math.isfinite(v)):
+        return 1.0 / 3.0, 1.0 / 3.0
+    u = max(u, 0.0)
+    v = max(v, 0.0)
+    s = u + v
+    if s > 1.0:
+        u /= s
+        v /= s
+    return u, v
+
+
+@jit
+def schlick(cosine, f0):
+    """Schlick's Fresnel reflectance ``F0 + (1 - F0) (1 - cos)^5``."""
+    m = 1.0 - min(abs(cosine), 1.0)
+    m2 = m * m
+    return f0 + (1.0 - f0) * m2 * m2 * m
+
+
+@jit_parallel
+def render_bands(slots, band_px, spp, bins, offsets, tri_fixed, tri_q, tri_src, tri_box,
+                 depth_scratch, id_scratch, acc, view, positions, normals, faces, texcoords,
+                 mode, env, kind, basis, origin, axis_cell, face_size, filter_code,
+                 ball, ball_basis, ball_origin, ball_axis_cell, channel_map, alpha_index,
+                 background_code, params, out):
+    """Rasterize, shade and box-filter the image, bands of rows in parallel.
+
+    The per-sample steps are written out in this one loop rather than in
+    helper functions: every call that passes arrays costs reference-count
+    updates, which dominate at a million samples.
+
+    Parameters
+    ----------
+    slots : int
+        Number of workers; worker s draws bands s, s + slots, s + 2 slots...
+        (interleaved, so a mesh in the middle of the image is shared out).
+    band_px : int
+        Pixel rows per band.
+    spp : int
+        k: samples per pixel along each axis.
+    bins, offsets : (B,) int64, (bands + 1,) int64
+        Raster triangles of each band (binned by bands of ``band_px * k``
+        sample rows).
+    tri_fixed, tri_q, tri_src, tri_box
+        Raster triangles (see ``_raster_kernels.setup_triangles``).
+    depth_scratch, id_scratch : (slots, band_px k, W k) float64, int32
+        Per-worker z-buffers of one band.
+    acc : (slots, 1, C) float32
+        Per-worker filter accumulator (C environment channels).
+    view : (16,) float64
+        Camera (see ``_raster_kernels.project_vertices``), on the sample grid.
+    positions, normals : (V, 3) float64
+        Unit-frame vertex positions and unit normals.
+    faces : (F, 3) int64
+        Source triangles.
+    texcoords : (V, 2) float64
+        Sphere-map coordinates per vertex (``spheremap`` mode; else a dummy).
+    mode : int
+        :data:`REFLECT` or :data:`SPHEREMAP`.
+    env, kind, basis, origin, axis_cell, face_size
+        The environment image and its projection tables (what
+        :func:`envmap.kernels.resample.sample_direction` takes).
+    filter_code : int
+        Environment filter (0 nearest, 1 bilinear, 2 bicubic).
+    ball : (S, S, C) float32
+        Mirror-ball image for ``spheremap`` mode (a dummy otherwise).
+    ball_basis, ball_origin, ball_axis_cell
+        Tables passed to the mirror-ball lookup (the empty, non-cube tables).
+    channel_map : (3,) int64
+        Environment channels giving R, G and B.
+    alpha_index : int
+        Environment alpha channel, or -1.
+    background_code : int
+        :data:`BACKGROUND_ENV`, :data:`BACKGROUND_TRANSPARENT` or :data:`BACKGROUND_COLOUR`.
+    params : (8,) float64
+        Tint (0:3), Schlick F0 (3), 1.0 to apply Fresnel (4), background
+        colour (5:8).
+    out : (H, W, 4) float32
+        Output: RGB and the fraction of the pixel's samples the mesh covers.
+        With a transparent background the RGB is premultiplied by it.
+    """
+    height = out.shape[0]
+    width = out.shape[1]
+    channels = acc.shape[2]
+    bands = offsets.shape[0] - 1
+    band_rows = band_px * spp
+    inv_samples = 1.0 / (spp * spp)
+    # camera (see _raster_kernels.project_vertices)
+    ex, ey, ez = view[0], view[1], view[2]
+    rx_, ry_, rz_ = view[3], view[4], view[5]
+    ux_, uy_, uz_ = view[6], view[7], view[8]
+    fx_, fy_, fz_ = view[9], view[10], view[11]
+    inv_focal = 1.0 / view[12]
+    cx = view[13]
+    cy = view[14]
+    perspective = view[15] > 0.5
+    # shading constants
+    tint_r, tint_g, tint_b = params[0], params[1], params[2]
+    f0 = params[3]
+    use_fresnel = params[4] > 0.5
+    red_ch, green_ch, blue_ch = channel_map[0], channel_map[1], channel_map[2]
+    ball_size = ball.shape[0]
+    for slot in prange(slots):
+        depth = depth_scratch[slot]
+        ids = id_scratch[slot]
+        for band in range(slot, bands, slots):
+            row0 = band * band_px
+            row1 = min(height, row0 + band_px)
+            srow0 = row0 * spp
+            srow1 = row1 * spp
+            # 1. clear the band's z-buffer and draw its triangles
+            for lr in range(srow1 - srow0):
+                for sc in range(ids.shape[1]):
+                    depth[lr, sc] = -math.inf
+                    ids[lr, sc] = -1
+            for k in range(offsets[band], offsets[band + 1]):
+                raster_triangle(bins[k], tri_fixed, tri_q, tri_src, tri_box, srow0, srow1,
+                                srow0, depth, ids, False)
+            # 2. shade each sample and box-filter the pixel
+            for r in range(row0, row1):
+                for c in range(width):
+                    red = 0.0
+                    green = 0.0
+                    blue = 0.0
+                    covered = 0
+                    for sy in range(spp):
+                        lr = (r - row0) * spp + sy
+                        b = (cy - (r * spp + sy + 0.5)) * inv_focal       # image up
+                        for sx in range(spp):
+                            sc = c * spp + sx
+                            tri = ids[lr, sc]
+                            if tri < 0 and background_code != BACKGROUND_ENV:
+                                if background_code == BACKGROUND_COLOUR:
+                                    red += params[5]
+                                    green += params[6]
+                                    blue += params[7]
+                                continue
+                            # the camera ray through the sample centre
+                            a = (sc + 0.5 - cx) * inv_focal                # image right
+                            if perspective:
+                                ox, oy, oz = ex, ey, ez
+                                dx, dy, dz, _ = normalize(fx_ + a * rx_ + b * ux_,
+                                                          fy_ + a * ry_ + b * uy_,
+                                                          fz_ + a * rz_ + b * uz_)
+                            else:
+                                ox = ex + a * rx_ + b * ux_
+                                oy = ey + a * ry_ + b * uy_
+                                oz = ez + a * rz_ + b * uz_
+                                dx, dy, dz = fx_, fy_, fz_
+                            for ch in range(channels):
+                                acc[slot, 0, ch] = 0.0
+                            scale = 1.0
+                            weight = 0.0
+                            # the direction to look the environment up in (background: the ray)
+                            qx, qy, qz = dx, dy, dz
+                            need_env = True
+                            if tri >= 0:
+                                covered += 1
+                                # where the ray meets the source triangle's plane
+                                i0 = faces[tri, 0]
+                                i1 = faces[tri, 1]
+                                i2 = faces[tri, 2]
+                                p0x = positions[i0, 0]
+                                p0y = positions[i0, 1]
+                                p0z = positions[i0, 2]
+                                e1x = positions[i1, 0] - p0x
+                                e1y = positions[i1, 1] - p0y
+                                e1z = positions[i1, 2] - p0z
+                                e2x = positions[i2, 0] - p0x
+                                e2y = positions[i2, 1] - p0y
+                                e2z = positions[i2, 2] - p0z
+                                u, v = barycentrics(ox, oy, oz, dx, dy, dz, p0x, p0y, p0z,
+                                                    e1x, e1y, e1z, e2x, e2y, e2z)
+                                w = 1.0 - u - v
+                                # geometric normal: which side of the mirror the eye sees
+                                gx = e1y * e2z - e1z * e2y
+                                gy = e1z * e2x - e1x * e2z
+                                gz = e1x * e2y - e1y * e2x
+                                back = gx * dx + gy * dy + gz * dz > 0.0
+                                nx, ny, nz, ok = normalize(
+                                    w * normals[i0, 0] + u * normals[i1, 0] + v * normals[i2, 0],
+                                    w * normals[i0, 1] + u * normals[i1, 1] + v * normals[i2, 1],
+                                    w * normals[i0, 2] + u * normals[i1, 2] + v * normals[i2, 2])
+                                if not ok:
+                                    nx, ny, nz, _ = normalize(gx, gy, gz)
+                                if back:
+                                    nx = -nx
+                                    ny = -ny
+                                    nz = -nz
+                                d_dot_n = dx * nx + dy * ny + dz * nz
+                                if use_fresnel:
+                                    scale = schlick(d_dot_n, f0)
+                                if mode == REFLECT:
+                                    qx, qy, qz, _ = normalize(dx - 2.0 * d_dot_n * nx,
+                                                              dy - 2.0 * d_dot_n * ny,
+                                                              dz - 2.0 * d_dot_n * nz)
+                                else:
+                                    need_env = False
+                                    s = (w * texcoords[i0, 0] + u * texcoords[i1, 0]
+                                         + v * texcoords[i2, 0])
+                                    t = (w * texcoords[i0, 1] + u * texcoords[i1, 1]
+                                         + v * texcoords[i2, 1])
+                                    if back:
+                                        s = 1.0 - s
+                                        t = 1.0 - t
+                                    weight = lookup_ball(ball, s * ball_size,
+                                                         (1.0 - t) * ball_size, filter_code,
+                                                         ball_basis, ball_origin,
+                                                         ball_axis_cell, acc, slot)
+                            if need_env:
+                                weight = lookup_direction(env, kind, basis, origin, axis_cell,
+                                                          face_size, qx, qy, qz, filter_code,
+                                                          acc, slot)
+                            # the filtered value, divided by its weight (and alpha)
+                            if weight > 0.0:
+                                scale /= weight
+                                if alpha_index >= 0:
+                                    alpha = acc[slot, 0, alpha_index] / weight
+                                    if alpha > 1e-6:
+                                        scale /= alpha
+                            else:
+                                scale = 0.0
+                            if tri < 0:
+                                red += acc[slot, 0, red_ch] * scale
+                                green += acc[slot, 0, green_ch] * scale
+                                blue += acc[slot, 0, blue_ch] * scale
+                            else:
+                                red += acc[slot, 0, red_ch] * scale * tint_r
+                                green += acc[slot, 0, green_ch] * scale * tint_g
+                                blue += acc[slot, 0, blue_ch] * scale * tint_b
+                    out[r, c, 0] = red * inv_samples
+                    out[r, c, 1] = green * inv_samples
+                    out[r, c, 2] = blue * inv_samples
+                    out[r, c, 3] = covered * inv_samples

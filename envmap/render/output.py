@@ -1,0 +1,272 @@
+"""From files to files: :func:`render_file` and :func:`render_turntable`.
+
+These are the library "tools" behind ``envmap render``: they read the mesh
+and the environment, render, and write the result, checking every output
+path before any work starts.
+
+Output formats
+--------------
+* Float formats (``.exr``, ``.hdr``) receive the linear values.
+* Integer formats (``.png``, ``.jpg``, ``.tif``) receive the display image
+  :func:`envmap.render.tonemap.display` at ``exposure``, sRGB-encoded by
+  the writer.
+* A transparent background needs a format with alpha (EXR, PNG, TIFF).
+
+Turntables
+----------
+The camera turns about the vertical axis (+Y) through the orbit centre (the
+target, or the centre of the mesh's bounds), ``360 / frames`` degrees per
+frame, starting from the view the options describe; the environment stays
+fixed. Seen from the camera, the object and its surroundings turn together,
+so every side of the environment passes through the reflection. The output
+path holds a frame token, :data:`FRAME_TOKEN` or a run of ``#``, replaced by
+the zero-padded frame number. An animated GIF preview is written too, named
+after the pattern without its token.
+"""
+
+from __future__ import annotations
+
+import logging
+import os
+import re
+import time
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from ..errors import ImageIOError
+from .mesh import as_mesh
+from .renderer import (RenderError, RenderResult, as_environment, check_options,
+                       checked_environment, draw, resolve_camera)
+from .tonemap import display
+
+__all__ = ["render_file", "render_turntable", "write_result", "frame_paths", "animation_path",
+           "FRAME_TOKEN", "DISPLAY_EXTENSIONS", "GIF_FPS", "TRANSPARENT_MATTE"]
+
+log = logging.getLogger("envmap")
+
+FRAME_TOKEN = "{frame}"
+"""The token a turntable's output path holds (a run of ``#`` works too)."""
+
+DISPLAY_EXTENSIONS = (".png", ".jpg", ".jpeg", ".tif", ".tiff")
+"""Outputs that receive the tone-mapped display image rather than linear values."""
+
+GIF_FPS = 24
+"""Frame rate of a turntable's animated GIF."""
+
+TRANSPARENT_MATTE = 0.18
+"""Linear grey that transparent pixels are shown over in the GIF (which has no alpha)."""
+
+_HASHES = re.compile(r"#+")
+
+
+def _check_target(path: Path, overwrite: bool, transparent: bool) -> None:
+    from ..io._atomic import check_targets
+    from ..io._formats import format_for_path
+
+    file_format = format_for_path(path, "write")
+    if transparent and 4 not in file_format.channel_counts:
+        raise ImageIOError(f"{path}: {file_format.label} has no alpha channel for a transparent "
+                           "background; write PNG, EXR or TIFF, or pick another background")
+    check_targets([path], overwrite=overwrite)
+
+
+def write_result(result: RenderResult, path: str | os.PathLike[str], *, exposure: float = 0.0,
+                 overwrite: bool = False) -> Path:
+    """Write a rendered image: linear for EXR/HDR, tone-mapped sRGB for PNG/JPEG/TIFF.
+
+    Returns the path written. Raises :class:`envmap.ImageIOError` (or
+    :class:`envmap.OutputExistsError`) when the file cannot be written.
+    """
+    from ..io import write_image
+
+    path = Path(path)
+    _check_target(path, overwrite, result.has_alpha)
+    pixels = result.image
+    if path.suffix.lower() in DISPLAY_EXTENSIONS:
+        pixels = display(pixels, exposure, alpha=result.has_alpha)
+    names = ("R", "G", "B", "A") if result.has_alpha else ("R", "G", "B")
+    write_image(path, pixels, channel_names=names, overwrite=overwrite,
+                metadata={"ImageDescription": _description(result)})
+    return path
+
+
+def _description(result: RenderResult) -> str:
+    camera = result.camera
+    view = f"fov {camera.fov:g}" if camera.perspective else f"ortho {camera.ortho:g}"
+    eye = ",".join(f"{v:.6g}" for v in camera.eye)
+    fwd = ",".join(f"{v:.6g}" for v in camera.forward)
+    return (f"envmap render: {result.mode} mode, {result.spp} spp, {view}, eye {eye}, "
+            f"forward {fwd}")
+
+
+def render_file(mesh_path: Any, env_path: Any, out_path: str | os.PathLike[str], *,
+                layout: str | None = None, exposure: float = 0.0, overwrite: bool = False,
+                **options: Any) -> RenderResult:
+    """Render ``mesh_path`` under ``env_path`` and write ``out_path``.
+
+    Parameters
+    ----------
+    mesh_path, env_path
+        Files (or anything :func:`envmap.render.render` accepts).
+    out_path : path
+        Output image; its extension picks the format (see the module notes).
+    layout : str, optional
+        Layout of the environment file (``--from``).
+    exposure : float
+        Exposure in stops for PNG/JPEG/TIFF output.
+    overwrite : bool
+        Replace an existing output.
+    **options
+        Everything else :func:`envmap.render.render` takes.
+    """
+    from .renderer import render
+
+    out = Path(out_path)
+    transparent = options.get("background", "env") == "transparent"
+    _check_target(out, overwrite, transparent)
+    result = render(mesh_path, env_path, layout=layout, **options)
+    write_result(result, out, exposure=exposure, overwrite=overwrite)
+    return result
+
+
+# --- turntables ----------------------------------------------------------------------
+
+
+def frame_paths(pattern: str | os.PathLike[str], frames: int) -> list[Path]:
+    """The file of every frame: the pattern's token replaced by the zero-padded number.
+
+    ``{frame}`` pads to at least 3 digits (more if ``frames`` needs them); a
+    run of ``#`` pads to its length.
+
+    Raises
+    ------
+    RenderError
+        When the pattern holds no token, or more than one.
+    """
+    text = str(pattern)
+    tokens = text.count(FRAME_TOKEN) + len(_HASHES.findall(text))
+    if tokens != 1:
+        raise RenderError(
+            f"{text}: a turntable output needs exactly one frame-number token ({FRAME_TOKEN} or "
+            f"a run of #), e.g. turntable_{FRAME_TOKEN}.png; found {tokens}")
+    if FRAME_TOKEN in text:
+        width = max(3, len(str(frames - 1)))
+        return [Path(text.replace(FRAME_TOKEN, f"{i:0{width}d}")) for i in range(frames)]
+    match = _HASHES.search(text)
+    width = max(len(match.group(0)), len(str(frames - 1)))
+    return [Path(text[:match.start()] + f"{i:0{width}d}" + text[match.end():])
+            for i in range(frames)]
+
+
+def animation_path(pattern: str | os.PathLike[str]) -> Path:
+    """The animated preview of a turntable: the pattern without its token, as ``.gif``.
+
+    ``out/knot_{frame}.exr`` gives ``out/knot.gif``; ``{frame}.png`` gives
+    ``turntable.gif``.
+    """
+    path = Path(str(pattern))
+    stem = path.name[: -len(path.suffix)] if path.suffix else path.name
+    stem = _HASHES.sub("", stem.replace(FRAME_TOKEN, ""))
+    stem = stem.strip("._- ") or "turntable"
+    return path.with_name(stem + ".gif")
+
+
+def render_turntable(mesh_path: Any, env_path: Any, pattern: str | os.PathLike[str],
+                     frames: int, *, layout: str | None = None, exposure: float = 0.0,
+                     overwrite: bool = False, gif: bool = True,
+                     progress: Callable[[int], None] | None = None,
+                     ball_size: int | None = None, **options: Any) -> dict[str, Any]:
+    """Render a turntable: ``frames`` views turning about +Y, one file each, plus a GIF.
+
+    Parameters
+    ----------
+    mesh_path, env_path, layout, exposure, overwrite
+        As for :func:`render_file`.
+    pattern : path
+        Output files, with a frame token (see :func:`frame_paths`).
+    frames : int
+        Number of frames (at least 1), evenly spaced over a full turn.
+    gif : bool
+        Also write the animated preview (:func:`animation_path`).
+    progress : callable, optional
+        Called with 1 after each frame (e.g. a click progress bar's ``update``).
+    ball_size : int, optional
+        Mirror-ball size for ``spheremap`` mode.
+    **options
+        Camera and shading options of :func:`envmap.render.render`.
+
+    Returns
+    -------
+    dict
+        ``frames`` (list of Path), ``gif`` (Path or None), ``seconds_per_frame``,
+        ``first`` (the first frame's :class:`RenderResult`).
+    """
+    if isinstance(frames, bool) or int(frames) != frames or frames < 1:
+        raise RenderError(f"`frames` must be a positive integer; got {frames!r}")
+    frames = int(frames)
+    camera_keys = ("size", "camera", "eye", "target", "up", "orbit", "fov", "ortho")
+    camera_options = {key: options.pop(key) for key in camera_keys if key in options}
+    shading = check_options(**options)
+    paths = frame_paths(pattern, frames)
+    gif_path = animation_path(pattern) if gif else None
+    from ..io._atomic import check_targets
+
+    for path in paths:
+        _check_target(path, overwrite, shading.transparent)
+    if gif_path is not None:
+        check_targets(paths + [gif_path], overwrite=overwrite)
+
+    mesh = as_mesh(mesh_path)
+    env = checked_environment(as_environment(env_path, layout))
+    unit, world, centre = resolve_camera(mesh, **camera_options)
+    world_centre = mesh.from_unit(centre)
+    shown: list[NDArray[np.uint8]] = []
+    first = None
+    start = time.perf_counter()
+    for i, path in enumerate(paths):
+        angle = 360.0 * i / frames
+        frame_unit = unit.rotated(angle, centre)
+        frame_world = world.rotated(angle, world_centre) if np.all(np.isfinite(world.eye)) else world
+        result = draw(mesh, env, frame_unit, frame_world, shading, ball_size=ball_size)
+        write_result(result, path, exposure=exposure, overwrite=overwrite)
+        if gif_path is not None:
+            shown.append(_gif_frame(result, exposure))
+        if first is None:
+            first = result
+        if progress is not None:
+            progress(1)
+    seconds = (time.perf_counter() - start) / frames
+    if gif_path is not None:
+        write_gif(gif_path, shown, overwrite=overwrite)
+    return {"frames": paths, "gif": gif_path, "seconds_per_frame": seconds, "first": first}
+
+
+def _gif_frame(result: RenderResult, exposure: float) -> NDArray[np.uint8]:
+    """8-bit sRGB frame for the GIF; transparent pixels over :data:`TRANSPARENT_MATTE`."""
+    from ..io import linear_to_srgb
+
+    shown = display(result.image, exposure, alpha=result.has_alpha)
+    if result.has_alpha:
+        colour, alpha = shown[..., :3], shown[..., 3:]
+        shown = colour + (1.0 - alpha) * np.float32(TRANSPARENT_MATTE)
+    encoded = linear_to_srgb(np.clip(shown, 0.0, 1.0))
+    return np.rint(np.clip(encoded, 0.0, 1.0) * 255.0).astype(np.uint8)
+
+
+def write_gif(path: Path, frames: list[NDArray[np.uint8]], *, overwrite: bool = False,
+              fps: int = GIF_FPS) -> Path:
+    """Write 8-bit RGB frames as a looping animated GIF, atomically (Pillow)."""
+    from PIL import Image
+
+    from ..io._atomic import check_targets, staged_files
+
+    check_targets([path], overwrite=overwrite)
+    images = [Image.fromarray(frame, "RGB") for frame in frames]
+    with staged_files([path]) as (temporary,):
+        images[0].save(temporary, format="GIF", save_all=True, append_images=images[1:],
+                       duration=max(1, round(1000 / fps)), loop=0)
+    return path

@@ -1,0 +1,214 @@
+"""Driving the rasterizer kernels: triangle setup, binning, visibility queries.
+
+:func:`prepare` runs the stages of :mod:`envmap.render._raster_kernels` that
+come before drawing (projection, classification, clipping, binning) and
+returns a :class:`RasterSetup`. The renderer draws from it; the queries
+:func:`visibility` and :func:`coverage_counts` draw it into full-size
+buffers, for tests and analysis.
+
+Everything happens in the mesh's unit frame (:class:`envmap.render.mesh.Mesh`);
+:func:`unit_camera` moves a world camera there.
+
+Back faces
+----------
+``backfaces="shade"`` (the default) draws triangles from both sides: seen
+from behind, a triangle shows the inside of the mirror (the normal is
+negated before shading). ``backfaces="cull"`` skips triangles whose outer
+side faces away from the eye, as a GPU's back-face culling does; on an open
+mesh the background then shows through.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, replace
+
+import numpy as np
+from numpy.typing import NDArray
+
+from .camera import Camera, CameraError
+from .mesh import Mesh
+
+__all__ = ["RasterSetup", "prepare", "unit_camera", "view_array", "visibility",
+           "coverage_counts", "BACKFACE_MODES", "NEAR_PLANE", "GUARD_BAND"]
+
+BACKFACE_MODES = ("shade", "cull")
+"""How triangles seen from behind are drawn (see the module notes)."""
+
+NEAR_PLANE = 1e-6
+"""Distance of the near clip plane from the eye, in the unit frame (mesh radius 1)."""
+
+GUARD_BAND = 2
+"""Clip planes lie this many image sizes outside the image on each side."""
+
+
+@dataclass(frozen=True, eq=False)
+class RasterSetup:
+    """Raster triangles of one view, binned by bands of sample rows.
+
+    Attributes
+    ----------
+    view : (16,) float64
+        Camera on the sample grid (see ``_raster_kernels.project_vertices``).
+    spp : int
+        k, samples per pixel along each axis.
+    width, height : int
+        Sample-grid size (image size times k).
+    band_rows : int
+        Sample rows per band.
+    tri_fixed, tri_q, tri_src, tri_box : ndarray
+        Raster triangles: (N, 6) int64 fixed-point corners, (N, 3) float64
+        depth keys, (N,) int64 source triangles, (N, 4) int64 sample boxes.
+    bins, offsets : (B,) int64, (bands + 1,) int64
+        Raster triangles per band: ``bins[offsets[b]:offsets[b + 1]]``.
+    clipped : int
+        Source triangles that needed clipping.
+    """
+
+    view: NDArray[np.float64]
+    spp: int
+    width: int
+    height: int
+    band_rows: int
+    tri_fixed: NDArray[np.int64]
+    tri_q: NDArray[np.float64]
+    tri_src: NDArray[np.int64]
+    tri_box: NDArray[np.int64]
+    bins: NDArray[np.int64]
+    offsets: NDArray[np.int64]
+    clipped: int
+
+
+def unit_camera(mesh: Mesh, camera: Camera) -> Camera:
+    """The camera moved into the mesh's unit frame (same image, same directions)."""
+    eye = mesh.to_unit(camera.eye)
+    if not np.all(np.isfinite(eye)):
+        raise CameraError(f"the camera eye {camera.eye.tolist()} is too far from the mesh to "
+                          "be represented")
+    ortho = None if camera.ortho is None else camera.ortho / mesh.world_scale
+    if ortho is not None and not (np.isfinite(ortho) and ortho > 0):
+        raise CameraError(f"`ortho` {camera.ortho!r} is out of range for this mesh's size")
+    return replace(camera, eye=eye, ortho=ortho)
+
+
+def view_array(camera: Camera, spp: int) -> NDArray[np.float64]:
+    """(16,) float64 camera array of the kernels, for the k x k sample grid."""
+    view = np.zeros(16)
+    view[0:3] = camera.eye
+    view[3:6] = camera.right
+    view[6:9] = camera.up
+    view[9:12] = camera.forward
+    view[12] = camera.focal(spp)
+    view[13] = 0.5 * camera.width * spp
+    view[14] = 0.5 * camera.height * spp
+    view[15] = 1.0 if camera.perspective else 0.0
+    return view
+
+
+def prepare(mesh: Mesh, camera: Camera, spp: int = 1, *, backfaces: str = "shade",
+            band_rows: int | None = None) -> RasterSetup:
+    """Project, classify, clip and bin the mesh's triangles for a unit-frame camera.
+
+    Parameters
+    ----------
+    mesh : Mesh
+    camera : Camera
+        In the mesh's unit frame (see :func:`unit_camera`).
+    spp : int
+        k, samples per pixel along each axis.
+    backfaces : {"shade", "cull"}
+    band_rows : int, optional
+        Sample rows per band; by default ``8 k``.
+    """
+    from ._raster_kernels import (FAN_SLOTS, MAX_POLYGON, clip_triangles, count_bins, fill_bins,
+                                  project_vertices, setup_triangles)
+
+    if backfaces not in BACKFACE_MODES:
+        raise CameraError(f"`backfaces` must be one of {', '.join(BACKFACE_MODES)}; "
+                          f"got {backfaces!r}")
+    width, height = camera.width * spp, camera.height * spp
+    view = view_array(camera, spp)
+    guard = GUARD_BAND * max(width, height)
+    limits = np.array([NEAR_PLANE, -guard, width + guard, -guard, height + guard], np.float64)
+    positions = mesh.unit_vertices
+    faces = mesh.faces
+
+    clip = np.zeros((len(positions), 4))                                  # (V, 4)
+    project_vertices(positions, view, clip)
+    count = len(faces)
+    status = np.zeros(count, np.int8)
+    tri_fixed = np.zeros((count, 6), np.int64)
+    tri_q = np.zeros((count, 3))
+    tri_src = np.zeros(count, np.int64)
+    tri_box = np.zeros((count, 4), np.int64)
+    setup_triangles(faces, clip, positions, view, backfaces == "cull", limits, width, height,
+                    status, tri_fixed, tri_q, tri_src, tri_box)
+    todo = np.flatnonzero(status == 2).astype(np.int64)
+    if len(todo):
+        extra = FAN_SLOTS * len(todo)
+        tri_fixed = np.concatenate([tri_fixed, np.zeros((extra, 6), np.int64)])
+        tri_q = np.concatenate([tri_q, np.zeros((extra, 3))])
+        tri_src = np.concatenate([tri_src, np.zeros(extra, np.int64)])
+        tri_box = np.concatenate([tri_box, np.zeros((extra, 4), np.int64)])
+        poly_a = np.zeros((MAX_POLYGON, 4))
+        poly_b = np.zeros((MAX_POLYGON, 4))
+        clip_triangles(todo, faces, clip, view, limits, width, height, count, poly_a, poly_b,
+                       tri_fixed, tri_q, tri_src, tri_box)
+
+    band_rows = int(band_rows or 8 * spp)
+    bands = -(-height // band_rows)
+    offsets = np.zeros(bands + 1, np.int64)
+    count_bins(tri_box, band_rows, offsets)
+    bins = np.zeros(int(offsets[-1]), np.int64)
+    fill_bins(tri_box, band_rows, offsets, np.zeros(bands, np.int64), bins)
+    return RasterSetup(view, spp, width, height, band_rows, tri_fixed, tri_q, tri_src, tri_box,
+                       bins, offsets, len(todo))
+
+
+def _draw(mesh: Mesh, camera: Camera, spp: int, backfaces: str, count_only: bool):
+    from ._raster_kernels import rasterize_bands
+
+    setup = prepare(mesh, unit_camera(mesh, camera), spp, backfaces=backfaces)
+    depth = np.full((setup.height, setup.width), -np.inf)
+    ids = np.full((setup.height, setup.width), 0 if count_only else -1, np.int32)
+    rasterize_bands(setup.bins, setup.offsets, setup.band_rows, setup.tri_fixed, setup.tri_q,
+                    setup.tri_src, setup.tri_box, depth, ids, count_only)
+    return setup, depth, ids
+
+
+def visibility(mesh: Mesh, camera: Camera, spp: int = 1, *, backfaces: str = "shade"):
+    """The triangle seen at every sample, and its depth.
+
+    Parameters
+    ----------
+    mesh : Mesh
+    camera : Camera
+        In world coordinates.
+    spp : int
+        k: the sample grid is (H k, W k).
+    backfaces : {"shade", "cull"}
+
+    Returns
+    -------
+    ids : (H k, W k) int32
+        Index into ``mesh.faces`` of the nearest triangle, -1 where none.
+    depth : (H k, W k) float64
+        Its distance in front of the eye plane, in world units (inf where none).
+    """
+    setup, key, ids = _draw(mesh, camera, spp, backfaces, count_only=False)
+    with np.errstate(divide="ignore"):
+        if camera.perspective:
+            depth = np.where(ids >= 0, 1.0 / key, np.inf)
+        else:
+            depth = np.where(ids >= 0, -key, np.inf)
+    return ids, depth * mesh.world_scale
+
+
+def coverage_counts(mesh: Mesh, camera: Camera, spp: int = 1, *,
+                    backfaces: str = "shade") -> NDArray[np.int32]:
+    """How many raster triangles cover every sample, without depth testing.
+
+    With the top-left fill rule, a surface without overlaps gives exactly 1
+    inside its outline and 0 outside. Returns an (H k, W k) int32 array.
+    """
+    _, _, counts = _draw(mesh, camera, spp, backfaces, count_only=True)
+    return counts

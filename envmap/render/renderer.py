@@ -1,0 +1,529 @@
+"""The preview renderer's entry point: :func:`render` a mirror mesh under an environment.
+
+Stages (each a named function; shapes in comments):
+
+1. inputs: :func:`as_mesh` and :func:`as_environment` accept arrays or paths;
+2. camera: :func:`resolve_camera` turns the camera options into a
+   :class:`Camera` in the mesh's unit frame;
+3. raster setup: :func:`envmap.render.raster.prepare` projects, clips and
+   bins the triangles;
+4. shading: ``spheremap`` mode first makes a mirror-ball version of the
+   environment at the size the view needs (:func:`sphere_map_inputs`); then
+   :func:`envmap.render._shade_kernels.render_bands` rasterizes, shades the
+   covered samples and box-filters the image.
+
+Environment mapping assumes everything the mirror reflects is infinitely
+far away. A reflected ray that would hit the mesh itself (in a concave part)
+still takes the environment's value along its direction: the mesh never
+reflects itself. :func:`envmap.render.analysis.self_reflection_mask`
+measures how many pixels that affects.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import time
+from dataclasses import dataclass, field
+from typing import Any, Literal, Sequence
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from ..environment import EnvironmentMap, detect_layout
+from ..errors import EnvmapError
+from .camera import DEFAULT_ORBIT, Camera, CameraError
+from .mesh import Mesh, as_mesh
+from .raster import BACKFACE_MODES, prepare, unit_camera
+
+__all__ = ["render", "draw", "check_options", "checked_environment", "ShadingOptions",
+           "RenderResult", "RenderError", "resolve_camera", "as_environment", "parse_background",
+           "spp_grid", "MODES", "BACKGROUNDS", "sphere_map_inputs", "ball_size_for_view"]
+
+MODES = ("reflect", "spheremap")
+"""Shading modes."""
+
+BACKGROUNDS = ("env", "transparent")
+"""Named backgrounds; any R,G,B colour is accepted too."""
+
+MIN_BALL_SIZE = 16
+"""Smallest mirror ball made for ``spheremap`` mode."""
+MAX_BALL_SIZE = 4096
+"""Largest mirror ball made for ``spheremap`` mode."""
+
+Mode = Literal["reflect", "spheremap"]
+
+
+class RenderError(EnvmapError, ValueError):
+    """Render options that do not fit together or are out of range."""
+
+
+@dataclass(frozen=True, eq=False)
+class RenderResult:
+    """A rendered image.
+
+    Attributes
+    ----------
+    image : (H, W, 3) or (H, W, 4) float32
+        Linear colour. With ``background="transparent"`` a fourth channel
+        holds alpha and the colour is premultiplied by it.
+    coverage : (H, W) float32
+        Fraction of each pixel's samples that see the mesh.
+    camera : Camera
+        The camera used, in world coordinates.
+    mode : str
+        ``reflect`` or ``spheremap``.
+    spp : int
+        Samples per pixel (k^2).
+    ball_size : int or None
+        Edge of the mirror ball made for ``spheremap`` mode.
+    timings : dict
+        Seconds spent in each stage (``setup``, ``spheremap``, ``shade``).
+    clipped : int
+        Triangles that needed clipping against the near plane or guard band.
+    """
+
+    image: NDArray[np.float32]
+    coverage: NDArray[np.float32]
+    camera: Camera
+    mode: str
+    spp: int
+    ball_size: int | None = None
+    timings: dict[str, float] = field(default_factory=dict)
+    clipped: int = 0
+
+    @property
+    def has_alpha(self) -> bool:
+        """Whether :attr:`image` carries an alpha channel."""
+        return self.image.shape[2] == 4
+
+
+# --- inputs ---------------------------------------------------------------------
+
+
+def as_environment(env: Any, layout: str | None = None) -> EnvironmentMap:
+    """An :class:`EnvironmentMap` from a map, a path or an (H, W, C) array.
+
+    An array's layout is ``layout`` or, failing that, its aspect ratio.
+    """
+    if isinstance(env, EnvironmentMap):
+        if layout is not None and layout != env.layout:
+            raise RenderError(f"`layout` {layout!r} contradicts the map's layout {env.layout!r}")
+        return env
+    if isinstance(env, (str, os.PathLike)):
+        from ..environment import read
+
+        return read(env, layout=layout)
+    array = np.asarray(env)
+    if array.ndim not in (2, 3, 4):
+        raise RenderError(f"`env` must be an EnvironmentMap, a path or an image array; "
+                          f"got an array of shape {array.shape}")
+    if layout is None:
+        layout = "faces" if array.ndim == 4 else detect_layout(array.shape, "env")
+    return EnvironmentMap.from_array(array, layout)
+
+
+def spp_grid(spp: int) -> int:
+    """k for ``spp = k^2`` samples per pixel.
+
+    Raises
+    ------
+    RenderError
+        Unless ``spp`` is a positive perfect square.
+    """
+    if isinstance(spp, bool) or int(spp) != spp or spp < 1:
+        raise RenderError(f"`spp` must be a positive perfect square (1, 4, 9, 16...); got {spp!r}")
+    k = math.isqrt(int(spp))
+    if k * k != spp:
+        raise RenderError(f"`spp` must be a perfect square k^2 (sampled on a k x k grid), such "
+                          f"as {k * k} or {(k + 1) ** 2}; got {spp}")
+    return k
+
+
+def parse_background(background: Any) -> tuple[int, NDArray[np.float64]]:
+    """(kernel code, (3,) colour) of ``"env"``, ``"transparent"`` or an R,G,B colour."""
+    from ._shade_kernels import BACKGROUND_COLOUR, BACKGROUND_ENV, BACKGROUND_TRANSPARENT
+
+    if isinstance(background, str):
+        if background == "env":
+            return BACKGROUND_ENV, np.zeros(3)
+        if background == "transparent":
+            return BACKGROUND_TRANSPARENT, np.zeros(3)
+        parts = background.split(",")
+    else:
+        parts = list(np.asarray(background, dtype=object).reshape(-1))
+    try:
+        colour = np.array([float(p) for p in parts], dtype=np.float64)
+    except (TypeError, ValueError):
+        colour = np.zeros(0)
+    if colour.shape != (3,) or not np.all(np.isfinite(colour)):
+        raise RenderError(f"`background` must be 'env', 'transparent' or a linear colour R,G,B; "
+                          f"got {background!r}")
+    return BACKGROUND_COLOUR, colour
+
+
+def _colour(value: Any, name: str) -> NDArray[np.float64]:
+    colour = np.asarray(value, dtype=np.float64).reshape(-1)
+    if colour.shape == (1,):
+        colour = np.repeat(colour, 3)
+    if colour.shape != (3,) or not np.all(np.isfinite(colour)):
+        raise RenderError(f"`{name}` must be a linear colour R,G,B; got {value!r}")
+    return colour
+
+
+def _channels(env: EnvironmentMap) -> tuple[NDArray[np.int64], int]:
+    """(3,) channels giving R, G, B, and the alpha channel (-1 if none)."""
+    alpha = -1 if env.alpha_channel is None else int(env.alpha_channel)
+    colour = [c for c in range(env.channels) if c != alpha]
+    if not colour:
+        raise RenderError("the environment has only an alpha channel; nothing to reflect")
+    names = [env.channel_names[c] if c < len(env.channel_names) else "" for c in colour]
+    if all(n in names for n in ("R", "G", "B")):
+        picked = [colour[names.index(n)] for n in ("R", "G", "B")]
+    elif len(colour) >= 3:
+        picked = colour[:3]
+    else:
+        picked = [colour[0]] * 3
+    return np.array(picked, np.int64), alpha
+
+
+# --- camera ------------------------------------------------------------------------
+
+
+def resolve_camera(
+    mesh: Mesh,
+    *,
+    size: Sequence[int] = (512, 512),
+    camera: Camera | None = None,
+    eye: ArrayLike | None = None,
+    target: ArrayLike | None = None,
+    up: ArrayLike | None = None,
+    orbit: Sequence[float] | None = None,
+    fov: float | None = None,
+    ortho: float | None = None,
+) -> tuple[Camera, Camera, NDArray[np.float64]]:
+    """The camera in the mesh's unit frame, the same camera in world coordinates,
+    and the point it turns about in a turntable (unit frame).
+
+    One of: ``camera`` (a world :class:`Camera`); ``eye`` and ``target``
+    (and ``up``, default +Y); ``orbit`` = (azimuth, elevation[, distance])
+    about ``target`` (default: the centre of the mesh's bounds); or nothing,
+    which frames the mesh's bounding sphere from :data:`DEFAULT_ORBIT`.
+
+    The turntable centre is ``target`` when given, else the centre of the
+    mesh's bounds (also for a ready ``camera``).
+    """
+    size = tuple(size)
+    if camera is not None:
+        if any(v is not None for v in (eye, target, up, orbit, fov, ortho)):
+            raise RenderError("`camera` already fixes the view; do not also give eye, target, "
+                              "up, orbit, fov or ortho")
+        world = camera
+        return unit_camera(mesh, world), world, np.zeros(3)
+    if eye is not None and orbit is not None:
+        raise RenderError("give either an eye position (eye, target, up) or an orbit, not both")
+    if eye is not None:
+        if target is None:
+            raise RenderError("an eye position needs a target to look at (target=X,Y,Z)")
+        world = Camera.look_at(eye, target, (0.0, 1.0, 0.0) if up is None else up, size=size,
+                               fov=fov, ortho=ortho)
+        return unit_camera(mesh, world), world, mesh.to_unit(target)
+    if up is not None:
+        raise RenderError("`up` is only used with an eye position (eye, target, up)")
+    if target is not None and orbit is None:
+        raise RenderError("a target alone does not place the camera; add an eye position or "
+                          "an orbit")
+    centre = np.zeros(3) if target is None else mesh.to_unit(target)
+    if not np.all(np.isfinite(centre)):
+        raise CameraError(f"the target {np.asarray(target).tolist()} is too far from the mesh")
+    azimuth, elevation = DEFAULT_ORBIT
+    distance = None
+    if orbit is not None:
+        values = [float(v) for v in orbit]
+        if len(values) not in (2, 3):
+            raise RenderError(f"`orbit` must be (azimuth, elevation[, distance]); got {orbit!r}")
+        azimuth, elevation = values[0], values[1]
+        if len(values) == 3:
+            distance = values[2] / mesh.world_scale
+    # the bounding sphere about the orbit centre, in the unit frame
+    radius = float(np.max(np.linalg.norm(mesh.unit_vertices[np.unique(mesh.faces)] - centre,
+                                         axis=1)))
+    unit_ortho = None if ortho is None else float(ortho) / mesh.world_scale
+    if ortho is not None and not (math.isfinite(unit_ortho) and unit_ortho > 0):
+        raise CameraError(f"`ortho` must be a positive number; got {ortho!r}")
+    unit = Camera.frame(centre, max(radius, 1e-12), azimuth=azimuth, elevation=elevation,
+                        distance=distance, size=size, fov=fov, ortho=unit_ortho)
+    world = Camera(mesh.from_unit(unit.eye), unit.forward, unit.right, unit.up, unit.width,
+                   unit.height, unit.fov, None if unit.ortho is None else unit.ortho * mesh.world_scale)
+    return unit, world, centre
+
+
+# --- spheremap --------------------------------------------------------------------
+
+
+def ball_size_for_view(camera: Camera, spp: int) -> int:
+    """Mirror-ball edge that matches the mesh's size in the image, in samples.
+
+    In ``spheremap`` mode the ball's texels map to the screen about one to
+    one over a sphere filling the mesh's bounding sphere, so the ball is
+    made as large as that sphere's image (on the k x k sample grid), within
+    [:data:`MIN_BALL_SIZE`, :data:`MAX_BALL_SIZE`]. ``camera`` is in the unit
+    frame, where the bounding sphere has radius 1 about the origin.
+    """
+    focal = camera.focal(spp)
+    largest = max(camera.width, camera.height) * spp
+    if camera.perspective:
+        distance = float(np.linalg.norm(camera.eye))
+        if distance <= 1.0:
+            diameter = float(largest)
+        else:
+            diameter = 2.0 * focal * math.tan(math.asin(1.0 / distance))
+    else:
+        diameter = 2.0 * focal
+    diameter = min(diameter, float(largest))
+    return int(min(max(math.ceil(diameter), MIN_BALL_SIZE), MAX_BALL_SIZE))
+
+
+def sphere_map_inputs(env: EnvironmentMap, mesh: Mesh, camera: Camera, spp: int,
+                      ball_size: int | None = None):
+    """Per-vertex sphere-map coordinates and the view's mirror ball.
+
+    The coordinates are the ``(1 + n) / 2`` rule (:func:`envmap.sphere_map_uv`)
+    of the eye-space vertex normals. The ball is the environment converted to
+    a mirror ball seen by this camera (``rotate`` by the world-to-eye
+    rotation), at :func:`ball_size_for_view`.
+
+    Returns
+    -------
+    texcoords : (V, 2) float64
+    ball : (S, S, C) float32
+    """
+    from ..convert import convert
+    from ..spheremap import sphere_map_uv
+
+    eye_normals = mesh.normals @ camera.world_to_eye.T                     # (V, 3)
+    st, valid = sphere_map_uv(eye_normals)                                 # (V, 2)
+    st = np.where(valid[:, None], st, 0.5)
+    size = ball_size or ball_size_for_view(camera, spp)
+    ball = convert(env, "mirrorball", size=size, rotate=camera.world_to_eye)
+    return np.ascontiguousarray(st), np.ascontiguousarray(ball.pixels, dtype=np.float32)
+
+
+# --- render ----------------------------------------------------------------------
+
+
+def _slots() -> int:
+    from numba import get_num_threads
+
+    return max(1, int(get_num_threads()))
+
+
+def render(
+    mesh: Any,
+    env: Any,
+    *,
+    layout: str | None = None,
+    size: Sequence[int] = (512, 512),
+    camera: Camera | None = None,
+    eye: ArrayLike | None = None,
+    target: ArrayLike | None = None,
+    up: ArrayLike | None = None,
+    orbit: Sequence[float] | None = None,
+    fov: float | None = None,
+    ortho: float | None = None,
+    spp: int = 1,
+    mode: Mode = "reflect",
+    background: Any = "env",
+    tint: ArrayLike = (1.0, 1.0, 1.0),
+    fresnel: float | None = None,
+    backfaces: str = "shade",
+    filter: str = "bilinear",
+    ball_size: int | None = None,
+) -> RenderResult:
+    """Render a mesh as a perfect mirror under an environment map.
+
+    Parameters
+    ----------
+    mesh : Mesh, path, trimesh.Trimesh or (vertices, faces[, normals])
+        The object. Files are read with :func:`envmap.render.load_mesh`.
+    env : EnvironmentMap, path or array
+        The environment, in any layout; arrays need ``layout`` unless their
+        aspect ratio tells it.
+    layout : str, optional
+        Layout of ``env`` when it is a path or an array (``--from``).
+    size : (width, height)
+        Image size in pixels.
+    camera : Camera, optional
+        A ready camera (world coordinates). Otherwise:
+    eye, target, up : (3,) array_like, optional
+        Look from ``eye`` at ``target``; image right is
+        ``normalize(forward x up)`` (``up`` defaults to +Y).
+    orbit : (azimuth, elevation[, distance]), optional
+        Orbit ``target`` (default: the centre of the mesh's bounds); angles in
+        degrees (azimuth 0 on +Z, positive towards +X; elevation up), the
+        distance in world units (default: frame the bounding sphere).
+    fov : float, optional
+        Vertical field of view in degrees (default 40).
+    ortho : float, optional
+        Orthographic camera showing ``ortho`` world units above the centre.
+    spp : int
+        Samples per pixel, a perfect square k^2: a regular k x k grid at the
+        centres of the pixel's sub-squares, averaged (box filter). 1 samples
+        the pixel centre.
+    mode : {"reflect", "spheremap"}
+        ``reflect``: per-sample reflection ``r = d - 2 (d . n) n`` looked up in
+        the environment's own layout. ``spheremap``: per-vertex ``(1 + n) / 2``
+        coordinates interpolated and looked up in a mirror ball (exact only
+        for orthographic views).
+    background : "env", "transparent" or (R, G, B)
+        What uncovered samples show: the environment along the view ray,
+        nothing (the image gets an alpha channel), or a linear colour.
+    tint : (R, G, B) or float
+        Linear multiplier of the reflection.
+    fresnel : float, optional
+        Schlick's F0; without it the mirror reflects fully at every angle.
+    backfaces : {"shade", "cull"}
+        Triangles seen from behind show the inside of the mirror, or are skipped.
+    filter : {"nearest", "bilinear", "bicubic"}
+        Environment filter.
+    ball_size : int, optional
+        Override the mirror-ball size of ``spheremap`` mode.
+
+    Returns
+    -------
+    RenderResult
+
+    Raises
+    ------
+    EnvmapError
+        (subclasses) for unreadable files, bad options or an environment
+        holding NaN or infinite values.
+    """
+    options = check_options(mode=mode, filter=filter, backfaces=backfaces, spp=spp,
+                            background=background, tint=tint, fresnel=fresnel)
+    mesh = as_mesh(mesh)
+    env = checked_environment(as_environment(env, layout))
+    unit, world, _ = resolve_camera(mesh, size=size, camera=camera, eye=eye, target=target,
+                                    up=up, orbit=orbit, fov=fov, ortho=ortho)
+    return draw(mesh, env, unit, world, options, ball_size=ball_size)
+
+
+@dataclass(frozen=True)
+class ShadingOptions:
+    """Validated shading options of :func:`render` (see its parameters)."""
+
+    mode: str
+    filter: str
+    backfaces: str
+    k: int
+    background_code: int
+    background_colour: tuple[float, float, float]
+    tint: tuple[float, float, float]
+    fresnel: float | None
+
+    @property
+    def transparent(self) -> bool:
+        """Whether the image gets an alpha channel."""
+        from ._shade_kernels import BACKGROUND_TRANSPARENT
+
+        return self.background_code == BACKGROUND_TRANSPARENT
+
+
+def check_options(*, mode: str = "reflect", filter: str = "bilinear", backfaces: str = "shade",
+                  spp: int = 1, background: Any = "env", tint: ArrayLike = (1.0, 1.0, 1.0),
+                  fresnel: float | None = None) -> ShadingOptions:
+    """Validate the shading options of :func:`render`.
+
+    Raises
+    ------
+    RenderError
+        Naming the option and what it accepts.
+    """
+    from ..conventions import FILTER_CODES
+
+    if mode not in MODES:
+        raise RenderError(f"`mode` must be one of {', '.join(MODES)}; got {mode!r}")
+    if filter not in FILTER_CODES:
+        raise RenderError(f"`filter` must be one of {', '.join(FILTER_CODES)}; got {filter!r}")
+    if backfaces not in BACKFACE_MODES:
+        raise RenderError(f"`backfaces` must be one of {', '.join(BACKFACE_MODES)}; "
+                          f"got {backfaces!r}")
+    k = spp_grid(spp)
+    code, colour = parse_background(background)
+    tint = _colour(tint, "tint")
+    if fresnel is not None:
+        try:
+            fresnel = float(fresnel)
+        except (TypeError, ValueError):
+            fresnel = math.nan
+        if not 0.0 <= fresnel <= 1.0:
+            raise RenderError(f"`fresnel` F0 must be a number between 0 and 1; got {fresnel!r}")
+    return ShadingOptions(mode, filter, backfaces, k, code, tuple(colour.tolist()),
+                          tuple(tint.tolist()), fresnel)
+
+
+def checked_environment(env: EnvironmentMap) -> EnvironmentMap:
+    """``env``, after refusing NaN or infinite values (which would spread into the image)."""
+    finite = np.isfinite(env.image)
+    if not finite.all():
+        bad = int((~finite).sum())
+        raise RenderError(f"{env.source or 'the environment'}: {bad} value(s) are NaN or "
+                          "infinite; replace them (envmap convert --nan zero) before rendering")
+    return env
+
+
+def draw(mesh: Mesh, env: EnvironmentMap, unit: Camera, world: Camera, options: ShadingOptions,
+         *, ball_size: int | None = None) -> RenderResult:
+    """Render with a unit-frame camera and validated options (:func:`render` without the checks).
+
+    ``world`` is only reported in the result.
+    """
+    from ..conventions import FILTER_CODES
+    from ..layouts import EMPTY_TABLES
+    from ._shade_kernels import REFLECT, SPHEREMAP, render_bands
+
+    start = time.perf_counter()
+    k = options.k
+    channel_map, alpha_index = _channels(env)
+    image = env.image
+    setup = prepare(mesh, unit, k, backfaces=options.backfaces)
+    timings = {"setup": time.perf_counter() - start}
+
+    ball_edge = None
+    if options.mode == "spheremap":
+        tick = time.perf_counter()
+        texcoords, ball = sphere_map_inputs(env, mesh, unit, k, ball_size)
+        ball_edge = ball.shape[0]
+        timings["spheremap"] = time.perf_counter() - tick
+    else:
+        texcoords = np.zeros((1, 2))
+        ball = np.zeros((1, 1, env.channels), np.float32)
+
+    tick = time.perf_counter()
+    tables = env.projection.tables(image.shape[:2])
+    slots = _slots()
+    band_px = setup.band_rows // k
+    depth_scratch = np.zeros((slots, setup.band_rows, setup.width))        # per-worker z-buffer
+    id_scratch = np.zeros((slots, setup.band_rows, setup.width), np.int32)
+    acc = np.zeros((slots, 1, env.channels), np.float32)                    # filter accumulator
+    params = np.zeros(8)
+    params[0:3] = options.tint
+    params[3] = 0.0 if options.fresnel is None else options.fresnel
+    params[4] = 0.0 if options.fresnel is None else 1.0
+    params[5:8] = options.background_colour
+    out = np.zeros((unit.height, unit.width, 4), np.float32)               # RGB + coverage
+    render_bands(slots, band_px, k, setup.bins, setup.offsets, setup.tri_fixed, setup.tri_q,
+                 setup.tri_src, setup.tri_box, depth_scratch, id_scratch, acc, setup.view,
+                 mesh.unit_vertices, mesh.normals, mesh.faces, texcoords,
+                 REFLECT if options.mode == "reflect" else SPHEREMAP, image,
+                 env.projection.kind, tables.basis, tables.origin, tables.axis_cell,
+                 tables.face_size, FILTER_CODES[options.filter], ball, EMPTY_TABLES.basis,
+                 EMPTY_TABLES.origin, EMPTY_TABLES.axis_cell, channel_map, alpha_index,
+                 options.background_code, params, out)
+    timings["shade"] = time.perf_counter() - tick
+    timings["total"] = time.perf_counter() - start
+
+    coverage = np.ascontiguousarray(out[..., 3])
+    pixels = out if options.transparent else np.ascontiguousarray(out[..., :3])
+    return RenderResult(pixels, coverage, world, options.mode, k * k, ball_edge, timings,
+                        setup.clipped)
