@@ -304,6 +304,9 @@ def run(
                 saver.maybe_save()
         except KeyboardInterrupt:
             interrupted = True
+        except BaseException:
+            saver.save()  # keep the record of what was done (a lost Dask scheduler...)
+            raise
         seconds = time.perf_counter() - started
         ordered = tuple(records[job.item.key] for job in plan if job.item.key in records)
         result = BatchResult(ordered, out, None if dry_run else manifest_path, seconds,
@@ -558,11 +561,19 @@ def _executor(jobs: int, scheduler: Any, threads: int | None) -> Callable[[list[
 
 
 def _in_this_process(plan: list[Job], threads: int | None) -> Events:
+    previous = None
     if threads is not None:
+        import numba
+
+        previous = numba.get_num_threads()
         configure_threads(threads)
-    for job in plan:
-        yield "start", job, None
-        yield "done", job, process(job)
+    try:
+        for job in plan:
+            yield "start", job, None
+            yield "done", job, process(job)
+    finally:
+        if previous is not None:
+            configure_threads(previous)  # leave the caller's thread as it was
 
 
 def _context():
