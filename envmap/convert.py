@@ -10,6 +10,7 @@ from .conventions import FILTER_CODES
 from .environment import EnvironmentMap
 from .errors import EnvmapError, LayoutError
 from .mipmap import build_pyramid, single_level
+from .plan import BAND_TEXELS, compute_plan_rows, plan_for
 from .presets import get_preset
 from .projections import LAYOUT_NAMES, get_projection
 from .rotation import RotationLike, as_rotation
@@ -170,6 +171,13 @@ def convert(
     height, width = target.image_shape(int(size))
     use_mip = bool(prefilter) and _minifies(source, source_image.shape, target,
                                             (height, width))
+    alpha = -1 if env.alpha_channel is None else env.alpha_channel
+    if supersample == 1 and not use_mip:
+        out = _convert_by_plan(source_image, source, target, (height, width), rotation,
+                               FILTER_CODES[filter], alpha, float(fill), progress)
+        if to == "faces":
+            out = out.reshape(6, int(size), int(size), env.channels)
+        return env.with_pixels(out, to, preset)
     if use_mip and source_image is env.image:
         pyramid = env.pyramid
     elif use_mip:
@@ -179,7 +187,6 @@ def convert(
     source_tables = source.tables(source_image.shape[:2])
     target_tables = target.tables((height, width))
     out = np.zeros((height, width, env.channels), dtype=np.float32)
-    alpha = -1 if env.alpha_channel is None else env.alpha_channel
     arguments = (
         pyramid.levels, pyramid.offsets, pyramid.dims, pyramid.origins,
         source.kind, source_tables.basis, source_tables.axis_cell,
@@ -197,6 +204,37 @@ def convert(
     if to == "faces":
         out = out.reshape(6, int(size), int(size), env.channels)
     return env.with_pixels(out, to, preset)
+
+
+def _convert_by_plan(image, source, target, shape, rotation, filter_code, alpha, fill,
+                     progress):
+    """One tap per texel: gather through the geometry's cached sampling plan.
+
+    Plans too large for the cache are computed and used band by band.
+    """
+    from .kernels.plan import gather
+
+    height, width = shape
+    src_from_dst = np.ascontiguousarray(rotation.T)
+    tables = source.tables(image.shape[:2])
+    out = np.zeros((height, width, image.shape[2]), dtype=np.float32)
+    plan = plan_for(source, image.shape, target, shape, src_from_dst)
+    bands = PROGRESS_BANDS if progress is not None else 1
+    if plan is None:
+        bands = max(bands, -(-height * width // BAND_TEXELS))
+    edges = np.linspace(0, height, bands + 1).astype(int)
+    for start, stop in zip(edges[:-1], edges[1:]):
+        if plan is None:
+            band = compute_plan_rows(source, image.shape, target, shape, src_from_dst,
+                                     int(start), int(stop))
+            coords, cells = band.coords, band.cells
+        else:
+            coords, cells = plan.coords[start:stop], plan.cells[start:stop]
+        gather(image, source.kind, tables.basis, tables.origin, tables.axis_cell,
+               tables.face_size, coords, cells, filter_code, alpha, fill, int(start), out)
+        if progress is not None:
+            progress(int(stop), height)
+    return out
 
 
 def _sphere_texels(projection, shape: tuple[int, int]) -> float:

@@ -1,0 +1,105 @@
+"""Cached sampling plans: the geometry of a conversion, computed once.
+
+A plan holds, for every destination texel, where it samples the source
+(continuous source coordinates and cube cell).  It depends only on the
+layouts, sizes, presets and rotation, so a pipeline that converts many maps
+of the same geometry computes it once and afterwards only filters.  Plans are
+kept in a small least-recently-used cache bounded in bytes; a conversion whose
+plan would not fit is planned and gathered in bands, keeping memory flat.
+"""
+
+from __future__ import annotations
+
+from collections import OrderedDict
+from dataclasses import dataclass
+from threading import Lock
+
+import numpy as np
+
+from .projections import Projection
+
+__all__ = ["SamplingPlan", "plan_for", "clear_plans", "PLAN_CACHE_BYTES", "BAND_TEXELS"]
+
+PLAN_CACHE_BYTES = 256 * 2**20
+"""Most bytes that cached plans may hold together (9 bytes per texel)."""
+BAND_TEXELS = 2**20
+"""Texels per band when a plan is too large to cache."""
+
+
+@dataclass(frozen=True)
+class SamplingPlan:
+    """Where each destination texel samples its source.
+
+    Attributes
+    ----------
+    coords : (H, W, 2) float32
+        Source (column, row) of each destination texel.
+    cells : (H, W) int8
+        Source cube cell (0..5), 6 for other sources, -1 where the destination
+        texel sees no direction.
+    """
+
+    coords: np.ndarray
+    cells: np.ndarray
+
+    @property
+    def nbytes(self) -> int:
+        """Memory the plan holds."""
+        return int(self.coords.nbytes + self.cells.nbytes)
+
+
+_CACHE: OrderedDict[tuple, SamplingPlan] = OrderedDict()
+_LOCK = Lock()
+
+
+def clear_plans() -> None:
+    """Forget every cached plan."""
+    with _LOCK:
+        _CACHE.clear()
+
+
+def _key(source, source_shape, target, target_shape, rotation) -> tuple:
+    return (source.name, getattr(source, "preset", None), tuple(source_shape[:2]),
+            target.name, getattr(target, "preset", None), tuple(target_shape[:2]),
+            np.asarray(rotation, dtype=np.float64).tobytes())
+
+
+def compute_plan_rows(source: Projection, source_shape, target: Projection, target_shape,
+                      src_from_dst: np.ndarray, row_start: int, row_stop: int) -> SamplingPlan:
+    """The plan of destination rows [row_start, row_stop)."""
+    from .kernels.plan import plan_coordinates
+
+    height, width = target_shape[:2]
+    src_tables = source.tables(source_shape[:2])
+    dst_tables = target.tables((height, width))
+    rows = row_stop - row_start
+    coords = np.zeros((rows, width, 2), dtype=np.float32)
+    cells = np.zeros((rows, width), dtype=np.int8)
+    plan_coordinates(source.kind, int(source_shape[0]), int(source_shape[1]), src_tables.basis,
+                     src_tables.origin, src_tables.axis_cell, src_tables.face_size,
+                     target.kind, height, width, dst_tables.basis, dst_tables.grid,
+                     dst_tables.face_size, src_from_dst, row_start, coords, cells)
+    return SamplingPlan(coords, cells)
+
+
+def plan_for(source: Projection, source_shape, target: Projection, target_shape,
+             src_from_dst: np.ndarray) -> SamplingPlan | None:
+    """The cached plan of a geometry, computing it if needed; None if too large to cache."""
+    height, width = target_shape[:2]
+    if 9 * height * width > PLAN_CACHE_BYTES // 2:
+        return None
+    key = _key(source, source_shape, target, target_shape, src_from_dst)
+    with _LOCK:
+        plan = _CACHE.get(key)
+        if plan is not None:
+            _CACHE.move_to_end(key)
+            return plan
+    plan = compute_plan_rows(source, source_shape, target, target_shape, src_from_dst, 0,
+                             height)
+    for array in (plan.coords, plan.cells):
+        array.setflags(write=False)
+    with _LOCK:
+        _CACHE[key] = plan
+        while sum(p.nbytes for p in _CACHE.values()) > PLAN_CACHE_BYTES:
+            _CACHE.popitem(last=False)
+    return plan
