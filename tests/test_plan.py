@@ -1,0 +1,71 @@
+"""The two-stage (plan + gather) path agrees with the one-pass kernel, cached or banded."""
+
+from __future__ import annotations
+
+import itertools
+
+import numpy as np
+import pytest
+
+import envmap
+import envmap.plan
+from envmap.conventions import FILTER_CODES
+from envmap.kernels.resample import resample
+from envmap.mipmap import single_level
+
+LAYOUTS = ("latlong", "mirrorball", "angular", "hcross", "vcross", "hstrip", "vstrip")
+
+
+def _one_pass(env, to, size, filter_name, rotation):
+    source = env.projection
+    target = envmap.get_projection(to)
+    height, width = target.image_shape(size)
+    pyramid = single_level(source, env.image)
+    src = source.tables(env.image.shape[:2])
+    dst = target.tables((height, width))
+    out = np.zeros((height, width, env.channels), np.float32)
+    resample(pyramid.levels, pyramid.offsets, pyramid.dims, pyramid.origins, source.kind,
+             src.basis, src.axis_cell, out, target.kind, dst.basis, dst.grid, dst.origin,
+             dst.face_size, np.ascontiguousarray(rotation.T), FILTER_CODES[filter_name], 1,
+             False, 0.0, -1, 0.0, 0, height)
+    return out
+
+
+@pytest.mark.parametrize("source, target", list(itertools.product(LAYOUTS, LAYOUTS)))
+def test_plan_and_gather_equal_the_one_pass_kernel(source, target):
+    rng = np.random.default_rng(7)
+    shape = envmap.get_projection(source).image_shape(16 if source != "latlong" else 32)
+    env = envmap.EnvironmentMap.from_array(rng.uniform(size=shape + (3,)), source)
+    rotation = envmap.rotation_matrix(25, -40, 10)
+    size = 12 if target != "latlong" else 24
+    for filter_name in ("nearest", "bilinear", "bicubic"):
+        planned = envmap.convert(env, target, size=size, filter=filter_name, rotate=rotation,
+                                 quality="fast")
+        expected = _one_pass(env, target, size, filter_name, rotation)
+        # plans hold source coordinates in float32: off by up to half an ulp of
+        # the largest coordinate, max(shape) 2^-24 texels per axis; values in
+        # [0, 1] change by at most ~1.5 per texel under these filters
+        atol = 1.5 * 2 * max(shape) * 2.0**-24 + 1e-6
+        np.testing.assert_allclose(planned.image, expected, atol=atol)
+
+
+def test_banded_plans_equal_cached_plans(monkeypatch):
+    dirs, _ = envmap.texel_directions("latlong", 128)
+    env = envmap.EnvironmentMap.from_array(dirs, "latlong")
+    envmap.plan.clear_plans()
+    cached = envmap.convert(env, "hcross", size=32, quality="fast")
+    monkeypatch.setattr(envmap.plan, "PLAN_CACHE_BYTES", 1024)
+    monkeypatch.setattr("envmap.convert.BAND_TEXELS", 100, raising=False)
+    banded = envmap.convert(env, "hcross", size=32, quality="fast")
+    np.testing.assert_array_equal(banded.pixels, cached.pixels)
+
+
+def test_plans_are_reused_and_bounded():
+    envmap.plan.clear_plans()
+    env = envmap.EnvironmentMap.from_array(np.ones((16, 32, 3)), "latlong")
+    envmap.convert(env, "hcross", size=8, quality="fast")
+    envmap.convert(env, "hcross", size=8, quality="fast")
+    assert len(envmap.plan._CACHE) == 1
+    envmap.convert(env, "hcross", size=8, quality="fast", rotate=(10, 0, 0))
+    assert len(envmap.plan._CACHE) == 2
+    assert sum(p.nbytes for p in envmap.plan._CACHE.values()) <= envmap.plan.PLAN_CACHE_BYTES
