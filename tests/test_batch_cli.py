@@ -148,13 +148,17 @@ def test_sample_recipe_with_two_workers(tmp_path):
     done = subprocess.run(command, cwd=SAMPLES.parent, capture_output=True, text=True,
                           timeout=300)
     assert done.returncode == 0, done.stderr
-    assert "4 converted, 2 skipped (2 not converted), 0 failed" in done.stderr
+    images = {"sky_latlong.exr", "sky_mirrorball.exr", "sky_hcross.png",
+              "orientation_latlong.png"}
     manifest = load_manifest(out / "manifest.json")
     records = {Path(record.path).name: record for record in manifest}
-    assert {name: r.status for name, r in records.items()} == {
-        "sky_latlong.exr": "converted", "sky_mirrorball.exr": "converted",
-        "sky_hcross.png": "converted", "orientation_latlong.png": "converted",
-        "make_samples.py": "skipped", "recipe.toml": "skipped"}
+    others = set(records) - images  # make_samples.py, recipe.toml, ...
+    assert {"make_samples.py", "recipe.toml"} <= others
+    assert all(records[name].status == "converted" for name in images)
+    assert all(records[name].status == "skipped" and "not an image file" in records[name].reason
+               for name in others)
+    assert f"4 converted, {len(others)} skipped ({len(others)} not converted), 0 failed" in \
+        done.stderr
     ball = records["sky_mirrorball.exr"]
     assert ball.layout == "mirrorball" and ball.hash == hash_file(SAMPLES / "sky_mirrorball.exr")[0]
     assert [o.name for o in ball.outputs] == [
@@ -168,7 +172,8 @@ def test_sample_recipe_with_two_workers(tmp_path):
     again = subprocess.run(command, cwd=SAMPLES.parent, capture_output=True, text=True,
                            timeout=300)
     assert again.returncode == 0, again.stderr
-    assert "0 converted, 6 skipped (4 up to date, 2 not converted)" in again.stderr
+    assert (f"0 converted, {4 + len(others)} skipped (4 up to date, {len(others)} not "
+            "converted)") in again.stderr
 
 
 # --- killing and rerunning ------------------------------------------------------------------
