@@ -47,7 +47,7 @@ DEFAULT_FOV = 40.0
 DEFAULT_ORBIT = (30.0, 20.0)
 """(azimuth, elevation) in degrees of the automatic camera: a three-quarter view."""
 
-FRAMING_MARGIN = 1.1
+FRAMING_MARGIN = 1.25
 """The automatic camera fits the mesh's bounding sphere enlarged by this factor."""
 
 

@@ -1,0 +1,256 @@
+"""``envmap render``: preview a mesh as a mirror under an environment map."""
+
+from __future__ import annotations
+
+import logging
+import math
+import sys
+import time
+from pathlib import Path
+
+import click
+
+from . import options
+
+__all__ = ["render"]
+
+log = logging.getLogger("envmap_cli")
+
+MESH_TYPES = (".obj", ".ply", ".stl", ".off", ".glb", ".gltf")
+"""Mesh extensions (kept here so ``--help`` does not import the renderer)."""
+
+
+# --- callbacks ----------------------------------------------------------------------
+
+
+def _floats(value: str, count: tuple[int, ...], what: str) -> tuple[float, ...]:
+    parts = [part.strip() for part in value.split(",")]
+    try:
+        numbers = tuple(float(part) for part in parts)
+    except ValueError:
+        numbers = ()
+    if len(numbers) not in count or not all(math.isfinite(n) for n in numbers):
+        raise click.BadParameter(f"expected {what}; got {value!r}")
+    return numbers
+
+
+def _vector(ctx, param, value):
+    """Callback: ``X,Y,Z`` -> three floats."""
+    if value is None:
+        return None
+    return _floats(value, (3,), "three finite numbers X,Y,Z (e.g. 0,1,4)")
+
+
+def _colour(ctx, param, value):
+    """Callback: ``R,G,B`` (or one number for grey) -> three floats."""
+    if value is None:
+        return None
+    numbers = _floats(value, (1, 3), "a linear colour R,G,B (e.g. 1,0.8,0.6)")
+    return numbers * 3 if len(numbers) == 1 else numbers
+
+
+def _orbit(ctx, param, value):
+    """Callback: ``AZIMUTH,ELEVATION[,DISTANCE]`` -> two or three floats."""
+    if value is None:
+        return None
+    numbers = _floats(value, (2, 3), "AZIMUTH,ELEVATION[,DISTANCE] in degrees (and world "
+                                     "units), e.g. 30,20 or 30,20,5")
+    if len(numbers) == 3 and numbers[2] <= 0:
+        raise click.BadParameter(f"the orbit distance must be positive; got {numbers[2]:g}")
+    return numbers
+
+
+def _image_size(ctx, param, value):
+    """Callback: ``WxH`` (or one number for a square) -> (width, height)."""
+    text = value.lower().replace("×", "x")
+    parts = text.split("x") if "x" in text else [text, text]
+    try:
+        width, height = (int(part) for part in parts)
+    except ValueError:
+        width = height = 0
+    if len(parts) != 2 or width < 1 or height < 1:
+        raise click.BadParameter(f"expected WIDTHxHEIGHT in pixels (e.g. 512x512); got {value!r}")
+    return width, height
+
+
+def _spp(ctx, param, value):
+    """Callback: a perfect square (1, 4, 9, 16...)."""
+    root = math.isqrt(value) if value >= 1 else 0
+    if value < 1 or root * root != value:
+        lower = max(1, root) ** 2
+        raise click.BadParameter(
+            f"samples per pixel must be a perfect square k^2 (a k x k grid), such as {lower} "
+            f"or {(root + 1) ** 2}; got {value}")
+    return value
+
+
+def _background(ctx, param, value):
+    """Callback: ``env``, ``transparent`` or ``R,G,B``."""
+    if value in ("env", "transparent"):
+        return value
+    try:
+        return _colour(ctx, param, value)
+    except click.BadParameter:
+        raise click.BadParameter(
+            f"expected env, transparent or a linear colour R,G,B; got {value!r}") from None
+
+
+def _fresnel(ctx, param, value):
+    if value is not None and not 0.0 <= value <= 1.0:
+        raise click.BadParameter(f"F0 must be between 0 and 1 (e.g. 0.04 glass, 0.9 "
+                                 f"silver); got {value:g}")
+    return value
+
+
+# --- checks before any work -----------------------------------------------------------
+
+
+def _check_camera_options(ctx, eye, target, up, orbit, fov, ortho) -> None:
+    if orbit is not None and (eye is not None or up is not None):
+        given = " and ".join(f for f, v in (("--eye", eye), ("--up", up)) if v is not None)
+        raise click.UsageError(f"--orbit places the camera, so it cannot be combined with "
+                               f"{given}; use --eye/--target/--up or --orbit", ctx=ctx)
+    if eye is not None and target is None:
+        raise click.UsageError("--eye needs --target (the point the camera looks at)", ctx=ctx)
+    if up is not None and eye is None:
+        raise click.UsageError("--up is used only with --eye and --target", ctx=ctx)
+    if target is not None and eye is None and orbit is None:
+        raise click.UsageError("--target alone does not place the camera; add --eye, or "
+                               "--orbit to orbit the target", ctx=ctx)
+    if fov is not None and ortho is not None:
+        raise click.UsageError("--fov (perspective) and --ortho (orthographic) exclude each "
+                               "other; give one", ctx=ctx)
+
+
+def _check_mesh_path(mesh_path: str) -> None:
+    path = Path(mesh_path)
+    if not path.exists():
+        raise options.CliError(f"{mesh_path}: no such mesh file")
+    if path.suffix.lower() not in MESH_TYPES:
+        found = f"extension {path.suffix!r}" if path.suffix else "no extension"
+        raise options.CliError(f"{mesh_path}: unsupported mesh type ({found}); expected one of "
+                               f"{', '.join(MESH_TYPES)}")
+
+
+def _output_targets(out_path: str, turntable: int | None, background: str) -> list[Path]:
+    """The files the command will write, checked for format and alpha support."""
+    from envmap.io._formats import format_for_path
+    from envmap.render.output import animation_path, frame_paths
+
+    if turntable is None:
+        from envmap.render.output import FRAME_TOKEN
+
+        if FRAME_TOKEN in out_path:
+            raise options.CliError(f"{out_path}: a {FRAME_TOKEN} token is for --turntable "
+                                   "output; give a plain file name or add --turntable FRAMES")
+        targets = [Path(out_path)]
+    else:
+        targets = frame_paths(out_path, turntable)
+    file_format = format_for_path(targets[0], "write")
+    if background == "transparent" and 4 not in file_format.channel_counts:
+        raise options.CliError(f"{out_path}: {file_format.label} has no alpha channel for "
+                               "--background transparent; write .png or .exr")
+    if turntable is not None:
+        targets.append(animation_path(out_path))
+    return targets
+
+
+# --- the command -----------------------------------------------------------------------
+
+
+@click.command(short_help="Preview a mesh as a mirror under an environment map.")
+@click.argument("mesh_path", metavar="MESH")
+@click.argument("env_path", metavar="ENV")
+@click.option("-o", "--output", "out_path", required=True, metavar="OUT",
+              help="Output image. .exr gets linear values; .png/.jpg a tone-mapped sRGB "
+                   "preview. With --turntable, a name with a {frame} token (or ###).")
+@options.from_opt
+@options.from_preset_opt
+@click.option("--size", "image_size", default="512x512", show_default=True, metavar="WxH",
+              callback=_image_size, help="Image size in pixels.")
+@click.option("--eye", callback=_vector, metavar="X,Y,Z", help="Camera position.")
+@click.option("--target", callback=_vector, metavar="X,Y,Z",
+              help="Point the camera looks at (with --eye), or orbits (with --orbit).")
+@click.option("--up", callback=_vector, metavar="X,Y,Z",
+              help="Up direction with --eye (default 0,1,0); image right is forward x up.")
+@click.option("--orbit", callback=_orbit, metavar="AZ,EL[,DIST]",
+              help="Orbit the target (default: the mesh's centre): azimuth from +Z towards "
+                   "+X and elevation, in degrees; distance in world units (default: frame "
+                   "the mesh). Without any camera option: 30,20, framed.")
+@click.option("--fov", type=click.FloatRange(min=0, max=180, min_open=True, max_open=True),
+              default=None, metavar="DEG", help="Vertical field of view (default 40).")
+@click.option("--ortho", type=click.FloatRange(min=0, min_open=True), default=None,
+              metavar="HALF_HEIGHT",
+              help="Orthographic camera showing HALF_HEIGHT world units above the centre.")
+@click.option("--spp", type=int, default=1, show_default=True, callback=_spp, metavar="N",
+              help="Samples per pixel, a perfect square k^2 on a k x k grid, box-filtered.")
+@click.option("--mode", type=click.Choice(("reflect", "spheremap")), default="reflect",
+              show_default=True,
+              help="reflect: per-pixel reflection vector in the map's own layout; "
+                   "spheremap: per-vertex (1+n)/2 coordinates in a mirror ball.")
+@click.option("--background", default="env", show_default=True, callback=_background,
+              metavar="env|transparent|R,G,B", help="What the mesh stands in front of.")
+@click.option("--tint", callback=_colour, default=None, metavar="R,G,B",
+              help="Linear colour the reflection is multiplied by.")
+@click.option("--fresnel", type=float, default=None, callback=_fresnel, metavar="F0",
+              help="Schlick Fresnel with reflectance F0 at normal incidence.")
+@click.option("--exposure", type=float, default=0.0, show_default=True, metavar="EV",
+              help="Exposure of .png/.jpg previews, in stops.")
+@click.option("--backfaces", type=click.Choice(("shade", "cull")), default="shade",
+              show_default=True,
+              help="Triangles seen from behind: the inside of the mirror, or skipped.")
+@options.filter_opt
+@click.option("--turntable", type=click.IntRange(min=1), default=None, metavar="FRAMES",
+              help="Render FRAMES views turning about +Y, and an animated GIF.")
+@options.overwrite_opt
+@click.pass_context
+def render(ctx, mesh_path, env_path, out_path, from_layout, from_preset, image_size, eye,
+           target, up, orbit, fov, ortho, spp, mode, background, tint, fresnel, exposure,
+           backfaces, filter_name, turntable, overwrite):
+    """Render MESH (OBJ, PLY, STL, OFF, glTF/GLB) as a perfect mirror under the
+    environment map ENV and write the image OUT.
+
+    The environment can be in any layout (read from the file or its aspect
+    ratio; square images need --from mirrorball or --from angular).  Without
+    a camera option, the camera frames the mesh.  Environment mapping shows
+    no self-reflections: rays that would hit the mesh again see the map.
+
+    \b
+    Examples:
+      envmap render samples/torus_knot.ply samples/sky_latlong.exr -o preview.png
+      envmap render bunny.obj probe.exr --from mirrorball -o bunny.exr --spp 16
+      envmap render knot.glb sky.exr -o turn_{frame}.png --turntable 36 --orbit 0,15
+    """
+    _check_camera_options(ctx, eye, target, up, orbit, fov, ortho)
+    _check_mesh_path(mesh_path)
+    targets = _output_targets(out_path, turntable, background)
+    options.check_output_targets(targets, overwrite)
+
+    from envmap.render.output import render_file, render_turntable
+
+    start = time.perf_counter()
+    common = dict(layout=from_layout, exposure=exposure, overwrite=overwrite,
+                  size=image_size, eye=eye, target=target, up=up, orbit=orbit, fov=fov,
+                  ortho=ortho, spp=spp, mode=mode, background=background,
+                  tint=(1.0, 1.0, 1.0) if tint is None else tint, fresnel=fresnel,
+                  backfaces=backfaces, filter=filter_name or "bilinear")
+    env_source = env_path
+    if from_preset is not None:
+        import envmap
+
+        env_source = envmap.read(env_path, layout=from_layout, preset=from_preset)
+        common["layout"] = None
+    if turntable is None:
+        result = render_file(mesh_path, env_source, out_path, **common)
+        log.info("%s under %s -> %s (%dx%d, %s, %d spp) in %.2f s", mesh_path, env_path,
+                 out_path, image_size[0], image_size[1], mode, spp, time.perf_counter() - start)
+        log.debug("camera: %r", result.camera)
+        return
+    verbosity = (ctx.obj or {}).get("verbosity", 0)
+    with click.progressbar(length=turntable, label="rendering", file=sys.stderr, show_pos=True,
+                           show_eta=True, hidden=verbosity < 0) as bar:
+        report = render_turntable(mesh_path, env_source, out_path, turntable,
+                                  progress=bar.update, **common)
+    log.info("%s under %s -> %d frames %s ... %s and %s in %.2f s (%.3f s per frame)",
+             mesh_path, env_path, turntable, report["frames"][0], report["frames"][-1],
+             report["gif"], time.perf_counter() - start, report["seconds_per_frame"])
