@@ -199,11 +199,13 @@ class InputRecord:
         return tuple(output for output in self.outputs if output.status == "written")
 
     def to_dict(self) -> dict[str, Any]:
-        """JSON-ready form."""
+        """JSON-ready form (timings rounded to 0.1 ms)."""
         data = asdict(self)
+        data["timings"] = _rounded(data["timings"])
         for output in data["outputs"]:
             output["files"] = list(output["files"])
             output["warnings"] = list(output["warnings"])
+            output["timings"] = _rounded(output["timings"])
         return data
 
     @classmethod
@@ -218,6 +220,10 @@ class InputRecord:
                             "warnings": tuple(output.get("warnings", ()))})
             for output in data.get("outputs", ()))
         return cls(**values)
+
+
+def _rounded(timings: dict[str, float]) -> dict[str, float]:
+    return {key: round(float(value), 4) for key, value in timings.items()}
 
 
 @dataclass
