@@ -37,15 +37,25 @@ REPO = HERE.parent
 
 
 def timed(function: Callable[[], Any], repeats: int = 5, warmup: int = 1) -> dict[str, Any]:
-    """Median wall time (seconds) of ``repeats`` calls after ``warmup`` untimed ones."""
+    """Median wall time (seconds) of ``repeats`` calls after ``warmup`` untimed ones.
+
+    Also the process CPU time of each call (all threads): on a machine shared
+    with other work, wall time grows with the others' load while CPU time
+    stays close to the work done (a parallel kernel's CPU time / threads is
+    then the better estimate of its wall time on idle cores).
+    """
     for _ in range(warmup):
         function()
     runs = []
+    cpu = []
     for _ in range(repeats):
         start = time.perf_counter()
+        cpu0 = time.process_time()
         function()
+        cpu.append(time.process_time() - cpu0)
         runs.append(time.perf_counter() - start)
-    return {"median_s": statistics.median(runs), "min_s": min(runs), "runs_s": runs}
+    return {"median_s": statistics.median(runs), "min_s": min(runs), "runs_s": runs,
+            "cpu_median_s": statistics.median(cpu), "cpu_s": cpu}
 
 
 def once(function: Callable[[], Any]) -> tuple[float, Any]:

@@ -347,7 +347,14 @@ def tap_positions(face: int, width: int) -> tuple[np.ndarray, np.ndarray]:
 
 
 def best(function, repeats: int = 5) -> float:
-    return common.timed(function, repeats=repeats, warmup=1)["median_s"]
+    """Median wall time; with ``CPU_METRIC`` set, median CPU time / threads instead."""
+    stats = common.timed(function, repeats=repeats, warmup=1)
+    if CPU_METRIC:
+        return stats["cpu_median_s"] / numba.get_num_threads()
+    return stats["median_s"]
+
+
+CPU_METRIC = False
 
 
 def measure(face: int, threads: int) -> dict[str, float]:
@@ -399,11 +406,16 @@ def check_fused(face: int = 128) -> float:
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--face", type=int, default=1024)
+    parser.add_argument("--metric", choices=("wall", "cpu"), default="wall",
+                        help="wall time, or process CPU time / threads (steadier on a busy "
+                             "machine)")
     parser.add_argument("--wait-quiet", type=float, default=300.0, metavar="S",
                         help="wait up to S seconds for idle CPUs first (default 300)")
     args = parser.parse_args(argv)
     quiet = common.wait_for_quiet(args.wait_quiet)
     face = args.face
+    global CPU_METRIC
+    CPU_METRIC = args.metric == "cpu"
     threads = numba.get_num_threads()
     load_before = common.os.getloadavg()
 
@@ -458,7 +470,7 @@ def main(argv: list[str] | None = None) -> int:
     memory_floor = {f"{t}_threads_ns": bytes_per_texel / bw
                     for t, bw in (("1", bandwidth["numba_copy_1thread_GBps"]),
                                   (str(threads), bandwidth["numba_copy_GBps"]))}
-    data = {"quiet": quiet, "face": face, "threads": threads, "bandwidth": bandwidth, "ops_serial": ops,
+    data = {"quiet": quiet, "metric": args.metric, "face": face, "threads": threads, "bandwidth": bandwidth, "ops_serial": ops,
             "per_texel": results, "fused_vs_envmap_mad": check,
             "envmap_stages": stages, "envmap_ns": envmap_ns,
             "bytes_per_texel": bytes_per_texel, "memory_floor_ns": memory_floor,

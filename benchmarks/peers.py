@@ -450,14 +450,15 @@ def report(data: dict[str, Any]) -> str:
         row = [lib]
         for d in ("e2c", "c2e"):
             row += [common.ms(t[d]["median_s"]), f"{t[d]['median_s'] / base[d]['median_s']:.2f}",
+                    common.ms(t[d]["cpu_median_s"]),
                     common.ms(t[d]["new_geometry_first_s"]),
                     f"{t[d]['new_geometry_first_s'] / base[d]['new_geometry_first_s']:.2f}"]
         rows.append(row)
     s = data["sizes"]
     lines = [f"lat-long {s['width']}x{s['width'] // 2} -> faces 6x{s['face']}^2 (e2c) and back "
              f"(c2e); float32 RGB, bilinear; ms; ratio = time / envmap's time",
-             common.format_table(["library", "e2c warm", "x", "e2c new geom", "x",
-                                  "c2e warm", "x", "c2e new geom", "x"], rows), "",
+             common.format_table(["library", "e2c warm", "x", "CPU", "e2c new geom", "x",
+                                  "c2e warm", "x", "CPU", "c2e new geom", "x"], rows), "",
              "same work? mean |difference| (max) from envmap's output, and from the analytic scene"]
     rows = []
     for lib, a in data["accuracy"].items():

@@ -36,14 +36,17 @@ def adaptive(function, budget_s: float = 3.0, min_runs: int = 3, max_runs: int =
     """Median of at least ``min_runs`` runs, more while within ``budget_s``."""
     function()  # warm: this geometry, page faults of the allocator
     runs = []
+    cpu = []
     start = time.perf_counter()
     while len(runs) < max_runs and (len(runs) < min_runs
                                     or time.perf_counter() - start < budget_s):
         t0 = time.perf_counter()
+        c0 = time.process_time()
         function()
+        cpu.append(time.process_time() - c0)
         runs.append(time.perf_counter() - t0)
     runs.sort()
-    return float(np.median(runs)), runs
+    return float(np.median(runs)), runs, float(np.median(cpu))
 
 
 def series(kind: str, faces: list[int]) -> list[dict]:
@@ -60,16 +63,18 @@ def series(kind: str, faces: list[int]) -> list[dict]:
         else:
             source = fixed
         load = os.getloadavg()[0]
-        median, runs = adaptive(lambda: envmap.convert(source, "faces", size=face, **kwargs))
+        median, runs, cpu = adaptive(lambda: envmap.convert(source, "faces", size=face,
+                                                            **kwargs))
         texels = 6 * face * face
         row = {"face": face, "source_width": source.pixels.shape[1], "output_texels": texels,
                "median_s": median, "min_s": runs[0], "runs": len(runs),
                "ns_per_texel": median / texels * 1e9, "min_ns_per_texel": runs[0] / texels * 1e9,
-               "loadavg": load}
+               "cpu_ns_per_texel": cpu / texels * 1e9, "loadavg": load}
         out.append(row)
         print(f"  {kind:7s} face {face:5d}  source {row['source_width']:5d}  "
               f"{median * 1e3:9.2f} ms  {row['ns_per_texel']:7.1f} ns/texel "
-              f"(best {row['min_ns_per_texel']:.1f}; load {load:.1f})", flush=True)
+              f"(best {row['min_ns_per_texel']:.1f}; CPU {row['cpu_ns_per_texel']:.1f}; "
+              f"load {load:.1f})", flush=True)
         if fixed is None:
             del source
         gc.collect()
