@@ -49,8 +49,8 @@ class RasterSetup:
     ----------
     view : (16,) float64
         Camera on the sample grid (see ``_raster_kernels.project_vertices``).
-    spp : int
-        k, samples per pixel along each axis.
+    k : int
+        Samples per pixel along each axis (k^2 per pixel).
     width, height : int
         Sample-grid size (image size times k).
     band_rows : int
@@ -65,7 +65,7 @@ class RasterSetup:
     """
 
     view: NDArray[np.float64]
-    spp: int
+    k: int
     width: int
     height: int
     band_rows: int
@@ -90,21 +90,21 @@ def unit_camera(mesh: Mesh, camera: Camera) -> Camera:
     return replace(camera, eye=eye, ortho=ortho)
 
 
-def view_array(camera: Camera, spp: int) -> NDArray[np.float64]:
+def view_array(camera: Camera, k: int) -> NDArray[np.float64]:
     """(16,) float64 camera array of the kernels, for the k x k sample grid."""
     view = np.zeros(16)
     view[0:3] = camera.eye
     view[3:6] = camera.right
     view[6:9] = camera.up
     view[9:12] = camera.forward
-    view[12] = camera.focal(spp)
-    view[13] = 0.5 * camera.width * spp
-    view[14] = 0.5 * camera.height * spp
+    view[12] = camera.focal(k)
+    view[13] = 0.5 * camera.width * k
+    view[14] = 0.5 * camera.height * k
     view[15] = 1.0 if camera.perspective else 0.0
     return view
 
 
-def prepare(mesh: Mesh, camera: Camera, spp: int = 1, *, backfaces: str = "shade",
+def prepare(mesh: Mesh, camera: Camera, k: int = 1, *, backfaces: str = "shade",
             band_rows: int | None = None) -> RasterSetup:
     """Project, classify, clip and bin the mesh's triangles for a unit-frame camera.
 
@@ -113,8 +113,8 @@ def prepare(mesh: Mesh, camera: Camera, spp: int = 1, *, backfaces: str = "shade
     mesh : Mesh
     camera : Camera
         In the mesh's unit frame (see :func:`unit_camera`).
-    spp : int
-        k, samples per pixel along each axis.
+    k : int
+        Samples per pixel along each axis.
     backfaces : {"shade", "cull"}
     band_rows : int, optional
         Sample rows per band; by default ``8 k``.
@@ -125,8 +125,8 @@ def prepare(mesh: Mesh, camera: Camera, spp: int = 1, *, backfaces: str = "shade
     if backfaces not in BACKFACE_MODES:
         raise CameraError(f"`backfaces` must be one of {', '.join(BACKFACE_MODES)}; "
                           f"got {backfaces!r}")
-    width, height = camera.width * spp, camera.height * spp
-    view = view_array(camera, spp)
+    width, height = camera.width * k, camera.height * k
+    view = view_array(camera, k)
     guard = GUARD_BAND * max(width, height)
     limits = np.array([NEAR_PLANE, -guard, width + guard, -guard, height + guard], np.float64)
     positions = mesh.unit_vertices
@@ -154,20 +154,20 @@ def prepare(mesh: Mesh, camera: Camera, spp: int = 1, *, backfaces: str = "shade
         clip_triangles(todo, faces, clip, view, limits, width, height, count, poly_a, poly_b,
                        tri_fixed, tri_q, tri_src, tri_box)
 
-    band_rows = int(band_rows or 8 * spp)
+    band_rows = int(band_rows or 8 * k)
     bands = -(-height // band_rows)
     offsets = np.zeros(bands + 1, np.int64)
     count_bins(tri_box, band_rows, offsets)
     bins = np.zeros(int(offsets[-1]), np.int64)
     fill_bins(tri_box, band_rows, offsets, np.zeros(bands, np.int64), bins)
-    return RasterSetup(view, spp, width, height, band_rows, tri_fixed, tri_q, tri_src, tri_box,
+    return RasterSetup(view, k, width, height, band_rows, tri_fixed, tri_q, tri_src, tri_box,
                        bins, offsets, len(todo))
 
 
-def _draw(mesh: Mesh, camera: Camera, spp: int, backfaces: str, count_only: bool):
+def _draw(mesh: Mesh, unit: Camera, k: int, backfaces: str, count_only: bool):
     from ._raster_kernels import rasterize_bands
 
-    setup = prepare(mesh, unit_camera(mesh, camera), spp, backfaces=backfaces)
+    setup = prepare(mesh, unit, k, backfaces=backfaces)
     depth = np.full((setup.height, setup.width), -np.inf)
     ids = np.full((setup.height, setup.width), 0 if count_only else -1, np.int32)
     rasterize_bands(setup.bins, setup.offsets, setup.band_rows, setup.tri_fixed, setup.tri_q,
@@ -184,7 +184,8 @@ def visibility(mesh: Mesh, camera: Camera, spp: int = 1, *, backfaces: str = "sh
     camera : Camera
         In world coordinates.
     spp : int
-        k: the sample grid is (H k, W k).
+        Samples per pixel, k^2: the sample grid is (H k, W k), as in
+        :func:`envmap.render.render`.
     backfaces : {"shade", "cull"}
 
     Returns
@@ -192,15 +193,27 @@ def visibility(mesh: Mesh, camera: Camera, spp: int = 1, *, backfaces: str = "sh
     ids : (H k, W k) int32
         Index into ``mesh.faces`` of the nearest triangle, -1 where none.
     depth : (H k, W k) float64
-        Its distance in front of the eye plane, in world units (inf where none).
+        Distance of the visible point in front of the eye plane, in world
+        units (inf where none). It comes from the camera ray's intersection
+        with the triangle's plane, as in shading, not from the z-buffer,
+        whose keys are interpolated between vertices snapped to 1/256 of a
+        sample.
     """
-    setup, key, ids = _draw(mesh, camera, spp, backfaces, count_only=False)
-    with np.errstate(divide="ignore"):
-        if camera.perspective:
-            depth = np.where(ids >= 0, 1.0 / key, np.inf)
-        else:
-            depth = np.where(ids >= 0, -key, np.inf)
-    return ids, depth * mesh.world_scale
+    from .renderer import spp_grid
+
+    k = spp_grid(spp)
+    unit = unit_camera(mesh, camera)
+    _, _, ids = _draw(mesh, unit, k, backfaces, count_only=False)
+    rows, cols = np.nonzero(ids >= 0)
+    origins, directions = unit.rays(cols + 0.5, rows + 0.5, scale=k)       # (N, 3) each
+    corners = mesh.unit_vertices[mesh.faces[ids[rows, cols]]]              # (N, 3, 3)
+    normal = np.cross(corners[:, 1] - corners[:, 0], corners[:, 2] - corners[:, 0])
+    with np.errstate(divide="ignore", invalid="ignore"):
+        t = (np.einsum("ij,ij->i", corners[:, 0] - origins, normal)
+             / np.einsum("ij,ij->i", directions, normal))
+    depth = np.full(ids.shape, np.inf)
+    depth[rows, cols] = t * (directions @ unit.forward) * mesh.world_scale
+    return ids, depth
 
 
 def coverage_counts(mesh: Mesh, camera: Camera, spp: int = 1, *,
@@ -208,7 +221,11 @@ def coverage_counts(mesh: Mesh, camera: Camera, spp: int = 1, *,
     """How many raster triangles cover every sample, without depth testing.
 
     With the top-left fill rule, a surface without overlaps gives exactly 1
-    inside its outline and 0 outside. Returns an (H k, W k) int32 array.
+    inside its outline and 0 outside. ``spp`` = k^2 as in :func:`visibility`;
+    returns an (H k, W k) int32 array.
     """
-    _, _, counts = _draw(mesh, camera, spp, backfaces, count_only=True)
+    from .renderer import spp_grid
+
+    _, _, counts = _draw(mesh, unit_camera(mesh, camera), spp_grid(spp), backfaces,
+                         count_only=True)
     return counts
