@@ -15,6 +15,7 @@ from . import options
 from .batch import batch
 from .convert import convert
 from .info import info
+from .render import render
 
 __all__ = ["cli", "configure_logging"]
 
@@ -111,3 +112,4 @@ def cli(ctx: click.Context, verbose: int, quiet: int) -> None:
 cli.add_command(convert)
 cli.add_command(info)
 cli.add_command(batch)
+cli.add_command(render)
