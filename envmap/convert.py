@@ -23,26 +23,29 @@ NanPolicy = Literal["error", "zero", "keep"]
 
 QUALITY_LEVELS: dict[str, dict[str, object]] = {
     "fast": {"filter": "bilinear", "supersample": 1, "prefilter": False, "lod_bias": 0.0},
-    "balanced": {"filter": "bilinear", "supersample": 1, "prefilter": True, "lod_bias": 0.5},
-    "best": {"filter": "bilinear", "supersample": "adaptive", "prefilter": True,
-             "lod_bias": 0.0},
+    "balanced": {"filter": "bilinear", "supersample": "adaptive", "adaptive": (1.5, 2, 4),
+                 "prefilter": True, "lod_bias": 0.0},
+    "best": {"filter": "bilinear", "supersample": "adaptive", "adaptive": (2.0, 4, 8),
+             "prefilter": True, "lod_bias": 0.0},
 }
 """What each ``quality`` means.
 
 * ``fast``: one bilinear tap per texel; aliases when the output is smaller.
-* ``balanced``: one trilinear tap from the mip pyramid, half a level blurrier
-  than the footprint's solid angle says (measured: it halves the flux error
-  of small HDR suns at little cost in sharpness).
-* ``best``: adaptive supersampling, about two bilinear samples per source
-  texel under each output texel (2 x 2 to 8 x 8), with mips beyond that: the
-  texel means, hence the flux, are integrated.
+* ``balanced``: about 1.5 bilinear samples per source texel and axis under each
+  output texel (2 x 2 to 4 x 4 stratified), with mip levels beyond that.
+* ``best``: about two samples per source texel and axis (4 x 4 to 8 x 8), with
+  mips beyond: texel means, hence the flux, are integrated.
 
-Bicubic (``filter="bicubic"``) is sharper when magnifying but its clamp
-trades energy near highlights, so no level uses it by default.
-
-``filter=`` and ``supersample=`` override a level's choice.  The README's
-speed-accuracy section gives the measurements behind them.
+``adaptive`` is (samples per source texel and axis, fewest, most per axis).
+``filter=`` and ``supersample=`` override a level's choice.  The measurements
+behind these choices are in docs/accuracy.md.  Bicubic (``filter="bicubic"``)
+is sharper when magnifying but its clamp trades energy near highlights, so no
+level uses it by default.
 """
+
+ADAPTIVE_DEFAULT = (2.0, 2, 8)
+"""(density, fewest, most) of ``supersample="adaptive"`` when the quality
+level names none."""
 
 PROGRESS_BANDS = 20
 """Bands of rows a conversion is split into when progress is reported."""
@@ -146,6 +149,7 @@ def convert(
     supersample = level["supersample"] if supersample is None else supersample
     prefilter = level["prefilter"] if prefilter is None else prefilter
     lod_bias = level["lod_bias"] if lod_bias is None else lod_bias
+    adaptive = np.asarray(level.get("adaptive", ADAPTIVE_DEFAULT), dtype=np.float64)
     if filter not in FILTER_CODES:
         raise EnvmapError(
             f"unknown filter {filter!r}; expected one of {', '.join(FILTER_CODES)}")
@@ -192,7 +196,7 @@ def convert(
         source.kind, source_tables.basis, source_tables.axis_cell,
         out, target.kind, target_tables.basis, target_tables.grid, target_tables.origin,
         target_tables.face_size,
-        np.ascontiguousarray(rotation.T), FILTER_CODES[filter], supersample, use_mip,
+        np.ascontiguousarray(rotation.T), FILTER_CODES[filter], supersample, adaptive, use_mip,
         float(lod_bias), alpha, float(fill),
     )
     bands = PROGRESS_BANDS if progress is not None else 1

@@ -154,7 +154,7 @@ def test_latlong_bilinear_sampling_matches_the_padded_reference():
     image = rng.uniform(size=(16, 32, 2)).astype(np.float32)
     env = envmap.EnvironmentMap.from_array(image, "latlong")
     rotation = envmap.rotation_matrix(17, 33, -12)
-    out = envmap.convert(env, "latlong", size=64, rotate=rotation)
+    out = envmap.convert(env, "latlong", size=64, rotate=rotation, quality="fast")
     dirs, _ = envmap.texel_directions("latlong", 64)
     uv = reference.latlong_uv(dirs.astype(np.float64) @ rotation)  # R^T d, row vectors
     expected = reference.bilinear_latlong(image.astype(np.float64), uv[..., 0], uv[..., 1])
@@ -185,7 +185,7 @@ def test_resample_kernel_matches_its_python_source_on_a_small_case():
             tables.axis_cell)
     for filter_code, use_mip in ((0, False), (1, True), (2, True), (2, False)):
         rest = (target.kind, t_tables.basis, t_tables.grid, t_tables.origin, t_tables.face_size,
-                np.eye(3), filter_code, 2, use_mip, 0.0, -1, 0.0, 0, 6)
+                np.eye(3), filter_code, 2, np.array([2.0, 2, 8]), use_mip, 0.0, -1, 0.0, 0, 6)
         compiled = np.zeros((6, 6, 3), np.float32)
         python = np.zeros((6, 6, 3), np.float32)
         kernels.resample(*head, compiled, *rest)

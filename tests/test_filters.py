@@ -87,7 +87,7 @@ def test_cube_mips_stay_seamless():
     """Minifying a cube through its pyramid: texels next to face edges are as good as others."""
     dirs, _ = envmap.texel_directions("hcross", 128)
     env = envmap.EnvironmentMap.from_array((dirs + 1) / 2, "hcross")
-    out = envmap.convert(env, "latlong", size=64, prefilter=True, lod_bias=0.0)
+    out = envmap.convert(env, "latlong", size=64, prefilter=True, lod_bias=0.0, supersample=1)
     truth, _ = envmap.texel_directions("latlong", 64)
     got = out.pixels * 2 - 1
     got /= np.linalg.norm(got, axis=-1, keepdims=True)
@@ -112,7 +112,8 @@ def test_mip_sampling_gives_exact_texel_means_at_8x_minification():
     for quality in ("fast", "balanced", "best"):
         out = envmap.convert(source, "latlong", size=256, quality=quality)
         errors[quality] = np.abs(out.pixels - exact).mean()
-    unbiased = envmap.convert(source, "latlong", size=256, prefilter=True, lod_bias=0.0)
+    unbiased = envmap.convert(source, "latlong", size=256, prefilter=True, lod_bias=0.0,
+                              supersample=1)
     assert errors["fast"] > 0.2
     assert np.abs(unbiased.pixels - exact).mean() < 1e-5
     assert errors["balanced"] < errors["fast"] / 4

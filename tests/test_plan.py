@@ -27,7 +27,7 @@ def _one_pass(env, to, size, filter_name, rotation):
     resample(pyramid.levels, pyramid.offsets, pyramid.dims, pyramid.origins, source.kind,
              src.basis, src.axis_cell, out, target.kind, dst.basis, dst.grid, dst.origin,
              dst.face_size, np.ascontiguousarray(rotation.T), FILTER_CODES[filter_name], 1,
-             False, 0.0, -1, 0.0, 0, height)
+             np.array([2.0, 2, 8]), False, 0.0, -1, 0.0, 0, height)
     return out
 
 

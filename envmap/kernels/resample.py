@@ -250,26 +250,22 @@ def disk_rim_point(col, row, height, width):
     return 0.5 * (p / radius + 1.0) * width, 0.5 * (1.0 - q / radius) * height, True
 
 
-ADAPTIVE_MIN = 2
-"""Fewest samples per axis that adaptive supersampling takes."""
-ADAPTIVE_MAX = 8
-"""Most samples per axis that adaptive supersampling takes; beyond, mips take over."""
-
-
 @jit
 def adaptive_count(src_kind, dst_kind, col, row, height, width, dst_basis, dst_grid,
                    dst_origin, dst_face, src_from_dst, src_height, src_width, src_basis,
-                   src_origin, src_axis_cell, src_face):
-    """Samples per axis for a destination texel: two per source texel it spans.
+                   src_origin, src_axis_cell, src_face, density, fewest, most):
+    """Samples per axis for a destination texel, from its footprint on the source.
 
-    ``k = ceil(2 sqrt(Omega_dst / Omega_src))`` at the texel centre, within
-    [ADAPTIVE_MIN, ADAPTIVE_MAX], so that every source texel under the
-    footprint is sampled and the texel's mean (hence the flux) is integrated.
+    ``k = ceil(density sqrt(Omega_dst / Omega_src))`` at the texel centre,
+    within [fewest, most]: ``density`` samples per source texel and axis, so
+    that every source texel under the footprint is sampled and the texel's
+    mean (hence the flux) is integrated.  Where ``most`` is not enough, the
+    mip level of each sample makes up the rest.
     """
     x, y, z, ok = texel_direction(dst_kind, col, row, height, width, dst_basis, dst_grid,
                                   dst_face)
     if not ok:
-        return ADAPTIVE_MIN
+        return fewest
     tx = src_from_dst[0, 0] * x + src_from_dst[0, 1] * y + src_from_dst[0, 2] * z
     ty = src_from_dst[1, 0] * x + src_from_dst[1, 1] * y + src_from_dst[1, 2] * z
     tz = src_from_dst[2, 0] * x + src_from_dst[2, 1] * y + src_from_dst[2, 2] * z
@@ -281,15 +277,15 @@ def adaptive_count(src_kind, dst_kind, col, row, height, width, dst_basis, dst_g
     ratio = (texel_solid_angle(dst_kind, col, row, height, width, dst_face, dst_origin, kd)
              / texel_solid_angle(src_kind, scol, srow, src_height, src_width, src_face,
                                  src_origin, k))
-    count = int(math.ceil(2.0 * math.sqrt(ratio)))
-    return min(max(count, ADAPTIVE_MIN), ADAPTIVE_MAX)
+    count = int(math.ceil(density * math.sqrt(ratio) - 1e-9))
+    return min(max(count, fewest), most)
 
 
 @jit_parallel
 def resample(levels, offsets, dims, origins, src_kind, src_basis, src_axis_cell,
              out, dst_kind, dst_basis, dst_grid, dst_origin, dst_face,
-             src_from_dst, filter_code, supersample, use_mip, lod_bias, alpha_channel, fill,
-             row_start, row_stop):
+             src_from_dst, filter_code, supersample, adaptive, use_mip, lod_bias,
+             alpha_channel, fill, row_start, row_stop):
     """Fill ``out`` by sampling the source along every destination texel's direction.
 
     Parameters
@@ -319,6 +315,8 @@ def resample(levels, offsets, dims, origins, src_kind, src_basis, src_axis_cell,
     supersample : int
         k: each destination texel averages a k x k grid of stratified samples;
         0 chooses k per texel from its footprint (:func:`adaptive_count`).
+    adaptive : (3,) float64
+        (density, fewest, most) of adaptive supersampling.
     use_mip : bool
         Choose a pyramid level per sample from the ratio of the solid angle
         of the destination sample to that of the source texel (trilinear).
@@ -352,7 +350,8 @@ def resample(levels, offsets, dims, origins, src_kind, src_basis, src_axis_cell,
                 count = adaptive_count(src_kind, dst_kind, c + 0.5, r + 0.5, height, width,
                                        dst_basis, dst_grid, dst_origin, dst_face, src_from_dst,
                                        src_height, src_width, src_basis, src_origin,
-                                       src_axis_cell, src_face)
+                                       src_axis_cell, src_face, adaptive[0], int(adaptive[1]),
+                                       int(adaptive[2]))
             inv = 1.0 / count
             weight = 0.0
             for sy in range(count + 1):
