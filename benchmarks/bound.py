@@ -346,11 +346,14 @@ def tap_positions(face: int, width: int) -> tuple[np.ndarray, np.ndarray]:
     return j0 * width + i0, weight
 
 
-def best(function, repeats: int = 5) -> float:
-    """Median wall time; with ``CPU_METRIC`` set, median CPU time / threads instead."""
+def best(function, repeats: int = 5, parallel: bool = True) -> float:
+    """Median wall time; with ``CPU_METRIC`` set, median CPU time / threads instead.
+
+    ``parallel``: the function runs on numba's threads (else on one thread).
+    """
     stats = common.timed(function, repeats=repeats, warmup=1)
     if CPU_METRIC:
-        return stats["cpu_median_s"] / numba.get_num_threads()
+        return stats["cpu_median_s"] / (numba.get_num_threads() if parallel else 1)
     return stats["median_s"]
 
 
@@ -423,7 +426,7 @@ def main(argv: list[str] | None = None) -> int:
     n = 256 * 1024 * 1024  # 1 GiB of float32
     a = np.ones(n, dtype=np.float32)
     b = np.ones(n, dtype=np.float32)
-    numpy_copy = best(lambda: np.copyto(b, a), repeats=5)
+    numpy_copy = best(lambda: np.copyto(b, a), repeats=5, parallel=False)
     numba.set_num_threads(threads)
     numba_copy = best(lambda: _copy(a, b), repeats=5)
     numba.set_num_threads(1)
@@ -436,10 +439,10 @@ def main(argv: list[str] | None = None) -> int:
 
     # single operations, serial
     count = 20_000_000
-    empty = best(lambda: _empty_loop(count)) / count * 1e9
-    ops = {"atan2_ns": best(lambda: _atan2_loop(count)) / count * 1e9 - empty,
-           "hypot_ns": best(lambda: _hypot_loop(count)) / count * 1e9 - empty,
-           "sqrt_ns": best(lambda: _sqrt_loop(count)) / count * 1e9 - empty,
+    empty = best(lambda: _empty_loop(count), parallel=False) / count * 1e9
+    ops = {"atan2_ns": best(lambda: _atan2_loop(count), parallel=False) / count * 1e9 - empty,
+           "hypot_ns": best(lambda: _hypot_loop(count), parallel=False) / count * 1e9 - empty,
+           "sqrt_ns": best(lambda: _sqrt_loop(count), parallel=False) / count * 1e9 - empty,
            "loop_ns": empty}
 
     results = {"1": measure(face, 1), str(threads): measure(face, threads)}

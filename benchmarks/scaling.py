@@ -99,8 +99,9 @@ def plot(data: dict) -> None:
     import matplotlib.pyplot as plt
 
     fig, ax = plt.subplots(figsize=(7.0, 4.2), dpi=120)
-    for name, rows, style in (("source 4N x 2N (natural size)", data["natural"], "o-"),
-                              (f"source fixed {FIXED_WIDTH} x {FIXED_WIDTH // 2}",
+    threads = data["threads"]
+    for name, rows, style in (("source 4N x 2N (natural size), wall", data["natural"], "o-"),
+                              (f"source fixed {FIXED_WIDTH} x {FIXED_WIDTH // 2}, wall",
                                data["fixed"], "s--")):
         x = [r["output_texels"] for r in rows]
         y = [r["ns_per_texel"] for r in rows]
@@ -109,19 +110,24 @@ def plot(data: dict) -> None:
             if name.startswith("source 4N"):
                 ax.annotate(f"{r['face']}²", (r["output_texels"], r["ns_per_texel"]),
                             textcoords="offset points", xytext=(0, 7), ha="center", fontsize=7)
+    rows = data["natural"]
+    if all("cpu_ns_per_texel" in r for r in rows):
+        ax.plot([r["output_texels"] for r in rows],
+                [r["cpu_ns_per_texel"] / threads for r in rows], "o:", color="C0", alpha=0.6,
+                label=f"natural size, CPU time / {threads} threads")
     bound = common.RESULTS / "bound.json"
     if bound.exists():
         b = json.loads(bound.read_text())
-        threads = str(b["threads"])
-        if threads in b["per_texel"]:
-            ax.axhline(b["per_texel"][threads]["fused_ns"], color="grey", lw=0.8, ls=":")
-            ax.text(x[0], b["per_texel"][threads]["fused_ns"], " minimal fused kernel",
+        key = str(b["threads"])
+        if key in b["per_texel"]:
+            ax.axhline(b["per_texel"][key]["fused_ns"], color="grey", lw=0.8, ls=":")
+            ax.text(rows[0]["output_texels"], b["per_texel"][key]["fused_ns"],
+                    f" minimal fused kernel, 1024² ({b.get('metric', 'wall')} time)",
                     va="bottom", fontsize=7, color="grey")
     ax.set_xscale("log")
-    ax.set_ylim(bottom=0)
+    ax.set_yscale("log")
     ax.set_xlabel("output texels (6 N², log scale)")
-    ax.set_ylabel("ns per output texel (wall)")
-    threads = data["threads"]
+    ax.set_ylabel("ns per output texel (log scale)")
     ax.set_title(f"envmap.convert lat-long -> faces, bilinear, float32 RGB, {threads} threads",
                  fontsize=9)
     ax.grid(True, which="both", alpha=0.3)
@@ -138,9 +144,15 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--max-face", type=int, default=None)
     parser.add_argument("--threads", type=int, default=None, help="numba threads")
     parser.add_argument("--no-plot", action="store_true")
+    parser.add_argument("--plot-only", action="store_true",
+                        help="redraw docs/images/scaling.png from results/scaling.json")
     parser.add_argument("--wait-quiet", type=float, default=300.0, metavar="S",
                         help="wait up to S seconds for idle CPUs first (default 300)")
     args = parser.parse_args(argv)
+    if args.plot_only:
+        plot(json.loads((common.RESULTS / "scaling.json").read_text()))
+        print(f"wrote {IMAGE}")
+        return 0
     max_face = args.max_face or (1024 if args.quick else 4096)
     faces = [f for f in (64, 128, 256, 512, 1024, 2048, 4096) if f <= max_face]
 
