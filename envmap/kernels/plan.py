@@ -103,10 +103,20 @@ def gather(src, src_kind, src_basis, src_origin, src_axis_cell, src_face, coords
                     w01 = tx * (1.0 - ty)
                     w10 = (1.0 - tx) * ty
                     w11 = tx * ty
-                    for ch in range(channels):
-                        out[r, c, ch] = (w00 * src[j0, i0, ch] + w01 * src[j0, i0 + 1, ch]
-                                         + w10 * src[j0 + 1, i0, ch]
-                                         + w11 * src[j0 + 1, i0 + 1, ch])
+                    if channels == 3:
+                        # spelled out: a literal channel count lets the compiler
+                        # keep the whole texel in registers
+                        out[r, c, 0] = (w00 * src[j0, i0, 0] + w01 * src[j0, i0 + 1, 0]
+                                        + w10 * src[j0 + 1, i0, 0] + w11 * src[j0 + 1, i0 + 1, 0])
+                        out[r, c, 1] = (w00 * src[j0, i0, 1] + w01 * src[j0, i0 + 1, 1]
+                                        + w10 * src[j0 + 1, i0, 1] + w11 * src[j0 + 1, i0 + 1, 1])
+                        out[r, c, 2] = (w00 * src[j0, i0, 2] + w01 * src[j0, i0 + 1, 2]
+                                        + w10 * src[j0 + 1, i0, 2] + w11 * src[j0 + 1, i0 + 1, 2])
+                    else:
+                        for ch in range(channels):
+                            out[r, c, ch] = (w00 * src[j0, i0, ch] + w01 * src[j0, i0 + 1, ch]
+                                             + w10 * src[j0 + 1, i0, ch]
+                                             + w11 * src[j0 + 1, i0 + 1, ch])
                     continue
             for ch in range(channels):
                 out[r, c, ch] = 0.0
