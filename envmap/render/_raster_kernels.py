@@ -64,9 +64,11 @@ PLANES = 5
 """Clip planes: near, left, right, top, bottom (guard band)."""
 
 
-@jit_parallel
+@jit
 def project_vertices(positions, view, clip):
     """Homogeneous sample-grid coordinates of every vertex.
+
+    Serial: a few nanoseconds per vertex, less than waking the worker threads.
 
     Parameters
     ----------
@@ -83,7 +85,7 @@ def project_vertices(positions, view, clip):
     cx = view[13]
     cy = view[14]
     perspective = view[15] > 0.5
-    for v in prange(positions.shape[0]):
+    for v in range(positions.shape[0]):
         px = positions[v, 0] - view[0]
         py = positions[v, 1] - view[1]
         pz = positions[v, 2] - view[2]

@@ -8,9 +8,9 @@ each pixel into the output. Only samples a triangle covers are shaded as
 mirror; the others take the background. Nothing is allocated per band or
 per sample.
 
-Per covered sample (:func:`shade_surface`):
+Per covered sample (the steps are written out in :func:`render_bands`):
 
-1. the camera ray through the sample centre (:func:`camera_ray`);
+1. the camera ray through the sample centre;
 2. its intersection with the plane of the source triangle gives the
    barycentric coordinates -- perspective-correct by construction, and
    unaffected by clipping (the original triangle is used, not its clipped
@@ -24,7 +24,13 @@ Per covered sample (:func:`shade_surface`):
    with the same barycentrics (flipped to ``1 - st`` on back faces) and
    looked up in the mirror-ball image;
 5. the colour is multiplied by the tint and, optionally, by Schlick's
-   Fresnel term ``F0 + (1 - F0) (1 - |d . n|)^5``.
+   Fresnel term ``F0 + (1 - F0) (1 - |d . n|)^5`` (:func:`schlick`).
+
+An uncovered sample takes the environment along its camera ray, a constant
+colour, or nothing (alpha 0).
+
+The pure-Python counterpart used by the tests is
+:func:`envmap.render.analysis.surface_rays` (steps 1-4 in NumPy).
 """
 
 from __future__ import annotations
@@ -50,28 +56,6 @@ BACKGROUND_COLOUR = 2
 
 MIRRORBALL_KIND = 1
 """Projection code of the mirror ball (see ``envmap.conventions``)."""
-
-
-@jit
-def lookup_direction(env, kind, basis, origin, axis_cell, face_size, x, y, z, filter_code,
-                     acc, slot):
-    """:func:`sample_direction` into acc[slot, 0]; returns the weight.
-
-    The commonest case, a bilinear lat-long, is called with constant codes so
-    the compiler specialises it (about 1.5 times faster); other layouts and
-    filters go through one general call, which keeps compilation short.
-    """
-    if kind == 0 and filter_code == 1:
-        return sample_direction(env, 0, basis, origin, axis_cell, 0, x, y, z, 1, acc, slot, 0)
-    return sample_direction(env, kind, basis, origin, axis_cell, face_size, x, y, z,
-                            filter_code, acc, slot, 0)
-
-
-@jit
-def lookup_ball(ball, col, row, filter_code, basis, origin, axis_cell, acc, slot):
-    """:func:`sample_point` on a mirror-ball image into acc[slot, 0]; returns the weight."""
-    return sample_point(ball, MIRRORBALL_KIND, col, row, -1, filter_code, basis, origin,
-                        axis_cell, 0, acc, slot, 0)
 
 
 @jit
@@ -199,6 +183,7 @@ def render_bands(slots, band_px, spp, bins, offsets, tri_fixed, tri_q, tri_src, 
     use_fresnel = params[4] > 0.5
     red_ch, green_ch, blue_ch = channel_map[0], channel_map[1], channel_map[2]
     ball_size = ball.shape[0]
+    latlong_bilinear = kind == 0 and filter_code == 1
     for slot in prange(slots):
         depth = depth_scratch[slot]
         ids = id_scratch[slot]
@@ -238,9 +223,14 @@ def render_bands(slots, band_px, spp, bins, offsets, tri_fixed, tri_q, tri_src, 
                             a = (sc + 0.5 - cx) * inv_focal                # image right
                             if perspective:
                                 ox, oy, oz = ex, ey, ez
-                                dx, dy, dz, _ = normalize(fx_ + a * rx_ + b * ux_,
-                                                          fy_ + a * ry_ + b * uy_,
-                                                          fz_ + a * rz_ + b * uz_)
+                                # forward + a right + b up has length >= 1: no scaling needed
+                                dx = fx_ + a * rx_ + b * ux_
+                                dy = fy_ + a * ry_ + b * uy_
+                                dz = fz_ + a * rz_ + b * uz_
+                                inv = 1.0 / math.sqrt(dx * dx + dy * dy + dz * dz)
+                                dx *= inv
+                                dy *= inv
+                                dz *= inv
                             else:
                                 ox = ex + a * rx_ + b * ux_
                                 oy = ey + a * ry_ + b * uy_
@@ -290,9 +280,10 @@ def render_bands(slots, band_px, spp, bins, offsets, tri_fixed, tri_q, tri_src, 
                                 if use_fresnel:
                                     scale = schlick(d_dot_n, f0)
                                 if mode == REFLECT:
-                                    qx, qy, qz, _ = normalize(dx - 2.0 * d_dot_n * nx,
-                                                              dy - 2.0 * d_dot_n * ny,
-                                                              dz - 2.0 * d_dot_n * nz)
+                                    # |r| = |d| = 1 for a unit normal: no renormalising
+                                    qx = dx - 2.0 * d_dot_n * nx
+                                    qy = dy - 2.0 * d_dot_n * ny
+                                    qz = dz - 2.0 * d_dot_n * nz
                                 else:
                                     need_env = False
                                     s = (w * texcoords[i0, 0] + u * texcoords[i1, 0]
@@ -302,14 +293,21 @@ def render_bands(slots, band_px, spp, bins, offsets, tri_fixed, tri_q, tri_src, 
                                     if back:
                                         s = 1.0 - s
                                         t = 1.0 - t
-                                    weight = lookup_ball(ball, s * ball_size,
-                                                         (1.0 - t) * ball_size, filter_code,
-                                                         ball_basis, ball_origin,
-                                                         ball_axis_cell, acc, slot)
-                            if need_env:
-                                weight = lookup_direction(env, kind, basis, origin, axis_cell,
+                                    weight = sample_point(ball, MIRRORBALL_KIND, s * ball_size,
+                                                          (1.0 - t) * ball_size, -1,
+                                                          filter_code, ball_basis, ball_origin,
+                                                          ball_axis_cell, 0, acc, slot, 0)
+                            # sample_direction is called here, not through a helper: each
+                            # call level that passes arrays costs ~30 ns per sample.  The
+                            # commonest case, a bilinear lat-long, gets constant codes so
+                            # the compiler specialises it.
+                            if need_env and latlong_bilinear:
+                                weight = sample_direction(env, 0, basis, origin, axis_cell, 0,
+                                                          qx, qy, qz, 1, acc, slot, 0)
+                            elif need_env:
+                                weight = sample_direction(env, kind, basis, origin, axis_cell,
                                                           face_size, qx, qy, qz, filter_code,
-                                                          acc, slot)
+                                                          acc, slot, 0)
                             # the filtered value, divided by its weight (and alpha)
                             if weight > 0.0:
                                 scale /= weight

@@ -39,6 +39,7 @@ import math
 import os
 import warnings
 from dataclasses import dataclass
+from functools import cached_property
 from pathlib import Path
 from typing import Any
 
@@ -87,7 +88,8 @@ class Mesh:
     radius : float
         Bounding-sphere radius (about the box centre) after dividing by ``magnitude``.
     normals_from_file : bool
-        True when every normal came from the input.
+        True when the normals came from the input (a few zero or non-finite
+        ones may have been replaced, with a warning).
     source : str or None
         Where the mesh was read from.
     """
@@ -220,10 +222,15 @@ class Mesh:
         with np.errstate(over="ignore"):
             return float(np.float64(self.radius) * np.float64(self.magnitude))
 
+    @cached_property
+    def used(self) -> NDArray[np.int64]:
+        """(U,) int64 indices of the vertices some triangle uses, sorted."""
+        return np.unique(self.faces)
+
     @property
     def bounds(self) -> NDArray[np.float64]:
         """(2, 3) float64 world bounding box of the vertices used by triangles."""
-        used = self.vertices[np.unique(self.faces)]
+        used = self.vertices[self.used]
         return np.stack([used.min(axis=0), used.max(axis=0)])
 
     def __repr__(self) -> str:

@@ -245,9 +245,12 @@ def resolve_camera(
         azimuth, elevation = values[0], values[1]
         if len(values) == 3:
             distance = values[2] / mesh.world_scale
-    # the bounding sphere about the orbit centre, in the unit frame
-    radius = float(np.max(np.linalg.norm(mesh.unit_vertices[np.unique(mesh.faces)] - centre,
-                                         axis=1)))
+    # the bounding sphere about the orbit centre, in the unit frame (radius 1 about the
+    # bounds' centre, by construction of the frame)
+    if target is None:
+        radius = 1.0
+    else:
+        radius = float(np.max(np.linalg.norm(mesh.unit_vertices[mesh.used] - centre, axis=1)))
     unit_ortho = None if ortho is None else float(ortho) / mesh.world_scale
     if ortho is not None and not (math.isfinite(unit_ortho) and unit_ortho > 0):
         raise CameraError(f"`ortho` must be a positive number; got {ortho!r}")

@@ -1,0 +1,166 @@
+"""Speed of the preview renderer (``envmap.render``).
+
+    python benchmarks/render.py [--quick] [--wait-quiet S]
+
+The scene of the issue's targets: a (2, 3) torus knot of 100 000 triangles
+(:func:`envmap.render.shapes.torus_knot`, 1000 rings of 50 vertices, file-style
+normals), the sample sky ``samples/sky_latlong.exr`` (1024 x 512 lat-long),
+the automatic camera (the mesh framed from azimuth 30, elevation 20, fov 40),
+``reflect`` mode, the environment as background.
+
+Rows:
+
+* ``512x512 spp 4`` (target <= 0.07 s warm) and ``1024x1024 spp 16``
+  (target <= 2 s): warm median and minimum of several renders
+  (``envmap.render.render`` on a loaded mesh and map), and the process CPU
+  time of the median run (all threads);
+* the same 512 scene with a transparent background (only covered samples
+  are shaded), in ``spheremap`` mode, and with one thread;
+* the first call in a fresh process, with numba's cache cold (an empty
+  ``NUMBA_CACHE_DIR``: every kernel compiles) and warm (the same directory
+  after a first run), for ``import envmap.render`` plus one 512 spp 4 render;
+* a 36-frame turntable of the 512 spp 4 scene written as PNG frames plus the
+  animated GIF (``render_turntable``): seconds per frame.
+
+Writes ``benchmarks/results/render.json`` (``render-quick.json`` with
+``--quick``: fewer repeats, no 1024 spp 16 row).
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import _common as common
+
+TARGETS = {"512x512 spp 4": 0.07, "1024x1024 spp 16": 2.0}
+"""The issue's warm-time targets, in seconds."""
+
+SKY = common.REPO / "samples" / "sky_latlong.exr"
+
+WORKER = r"""
+import json, sys, time
+start = time.perf_counter()
+import envmap
+import envmap.render as R
+from envmap.render.shapes import torus_knot
+imported = time.perf_counter() - start
+mesh = R.Mesh.from_arrays(*torus_knot(segments=1000, sides=50))
+env = envmap.read(sys.argv[1])
+tick = time.perf_counter()
+R.render(mesh, env, size=(512, 512), spp=4)
+first = time.perf_counter() - tick
+tick = time.perf_counter()
+R.render(mesh, env, size=(512, 512), spp=4)
+second = time.perf_counter() - tick
+print(json.dumps({"import_s": imported, "first_render_s": first, "second_render_s": second}))
+"""
+
+
+def knot_mesh():
+    import envmap.render as R
+    from envmap.render.shapes import torus_knot
+
+    return R.Mesh.from_arrays(*torus_knot(segments=1000, sides=50))
+
+
+def first_call(cache_dir: str) -> dict:
+    """A fresh process: import, then two renders; numba caching to ``cache_dir``."""
+    env = dict(os.environ, NUMBA_CACHE_DIR=cache_dir)
+    return common.run_worker(["-c", WORKER, str(SKY)], env=env)
+
+
+def main(argv: list[str] | None = None) -> dict:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--quick", action="store_true", help="fewer repeats, no 1024 row")
+    parser.add_argument("--wait-quiet", type=float, default=300.0, metavar="S",
+                        help="wait up to S seconds for idle CPUs first (default 300)")
+    args = parser.parse_args(argv)
+    repeats = 5 if args.quick else 15
+
+    quiet = common.wait_for_quiet(args.wait_quiet)
+    load_before = os.getloadavg()
+
+    # first calls in fresh processes, before this process compiles anything
+    with tempfile.TemporaryDirectory(prefix="envmap-numba-") as cache_dir:
+        cold = first_call(cache_dir)
+        warm_cache = first_call(cache_dir)
+
+    import numba
+
+    import envmap
+    import envmap.render as R
+    from envmap.render.output import render_turntable
+
+    mesh = knot_mesh()
+    env = envmap.read(SKY)
+    threads = numba.get_num_threads()
+    cases = [("512x512 spp 4", dict(size=(512, 512), spp=4))]
+    if not args.quick:
+        cases.append(("1024x1024 spp 16", dict(size=(1024, 1024), spp=16)))
+    cases += [
+        ("512x512 spp 4, transparent", dict(size=(512, 512), spp=4, background="transparent")),
+        ("512x512 spp 4, spheremap", dict(size=(512, 512), spp=4, mode="spheremap")),
+        ("512x512 spp 1", dict(size=(512, 512), spp=1)),
+    ]
+    rows = {}
+    for name, options in cases:
+        big = options["size"][0] > 512
+        timing = common.timed(lambda: R.render(mesh, env, **options),
+                              repeats=3 if big else repeats)
+        result = R.render(mesh, env, **options)
+        timing["coverage"] = float(result.coverage.mean())
+        timing["stages_s"] = result.timings
+        rows[name] = timing
+        print(f"{name}: {timing['median_s']:.4f} s", flush=True)
+    numba.set_num_threads(1)
+    rows["512x512 spp 4, 1 thread"] = common.timed(
+        lambda: R.render(mesh, env, size=(512, 512), spp=4), repeats=max(3, repeats // 3))
+    numba.set_num_threads(threads)
+
+    with tempfile.TemporaryDirectory(prefix="envmap-turntable-") as folder:
+        start = time.perf_counter()
+        report = render_turntable(mesh, env, Path(folder) / "knot_{frame}.png", 36,
+                                  size=(512, 512), spp=4)
+        turntable_s = time.perf_counter() - start
+    turntable = {"frames": 36, "total_s": turntable_s, "per_frame_s": turntable_s / 36,
+                 "render_and_write_per_frame_s": report["seconds_per_frame"]}
+
+    table = []
+    for name, timing in rows.items():
+        target = TARGETS.get(name)
+        table.append([name, f"{timing['median_s']:.4f}", f"{timing['min_s']:.4f}",
+                      f"{timing['cpu_median_s']:.4f}",
+                      "" if target is None else f"{target:g}",
+                      "" if target is None else ("yes" if timing["min_s"] <= target else "no")])
+    print()
+    print(f"torus knot, {len(mesh.faces)} triangles; {SKY.name}; reflect; {threads} threads; "
+          f"CPUs busy before: {quiet['busy_before']:.0%}")
+    print(common.format_table(["case", "median s", "min s", "cpu s", "target s", "met"], table))
+    print()
+    print(common.format_table(
+        ["first call in a fresh process", "import s", "first render s", "second render s"],
+        [["numba cache cold", f"{cold['import_s']:.2f}", f"{cold['first_render_s']:.2f}",
+          f"{cold['second_render_s']:.3f}"],
+         ["numba cache warm", f"{warm_cache['import_s']:.2f}",
+          f"{warm_cache['first_render_s']:.2f}", f"{warm_cache['second_render_s']:.3f}"]]))
+    print()
+    print(f"turntable, 36 frames of 512x512 spp 4 with PNG frames and a GIF: "
+          f"{turntable['per_frame_s']:.3f} s per frame ({turntable_s:.1f} s in all)")
+
+    payload = {"quiet": quiet, "loadavg_before": load_before, "loadavg_after": os.getloadavg(),
+               "threads": threads, "triangles": int(len(mesh.faces)), "environment": SKY.name,
+               "targets_s": TARGETS, "warm": rows, "first_call": {"cold": cold,
+                                                                 "warm_cache": warm_cache},
+               "turntable": turntable}
+    path = common.write_json("render-quick" if args.quick else "render", payload)
+    print(f"\nwrote {path.relative_to(common.REPO)}")
+    return payload
+
+
+if __name__ == "__main__":
+    sys.exit(main() and 0)
