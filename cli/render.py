@@ -10,6 +10,8 @@ from pathlib import Path
 
 import click
 
+from envmap.conventions import FILTER_CODES
+
 from . import options
 
 __all__ = ["render"]
@@ -199,7 +201,8 @@ def _output_targets(out_path: str, turntable: int | None, background: str) -> li
 @click.option("--backfaces", type=click.Choice(("shade", "cull")), default="shade",
               show_default=True,
               help="Triangles seen from behind: the inside of the mirror, or skipped.")
-@options.filter_opt
+@click.option("--filter", "filter_name", type=click.Choice(tuple(FILTER_CODES)),
+              default="bilinear", show_default=True, help="Environment filter.")
 @click.option("--turntable", type=click.IntRange(min=1), default=None, metavar="FRAMES",
               help="Render FRAMES views turning about +Y, and an animated GIF.")
 @options.overwrite_opt
@@ -233,7 +236,7 @@ def render(ctx, mesh_path, env_path, out_path, from_layout, from_preset, image_s
                   size=image_size, eye=eye, target=target, up=up, orbit=orbit, fov=fov,
                   ortho=ortho, spp=spp, mode=mode, background=background,
                   tint=(1.0, 1.0, 1.0) if tint is None else tint, fresnel=fresnel,
-                  backfaces=backfaces, filter=filter_name or "bilinear")
+                  backfaces=backfaces, filter=filter_name)
     env_source = env_path
     if from_preset is not None:
         import envmap
