@@ -261,17 +261,21 @@ def _finite_source(env: EnvironmentMap, policy: str) -> np.ndarray:
     """The source image after the NaN/Inf policy (the image itself when finite)."""
     if policy not in ("error", "zero", "keep"):
         raise EnvmapError(f"unknown nan policy {policy!r}; expected one of error, zero, keep")
+    from .kernels.resample import count_non_finite
+
     image = env.image
     if policy == "keep":
         return image
-    finite = np.isfinite(image)
-    if finite.all():
+    per_row = np.zeros(image.shape[0], dtype=np.int64)
+    count_non_finite(image, per_row)
+    count = int(per_row.sum())
+    if count == 0:
         return image
-    bad = ~finite
     if policy == "zero":
-        return np.where(bad, np.float32(0), image)
-    count = int(bad.sum())
-    row, col, channel = (int(i) for i in np.argwhere(bad)[0])
+        return np.where(np.isfinite(image), image, np.float32(0))
+    first_row = int(np.flatnonzero(per_row)[0])
+    col, channel = (int(i) for i in np.argwhere(~np.isfinite(image[first_row]))[0])
+    row = first_row
     place = f"row {row}, column {col}, channel {env.channel_names[channel]}"
     if env.layout == "faces":
         n = env.pixels.shape[1]

@@ -516,3 +516,18 @@ def sample_directions(src, kind, basis, origin, axis_cell, face_size, dirs, filt
                                   filter_code, out, n, 0)
         for ch in range(out.shape[2]):
             out[n, 0, ch] /= weight
+
+
+@jit_parallel
+def count_non_finite(image, counts):
+    """Count NaN/Inf values of image (H, W, C) per row into counts (H,) int64.
+
+    Counting per row avoids a boolean mask the size of the image.
+    """
+    for r in prange(image.shape[0]):
+        found = 0
+        for c in range(image.shape[1]):
+            for ch in range(image.shape[2]):
+                if not math.isfinite(image[r, c, ch]):
+                    found += 1
+        counts[r] = found
