@@ -29,14 +29,26 @@ def describe(env) -> str:
     return text
 
 
-def _output_paths(out_path: str, to_layout: str, preset: str) -> list[Path]:
-    """The files a conversion will write: one, or six for a ``{face}`` pattern."""
+def _output_paths(out_path: str, to_layout: str, preset: str,
+                  faces: list[str] | None = None) -> list[Path]:
+    """The files a conversion will write: one, or one per face for a ``{face}`` pattern."""
     from envmap.environment import FACE_TOKEN
     from envmap.presets import PRESETS
 
     if to_layout != "faces":
         return [Path(out_path)]
-    return [Path(out_path.replace(FACE_TOKEN, name)) for name in PRESETS[preset].face_names]
+    names = [name for name in PRESETS[preset].face_names if faces is None or name in faces]
+    return [Path(out_path.replace(FACE_TOKEN, name)) for name in names]
+
+
+def _parse_faces(ctx, param, value):
+    """``--faces px,nz`` -> ["px", "nz"] (checked against the preset later)."""
+    if value is None:
+        return None
+    names = [part.strip() for part in value.split(",") if part.strip()]
+    if not names:
+        raise click.BadParameter("expected face names such as px,nz", ctx=ctx, param=param)
+    return names
 
 
 def _check_arguments(ctx, in_path, out_path, to_layout, from_layout, size) -> str | None:
@@ -125,11 +137,13 @@ def _progress_bar(ctx, env, to_layout, size, preset):
 @options.compression_opt
 @options.linear_opt
 @options.linear_input_opt
+@click.option("--faces", "faces", callback=_parse_faces, default=None, metavar="NAMES",
+              help="With --to faces: compute and write only these faces, e.g. px,nz.")
 @options.overwrite_opt
 @click.pass_context
 def convert(ctx, in_path, out_path, to_layout, from_layout, from_preset, size, quality,
             filter_name, supersample, nan_policy, rotate, preset, dtype, compression, linear,
-            linear_input, overwrite):
+            linear_input, faces, overwrite):
     """Convert the environment map IN to the layout --to and write it to OUT.
 
     The format of OUT follows its extension (.exr, .hdr, .png, .jpg, .tif).
@@ -144,9 +158,23 @@ def convert(ctx, in_path, out_path, to_layout, from_layout, from_preset, size, q
       envmap convert sky.exr sky_{face}.exr --to faces --preset gl --size 512
       envmap convert ball.hdr sky.exr --from mirrorball --to latlong --rotate 90,0,0
       envmap convert big.exr thumb.png --to mirrorball --size 256 --quality best
+      envmap convert sky.exr sky_{face}.exr --to faces --faces px,nz
     """
     from_layout = _check_arguments(ctx, in_path, out_path, to_layout, from_layout, size)
-    targets = _output_paths(out_path, to_layout, preset)
+    if faces is not None:
+        from envmap.presets import PRESETS
+
+        if to_layout != "faces":
+            raise click.BadParameter(
+                f"--faces selects faces of --to faces; got --to {to_layout}",
+                ctx=ctx, param_hint="'--faces'")
+        known = PRESETS[preset].face_names
+        unknown = [name for name in faces if name not in known]
+        if unknown:
+            raise click.BadParameter(
+                f"unknown face {unknown[0]!r}; expected some of {','.join(known)}",
+                ctx=ctx, param_hint="'--faces'")
+    targets = _output_paths(out_path, to_layout, preset, faces)
     _check_extension(targets[0])
     options.check_output_targets(targets, overwrite)
 
@@ -160,7 +188,7 @@ def convert(ctx, in_path, out_path, to_layout, from_layout, from_preset, size, q
     with _progress_bar(ctx, env, to_layout, size, preset) as report:
         out = envmap.convert(env, to_layout, size=size, filter=filter_name, rotate=rotate,
                              preset=preset, quality=quality, supersample=supersample,
-                             nan=nan_policy, progress=report)
+                             nan=nan_policy, progress=report, faces=faces)
     log.debug("converted in %.2f s: %r", time.perf_counter() - start, out)
     out.write(out_path, overwrite=overwrite, dtype=dtype, compression=compression,
               linear=True if linear else None)

@@ -2,7 +2,8 @@
 
 from __future__ import annotations
 
-from typing import Callable, Literal
+from dataclasses import replace
+from typing import Callable, Literal, Sequence
 
 import numpy as np
 
@@ -85,6 +86,7 @@ def convert(
     nan: NanPolicy = "error",
     fill: float = 0.0,
     progress: Callable[[int, int], None] | None = None,
+    faces: Sequence[str] | None = None,
 ) -> EnvironmentMap:
     """Resample an environment map into another layout.
 
@@ -131,6 +133,10 @@ def convert(
     progress : callable, optional
         Called as ``progress(rows_done, rows_total)`` while the output is
         filled in bands (for progress bars on large conversions).
+    faces : sequence of str, optional
+        For ``to="faces"``: compute only these faces (names of the preset,
+        ``px nx py ny pz nz`` by default).  The others stay 0, and
+        :meth:`EnvironmentMap.write` writes only the faces computed.
 
     Returns
     -------
@@ -176,12 +182,15 @@ def convert(
     use_mip = bool(prefilter) and _minifies(source, source_image.shape, target,
                                             (height, width))
     alpha = -1 if env.alpha_channel is None else env.alpha_channel
+    subset = _face_subset(faces, to, preset)
+    ranges = [(0, height)] if subset is None else [(k * size, (k + 1) * size) for k in subset]
+    bands = _row_bands(ranges, height * width, progress is not None)
+    report = _progress_reporter(progress, sum(stop - start for start, stop in ranges))
     if supersample == 1 and not use_mip:
         out = _convert_by_plan(source_image, source, target, (height, width), rotation,
-                               FILTER_CODES[filter], alpha, float(fill), progress)
-        if to == "faces":
-            out = out.reshape(6, int(size), int(size), env.channels)
-        return env.with_pixels(out, to, preset)
+                               FILTER_CODES[filter], alpha, float(fill), bands, report,
+                               cache=subset is None)
+        return _result(env, out, to, preset, int(size), subset)
     if use_mip and source_image is env.image:
         pyramid = env.pyramid
     elif use_mip:
@@ -199,22 +208,70 @@ def convert(
         np.ascontiguousarray(rotation.T), FILTER_CODES[filter], supersample, adaptive, use_mip,
         float(lod_bias), alpha, float(fill),
     )
-    bands = PROGRESS_BANDS if progress is not None else 1
-    edges = np.linspace(0, height, bands + 1).astype(int)
-    for start, stop in zip(edges[:-1], edges[1:]):
-        resample(*arguments, int(start), int(stop))
-        if progress is not None:
-            progress(int(stop), height)
+    for start, stop in bands:
+        resample(*arguments, start, stop)
+        report(stop - start)
+    return _result(env, out, to, preset, int(size), subset)
+
+
+def _result(env, out, to, preset, size, subset):
     if to == "faces":
-        out = out.reshape(6, int(size), int(size), env.channels)
-    return env.with_pixels(out, to, preset)
+        out = out.reshape(6, size, size, env.channels)
+    result = env.with_pixels(out, to, preset)
+    if subset is not None:
+        result = replace(result, face_subset=tuple(subset))
+    return result
+
+
+def _face_subset(faces, to, preset) -> list[int] | None:
+    """Indices of the requested faces, or None for all of them."""
+    if faces is None:
+        return None
+    if to != "faces":
+        raise EnvmapError(f"`faces` selects faces of the 'faces' layout; got to={to!r}")
+    names = get_preset(preset).face_names
+    chosen = []
+    for name in faces:
+        if name not in names:
+            raise EnvmapError(
+                f"unknown face {name!r}; expected some of {', '.join(names)}")
+        chosen.append(names.index(name))
+    if not chosen:
+        raise EnvmapError("`faces` names no face; expected some of " + ", ".join(names))
+    return sorted(set(chosen))
+
+
+def _row_bands(ranges, texels, reporting) -> list[tuple[int, int]]:
+    """Split row ranges into bands: for progress reports, or to bound plan memory."""
+    pieces = PROGRESS_BANDS if reporting else 1
+    pieces = max(pieces, -(-texels // (4 * BAND_TEXELS)))
+    bands = []
+    for start, stop in ranges:
+        count = max(1, round(pieces * (stop - start) / max(1, ranges[-1][1])))
+        edges = np.linspace(start, stop, count + 1).astype(int)
+        bands += [(int(a), int(b)) for a, b in zip(edges[:-1], edges[1:]) if b > a]
+    return bands
+
+
+def _progress_reporter(progress, total_rows):
+    """A function taking rows just done, calling ``progress(done, total)``."""
+    done = [0]
+
+    def report(rows: int) -> None:
+        done[0] += rows
+        if progress is not None:
+            progress(done[0], total_rows)
+
+    return report
 
 
 def _convert_by_plan(image, source, target, shape, rotation, filter_code, alpha, fill,
-                     progress):
-    """One tap per texel: gather through the geometry's cached sampling plan.
+                     bands, report, cache=True):
+    """One tap per texel: gather through the geometry's sampling plan.
 
-    Plans too large for the cache are computed and used band by band.
+    The plan of the whole output is cached for the next conversion of the
+    same geometry; plans too large for the cache, or of a subset of faces,
+    are computed band by band and dropped.
     """
     from .kernels.plan import gather
 
@@ -222,22 +279,17 @@ def _convert_by_plan(image, source, target, shape, rotation, filter_code, alpha,
     src_from_dst = np.ascontiguousarray(rotation.T)
     tables = source.tables(image.shape[:2])
     out = np.zeros((height, width, image.shape[2]), dtype=np.float32)
-    plan = plan_for(source, image.shape, target, shape, src_from_dst)
-    bands = PROGRESS_BANDS if progress is not None else 1
-    if plan is None:
-        bands = max(bands, -(-height * width // BAND_TEXELS))
-    edges = np.linspace(0, height, bands + 1).astype(int)
-    for start, stop in zip(edges[:-1], edges[1:]):
+    plan = plan_for(source, image.shape, target, shape, src_from_dst) if cache else None
+    for start, stop in bands:
         if plan is None:
             band = compute_plan_rows(source, image.shape, target, shape, src_from_dst,
-                                     int(start), int(stop))
+                                     start, stop)
             coords, cells = band.coords, band.cells
         else:
             coords, cells = plan.coords[start:stop], plan.cells[start:stop]
         gather(image, source.kind, tables.basis, tables.origin, tables.axis_cell,
-               tables.face_size, coords, cells, filter_code, alpha, fill, int(start), out)
-        if progress is not None:
-            progress(int(stop), height)
+               tables.face_size, coords, cells, filter_code, alpha, fill, start, out)
+        report(stop - start)
     return out
 
 

@@ -76,6 +76,9 @@ class EnvironmentMap:
     file_dtype : str or None
         Sample type stored in the file(s) read (``half``, ``float``,
         ``uint8``, ``uint16``; ``half/float`` when face files differ).
+    face_subset : tuple of int or None
+        For ``faces`` converted with ``faces=...``: the faces that were
+        computed (the others are 0 and are not written).
     """
 
     pixels: np.ndarray
@@ -86,6 +89,7 @@ class EnvironmentMap:
     metadata: dict[str, Any] = field(default_factory=dict)
     source: str | None = None
     file_dtype: str | None = None
+    face_subset: tuple[int, ...] | None = None
 
     @classmethod
     def from_array(
@@ -222,7 +226,7 @@ class EnvironmentMap:
     def with_pixels(self, pixels: np.ndarray, layout: str, preset: str) -> "EnvironmentMap":
         """A copy carrying this map's channels and metadata with new pixels."""
         return replace(self, pixels=pixels, layout=layout, preset=preset, source=None,
-                       file_dtype=None)
+                       file_dtype=None, face_subset=None)
 
     def write(
         self,
@@ -271,8 +275,10 @@ class EnvironmentMap:
                     "token, e.g. sky_{face}.exr"
                 )
             names = get_preset(self.preset).face_names
-            paths = [Path(path_text.replace(FACE_TOKEN, name)) for name in names]
-            io.write_images(list(zip(paths, self.pixels)), overwrite=overwrite, **common)
+            chosen = range(6) if self.face_subset is None else self.face_subset
+            paths = [Path(path_text.replace(FACE_TOKEN, names[k])) for k in chosen]
+            io.write_images([(path, self.pixels[k]) for path, k in zip(paths, chosen)],
+                            overwrite=overwrite, **common)
             return paths
         if FACE_TOKEN in path_text:
             raise ImageIOError(

@@ -433,3 +433,22 @@ def test_installed_executable_converts(tmp_path):
     assert "-> " in done.stderr
     out = envmap.read(dst)
     assert out.layout == "faces" and out.pixels.shape == (6, SIZE // 4, SIZE // 4, 3)
+
+
+def test_convert_only_some_faces(tmp_path):
+    from click.testing import CliRunner
+
+    from envmap_cli.main import cli
+
+    dirs, _ = envmap.texel_directions("latlong", 64)
+    src = tmp_path / "in.exr"
+    envmap.EnvironmentMap.from_array((dirs + 1) / 2, "latlong").write(src)
+    out = tmp_path / "out"
+    out.mkdir()
+    result = CliRunner().invoke(cli, ["convert", str(src), str(out / "c_{face}.exr"),
+                                      "--to", "faces", "--faces", "px,nz", "--size", "8"])
+    assert result.exit_code == 0, result.output
+    assert sorted(p.name for p in out.iterdir()) == ["c_nz.exr", "c_px.exr"]
+    bad = CliRunner().invoke(cli, ["convert", str(src), str(out / "c_{face}.exr"), "--to",
+                                   "faces", "--faces", "front", "--overwrite"])
+    assert bad.exit_code == 2 and "unknown face" in bad.output

@@ -262,3 +262,19 @@ def test_progress_is_reported_in_bands_and_gives_the_same_result():
     np.testing.assert_array_equal(banded.pixels, whole.pixels)
     assert calls[-1] == (96, 96) and len(calls) > 1
     assert all(a[0] <= b[0] for a, b in zip(calls, calls[1:]))
+
+
+@pytest.mark.parametrize("quality", ["fast", "best"])
+def test_a_subset_of_faces_is_computed_alone_and_written_alone(tmp_path, quality):
+    env = _direction_map(size=128)
+    whole = envmap.convert(env, "faces", size=16, quality=quality)
+    part = envmap.convert(env, "faces", size=16, quality=quality, faces=["px", "nz"])
+    np.testing.assert_array_equal(part.pixels[[0, 5]], whole.pixels[[0, 5]])
+    assert np.all(part.pixels[1:5] == 0)
+    written = part.write(tmp_path / "sky_{face}.exr")
+    assert sorted(p.name for p in written) == ["sky_nz.exr", "sky_px.exr"]
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["sky_nz.exr", "sky_px.exr"]
+    with pytest.raises(envmap.EnvmapError, match="unknown face"):
+        envmap.convert(env, "faces", size=16, faces=["front"])
+    with pytest.raises(envmap.EnvmapError, match="'faces' layout"):
+        envmap.convert(env, "hcross", size=16, faces=["px"])
