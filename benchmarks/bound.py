@@ -15,7 +15,10 @@ N^2 faces conversion (N = 1024 by default), for 1 thread and for all threads:
 * ``fused``: a minimal single-pass kernel doing both (float64 maths as in
   envmap, fastmath off), checked against ``envmap.convert``; plus variants that
   add one of the costs envmap's generic kernel has (an integer ``%`` per tap,
-  accumulating into the output array instead of registers).
+  accumulating into the output array instead of registers);
+* ``envmap stages``: envmap's own compiled pieces in kernels of this file --
+  texel directions; + source coordinates; + ``resolve_tap`` per tap (blend
+  inline); + ``add_tap``; the whole ``sample_weighted``.
 
 Writes ``benchmarks/results/bound.json``.
 """
@@ -232,9 +235,39 @@ def envmap_stages():
     """
     try:
         from envmap.kernels.geometry import image_point, texel_direction
-        from envmap.kernels.resample import sample_weighted
+        from envmap.kernels.resample import add_tap, resolve_tap, sample_weighted
     except ImportError:
         return None
+
+    @njit(parallel=True, **FLAGS)
+    def taps(kind, basis, grid, face, src_kind, src, src_basis, src_origin, src_axis_cell,
+             src_face, out, use_add_tap):
+        """Coordinates, then envmap's resolve_tap per tap; blend inline or with add_tap."""
+        height, width, channels = out.shape
+        for r in prange(height):
+            for c in range(width):
+                x, y, z, ok = texel_direction(kind, c + 0.5, r + 0.5, height, width, basis,
+                                              grid, face)
+                col, row, k = image_point(src_kind, x, y, z, src.shape[0], src.shape[1],
+                                          src_basis, src_origin, src_axis_cell, src_face)
+                fx = col - 0.5
+                fy = row - 0.5
+                i0 = int(math.floor(fx))
+                j0 = int(math.floor(fy))
+                tx = fx - i0
+                ty = fy - j0
+                for dj in range(2):
+                    wy = ty if dj == 1 else 1.0 - ty
+                    for di in range(2):
+                        wx = tx if di == 1 else 1.0 - tx
+                        tr, tc, _ = resolve_tap(src_kind, i0 + di, j0 + dj, src.shape[0],
+                                                src.shape[1], k, src_basis, src_origin,
+                                                src_axis_cell, src_face)
+                        if use_add_tap:
+                            add_tap(src, tr, tc, wx * wy, out, r, c)
+                        else:
+                            for ch in range(channels):
+                                out[r, c, ch] += wx * wy * src[tr, tc, ch]
 
     @njit(parallel=True, **FLAGS)
     def directions(kind, height, width, basis, grid, face, sums):
@@ -280,7 +313,7 @@ def envmap_stages():
                 for ch in range(channels):
                     out[r, c, ch] /= w
 
-    return directions, coordinates, sampled
+    return directions, coordinates, sampled, taps
 
 
 def measure_stages(face: int) -> dict[str, float] | None:
@@ -291,7 +324,7 @@ def measure_stages(face: int) -> dict[str, float] | None:
     kernels = envmap_stages()
     if kernels is None:
         return None
-    directions, coordinates, sampled = kernels
+    directions, coordinates, sampled, taps = kernels
     try:
         width = 4 * face
         src = common.latlong_scene(width)
@@ -315,6 +348,14 @@ def measure_stages(face: int) -> dict[str, float] | None:
         out["plus_sampling_ns"] = best(lambda: (dst.fill(0.0), sampled(
             target.kind, tt.basis, tt.grid, tt.face_size, rot, source.kind, src, st.basis,
             st.origin, st.axis_cell, st.face_size, dst))) * per
+        for name, use_add in (("coordinates_resolve_tap_ns", False),
+                              ("coordinates_resolve_tap_add_tap_ns", True)):
+            out[name] = best(lambda: (dst.fill(0.0), taps(
+                target.kind, tt.basis, tt.grid, tt.face_size, source.kind, src, st.basis,
+                st.origin, st.axis_cell, st.face_size, dst, use_add))) * per
+        dst.fill(0.0)
+        sampled(target.kind, tt.basis, tt.grid, tt.face_size, rot, source.kind, src, st.basis,
+                st.origin, st.axis_cell, st.face_size, dst)
         ref = envmap.convert(envmap.EnvironmentMap.from_array(src, "latlong"), "faces",
                              size=face, **common.plain_bilinear()).pixels
         out["stages_vs_envmap_mad"] = float(np.abs(dst.reshape(ref.shape) - ref).mean())
@@ -489,7 +530,8 @@ def main(argv: list[str] | None = None) -> int:
     keys = list(results["1"])
     rows = [[k[:-3]] + [f"{results[t][k]:.1f}" for t in results] for k in keys]
     if all(stages.get(t) for t in results):
-        for key in ("directions_ns", "plus_coordinates_ns", "plus_sampling_ns"):
+        for key in ("directions_ns", "plus_coordinates_ns", "coordinates_resolve_tap_ns",
+                    "coordinates_resolve_tap_add_tap_ns", "plus_sampling_ns"):
             rows.append([f"envmap {key[:-3].replace('_', ' ')}"]
                         + [f"{stages[t][key]:.1f}" for t in results])
     rows.append(["envmap.convert"] + [f"{envmap_ns[t]:.1f}" for t in results])

@@ -100,7 +100,9 @@ def bound(data) -> str:
             for k in keys]
     stages = data.get("envmap_stages") or {}
     if all(stages.get(t) for t in threads):
-        for key in ("directions_ns", "plus_coordinates_ns", "plus_sampling_ns"):
+        keys = ("directions_ns", "plus_coordinates_ns", "coordinates_resolve_tap_ns",
+                "coordinates_resolve_tap_add_tap_ns", "plus_sampling_ns")
+        for key in (k for k in keys if k in stages[threads[0]]):
             rows.append([f"envmap stages: {key[:-3].replace('_', ' ')}"]
                         + [f"{stages[t][key]:.1f}" for t in threads])
     rows.append(["envmap.convert"] + [f"{data['envmap_ns'][t]:.1f}" for t in threads])
