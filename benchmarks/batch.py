@@ -13,7 +13,7 @@ really converted:
   process pool alone;
 * ``dask``: a ``distributed.LocalCluster`` of n single-threaded worker
   processes (``processes=True``), started (and warmed up) before timing, as a
-  long-lived cluster would be;
+  long-lived cluster would be, each conversion with one thread (``threads=1``);
 * ``this process``: ``jobs=1`` with numba's default threads (all CPUs inside
   each conversion), for reference.
 
@@ -147,13 +147,15 @@ def main() -> None:
         warm = inputs[:1]
         timed_batch(recipe, warm, root / "warm")  # compile/load the kernels once
 
+        load = os.getloadavg()[0]
         run = best_of(repeats, lambda: timed_batch(recipe, inputs, root / "out"))
         rows.append({"mode": "this process", "workers": 1, "threads": os.cpu_count(),
-                     **run, **rates(run, maps, 1)})
+                     "load": load, **run, **rates(run, maps, 1)})
         for count in worker_counts:
+            load = os.getloadavg()[0]
             run = best_of(repeats, lambda: timed_batch(recipe, inputs, root / "out", jobs=count,
                                                        threads=1))
-            rows.append({"mode": "local", "workers": count, "threads": 1, **run,
+            rows.append({"mode": "local", "workers": count, "threads": 1, "load": load, **run,
                          **rates(run, maps, count)})
             print(f"local x{count}: {rows[-1]['maps_per_min']:.1f} maps/min", file=sys.stderr)
 
@@ -167,11 +169,13 @@ def main() -> None:
                 with distributed.LocalCluster(n_workers=count, threads_per_worker=1,
                                               processes=True, dashboard_address=None) as cluster, \
                         distributed.Client(cluster) as client:
-                    timed_batch(recipe, inputs[:count], root / "warm", scheduler=client)
+                    timed_batch(recipe, inputs[:count], root / "warm", scheduler=client,
+                                threads=1)
+                    load = os.getloadavg()[0]
                     run = best_of(repeats, lambda: timed_batch(recipe, inputs, root / "out",
-                                                               scheduler=client))
-                rows.append({"mode": "dask", "workers": count, "threads": 1, **run,
-                             **rates(run, maps, count)})
+                                                               scheduler=client, threads=1))
+                rows.append({"mode": "dask", "workers": count, "threads": 1, "load": load,
+                             **run, **rates(run, maps, count)})
                 print(f"dask x{count}: {rows[-1]['maps_per_min']:.1f} maps/min", file=sys.stderr)
 
     for row in rows:
@@ -185,12 +189,14 @@ def main() -> None:
         return "-" if value is None else f"{value:.{digits}f}"
 
     table = common.format_table(
-        ["mode", "workers", "threads", "wall s", "maps/min", "x", "steady maps/min", "x"],
+        ["mode", "workers", "threads", "wall s", "maps/min", "x", "steady maps/min", "x",
+         "load"],
         [[r["mode"], r["workers"], r["threads"], fmt(r["wall_s"], 2), fmt(r["maps_per_min"]),
-          fmt(r["speedup"], 2), fmt(r["steady_maps_per_min"]), fmt(r["steady_speedup"], 2)]
+          fmt(r["speedup"], 2), fmt(r["steady_maps_per_min"]), fmt(r["steady_speedup"], 2),
+          fmt(r["load"], 2)]
          for r in rows])
-    print(f"{maps} maps of {width}x{width // 2}, 4 outputs each, best of {repeats}; "
-          f"load average before: {', '.join(f'{x:.2f}' for x in os.getloadavg())}")
+    print(f"{maps} maps of {width}x{width // 2}, 4 outputs each, best of {repeats} "
+          f"(load: the 1-minute load average when the setting started)")
     print(table)
     path = common.write_json("batch-quick" if args.quick else "batch", {
         "maps": maps, "width": width, "repeats": repeats, "recipe": RECIPE,
