@@ -30,6 +30,22 @@ def jit_parallel(function: F) -> F:
     return numba.njit(parallel=True, **JIT_FLAGS)(function)
 
 
+GATHER_FASTMATH = {"nsz", "arcp", "contract", "afn", "reassoc"}
+"""Fast-math flags of kernels that only blend values (no geometry): they may
+fuse and reorder the weighted sums.  ``nnan``/``ninf`` stay off, so NaN and
+Inf input keep their meaning (``nan="keep"``)."""
+
+
+def jit_parallel_blend(function: F) -> F:
+    """Compile a parallel kernel that only blends texels, with :data:`GATHER_FASTMATH`.
+
+    Measured on the lat-long -> cube gather: about twice as fast as strict
+    IEEE ordering, with results within a float32 rounding of it.
+    """
+    flags = {**JIT_FLAGS, "fastmath": GATHER_FASTMATH}
+    return numba.njit(parallel=True, **flags)(function)
+
+
 prange = numba.prange
 """Parallel range for use inside :func:`jit_parallel` kernels."""
 

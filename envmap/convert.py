@@ -273,22 +273,26 @@ def _convert_by_plan(image, source, target, shape, rotation, filter_code, alpha,
     same geometry; plans too large for the cache, or of a subset of faces,
     are computed band by band and dropped.
     """
-    from .kernels.plan import gather
+    from .kernels.plan import gather_direct, gather_general
 
     height, width = shape
     src_from_dst = np.ascontiguousarray(rotation.T)
     tables = source.tables(image.shape[:2])
     out = np.zeros((height, width, image.shape[2]), dtype=np.float32)
     plan = plan_for(source, image.shape, target, shape, src_from_dst) if cache else None
+    flat = image.reshape(-1)
     for start, stop in bands:
         if plan is None:
             band = compute_plan_rows(source, image.shape, target, shape, src_from_dst,
                                      start, stop)
-            coords, cells = band.coords, band.cells
+            coords, taps = band.coords, band.taps
         else:
-            coords, cells = plan.coords[start:stop], plan.cells[start:stop]
-        gather(image, source.kind, tables.basis, tables.origin, tables.axis_cell,
-               tables.face_size, coords, cells, filter_code, alpha, fill, start, out)
+            coords, taps = plan.coords[start:stop], plan.taps[start:stop]
+        if filter_code == FILTER_CODES["bilinear"]:
+            gather_direct(flat, image.shape[1], coords, taps, start, out)
+        gather_general(image, source.kind, tables.basis, tables.origin, tables.axis_cell,
+                       tables.grid, tables.face_size, coords, taps, filter_code, alpha, fill,
+                       start, out)
         report(stop - start)
     return out
 

@@ -1,7 +1,7 @@
 """Cached sampling plans: the geometry of a conversion, computed once.
 
 A plan holds, for every destination texel, where it samples the source
-(continuous source coordinates and cube cell).  It depends only on the
+(continuous source coordinates and, where it can, the first tap).  It depends only on the
 layouts, sizes, presets and rotation, so a pipeline that converts many maps
 of the same geometry computes it once and afterwards only filters.  Plans are
 kept in a small least-recently-used cache bounded in bytes; a conversion whose
@@ -20,8 +20,10 @@ from .projections import Projection
 
 __all__ = ["SamplingPlan", "plan_for", "clear_plans", "PLAN_CACHE_BYTES", "BAND_TEXELS"]
 
+PLAN_BYTES_PER_TEXEL = 12
+"""Two float32 coordinates and an int32 tap index."""
 PLAN_CACHE_BYTES = 256 * 2**20
-"""Most bytes that cached plans may hold together (9 bytes per texel)."""
+"""Most bytes that cached plans may hold together."""
 BAND_TEXELS = 2**20
 """Texels per band when a plan is too large to cache."""
 
@@ -34,18 +36,19 @@ class SamplingPlan:
     ----------
     coords : (H, W, 2) float32
         Source (column, row) of each destination texel.
-    cells : (H, W) int8
-        Source cube cell (0..5), 6 for other sources, -1 where the destination
-        texel sees no direction.
+    taps : (H, W) int32
+        Flat index (row * Ws + column) of the top-left bilinear tap where all
+        four lie inside the image or the sampled cube cell; -1 where the
+        general seamless filter must run; -2 where the texel sees no direction.
     """
 
     coords: np.ndarray
-    cells: np.ndarray
+    taps: np.ndarray
 
     @property
     def nbytes(self) -> int:
         """Memory the plan holds."""
-        return int(self.coords.nbytes + self.cells.nbytes)
+        return int(self.coords.nbytes + self.taps.nbytes)
 
 
 _CACHE: OrderedDict[tuple, SamplingPlan] = OrderedDict()
@@ -74,19 +77,19 @@ def compute_plan_rows(source: Projection, source_shape, target: Projection, targ
     dst_tables = target.tables((height, width))
     rows = row_stop - row_start
     coords = np.zeros((rows, width, 2), dtype=np.float32)
-    cells = np.zeros((rows, width), dtype=np.int8)
+    taps = np.zeros((rows, width), dtype=np.int32)
     plan_coordinates(source.kind, int(source_shape[0]), int(source_shape[1]), src_tables.basis,
                      src_tables.origin, src_tables.axis_cell, src_tables.face_size,
                      target.kind, height, width, dst_tables.basis, dst_tables.grid,
-                     dst_tables.face_size, src_from_dst, row_start, coords, cells)
-    return SamplingPlan(coords, cells)
+                     dst_tables.face_size, src_from_dst, row_start, coords, taps)
+    return SamplingPlan(coords, taps)
 
 
 def plan_for(source: Projection, source_shape, target: Projection, target_shape,
              src_from_dst: np.ndarray) -> SamplingPlan | None:
     """The cached plan of a geometry, computing it if needed; None if too large to cache."""
     height, width = target_shape[:2]
-    if 9 * height * width > PLAN_CACHE_BYTES // 2:
+    if PLAN_BYTES_PER_TEXEL * height * width > PLAN_CACHE_BYTES // 2:
         return None
     key = _key(source, source_shape, target, target_shape, src_from_dst)
     with _LOCK:
@@ -96,7 +99,7 @@ def plan_for(source: Projection, source_shape, target: Projection, target_shape,
             return plan
     plan = compute_plan_rows(source, source_shape, target, target_shape, src_from_dst, 0,
                              height)
-    for array in (plan.coords, plan.cells):
+    for array in (plan.coords, plan.taps):
         array.setflags(write=False)
     with _LOCK:
         _CACHE[key] = plan

@@ -6,33 +6,39 @@ cube cell.  Stage two (:func:`gather`) only filters.  A plan depends on the
 geometry alone (layouts, sizes, presets, rotation), so repeated conversions
 with the same geometry reuse it and pay for the gather only.
 
-Cell codes in a plan: 0..5 a cube cell, 6 a texel of a non-cube source, -1
-a destination texel that sees no direction (it gets the fill value).
+A plan stores, per destination texel, the source coordinates and a tap code:
+the flat index of the top-left bilinear tap where the gather can read the
+four taps directly, or :data:`GENERAL` / :data:`NO_DIRECTION`.
 """
 
 from __future__ import annotations
 
 import math
 
-from .._jit import jit_parallel, prange
+import numpy as np
+
+from .._jit import jit_parallel, jit_parallel_blend, prange
 from .geometry import image_point, texel_direction
 from .resample import disk_rim_point, sample_weighted
 
-NO_DIRECTION = -1
-"""Plan cell code of destination texels that see no direction."""
-NOT_A_CUBE = 6
-"""Plan cell code of texels whose source is not a cube layout."""
+GENERAL = -1
+"""Plan tap code: sample through the general (seamless) filter path."""
+NO_DIRECTION = -2
+"""Plan tap code: the destination texel sees no direction (it gets the fill)."""
 
 
 @jit_parallel
 def plan_coordinates(src_kind, src_height, src_width, src_basis, src_origin, src_axis_cell,
                      src_face, dst_kind, dst_height, dst_width, dst_basis, dst_grid, dst_face,
-                     src_from_dst, row_start, coords, cells):
-    """Fill coords (B, Wd, 2) float32 and cells (B, Wd) int8 for rows row_start.. of a band.
+                     src_from_dst, row_start, coords, taps):
+    """Fill coords (B, Wd, 2) float32 and taps (B, Wd) int32 for rows row_start.. of a band.
 
-    ``coords`` holds the (column, row) in the source sampled by each texel
-    centre; disk texels whose centre is off the disk but which overlap it
-    sample the rim point nearest their centre.
+    ``coords`` holds the source (column, row) sampled by each texel centre;
+    disk texels whose centre is off the disk but which overlap it sample the
+    rim point nearest their centre.  ``taps`` holds, where all four bilinear
+    taps lie inside the image (lat-long) or inside the sampled cell (cube),
+    the flat index ``row * Ws + column`` of the top-left tap, so the gather
+    reads them directly; elsewhere :data:`GENERAL` or :data:`NO_DIRECTION`.
     """
     for b in prange(coords.shape[0]):
         r = row_start + b
@@ -47,7 +53,7 @@ def plan_coordinates(src_kind, src_height, src_width, src_basis, src_origin, src
                     x, y, z, ok = texel_direction(dst_kind, col, row, dst_height, dst_width,
                                                   dst_basis, dst_grid, dst_face)
             if not ok:
-                cells[b, c] = NO_DIRECTION
+                taps[b, c] = NO_DIRECTION
                 coords[b, c, 0] = 0.0
                 coords[b, c, 1] = 0.0
                 continue
@@ -56,68 +62,104 @@ def plan_coordinates(src_kind, src_height, src_width, src_basis, src_origin, src
             tz = src_from_dst[2, 0] * x + src_from_dst[2, 1] * y + src_from_dst[2, 2] * z
             scol, srow, k = image_point(src_kind, tx, ty, tz, src_height, src_width, src_basis,
                                         src_origin, src_axis_cell, src_face)
-            coords[b, c, 0] = scol
-            coords[b, c, 1] = srow
-            cells[b, c] = k if k >= 0 else NOT_A_CUBE
+            scol32 = np.float32(scol)
+            srow32 = np.float32(srow)
+            coords[b, c, 0] = scol32
+            coords[b, c, 1] = srow32
+            # the tap test uses the stored float32 values, as the gather will
+            i0 = int(math.floor(scol32 - np.float32(0.5)))
+            j0 = int(math.floor(srow32 - np.float32(0.5)))
+            if src_kind == 0:
+                low_i, high_i, low_j, high_j = 0, src_width - 1, 0, src_height - 1
+            elif src_kind == 3:
+                low_i = src_origin[k, 1]
+                low_j = src_origin[k, 0]
+                high_i = low_i + src_face - 1
+                high_j = low_j + src_face - 1
+            else:
+                taps[b, c] = GENERAL
+                continue
+            if low_i <= i0 and i0 < high_i and low_j <= j0 and j0 < high_j:
+                taps[b, c] = j0 * src_width + i0
+            else:
+                taps[b, c] = GENERAL
+
+
+@jit_parallel_blend
+def gather_direct(flat, width, coords, taps, row_start, out):
+    """Bilinear samples whose four taps the plan resolved, straight from ``flat``.
+
+    Parameters
+    ----------
+    flat : (Hs * Ws * C,) float32
+        The source image, flattened.
+    width : int
+        Source width Ws.
+    coords, taps : (B, Wd, 2) float32, (B, Wd) int32
+        A band of the plan; texels with a negative tap code are left alone
+        (:func:`gather_general` fills them).
+    row_start : int
+        Output row of the band's first row.
+    out : (Hd, Wd, C) float32
+    """
+    channels = out.shape[2]
+    stride = width * channels
+    for b in prange(coords.shape[0]):
+        r = row_start + b
+        for c in range(out.shape[1]):
+            t = taps[b, c]
+            if t < 0:
+                continue
+            fx = coords[b, c, 0] - np.float32(0.5)
+            fy = coords[b, c, 1] - np.float32(0.5)
+            tx = fx - math.floor(fx)
+            ty = fy - math.floor(fy)
+            w00 = (1.0 - tx) * (1.0 - ty)
+            w01 = tx * (1.0 - ty)
+            w10 = (1.0 - tx) * ty
+            w11 = tx * ty
+            p = t * channels
+            if channels == 3:
+                # spelled out: a literal channel count lets the compiler keep
+                # the whole texel in registers
+                out[r, c, 0] = (w00 * flat[p] + w01 * flat[p + 3]
+                                + w10 * flat[p + stride] + w11 * flat[p + stride + 3])
+                out[r, c, 1] = (w00 * flat[p + 1] + w01 * flat[p + 4]
+                                + w10 * flat[p + stride + 1] + w11 * flat[p + stride + 4])
+                out[r, c, 2] = (w00 * flat[p + 2] + w01 * flat[p + 5]
+                                + w10 * flat[p + stride + 2] + w11 * flat[p + stride + 5])
+            else:
+                for ch in range(channels):
+                    out[r, c, ch] = (w00 * flat[p + ch] + w01 * flat[p + channels + ch]
+                                     + w10 * flat[p + stride + ch]
+                                     + w11 * flat[p + stride + channels + ch])
 
 
 @jit_parallel
-def gather(src, src_kind, src_basis, src_origin, src_axis_cell, src_face, coords, cells,
-           filter_code, alpha_channel, fill, row_start, out):
-    """Filter the source at a plan's coordinates into rows row_start.. of ``out``.
+def gather_general(src, src_kind, src_basis, src_origin, src_axis_cell, src_grid, src_face,
+                   coords, taps, filter_code, alpha_channel, fill, row_start, out):
+    """Every sample :func:`gather_direct` does not take, through the seamless filters.
 
-    Bilinear taps that fall inside the image (lat-long) or inside the sampled
-    cell (cubes) are read directly; the others go through the seamless tap
-    rules of :func:`envmap.kernels.resample.resolve_tap`.
+    Texels with tap code :data:`NO_DIRECTION` get ``fill`` (0 in alpha);
+    the others (all of them unless the filter is bilinear) are sampled with
+    :func:`envmap.kernels.resample.sample_weighted`.
     """
-    height = src.shape[0]
-    width = src.shape[1]
     channels = src.shape[2]
     for b in prange(coords.shape[0]):
         r = row_start + b
         for c in range(out.shape[1]):
-            k = cells[b, c]
-            if k == NO_DIRECTION:
+            t = taps[b, c]
+            if t >= 0 and filter_code == 1:
+                continue
+            if t == NO_DIRECTION:
                 for ch in range(channels):
                     out[r, c, ch] = 0.0 if ch == alpha_channel else fill
                 continue
             col = coords[b, c, 0]
             row = coords[b, c, 1]
-            cell = k if k != NOT_A_CUBE else 0
-            if filter_code == 1 and (src_kind == 0 or src_kind == 3):
-                fx = col - 0.5
-                fy = row - 0.5
-                i0 = int(math.floor(fx))
-                j0 = int(math.floor(fy))
-                if src_kind == 0:
-                    low_i, high_i, low_j, high_j = 0, width - 1, 0, height - 1
-                else:
-                    low_i = src_origin[cell, 1]
-                    low_j = src_origin[cell, 0]
-                    high_i = low_i + src_face - 1
-                    high_j = low_j + src_face - 1
-                if low_i <= i0 and i0 < high_i and low_j <= j0 and j0 < high_j:
-                    tx = fx - i0
-                    ty = fy - j0
-                    w00 = (1.0 - tx) * (1.0 - ty)
-                    w01 = tx * (1.0 - ty)
-                    w10 = (1.0 - tx) * ty
-                    w11 = tx * ty
-                    if channels == 3:
-                        # spelled out: a literal channel count lets the compiler
-                        # keep the whole texel in registers
-                        out[r, c, 0] = (w00 * src[j0, i0, 0] + w01 * src[j0, i0 + 1, 0]
-                                        + w10 * src[j0 + 1, i0, 0] + w11 * src[j0 + 1, i0 + 1, 0])
-                        out[r, c, 1] = (w00 * src[j0, i0, 1] + w01 * src[j0, i0 + 1, 1]
-                                        + w10 * src[j0 + 1, i0, 1] + w11 * src[j0 + 1, i0 + 1, 1])
-                        out[r, c, 2] = (w00 * src[j0, i0, 2] + w01 * src[j0, i0 + 1, 2]
-                                        + w10 * src[j0 + 1, i0, 2] + w11 * src[j0 + 1, i0 + 1, 2])
-                    else:
-                        for ch in range(channels):
-                            out[r, c, ch] = (w00 * src[j0, i0, ch] + w01 * src[j0, i0 + 1, ch]
-                                             + w10 * src[j0 + 1, i0, ch]
-                                             + w11 * src[j0 + 1, i0 + 1, ch])
-                    continue
+            cell = 0
+            if src_kind == 3:
+                cell = src_grid[int(row // src_face), int(col // src_face)]
             for ch in range(channels):
                 out[r, c, ch] = 0.0
             weight = sample_weighted(src, src_kind, col, row, cell, filter_code, src_basis,
@@ -125,5 +167,3 @@ def gather(src, src_kind, src_basis, src_origin, src_axis_cell, src_face, coords
             scale = 1.0 / weight
             for ch in range(channels):
                 out[r, c, ch] *= scale
-
-
