@@ -67,6 +67,27 @@ def latlong_direction(u: float, v: float) -> tuple[float, float, float, bool]:
     return math.sin(lon) * c, math.sin(lat), math.cos(lon) * c, True
 
 
+# --- disks (mirror ball, angular map) ---------------------------------------
+
+
+@jit
+def disk_point(u: float, v: float) -> tuple[float, float, float, bool]:
+    """Disk coordinates (p, q), their radius and whether they lie on the disk.
+
+    Points up to :data:`RIM_TOLERANCE` count as on the rim and are pulled onto it.
+    """
+    p = 2.0 * u - 1.0
+    q = 1.0 - 2.0 * v
+    r = math.hypot(p, q)
+    if r > RIM_TOLERANCE:
+        return p, q, r, False
+    if r > 1.0:
+        p /= r
+        q /= r
+        r = 1.0
+    return p, q, r, True
+
+
 # --- mirror ball ------------------------------------------------------------
 
 
@@ -98,15 +119,9 @@ def mirrorball_uv(x: float, y: float, z: float) -> tuple[float, float]:
 @jit
 def mirrorball_direction(u: float, v: float) -> tuple[float, float, float, bool]:
     """Reflected direction at (u, v) of the mirror ball; invalid off the disk."""
-    p = 2.0 * u - 1.0
-    q = 1.0 - 2.0 * v
-    r = math.hypot(p, q)
-    if r > RIM_TOLERANCE:
+    p, q, r, ok = disk_point(u, v)
+    if not ok:
         return 0.0, 0.0, 0.0, False
-    if r > 1.0:
-        p /= r
-        q /= r
-        r = 1.0
     nz = math.sqrt((1.0 - r) * (1.0 + r))
     return 2.0 * nz * p, 2.0 * nz * q, (1.0 - r) * (1.0 + r) * 2.0 - 1.0, True
 
@@ -139,15 +154,9 @@ def angular_uv(x: float, y: float, z: float) -> tuple[float, float]:
 @jit
 def angular_direction(u: float, v: float) -> tuple[float, float, float, bool]:
     """Direction at (u, v) of the angular map; invalid off the disk."""
-    p = 2.0 * u - 1.0
-    q = 1.0 - 2.0 * v
-    rho = math.hypot(p, q)
-    if rho > RIM_TOLERANCE:
+    p, q, rho, ok = disk_point(u, v)
+    if not ok:
         return 0.0, 0.0, 0.0, False
-    if rho > 1.0:
-        p /= rho
-        q /= rho
-        rho = 1.0
     if rho == 0.0:
         return 0.0, 0.0, 1.0, True
     theta = PI * rho
