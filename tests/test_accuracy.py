@@ -144,7 +144,7 @@ def test_the_centroid_of_a_lone_sun_is_its_axis():
 @pytest.mark.xfail(
     strict=True,
     reason="known: single-tap bilinear round trips move these sub-texel to 1.5-texel suns by "
-           "0.09-0.25 texel in ten trips (best quality: 0.03-0.12); see docs/accuracy.md",
+           "0.09-0.25 texel in ten trips (best quality: 0.02-0.13); see docs/accuracy.md",
 )
 @pytest.mark.parametrize("index", range(len(gt.SCENE.suns)))
 def test_round_trips_do_not_move_a_sun(index):
