@@ -23,7 +23,9 @@ def _unit(vectors: np.ndarray, name: str) -> tuple[np.ndarray, np.ndarray]:
         raise ValueError(f"`{name}` must have shape (..., 3); got {vectors.shape}")
     scale = np.max(np.abs(vectors), axis=-1, keepdims=True)
     valid = (scale[..., 0] > 0) & np.all(np.isfinite(vectors), axis=-1)
-    safe = np.where(valid[..., None], vectors / np.where(scale > 0, scale, 1.0), 0.0)
+    usable = valid[..., None] & (scale > 0)
+    scale = np.where(valid[..., None], scale, 1.0)
+    safe = np.where(usable, np.where(valid[..., None], vectors, 0.0) / scale, 0.0)
     length = np.linalg.norm(safe, axis=-1, keepdims=True)
     return safe / np.where(length > 0, length, 1.0), valid
 
