@@ -167,7 +167,7 @@ def main() -> None:
                 print("dask.distributed is not installed: no Dask rows", file=sys.stderr)
             for count in worker_counts if distributed else []:
                 with distributed.LocalCluster(n_workers=count, threads_per_worker=1,
-                                              processes=True, dashboard_address=None) as cluster, \
+                                              processes=True, dashboard_address=":0") as cluster, \
                         distributed.Client(cluster) as client:
                     timed_batch(recipe, inputs[:count], root / "warm", scheduler=client,
                                 threads=1)

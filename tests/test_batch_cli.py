@@ -336,7 +336,7 @@ def test_batch_on_a_dask_cluster_over_tcp(folder, tmp_path):
     out = tmp_path / "out"
     with distributed.LocalCluster(n_workers=1, threads_per_worker=2, processes=False,
                                   protocol="tcp", host="127.0.0.1", scheduler_port=0,
-                                  dashboard_address=None) as cluster:
+                                  dashboard_address=":0") as cluster:
         address = cluster.scheduler_address
         assert address.startswith("tcp://127.0.0.1:")
         done = subprocess.run([*ENVMAP, "batch", str(folder), "-o", str(out), "--to", "vstrip",

@@ -610,7 +610,7 @@ def test_local_workers_and_dask_give_the_same_outputs(maps, recipe_file, tmp_pat
 
     distributed = pytest.importorskip("distributed")
     with distributed.LocalCluster(n_workers=1, threads_per_worker=2, processes=False,
-                                  dashboard_address=None) as cluster, \
+                                  dashboard_address=":0") as cluster, \
             distributed.Client(cluster) as client:
         on_dask = pipeline.run(recipe_file, inputs, tmp_path / "dask", scheduler=client)
         assert statuses(on_dask) == statuses(serial)
