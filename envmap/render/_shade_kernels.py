@@ -128,8 +128,10 @@ def render_bands(slots, band_px, spp, bins, offsets, tri_fixed, tri_q, tri_src, 
         Raster triangles (see ``_raster_kernels.setup_triangles``).
     depth_scratch, id_scratch : (slots, band_px k, W k) float64, int32
         Per-worker z-buffers of one band.
-    acc : (slots, 1, C) float32
-        Per-worker filter accumulator (C environment channels).
+    acc : (slots, P, C) float32
+        Per-worker filter accumulator (C environment channels) in row 0 of
+        each worker's block; the P - 1 spare rows keep workers' rows on
+        different cache lines.
     view : (16,) float64
         Camera (see ``_raster_kernels.project_vertices``), on the sample grid.
     positions, normals : (V, 3) float64

@@ -46,6 +46,9 @@ MODES = ("reflect", "spheremap")
 BACKGROUNDS = ("env", "transparent")
 """Named backgrounds; any R,G,B colour is accepted too."""
 
+ACC_PAD = 16
+"""Rows of float32 per worker in the shading kernel's accumulator (>= 64 bytes apart)."""
+
 MIN_BALL_SIZE = 16
 """Smallest mirror ball made for ``spheremap`` mode."""
 MAX_BALL_SIZE = 4096
@@ -131,7 +134,11 @@ def spp_grid(spp: int) -> int:
     RenderError
         Unless ``spp`` is a positive perfect square.
     """
-    if isinstance(spp, bool) or int(spp) != spp or spp < 1:
+    try:
+        whole = not isinstance(spp, bool) and int(spp) == spp and spp >= 1
+    except (TypeError, ValueError):
+        whole = False
+    if not whole:
         raise RenderError(f"`spp` must be a positive perfect square (1, 4, 9, 16...); got {spp!r}")
     k = math.isqrt(int(spp))
     if k * k != spp:
@@ -508,7 +515,9 @@ def draw(mesh: Mesh, env: EnvironmentMap, unit: Camera, world: Camera, options: 
     band_px = setup.band_rows // k
     depth_scratch = np.zeros((slots, setup.band_rows, setup.width))        # per-worker z-buffer
     id_scratch = np.zeros((slots, setup.band_rows, setup.width), np.int32)
-    acc = np.zeros((slots, 1, env.channels), np.float32)                    # filter accumulator
+    # filter accumulators: row 0 of each worker's block is used; the padding keeps the
+    # workers' rows on different cache lines (sharing one costs 2x per sample)
+    acc = np.zeros((slots, ACC_PAD, env.channels), np.float32)
     params = np.zeros(8)
     params[0:3] = options.tint
     params[3] = 0.0 if options.fresnel is None else options.fresnel
