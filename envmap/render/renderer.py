@@ -24,6 +24,7 @@ from __future__ import annotations
 import math
 import os
 import time
+import weakref
 from dataclasses import dataclass, field
 from typing import Any, Literal, Sequence
 
@@ -472,10 +473,18 @@ def check_options(*, mode: str = "reflect", filter: str = "bilinear", backfaces:
                           tuple(tint.tolist()), fresnel)
 
 
+_CHECKED: "weakref.WeakKeyDictionary[EnvironmentMap, bool]" = weakref.WeakKeyDictionary()
+"""Maps already found finite (maps are immutable), so turntables check once."""
+
+
 def checked_environment(env: EnvironmentMap) -> EnvironmentMap:
     """``env``, after refusing NaN or infinite values (which would spread into the image)."""
+    if _CHECKED.get(env):
+        return env
     finite = np.isfinite(env.image)
-    if not finite.all():
+    if finite.all():
+        _CHECKED[env] = True
+    else:
         bad = int((~finite).sum())
         raise RenderError(f"{env.source or 'the environment'}: {bad} value(s) are NaN or "
                           "infinite; replace them (envmap convert --nan zero) before rendering")
