@@ -86,6 +86,37 @@ def _check_extension(path: Path) -> None:
             f"{', '.join(SUPPORTED_EXTENSIONS)}")
 
 
+_LDR_EXTENSIONS = (".png", ".jpg", ".jpeg")
+
+
+def _warn_if_clipped(env, out_path: str, linear: bool) -> None:
+    """Tell the user when an 8-bit output clipped HDR values (and how to preview them)."""
+    import numpy as np
+
+    if Path(out_path).suffix.lower() not in _LDR_EXTENSIONS:
+        return
+    colour = env.pixels if env.alpha_channel is None else np.delete(
+        env.pixels, env.alpha_channel, axis=-1)
+    clipped = int(np.count_nonzero(colour > 1.0))
+    if clipped:
+        log.warning("%s: %d values above 1 were clipped by the 8-bit format; "
+                    "--preview PREVIEW.png writes a tone-mapped view", out_path, clipped)
+
+
+def _write_preview(env, preview_path: str, exposure: float, overwrite: bool) -> None:
+    """Tone-map the result (exposure, highlight roll-off) into an 8-bit sRGB image."""
+    from envmap import io
+    from envmap.render.tonemap import display
+
+    image = env.image
+    if env.alpha_channel is not None and env.alpha_channel != image.shape[-1] - 1:
+        image = image[..., [k for k in range(image.shape[-1]) if k != env.alpha_channel]
+                      + [env.alpha_channel]]
+    shown = display(image[..., :4], exposure, alpha=env.alpha_channel is not None)
+    io.write_image(Path(preview_path), shown, overwrite=overwrite)
+    log.info("preview -> %s", preview_path)
+
+
 PROGRESS_MIN_TEXELS = 4_000_000
 """Conversions with at least this many output texels show a progress bar."""
 
@@ -139,11 +170,15 @@ def _progress_bar(ctx, env, to_layout, size, preset):
 @options.linear_input_opt
 @click.option("--faces", "faces", callback=_parse_faces, default=None, metavar="NAMES",
               help="With --to faces: compute and write only these faces, e.g. px,nz.")
+@click.option("--preview", "preview_path", default=None, metavar="PREVIEW.png",
+              help="Also write a tone-mapped 8-bit sRGB preview of the result.")
+@click.option("--exposure", type=float, default=0.0, show_default=True, metavar="EV",
+              help="Exposure of --preview, in stops.")
 @options.overwrite_opt
 @click.pass_context
 def convert(ctx, in_path, out_path, to_layout, from_layout, from_preset, size, quality,
             filter_name, supersample, nan_policy, rotate, preset, dtype, compression, linear,
-            linear_input, faces, overwrite):
+            linear_input, faces, preview_path, exposure, overwrite):
     """Convert the environment map IN to the layout --to and write it to OUT.
 
     The format of OUT follows its extension (.exr, .hdr, .png, .jpg, .tif).
@@ -159,6 +194,7 @@ def convert(ctx, in_path, out_path, to_layout, from_layout, from_preset, size, q
       envmap convert ball.hdr sky.exr --from mirrorball --to latlong --rotate 90,0,0
       envmap convert big.exr thumb.png --to mirrorball --size 256 --quality best
       envmap convert sky.exr sky_{face}.exr --to faces --faces px,nz
+      envmap convert sky.exr cross.exr --to hcross --preview cross.png --exposure -1
     """
     from_layout = _check_arguments(ctx, in_path, out_path, to_layout, from_layout, size)
     if faces is not None:
@@ -176,6 +212,9 @@ def convert(ctx, in_path, out_path, to_layout, from_layout, from_preset, size, q
                 ctx=ctx, param_hint="'--faces'")
     targets = _output_paths(out_path, to_layout, preset, faces)
     _check_extension(targets[0])
+    if preview_path is not None:
+        _check_extension(Path(preview_path))
+        targets = targets + [Path(preview_path)]
     options.check_output_targets(targets, overwrite)
 
     import envmap
@@ -192,6 +231,9 @@ def convert(ctx, in_path, out_path, to_layout, from_layout, from_preset, size, q
     log.debug("converted in %.2f s: %r", time.perf_counter() - start, out)
     out.write(out_path, overwrite=overwrite, dtype=dtype, compression=compression,
               linear=True if linear else None)
+    _warn_if_clipped(out, out_path, linear)
+    if preview_path is not None:
+        _write_preview(out, preview_path, exposure, overwrite)
     elapsed = time.perf_counter() - start
     log.info("%s (%s) -> %s (%s) in %.2f s", in_path, describe(env), out_path, describe(out),
              elapsed)

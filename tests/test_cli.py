@@ -452,3 +452,25 @@ def test_convert_only_some_faces(tmp_path):
     bad = CliRunner().invoke(cli, ["convert", str(src), str(out / "c_{face}.exr"), "--to",
                                    "faces", "--faces", "front", "--overwrite"])
     assert bad.exit_code == 2 and "unknown face" in bad.output
+
+
+def test_convert_writes_a_tone_mapped_preview_and_warns_about_clipping(tmp_path):
+    from click.testing import CliRunner
+
+    from envmap_cli.main import cli
+
+    image = np.full((32, 64, 3), 0.2, np.float32)
+    image[12:20] = 1.5  # a band around the horizon, above the 8-bit range
+    src = tmp_path / "hdr.exr"
+    envmap.EnvironmentMap.from_array(image, "latlong").write(src)
+    result = CliRunner().invoke(cli, ["convert", str(src), str(tmp_path / "c.exr"), "--to",
+                                      "hcross", "--size", "16", "--preview",
+                                      str(tmp_path / "c.png")])
+    assert result.exit_code == 0, result.output
+    preview = envmap.io.read_image(tmp_path / "c.png").pixels
+    # 1.5 rolls off to 1 - 0.2 exp(-3.5) = 0.994, not clipped; 0.2 stays 0.2
+    assert 0.98 < preview.max() < 1.0
+    assert np.any(np.abs(preview - 0.2) < 0.01)
+    clipped = CliRunner().invoke(cli, ["convert", str(src), str(tmp_path / "c8.png"), "--to",
+                                       "hcross", "--size", "16"])
+    assert clipped.exit_code == 0 and "clipped" in clipped.output
