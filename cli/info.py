@@ -113,13 +113,35 @@ def info(in_paths, from_layout, from_preset, as_json):
     the file's units x sr) and the mean radiance (flux / 4 pi).  A {face}
     pattern names six face files.
 
+    IN may also be a folder (its image files) or a quoted glob
+    ('maps/**/*.exr').  A file that cannot be described gets a one-line
+    error on stderr and an "error" entry in the report, the others are
+    still described, and the exit status is then 2.
+
     \b
     Examples:
       envmap info sky.exr
       envmap info ball.hdr --from mirrorball --json
+      envmap info 'maps/**/*.exr' --json > report.json
     """
-    reports = [describe_file(path, from_layout, from_preset) for path in in_paths]
+    from envmap.errors import EnvmapError
+    from envmap.pipeline import expand_inputs
+
+    items = expand_inputs(in_paths)
+    reports = []
+    for item in items:
+        if item.skip_reason is not None:
+            continue
+        try:
+            reports.append(describe_file(item.path, from_layout, from_preset))
+        except EnvmapError as error:
+            click.echo(f"{options.PROG}: error: {error}", err=True)
+            reports.append({"file": item.path, "error": str(error)})
     if as_json:
         click.echo(json.dumps(reports, indent=2, allow_nan=False))
     else:
-        click.echo("\n\n".join(format_report(report) for report in reports))
+        click.echo("\n\n".join(
+            f"{report['file']}\n  error       {report['error']}" if "error" in report
+            else format_report(report) for report in reports))
+    if any("error" in report for report in reports):
+        raise SystemExit(2)

@@ -341,7 +341,13 @@ def test_faces_pattern_contradicting_from(runner, tmp_path):
 def test_info_error_names_the_file(runner, tmp_path):
     good, bad = _latlong(tmp_path), _random_exr(tmp_path)
     result = runner.invoke(cli, ["info", str(good), str(bad), "--json"])
-    assert_one_line_error(result, "noise.exr")
+    assert result.exit_code == 2
+    lines = result.stderr.splitlines()
+    assert len(lines) == 1 and lines[0].startswith("envmap: error: ") and "noise.exr" in lines[0]
+    assert "Traceback" not in result.output
+    # the good file is still described, the bad one carries its error
+    first, second = json.loads(result.stdout)
+    assert first["layout"] == "latlong" and "noise.exr" in second["error"]
 
 
 def test_usage_error_of_the_group_is_one_line(runner):
@@ -474,3 +480,25 @@ def test_convert_writes_a_tone_mapped_preview_and_warns_about_clipping(tmp_path)
     clipped = CliRunner().invoke(cli, ["convert", str(src), str(tmp_path / "c8.png"), "--to",
                                        "hcross", "--size", "16"])
     assert clipped.exit_code == 0 and "clipped" in clipped.output
+
+
+def test_info_on_a_folder_reports_every_file_and_flags_the_bad_ones(tmp_path):
+    from click.testing import CliRunner
+
+    from envmap_cli.main import cli
+
+    dirs, _ = envmap.texel_directions("latlong", 32)
+    envmap.EnvironmentMap.from_array((dirs + 1) / 2, "latlong").write(tmp_path / "a.exr")
+    envmap.EnvironmentMap.from_array(np.ones((16, 16, 3)), "mirrorball").write(
+        tmp_path / "ball.exr")
+    envmap.io.write_image(tmp_path / "square.png", np.ones((8, 8, 3), np.float32))
+    (tmp_path / "notes.txt").write_text("not an image")
+    result = CliRunner(mix_stderr=False).invoke(cli, ["info", str(tmp_path), "--json"]) \
+        if "mix_stderr" in inspect.signature(CliRunner).parameters \
+        else CliRunner().invoke(cli, ["info", str(tmp_path), "--json"])
+    assert result.exit_code == 2
+    reports = {os.path.basename(r["file"]): r for r in json.loads(result.stdout)}
+    assert reports["a.exr"]["layout"] == "latlong"
+    assert reports["ball.exr"]["layout"] == "mirrorball"
+    assert "--from" in reports["square.png"]["error"]
+    assert "notes.txt" not in reports
