@@ -588,6 +588,44 @@ def test_reflect_mode_reproduces_the_mirror_ball_except_at_the_silhouette(sphere
     assert np.median(relative[interior]) < 1e-3
 
 
+def test_normals_are_interpolated_perspective_correctly(direction_env):
+    # one large triangle seen at a grazing angle, with very different vertex normals
+    corners = np.array([[-2.0, -1.0, 0.0], [2.0, -1.0, -6.0], [0.0, 1.5, -1.0]])
+    normals = np.array([[0.0, 0.3, 1.0], [0.8, 0.0, 0.6], [-0.5, 0.8, 0.3]])
+    normals /= np.linalg.norm(normals, axis=1, keepdims=True)
+    mesh = Mesh.from_arrays(corners, np.array([[0, 1, 2]]), normals)
+    camera = Camera.look_at((0.3, 0.1, 1.2), (0.0, 0.0, -2.0), size=(96, 72), fov=90)
+    result = R.render(mesh, direction_env, camera=camera)
+    full = result.coverage == 1
+    origins, directions = camera.rays(*np.meshgrid(np.arange(96) + 0.5, np.arange(72) + 0.5))
+    # the exact point on the plane, and its barycentric coordinates from sub-areas
+    plane = np.cross(corners[1] - corners[0], corners[2] - corners[0])
+    t = ((corners[0] - origins) @ plane) / (directions @ plane)
+    points = origins + t[..., None] * directions
+    area = np.linalg.norm(plane)
+    weights = np.stack([np.linalg.norm(np.cross(corners[(i + 1) % 3] - points,
+                                                corners[(i + 2) % 3] - points), axis=-1) / area
+                        for i in range(3)], -1)
+    normal = weights @ normals
+    normal /= np.linalg.norm(normal, axis=-1, keepdims=True)
+    facing = np.sign(np.sum(directions * plane, -1))[..., None]
+    normal *= -facing * np.sign(np.sum(normal * plane, -1))[..., None]
+    expected = directions - 2 * np.sum(directions * normal, -1)[..., None] * normal
+    error = angle_deg(decode(result.image), expected)[full]
+    assert full.sum() > 800 and np.percentile(error, 99) < 0.05
+    # screen-space (affine) interpolation would be visibly wrong here
+    xy, depth = camera.project(corners)
+    screen = np.stack(np.meshgrid(np.arange(96) + 0.5, np.arange(72) + 0.5), -1)
+    m = np.array([[xy[1, 0] - xy[0, 0], xy[2, 0] - xy[0, 0]],
+                  [xy[1, 1] - xy[0, 1], xy[2, 1] - xy[0, 1]]])
+    uv = (screen - xy[0]) @ np.linalg.inv(m).T
+    affine = np.stack([1 - uv[..., 0] - uv[..., 1], uv[..., 0], uv[..., 1]], -1) @ normals
+    affine /= np.linalg.norm(affine, axis=-1, keepdims=True)
+    affine *= np.sign(np.sum(affine * normal, -1))[..., None]
+    wrong = directions - 2 * np.sum(directions * affine, -1)[..., None] * affine
+    assert np.median(angle_deg(wrong, expected)[full]) > 1.0
+
+
 def test_spp_is_a_box_filter_of_a_regular_subpixel_grid(sphere, sky):
     camera = dict(eye=(0.5, 0.4, 3.0), target=(0, 0, 0), fov=50)
     fine = R.render(sphere, sky, size=(48, 36), spp=1, **camera).image

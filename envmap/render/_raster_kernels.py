@@ -65,8 +65,8 @@ PLANES = 5
 
 
 @jit
-def project_vertices(positions, view, clip):
-    """Homogeneous sample-grid coordinates of every vertex.
+def project_vertices(positions, view, limits, clip, outcode):
+    """Homogeneous sample-grid coordinates and clip outcodes of every vertex.
 
     Serial: a few nanoseconds per vertex, less than waking the worker threads.
 
@@ -78,9 +78,14 @@ def project_vertices(positions, view, clip):
         Camera: eye (0:3), right (3:6), up (6:9), forward (9:12), focal length
         in samples (12), image centre cx, cy in samples (13, 14), 1.0 for a
         perspective camera or 0.0 for an orthographic one (15).
+    limits : (5,) float64
+        Near distance and guard band (see :func:`plane_distance`).
     clip : (V, 4) float64
         Output: ``hx, hy, hw, ed`` per vertex.
+    outcode : (V,) int64
+        Output: bit p set when the vertex is outside clip plane p.
     """
+    near, xmin, xmax, ymin, ymax = limits[0], limits[1], limits[2], limits[3], limits[4]
     focal = view[12]
     cx = view[13]
     cy = view[14]
@@ -101,25 +106,33 @@ def project_vertices(positions, view, clip):
             clip[v, 1] = cy - focal * ey
             clip[v, 2] = 1.0
         clip[v, 3] = ed
+        code = 0
+        for plane in range(PLANES):
+            if plane_distance(plane, clip[v, 0], clip[v, 1], clip[v, 2], ed, near, xmin, xmax,
+                              ymin, ymax) < 0.0:
+                code |= 1 << plane
+        outcode[v] = code
 
 
 @jit
-def plane_distance(plane, hx, hy, hw, ed, limits):
+def plane_distance(plane, hx, hy, hw, ed, near, xmin, xmax, ymin, ymax):
     """Signed distance (>= 0 inside) of a homogeneous vertex from clip plane ``plane``.
 
-    ``limits`` (5,) float64 holds the near distance and the guard band
-    ``xmin, xmax, ymin, ymax`` in samples. All five are linear in the vertex,
-    so clipping can interpolate them along an edge.
+    The planes are the near plane ``ed = near`` and the guard band
+    ``xmin <= hx / hw <= xmax``, ``ymin <= hy / hw <= ymax`` (in samples); the
+    kernels carry the five numbers as ``limits`` (5,) float64. All five
+    distances are linear in the vertex, so clipping can interpolate them
+    along an edge.
     """
     if plane == 0:
-        return ed - limits[0]
+        return ed - near
     if plane == 1:
-        return hx - limits[1] * hw
+        return hx - xmin * hw
     if plane == 2:
-        return limits[2] * hw - hx
+        return xmax * hw - hx
     if plane == 3:
-        return hy - limits[3] * hw
-    return limits[4] * hw - hy
+        return hy - ymin * hw
+    return ymax * hw - hy
 
 
 @jit
@@ -195,7 +208,7 @@ def depth_key(ed, perspective):
 
 
 @jit_parallel
-def setup_triangles(faces, clip, positions, view, cull_back, limits, width, height,
+def setup_triangles(faces, clip, outcode, positions, view, cull_back, width, height,
                     status, tri_fixed, tri_q, tri_src, tri_box):
     """Classify every triangle and store those that need no clipping.
 
@@ -203,7 +216,7 @@ def setup_triangles(faces, clip, positions, view, cull_back, limits, width, heig
     ----------
     faces : (F, 3) int64
         Vertex indices, wound so that ``(p1 - p0) x (p2 - p0)`` is the outer side.
-    clip : (V, 4) float64
+    clip, outcode : (V, 4) float64, (V,) int64
         From :func:`project_vertices`.
     positions : (V, 3) float64
         Vertex positions (for the back-face test).
@@ -211,8 +224,6 @@ def setup_triangles(faces, clip, positions, view, cull_back, limits, width, heig
         Camera (see :func:`project_vertices`).
     cull_back : bool
         Skip triangles whose outer side faces away from the eye.
-    limits : (5,) float64
-        Near distance and guard band (see :func:`plane_distance`).
     width, height : int
         Sample-grid size.
     status : (F,) int8
@@ -246,23 +257,12 @@ def setup_triangles(faces, clip, positions, view, cull_back, limits, width, heig
                 status[t] = 0
                 mark_empty(t, tri_box)
                 continue
-        # against every plane: all corners outside -> nothing; some outside -> clip
-        culled = False
-        inside = True
-        for plane in range(PLANES):
-            d0 = plane_distance(plane, clip[i0, 0], clip[i0, 1], clip[i0, 2], clip[i0, 3], limits)
-            d1 = plane_distance(plane, clip[i1, 0], clip[i1, 1], clip[i1, 2], clip[i1, 3], limits)
-            d2 = plane_distance(plane, clip[i2, 0], clip[i2, 1], clip[i2, 2], clip[i2, 3], limits)
-            if d0 < 0.0 and d1 < 0.0 and d2 < 0.0:
-                culled = True
-                break
-            if d0 < 0.0 or d1 < 0.0 or d2 < 0.0:
-                inside = False
-        if culled:
+        # all corners outside one plane -> nothing to draw; some outside -> clip
+        if outcode[i0] & outcode[i1] & outcode[i2]:
             status[t] = 0
             mark_empty(t, tri_box)
             continue
-        if not inside:
+        if outcode[i0] | outcode[i1] | outcode[i2]:
             status[t] = 2
             mark_empty(t, tri_box)
             continue
@@ -285,8 +285,10 @@ def clip_polygon(src, count, dst, plane, limits):
     out = 0
     for i in range(count):
         j = i + 1 if i + 1 < count else 0
-        da = plane_distance(plane, src[i, 0], src[i, 1], src[i, 2], src[i, 3], limits)
-        db = plane_distance(plane, src[j, 0], src[j, 1], src[j, 2], src[j, 3], limits)
+        da = plane_distance(plane, src[i, 0], src[i, 1], src[i, 2], src[i, 3], limits[0],
+                            limits[1], limits[2], limits[3], limits[4])
+        db = plane_distance(plane, src[j, 0], src[j, 1], src[j, 2], src[j, 3], limits[0],
+                            limits[1], limits[2], limits[3], limits[4])
         if da >= 0.0:
             for m in range(4):
                 dst[out, m] = src[i, m]

@@ -133,14 +133,15 @@ def prepare(mesh: Mesh, camera: Camera, k: int = 1, *, backfaces: str = "shade",
     faces = mesh.faces
 
     clip = np.zeros((len(positions), 4))                                  # (V, 4)
-    project_vertices(positions, view, clip)
+    outcode = np.zeros(len(positions), np.int64)                           # (V,)
+    project_vertices(positions, view, limits, clip, outcode)
     count = len(faces)
     status = np.zeros(count, np.int8)
     tri_fixed = np.zeros((count, 6), np.int64)
     tri_q = np.zeros((count, 3))
     tri_src = np.zeros(count, np.int64)
     tri_box = np.zeros((count, 4), np.int64)
-    setup_triangles(faces, clip, positions, view, backfaces == "cull", limits, width, height,
+    setup_triangles(faces, clip, outcode, positions, view, backfaces == "cull", width, height,
                     status, tri_fixed, tri_q, tri_src, tri_box)
     todo = np.flatnonzero(status == 2).astype(np.int64)
     if len(todo):

@@ -302,21 +302,27 @@ def sphere_map_inputs(env: EnvironmentMap, mesh: Mesh, camera: Camera, spp: int,
     The coordinates are the ``(1 + n) / 2`` rule (:func:`envmap.sphere_map_uv`)
     of the eye-space vertex normals. The ball is the environment converted to
     a mirror ball seen by this camera (``rotate`` by the world-to-eye
-    rotation), at :func:`ball_size_for_view`.
+    rotation), at :func:`ball_size_for_view`; it is prefiltered (convert's
+    ``balanced`` quality) only when smaller than the map's natural mirror-ball
+    size, where single bilinear taps would alias.
 
     Returns
     -------
     texcoords : (V, 2) float64
     ball : (S, S, C) float32
     """
-    from ..convert import convert
+    from ..convert import convert, natural_size
     from ..spheremap import sphere_map_uv
 
     eye_normals = mesh.normals @ camera.world_to_eye.T                     # (V, 3)
     st, valid = sphere_map_uv(eye_normals)                                 # (V, 2)
     st = np.where(valid[:, None], st, 0.5)
     size = ball_size or ball_size_for_view(camera, spp)
-    ball = convert(env, "mirrorball", size=size, rotate=camera.world_to_eye)
+    # prefilter (mip levels) only when the ball has fewer texels than the map can fill;
+    # otherwise one bilinear tap per texel loses nothing and is some 20 times faster
+    minifies = size < natural_size(env, "mirrorball")
+    ball = convert(env, "mirrorball", size=size, rotate=camera.world_to_eye,
+                   quality="balanced" if minifies else "fast")
     return np.ascontiguousarray(st), np.ascontiguousarray(ball.pixels, dtype=np.float32)
 
 
