@@ -285,13 +285,13 @@ def _convert_by_plan(image, source, target, shape, rotation, filter_code, alpha,
         if plan is None:
             band = compute_plan_rows(source, image.shape, target, shape, src_from_dst,
                                      start, stop)
-            coords, taps = band.coords, band.taps
+            taps, fractions = band.taps, band.fractions
         else:
-            coords, taps = plan.coords[start:stop], plan.taps[start:stop]
+            taps, fractions = plan.taps[start:stop], plan.fractions[start:stop]
         if filter_code == FILTER_CODES["bilinear"]:
-            gather_direct(flat, image.shape[1], coords, taps, start, out)
+            gather_direct(flat, image.shape[1], taps, fractions, start, out)
         gather_general(image, source.kind, tables.basis, tables.origin, tables.axis_cell,
-                       tables.grid, tables.face_size, coords, taps, filter_code, alpha, fill,
+                       tables.grid, tables.face_size, taps, fractions, filter_code, alpha, fill,
                        start, out)
         report(stop - start)
     return out

@@ -20,8 +20,8 @@ from .projections import Projection
 
 __all__ = ["SamplingPlan", "plan_for", "clear_plans", "PLAN_CACHE_BYTES", "BAND_TEXELS"]
 
-PLAN_BYTES_PER_TEXEL = 12
-"""Two float32 coordinates and an int32 tap index."""
+PLAN_BYTES_PER_TEXEL = 8
+"""An int32 tap code and two uint16 fractions."""
 PLAN_CACHE_BYTES = 256 * 2**20
 """Most bytes that cached plans may hold together."""
 BAND_TEXELS = 2**20
@@ -34,21 +34,22 @@ class SamplingPlan:
 
     Attributes
     ----------
-    coords : (H, W, 2) float32
-        Source (column, row) of each destination texel.
     taps : (H, W) int32
         Flat index (row * Ws + column) of the top-left bilinear tap where all
-        four lie inside the image or the sampled cube cell; -1 where the
-        general seamless filter must run; -2 where the texel sees no direction.
+        four lie inside the image or the sampled cube cell; an encoding of
+        that tap (<= -2) where the general seamless filter must run; -1 where
+        the texel sees no direction (see ``envmap.kernels.plan``).
+    fractions : (H, W, 2) uint16
+        The sample's position past the top-left tap, in 1 / 65536 texel.
     """
 
-    coords: np.ndarray
     taps: np.ndarray
+    fractions: np.ndarray
 
     @property
     def nbytes(self) -> int:
         """Memory the plan holds."""
-        return int(self.coords.nbytes + self.taps.nbytes)
+        return int(self.taps.nbytes + self.fractions.nbytes)
 
 
 _CACHE: OrderedDict[tuple, SamplingPlan] = OrderedDict()
@@ -76,13 +77,13 @@ def compute_plan_rows(source: Projection, source_shape, target: Projection, targ
     src_tables = source.tables(source_shape[:2])
     dst_tables = target.tables((height, width))
     rows = row_stop - row_start
-    coords = np.zeros((rows, width, 2), dtype=np.float32)
     taps = np.zeros((rows, width), dtype=np.int32)
+    fractions = np.zeros((rows, width, 2), dtype=np.uint16)
     plan_coordinates(source.kind, int(source_shape[0]), int(source_shape[1]), src_tables.basis,
                      src_tables.origin, src_tables.axis_cell, src_tables.face_size,
                      target.kind, height, width, dst_tables.basis, dst_tables.grid,
-                     dst_tables.face_size, src_from_dst, row_start, coords, taps)
-    return SamplingPlan(coords, taps)
+                     dst_tables.face_size, src_from_dst, row_start, taps, fractions)
+    return SamplingPlan(taps, fractions)
 
 
 def plan_for(source: Projection, source_shape, target: Projection, target_shape,
@@ -99,7 +100,7 @@ def plan_for(source: Projection, source_shape, target: Projection, target_shape,
             return plan
     plan = compute_plan_rows(source, source_shape, target, target_shape, src_from_dst, 0,
                              height)
-    for array in (plan.coords, plan.taps):
+    for array in (plan.taps, plan.fractions):
         array.setflags(write=False)
     with _LOCK:
         _CACHE[key] = plan

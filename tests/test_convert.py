@@ -158,7 +158,9 @@ def test_latlong_bilinear_sampling_matches_the_padded_reference():
     dirs, _ = envmap.texel_directions("latlong", 64)
     uv = reference.latlong_uv(dirs.astype(np.float64) @ rotation)  # R^T d, row vectors
     expected = reference.bilinear_latlong(image.astype(np.float64), uv[..., 0], uv[..., 1])
-    np.testing.assert_allclose(out.pixels, expected, atol=2e-5)
+    # the plan's 2^-16-texel positions: values in [0, 1] move by at most
+    # 2 x 2^-16 (one step per axis, slope <= 1 per texel)
+    np.testing.assert_allclose(out.pixels, expected, atol=2 * 2.0**-16 + 1e-6)
 
 
 def test_sampling_across_the_poles_continues_on_the_opposite_meridian():
@@ -235,7 +237,9 @@ def test_sample_along_directions_matches_conversion(layout):
     dirs, _ = envmap.texel_directions("latlong", 64)
     direct = envmap.sample(env, dirs)
     converted = envmap.convert(env, "latlong", size=64, quality="fast")
-    np.testing.assert_allclose(direct, converted.pixels, atol=1e-6)
+    # conversions go through a plan that holds sample positions to 2^-16
+    # texel per axis; colours in [0, 1] change by at most 1 per texel
+    np.testing.assert_allclose(direct, converted.pixels, atol=2 * 2.0**-16 + 1e-6)
     assert np.all(envmap.sample(env, np.zeros((2, 3))) == 0)
 
 

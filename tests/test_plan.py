@@ -42,10 +42,10 @@ def test_plan_and_gather_equal_the_one_pass_kernel(source, target):
         planned = envmap.convert(env, target, size=size, filter=filter_name, rotate=rotation,
                                  quality="fast")
         expected = _one_pass(env, target, size, filter_name, rotation)
-        # plans hold source coordinates in float32: off by up to half an ulp of
-        # the largest coordinate, max(shape) 2^-24 texels per axis; values in
+        # plans hold the sample position in steps of 2^-16 texel (rounded; the
+        # last step clamps): off by at most 2^-16 texel per axis; values in
         # [0, 1] change by at most ~1.5 per texel under these filters
-        atol = 1.5 * 2 * max(shape) * 2.0**-24 + 1e-6
+        atol = 1.5 * 2 * 2.0**-16 + 1e-6
         np.testing.assert_allclose(planned.image, expected, atol=atol)
 
 

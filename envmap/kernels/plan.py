@@ -6,9 +6,10 @@ cube cell.  Stage two (:func:`gather`) only filters.  A plan depends on the
 geometry alone (layouts, sizes, presets, rotation), so repeated conversions
 with the same geometry reuse it and pay for the gather only.
 
-A plan stores, per destination texel, the source coordinates and a tap code:
-the flat index of the top-left bilinear tap where the gather can read the
-four taps directly, or :data:`GENERAL` / :data:`NO_DIRECTION`.
+A plan stores, per destination texel, a tap code (the flat index of the
+top-left bilinear tap where the gather can read the four taps directly, else
+an encoding of the tap for the general path, or :data:`NO_DIRECTION`) and the
+sample's fractional position between the taps.
 """
 
 from __future__ import annotations
@@ -17,30 +18,45 @@ import math
 
 import numpy as np
 
-from .._jit import jit_parallel, jit_parallel_blend, prange
+from .._jit import jit, jit_parallel, jit_parallel_blend, prange
 from .geometry import image_point, texel_direction
 from .resample import disk_rim_point, sample_weighted
 
-GENERAL = -1
-"""Plan tap code: sample through the general (seamless) filter path."""
-NO_DIRECTION = -2
+NO_DIRECTION = -1
 """Plan tap code: the destination texel sees no direction (it gets the fill)."""
+FRACTION_SCALE = 65536.0
+"""Plan fractions are stored as uint16 steps of 1 / 65536 texel."""
+
+
+@jit
+def encode_general(i0, j0, width):
+    """Tap code (<= -2) of a sample for the general path, from its top-left tap."""
+    return -2 - ((j0 + 1) * (width + 2) + (i0 + 1))
+
+
+@jit
+def decode_general(code, width):
+    """(i0, j0) of a general-path tap code."""
+    value = -2 - code
+    return value % (width + 2) - 1, value // (width + 2) - 1
 
 
 @jit_parallel
 def plan_coordinates(src_kind, src_height, src_width, src_basis, src_origin, src_axis_cell,
                      src_face, dst_kind, dst_height, dst_width, dst_basis, dst_grid, dst_face,
-                     src_from_dst, row_start, coords, taps):
-    """Fill coords (B, Wd, 2) float32 and taps (B, Wd) int32 for rows row_start.. of a band.
+                     src_from_dst, row_start, taps, fractions):
+    """Fill taps (B, Wd) int32 and fractions (B, Wd, 2) uint16 for rows row_start.. of a band.
 
-    ``coords`` holds the source (column, row) sampled by each texel centre;
-    disk texels whose centre is off the disk but which overlap it sample the
-    rim point nearest their centre.  ``taps`` holds, where all four bilinear
+    Each texel centre samples the source at (i0 + 0.5 + fx, j0 + 0.5 + fy),
+    with (i0, j0) its top-left bilinear tap and (fx, fy) in [0, 1) stored in
+    ``fractions`` as multiples of 1 / 65536 (off by at most 1 / 65536).  ``taps`` holds, where all four
     taps lie inside the image (lat-long) or inside the sampled cell (cube),
-    the flat index ``row * Ws + column`` of the top-left tap, so the gather
-    reads them directly; elsewhere :data:`GENERAL` or :data:`NO_DIRECTION`.
+    the flat index ``j0 * Ws + i0``, so the gather reads them directly;
+    elsewhere :func:`encode_general` of (i0, j0), or :data:`NO_DIRECTION`.
+    Disk texels whose centre is off the disk but which overlap it sample the
+    rim point nearest their centre.  Eight bytes per texel in all.
     """
-    for b in prange(coords.shape[0]):
+    for b in prange(taps.shape[0]):
         r = row_start + b
         for c in range(dst_width):
             col = c + 0.5
@@ -54,21 +70,22 @@ def plan_coordinates(src_kind, src_height, src_width, src_basis, src_origin, src
                                                   dst_basis, dst_grid, dst_face)
             if not ok:
                 taps[b, c] = NO_DIRECTION
-                coords[b, c, 0] = 0.0
-                coords[b, c, 1] = 0.0
+                fractions[b, c, 0] = 0
+                fractions[b, c, 1] = 0
                 continue
             tx = src_from_dst[0, 0] * x + src_from_dst[0, 1] * y + src_from_dst[0, 2] * z
             ty = src_from_dst[1, 0] * x + src_from_dst[1, 1] * y + src_from_dst[1, 2] * z
             tz = src_from_dst[2, 0] * x + src_from_dst[2, 1] * y + src_from_dst[2, 2] * z
             scol, srow, k = image_point(src_kind, tx, ty, tz, src_height, src_width, src_basis,
                                         src_origin, src_axis_cell, src_face)
-            scol32 = np.float32(scol)
-            srow32 = np.float32(srow)
-            coords[b, c, 0] = scol32
-            coords[b, c, 1] = srow32
-            # the tap test uses the stored float32 values, as the gather will
-            i0 = int(math.floor(scol32 - np.float32(0.5)))
-            j0 = int(math.floor(srow32 - np.float32(0.5)))
+            fx = scol - 0.5
+            fy = srow - 0.5
+            i0 = int(math.floor(fx))
+            j0 = int(math.floor(fy))
+            # rounded to the nearest step (the last step, 65535, also takes
+            # the sliver just below the next texel)
+            fractions[b, c, 0] = min(int((fx - i0) * FRACTION_SCALE + 0.5), 65535)
+            fractions[b, c, 1] = min(int((fy - j0) * FRACTION_SCALE + 0.5), 65535)
             if src_kind == 0:
                 low_i, high_i, low_j, high_j = 0, src_width - 1, 0, src_height - 1
             elif src_kind == 3:
@@ -77,16 +94,15 @@ def plan_coordinates(src_kind, src_height, src_width, src_basis, src_origin, src
                 high_i = low_i + src_face - 1
                 high_j = low_j + src_face - 1
             else:
-                taps[b, c] = GENERAL
-                continue
+                low_i, high_i, low_j, high_j = 1, 0, 1, 0  # disks: always the general path
             if low_i <= i0 and i0 < high_i and low_j <= j0 and j0 < high_j:
                 taps[b, c] = j0 * src_width + i0
             else:
-                taps[b, c] = GENERAL
+                taps[b, c] = encode_general(i0, j0, src_width)
 
 
 @jit_parallel_blend
-def gather_direct(flat, width, coords, taps, row_start, out):
+def gather_direct(flat, width, taps, fractions, row_start, out):
     """Bilinear samples whose four taps the plan resolved, straight from ``flat``.
 
     Parameters
@@ -95,7 +111,7 @@ def gather_direct(flat, width, coords, taps, row_start, out):
         The source image, flattened.
     width : int
         Source width Ws.
-    coords, taps : (B, Wd, 2) float32, (B, Wd) int32
+    taps, fractions : (B, Wd) int32, (B, Wd, 2) uint16
         A band of the plan; texels with a negative tap code are left alone
         (:func:`gather_general` fills them).
     row_start : int
@@ -104,16 +120,15 @@ def gather_direct(flat, width, coords, taps, row_start, out):
     """
     channels = out.shape[2]
     stride = width * channels
-    for b in prange(coords.shape[0]):
+    step = 1.0 / FRACTION_SCALE
+    for b in prange(taps.shape[0]):
         r = row_start + b
         for c in range(out.shape[1]):
             t = taps[b, c]
             if t < 0:
                 continue
-            fx = coords[b, c, 0] - np.float32(0.5)
-            fy = coords[b, c, 1] - np.float32(0.5)
-            tx = fx - math.floor(fx)
-            ty = fy - math.floor(fy)
+            tx = fractions[b, c, 0] * step
+            ty = fractions[b, c, 1] * step
             w00 = (1.0 - tx) * (1.0 - ty)
             w01 = tx * (1.0 - ty)
             w10 = (1.0 - tx) * ty
@@ -137,7 +152,7 @@ def gather_direct(flat, width, coords, taps, row_start, out):
 
 @jit_parallel
 def gather_general(src, src_kind, src_basis, src_origin, src_axis_cell, src_grid, src_face,
-                   coords, taps, filter_code, alpha_channel, fill, row_start, out):
+                   taps, fractions, filter_code, alpha_channel, fill, row_start, out):
     """Every sample :func:`gather_direct` does not take, through the seamless filters.
 
     Texels with tap code :data:`NO_DIRECTION` get ``fill`` (0 in alpha);
@@ -145,7 +160,9 @@ def gather_general(src, src_kind, src_basis, src_origin, src_axis_cell, src_grid
     :func:`envmap.kernels.resample.sample_weighted`.
     """
     channels = src.shape[2]
-    for b in prange(coords.shape[0]):
+    width = src.shape[1]
+    step = 1.0 / FRACTION_SCALE
+    for b in prange(taps.shape[0]):
         r = row_start + b
         for c in range(out.shape[1]):
             t = taps[b, c]
@@ -155,8 +172,13 @@ def gather_general(src, src_kind, src_basis, src_origin, src_axis_cell, src_grid
                 for ch in range(channels):
                     out[r, c, ch] = 0.0 if ch == alpha_channel else fill
                 continue
-            col = coords[b, c, 0]
-            row = coords[b, c, 1]
+            if t >= 0:
+                i0 = t % width
+                j0 = t // width
+            else:
+                i0, j0 = decode_general(t, width)
+            col = i0 + 0.5 + fractions[b, c, 0] * step
+            row = j0 + 0.5 + fractions[b, c, 1] * step
             cell = 0
             if src_kind == 3:
                 cell = src_grid[int(row // src_face), int(col // src_face)]
