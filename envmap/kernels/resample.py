@@ -98,6 +98,25 @@ def sample_bilinear(src, kind, col, row, k, cell_basis, cell_origin, axis_cell, 
     j0 = int(math.floor(fy))
     tx = fx - i0
     ty = fy - j0
+    if kind == 0 or kind == 3:
+        # all four taps inside the image (lat-long) or the cell (cube): read
+        # them directly, without the seamless tap rules
+        if kind == 0:
+            low_i, high_i, low_j, high_j = 0, width - 1, 0, height - 1
+        else:
+            low_i = cell_origin[k, 1]
+            low_j = cell_origin[k, 0]
+            high_i = low_i + face_size - 1
+            high_j = low_j + face_size - 1
+        if low_i <= i0 and i0 < high_i and low_j <= j0 and j0 < high_j:
+            w00 = scale * (1.0 - tx) * (1.0 - ty)
+            w01 = scale * tx * (1.0 - ty)
+            w10 = scale * (1.0 - tx) * ty
+            w11 = scale * tx * ty
+            for ch in range(src.shape[2]):
+                out[r, c, ch] += (w00 * src[j0, i0, ch] + w01 * src[j0, i0 + 1, ch]
+                                  + w10 * src[j0 + 1, i0, ch] + w11 * src[j0 + 1, i0 + 1, ch])
+            return scale
     total = 0.0
     for dj in range(2):
         wy = ty if dj == 1 else 1.0 - ty
