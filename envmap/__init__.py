@@ -39,6 +39,7 @@ __all__ = [
     "rotation_matrix",
     "sphere_map_uv",
     "sphere_map_uv_reflect",
+    "render",
     "LAYOUT_NAMES",
     "PRESETS",
     "EnvmapError",
@@ -47,6 +48,15 @@ __all__ = [
     "LayoutError",
     "OutputExistsError",
 ]
+
+
+def __getattr__(name: str):
+    """``envmap.render`` (the renderer, callable) and ``envmap.pipeline``, imported on use."""
+    if name in ("render", "pipeline"):
+        import importlib
+
+        return importlib.import_module(f".{name}", __name__)
+    raise AttributeError(f"module 'envmap' has no attribute {name!r}")
 
 
 def texel_directions(layout: str, size: int, preset: str = "openexr"):

@@ -25,3 +25,16 @@ def test_readme_python_example_runs(tmp_path, monkeypatch):
     exec(compile(block, "README.md", "exec"), {})
     assert (tmp_path / "sky_cross.exr").exists()
     assert (tmp_path / "out_px.exr").exists()
+
+
+def test_the_library_entry_points_are_reachable_from_the_package():
+    import subprocess
+    import sys
+
+    code = ("import sys, envmap; assert 'numba' not in sys.modules; "
+            "r = envmap.render('samples/torus_knot.ply', 'samples/sky_latlong.exr', "
+            "size=(32, 32), spp=1); assert r.image.shape == (32, 32, 3); "
+            "assert callable(envmap.pipeline.run)")
+    done = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True,
+                          text=True, timeout=300)
+    assert done.returncode == 0, done.stderr

@@ -31,6 +31,9 @@ cached on disk) at the first render.
 from __future__ import annotations
 
 from .analysis import self_reflection_mask
+import sys
+import types
+
 from .camera import Camera, CameraError
 from .mesh import MESH_EXTENSIONS, Mesh, MeshError, load_mesh
 from .output import FRAME_TOKEN, render_file, render_turntable
@@ -61,3 +64,13 @@ __all__ = [
     "display",
     "MODES",
 ]
+
+
+class _CallablePackage(types.ModuleType):
+    """Lets ``envmap.render(mesh, env, ...)`` call :func:`render` directly."""
+
+    def __call__(self, *args, **kwargs):
+        return render(*args, **kwargs)
+
+
+sys.modules[__name__].__class__ = _CallablePackage
