@@ -13,7 +13,10 @@ Rows:
 * ``512x512 spp 4`` (target <= 0.07 s warm) and ``1024x1024 spp 16``
   (target <= 2 s): warm median and minimum of several renders
   (``envmap.render.render`` on a loaded mesh and map), and the process CPU
-  time of the median run (all threads);
+  time of the median run (all threads). The targets are judged on the
+  minimum: on a shared machine the others' work only ever adds time. Each
+  case first waits for idle CPUs again; when CPU time is close to wall time
+  with two threads, a core was taken by other work during the runs;
 * the same 512 scene with a transparent background (only covered samples
   are shaded), in ``spheremap`` mode, and with one thread;
 * the first call in a fresh process, with numba's cache cold (an empty
@@ -110,8 +113,11 @@ def main(argv: list[str] | None = None) -> dict:
     rows = {}
     for name, options in cases:
         big = options["size"][0] > 512
+        # other people's work starting mid-run takes a core: wait again before each case
+        case_quiet = common.wait_for_quiet(min(args.wait_quiet, 120.0))
         timing = common.timed(lambda: R.render(mesh, env, **options),
                               repeats=3 if big else repeats)
+        timing["busy_before"] = case_quiet["busy_before"]
         result = R.render(mesh, env, **options)
         timing["coverage"] = float(result.coverage.mean())
         timing["stages_s"] = result.timings
