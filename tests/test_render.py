@@ -141,6 +141,14 @@ def test_contradictory_camera_options_are_refused(sphere, kwargs, message):
         resolve_camera(sphere, **kwargs)
 
 
+def test_the_package_is_callable_and_render_mesh_is_render(sky):
+    grey = np.full((8, 16, 3), 0.25, np.float32)
+    mesh = (icosphere(1)[0], icosphere(1)[1])
+    called = envmap.render(mesh, grey, size=(16, 16))
+    assert R.render is R.render_mesh and callable(R)
+    np.testing.assert_array_equal(called.image, R.render_mesh(mesh, grey, size=(16, 16)).image)
+
+
 # --- meshes ------------------------------------------------------------------------
 
 

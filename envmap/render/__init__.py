@@ -24,11 +24,19 @@ Public names
 :func:`display`
     Exposure and tone curve used for PNG/JPEG previews.
 
+The package itself is callable and does what :func:`render` does, so
+``envmap.render(mesh, env, ...)`` works although ``envmap.render`` names
+this package (``envmap.render.render`` and ``envmap.render.render_mesh`` are
+the function).
+
 Importing this package does not import numba; kernels compile (and are
 cached on disk) at the first render.
 """
 
 from __future__ import annotations
+
+import sys
+import types
 
 from .analysis import self_reflection_mask
 import sys
@@ -43,6 +51,16 @@ from .tonemap import display
 
 render_mesh = render
 """The same function as :func:`render`: ``envmap.render`` is also this package's name."""
+
+
+class _CallablePackage(types.ModuleType):
+    """This package's module type: calling the package calls :func:`render`."""
+
+    def __call__(self, *args, **kwargs) -> RenderResult:
+        return render(*args, **kwargs)
+
+
+sys.modules[__name__].__class__ = _CallablePackage
 
 __all__ = [
     "render",
