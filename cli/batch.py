@@ -204,15 +204,7 @@ def _print_plan(result) -> None:
               help="TOML recipe: several outputs per input (see docs/batch.md).")
 @click.option("--to", "to_layout", type=click.Choice(options.LAYOUT_NAMES), default=None,
               help="Output layout, for one output per input without a recipe.")
-@options.from_opt
-@options.from_preset_opt
-@options.size_opt
-@options.quality_opt
-@options.filter_opt
-@options.supersample_opt
-@options.nan_opt
-@options.rotate_opt
-@options.preset_opt
+@options.resampling_options
 @click.option("--format", "out_format", type=click.Choice(_FORMATS), default=None,
               help="Output format ({ext}). Default: the name's extension, else exr.")
 @options.dtype_opt

@@ -155,15 +155,7 @@ def _progress_bar(ctx, env, to_layout, size, preset):
 @options.input_arg
 @options.output_arg
 @options.to_opt
-@options.from_opt
-@options.from_preset_opt
-@options.size_opt
-@options.quality_opt
-@options.filter_opt
-@options.supersample_opt
-@options.nan_opt
-@options.rotate_opt
-@options.preset_opt
+@options.resampling_options
 @options.dtype_opt
 @options.compression_opt
 @options.linear_opt

@@ -37,6 +37,7 @@ __all__ = [
     "from_preset_opt",
     "size_opt",
     "quality_opt",
+    "resampling_options",
     "filter_opt",
     "nan_opt",
     "linear_input_opt",
@@ -264,3 +265,15 @@ quiet_opt = click.option(
 def faces_pattern(path: str) -> bool:
     """Whether ``path`` is a ``{face}`` pattern naming six face files."""
     return FACE_TOKEN in path
+
+
+def resampling_options(command):
+    """The options shared by every command that resamples maps (convert, batch).
+
+    Input layout and preset, output size, quality, filter, supersampling,
+    the NaN policy, rotation and the output preset, in that order on --help.
+    """
+    for option in reversed((from_opt, from_preset_opt, size_opt, quality_opt, filter_opt,
+                            supersample_opt, nan_opt, rotate_opt, preset_opt)):
+        command = option(command)
+    return command
