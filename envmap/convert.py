@@ -245,9 +245,10 @@ def _row_bands(ranges, texels, reporting) -> list[tuple[int, int]]:
     """Split row ranges into bands: for progress reports, or to bound plan memory."""
     pieces = PROGRESS_BANDS if reporting else 1
     pieces = max(pieces, -(-texels // (4 * BAND_TEXELS)))
+    rows = max(1, sum(stop - start for start, stop in ranges))
     bands = []
     for start, stop in ranges:
-        count = max(1, round(pieces * (stop - start) / max(1, ranges[-1][1])))
+        count = max(1, round(pieces * (stop - start) / rows))
         edges = np.linspace(start, stop, count + 1).astype(int)
         bands += [(int(a), int(b)) for a, b in zip(edges[:-1], edges[1:]) if b > a]
     return bands
