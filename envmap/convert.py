@@ -274,26 +274,32 @@ def _convert_by_plan(image, source, target, shape, rotation, filter_code, alpha,
     same geometry; plans too large for the cache, or of a subset of faces,
     are computed band by band and dropped.
     """
-    from .kernels.plan import gather_direct, gather_general
+    from .kernels.plan import gather_direct, gather_general, gather_leftovers
 
     height, width = shape
     src_from_dst = np.ascontiguousarray(rotation.T)
     tables = source.tables(image.shape[:2])
-    out = np.zeros((height, width, image.shape[2]), dtype=np.float32)
+    # the bands' texels are all written below (direct gather, leftovers or
+    # fill); rows outside them (faces not asked for) stay 0
+    whole = sum(stop - start for start, stop in bands) == height
+    out = (np.empty if whole else np.zeros)((height, width, image.shape[2]), dtype=np.float32)
     plan = plan_for(source, image.shape, target, shape, src_from_dst) if cache else None
     flat = image.reshape(-1)
+    layout_tables = (source.kind, tables.basis, tables.origin, tables.axis_cell, tables.grid,
+                     tables.face_size)
     for start, stop in bands:
         if plan is None:
             band = compute_plan_rows(source, image.shape, target, shape, src_from_dst,
                                      start, stop)
-            taps, fractions = band.taps, band.fractions
         else:
-            taps, fractions = plan.taps[start:stop], plan.fractions[start:stop]
+            band = plan.rows(start, stop)
         if filter_code == FILTER_CODES["bilinear"]:
-            gather_direct(flat, image.shape[1], taps, fractions, start, out)
-        gather_general(image, source.kind, tables.basis, tables.origin, tables.axis_cell,
-                       tables.grid, tables.face_size, taps, fractions, filter_code, alpha, fill,
-                       start, out)
+            gather_direct(flat, image.shape[1], band.taps, band.fractions, start, out)
+            gather_leftovers(image, *layout_tables, band.taps, band.fractions, band.leftovers,
+                             alpha, fill, start, out)
+        else:
+            gather_general(image, *layout_tables, band.taps, band.fractions, filter_code,
+                           alpha, fill, start, out)
         report(stop - start)
     return out
 
@@ -324,7 +330,7 @@ def _finite_source(env: EnvironmentMap, policy: str) -> np.ndarray:
     if policy == "keep":
         return image
     per_row = np.zeros(image.shape[0], dtype=np.int64)
-    count_non_finite(image, per_row)
+    count_non_finite(image.reshape(image.shape[0], -1).view(np.uint32), per_row)
     count = int(per_row.sum())
     if count == 0:
         return image

@@ -21,7 +21,7 @@ from .projections import Projection
 __all__ = ["SamplingPlan", "plan_for", "clear_plans", "PLAN_CACHE_BYTES", "BAND_TEXELS"]
 
 PLAN_BYTES_PER_TEXEL = 8
-"""An int32 tap code and two uint16 fractions."""
+"""An int32 tap code and two uint16 fractions (plus the short list of leftovers)."""
 PLAN_CACHE_BYTES = 256 * 2**20
 """Most bytes that cached plans may hold together."""
 BAND_TEXELS = 2**20
@@ -41,15 +41,27 @@ class SamplingPlan:
         the texel sees no direction (see ``envmap.kernels.plan``).
     fractions : (H, W, 2) uint16
         The sample's position past the top-left tap, in 1 / 65536 texel.
+    leftovers : (K,) int64
+        Flat indices (row * W + column) of the texels with a negative tap
+        code: the few the direct gather leaves to the seamless filters (at
+        lat-long seams and poles, cube-cell edges, disks and outside them).
     """
 
     taps: np.ndarray
     fractions: np.ndarray
+    leftovers: np.ndarray
 
     @property
     def nbytes(self) -> int:
         """Memory the plan holds."""
-        return int(self.taps.nbytes + self.fractions.nbytes)
+        return int(self.taps.nbytes + self.fractions.nbytes + self.leftovers.nbytes)
+
+    def rows(self, start: int, stop: int) -> SamplingPlan:
+        """The plan of rows [start, stop) (views; leftovers relative to ``start``)."""
+        width = self.taps.shape[1]
+        first, last = np.searchsorted(self.leftovers, [start * width, stop * width])
+        return SamplingPlan(self.taps[start:stop], self.fractions[start:stop],
+                            self.leftovers[first:last] - start * width)
 
 
 _CACHE: OrderedDict[tuple, SamplingPlan] = OrderedDict()
@@ -83,7 +95,7 @@ def compute_plan_rows(source: Projection, source_shape, target: Projection, targ
                      src_tables.origin, src_tables.axis_cell, src_tables.face_size,
                      target.kind, height, width, dst_tables.basis, dst_tables.grid,
                      dst_tables.face_size, src_from_dst, row_start, taps, fractions)
-    return SamplingPlan(taps, fractions)
+    return SamplingPlan(taps, fractions, np.flatnonzero(taps.reshape(-1) < 0))
 
 
 def plan_for(source: Projection, source_shape, target: Projection, target_shape,
@@ -100,7 +112,7 @@ def plan_for(source: Projection, source_shape, target: Projection, target_shape,
             return plan
     plan = compute_plan_rows(source, source_shape, target, target_shape, src_from_dst, 0,
                              height)
-    for array in (plan.taps, plan.fractions):
+    for array in (plan.taps, plan.fractions, plan.leftovers):
         array.setflags(write=False)
     with _LOCK:
         _CACHE[key] = plan

@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 import envmap
 
@@ -141,6 +143,22 @@ def _with_nan():
 def test_nan_input_is_refused_with_count_and_first_place():
     with pytest.raises(envmap.EnvmapError, match=r"2 NaN/Inf \(first at row 3, column 5, channel G\)"):
         envmap.convert(_with_nan(), "hcross", size=4)
+
+
+@settings(max_examples=40, deadline=None)
+@given(st.lists(st.sampled_from([np.nan, -np.nan, np.inf, -np.inf, 3.4e38, -0.0, 1e-45,
+                                 1.2e-38, 65504.0]), min_size=1, max_size=60),
+       st.integers(0, 2**32 - 1))
+def test_non_finite_count_matches_numpy(values, seed):
+    from envmap.kernels.resample import count_non_finite
+
+    rng = np.random.default_rng(seed)
+    image = rng.normal(size=(7, 5, 3)).astype(np.float32)
+    places = rng.integers(0, image.size, len(values))
+    image.reshape(-1)[places] = np.array(values, np.float32)
+    counts = np.zeros(7, np.int64)
+    count_non_finite(image.reshape(7, -1).view(np.uint32), counts)
+    np.testing.assert_array_equal(counts, (~np.isfinite(image)).sum(axis=(1, 2)))
 
 
 def test_nan_zero_replaces_and_keep_propagates():

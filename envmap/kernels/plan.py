@@ -101,6 +101,21 @@ def plan_coordinates(src_kind, src_height, src_width, src_basis, src_origin, src
                 taps[b, c] = encode_general(i0, j0, src_width)
 
 
+@jit
+def bilerp(flat, p, step_x, step_y, tx, ty):
+    """Bilinear blend of flat[p], flat[p + step_x], flat[p + step_y], flat[p + step_x + step_y].
+
+    Two lerps along x, then one along y, in the precision of ``flat`` and
+    ``tx``/``ty``: fewer operations than the four-weight sum, and the exact
+    value wherever the taps are equal.
+    """
+    top = flat[p]
+    top += tx * (flat[p + step_x] - top)
+    bottom = flat[p + step_y]
+    bottom += tx * (flat[p + step_y + step_x] - bottom)
+    return top + ty * (bottom - top)
+
+
 @jit_parallel_blend
 def gather_direct(flat, width, taps, fractions, row_start, out):
     """Bilinear samples whose four taps the plan resolved, straight from ``flat``.
@@ -120,72 +135,90 @@ def gather_direct(flat, width, taps, fractions, row_start, out):
     """
     channels = out.shape[2]
     stride = width * channels
-    step = 1.0 / FRACTION_SCALE
+    step = np.float32(1.0 / FRACTION_SCALE)
     for b in prange(taps.shape[0]):
         r = row_start + b
         for c in range(out.shape[1]):
             t = taps[b, c]
             if t < 0:
                 continue
-            tx = fractions[b, c, 0] * step
-            ty = fractions[b, c, 1] * step
-            w00 = (1.0 - tx) * (1.0 - ty)
-            w01 = tx * (1.0 - ty)
-            w10 = (1.0 - tx) * ty
-            w11 = tx * ty
+            # float32 throughout (see bilerp)
+            tx = np.float32(fractions[b, c, 0]) * step
+            ty = np.float32(fractions[b, c, 1]) * step
             p = t * channels
             if channels == 3:
-                # spelled out: a literal channel count lets the compiler keep
-                # the whole texel in registers
-                out[r, c, 0] = (w00 * flat[p] + w01 * flat[p + 3]
-                                + w10 * flat[p + stride] + w11 * flat[p + stride + 3])
-                out[r, c, 1] = (w00 * flat[p + 1] + w01 * flat[p + 4]
-                                + w10 * flat[p + stride + 1] + w11 * flat[p + stride + 4])
-                out[r, c, 2] = (w00 * flat[p + 2] + w01 * flat[p + 5]
-                                + w10 * flat[p + stride + 2] + w11 * flat[p + stride + 5])
+                # a literal channel count lets the compiler unroll the texel
+                for ch in range(3):
+                    out[r, c, ch] = bilerp(flat, p + ch, channels, stride, tx, ty)
             else:
                 for ch in range(channels):
-                    out[r, c, ch] = (w00 * flat[p + ch] + w01 * flat[p + channels + ch]
-                                     + w10 * flat[p + stride + ch]
-                                     + w11 * flat[p + stride + channels + ch])
+                    out[r, c, ch] = bilerp(flat, p + ch, channels, stride, tx, ty)
+
+
+@jit
+def sample_planned(src, src_kind, src_basis, src_origin, src_axis_cell, src_grid, src_face,
+                   tap, fraction_x, fraction_y, filter_code, alpha_channel, fill, r, c, out):
+    """Sample one destination texel (r, c) from its plan entry, through the seamless filters.
+
+    Texels with tap code :data:`NO_DIRECTION` get ``fill`` (0 in alpha); the
+    others are sampled with :func:`envmap.kernels.resample.sample_weighted`.
+    """
+    channels = src.shape[2]
+    width = src.shape[1]
+    if tap == NO_DIRECTION:
+        for ch in range(channels):
+            out[r, c, ch] = 0.0 if ch == alpha_channel else fill
+        return
+    if tap >= 0:
+        i0 = tap % width
+        j0 = tap // width
+    else:
+        i0, j0 = decode_general(tap, width)
+    col = i0 + 0.5 + fraction_x * (1.0 / FRACTION_SCALE)
+    row = j0 + 0.5 + fraction_y * (1.0 / FRACTION_SCALE)
+    cell = 0
+    if src_kind == 3:
+        cell = src_grid[int(row // src_face), int(col // src_face)]
+    for ch in range(channels):
+        out[r, c, ch] = 0.0
+    weight = sample_weighted(src, src_kind, col, row, cell, filter_code, src_basis,
+                             src_origin, src_axis_cell, src_face, 1.0, out, r, c)
+    scale = 1.0 / weight
+    for ch in range(channels):
+        out[r, c, ch] *= scale
 
 
 @jit_parallel
 def gather_general(src, src_kind, src_basis, src_origin, src_axis_cell, src_grid, src_face,
                    taps, fractions, filter_code, alpha_channel, fill, row_start, out):
-    """Every sample :func:`gather_direct` does not take, through the seamless filters.
+    """Every texel of a band through the seamless filters (nearest and bicubic plans).
 
-    Texels with tap code :data:`NO_DIRECTION` get ``fill`` (0 in alpha);
-    the others (all of them unless the filter is bilinear) are sampled with
-    :func:`envmap.kernels.resample.sample_weighted`.
+    Parameters as :func:`gather_direct`, plus the source's layout tables
+    (``envmap.projections``), the filter code, the alpha channel (-1: none)
+    and the fill of texels that see no direction.
     """
-    channels = src.shape[2]
-    width = src.shape[1]
-    step = 1.0 / FRACTION_SCALE
     for b in prange(taps.shape[0]):
-        r = row_start + b
         for c in range(out.shape[1]):
-            t = taps[b, c]
-            if t >= 0 and filter_code == 1:
-                continue
-            if t == NO_DIRECTION:
-                for ch in range(channels):
-                    out[r, c, ch] = 0.0 if ch == alpha_channel else fill
-                continue
-            if t >= 0:
-                i0 = t % width
-                j0 = t // width
-            else:
-                i0, j0 = decode_general(t, width)
-            col = i0 + 0.5 + fractions[b, c, 0] * step
-            row = j0 + 0.5 + fractions[b, c, 1] * step
-            cell = 0
-            if src_kind == 3:
-                cell = src_grid[int(row // src_face), int(col // src_face)]
-            for ch in range(channels):
-                out[r, c, ch] = 0.0
-            weight = sample_weighted(src, src_kind, col, row, cell, filter_code, src_basis,
-                                     src_origin, src_axis_cell, src_face, 1.0, out, r, c)
-            scale = 1.0 / weight
-            for ch in range(channels):
-                out[r, c, ch] *= scale
+            sample_planned(src, src_kind, src_basis, src_origin, src_axis_cell, src_grid,
+                           src_face, taps[b, c], fractions[b, c, 0], fractions[b, c, 1],
+                           filter_code, alpha_channel, fill, row_start + b, c, out)
+
+
+@jit_parallel
+def gather_leftovers(src, src_kind, src_basis, src_origin, src_axis_cell, src_grid, src_face,
+                     taps, fractions, leftovers, alpha_channel, fill, row_start, out):
+    """The bilinear samples :func:`gather_direct` leaves: those listed in ``leftovers``.
+
+    ``leftovers`` (K,) int64 holds the band-relative flat indices
+    ``b * Wd + c`` of the texels whose tap code is negative (see
+    ``envmap.plan.SamplingPlan``), so this pass costs nothing where the gather
+    could read every sample directly.
+    """
+    width = out.shape[1]
+    for k in prange(leftovers.shape[0]):
+        b = leftovers[k] // width
+        c = leftovers[k] % width
+        sample_planned(src, src_kind, src_basis, src_origin, src_axis_cell, src_grid,
+                       src_face, taps[b, c], fractions[b, c, 0], fractions[b, c, 1],
+                       1, alpha_channel, fill, row_start + b, c, out)
+

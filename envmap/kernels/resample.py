@@ -538,15 +538,22 @@ def sample_directions(src, kind, basis, origin, axis_cell, face_size, dirs, filt
 
 
 @jit_parallel
-def count_non_finite(image, counts):
-    """Count NaN/Inf values of image (H, W, C) per row into counts (H,) int64.
+def count_non_finite(bits, counts):
+    """Count NaN/Inf values per row of a float32 image seen as bits.
 
-    Counting per row avoids a boolean mask the size of the image.
+    Parameters
+    ----------
+    bits : (H, W * C) uint32
+        The image's rows, viewed as their IEEE bit patterns
+        (``image.reshape(H, -1).view(np.uint32)``): a value is NaN or Inf
+        exactly when its exponent bits are all set, a test on integers that
+        the compiler vectorises.
+    counts : (H,) int64
+        Filled with the count of each row; counting per row avoids a boolean
+        mask the size of the image.
     """
-    for r in prange(image.shape[0]):
+    for r in prange(bits.shape[0]):
         found = 0
-        for c in range(image.shape[1]):
-            for ch in range(image.shape[2]):
-                if not math.isfinite(image[r, c, ch]):
-                    found += 1
+        for i in range(bits.shape[1]):
+            found += (bits[r, i] & 0x7F800000) == 0x7F800000
         counts[r] = found
