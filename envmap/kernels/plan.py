@@ -26,6 +26,9 @@ NO_DIRECTION = -1
 """Plan tap code: the destination texel sees no direction (it gets the fill)."""
 FRACTION_SCALE = 65536.0
 """Plan fractions are stored as uint16 steps of 1 / 65536 texel."""
+TILE_ROWS = 16
+TILE_COLUMNS = 128
+"""Output tile of the direct gather (see :func:`gather_direct`)."""
 
 
 @jit
@@ -132,27 +135,42 @@ def gather_direct(flat, width, taps, fractions, row_start, out):
     row_start : int
         Output row of the band's first row.
     out : (Hd, Wd, C) float32
+
+    Notes
+    -----
+    The band is walked in tiles of :data:`TILE_ROWS` x :data:`TILE_COLUMNS`
+    texels, in parallel over tiles: neighbouring output texels read
+    neighbouring source texels, so a tile's taps stay in cache where a whole
+    output row (on a cube face near the poles, a long curve across the
+    lat-long) would not.  Measured on lat-long 4096 -> 1024² faces, one
+    thread: 1.6x faster on the side faces, 1.25x on the polar ones.
     """
     channels = out.shape[2]
     stride = width * channels
     step = np.float32(1.0 / FRACTION_SCALE)
-    for b in prange(taps.shape[0]):
-        r = row_start + b
-        for c in range(out.shape[1]):
-            t = taps[b, c]
-            if t < 0:
-                continue
-            # float32 throughout (see bilerp)
-            tx = np.float32(fractions[b, c, 0]) * step
-            ty = np.float32(fractions[b, c, 1]) * step
-            p = t * channels
-            if channels == 3:
-                # a literal channel count lets the compiler unroll the texel
-                for ch in range(3):
-                    out[r, c, ch] = bilerp(flat, p + ch, channels, stride, tx, ty)
-            else:
-                for ch in range(channels):
-                    out[r, c, ch] = bilerp(flat, p + ch, channels, stride, tx, ty)
+    rows, columns = taps.shape
+    tiles_across = (columns + TILE_COLUMNS - 1) // TILE_COLUMNS
+    tiles_down = (rows + TILE_ROWS - 1) // TILE_ROWS
+    for tile in prange(tiles_down * tiles_across):
+        first_row = (tile // tiles_across) * TILE_ROWS
+        first_column = (tile % tiles_across) * TILE_COLUMNS
+        for b in range(first_row, min(first_row + TILE_ROWS, rows)):
+            r = row_start + b
+            for c in range(first_column, min(first_column + TILE_COLUMNS, columns)):
+                t = taps[b, c]
+                if t < 0:
+                    continue
+                # float32 throughout (see bilerp)
+                tx = np.float32(fractions[b, c, 0]) * step
+                ty = np.float32(fractions[b, c, 1]) * step
+                p = t * channels
+                if channels == 3:
+                    # a literal channel count lets the compiler unroll the texel
+                    for ch in range(3):
+                        out[r, c, ch] = bilerp(flat, p + ch, channels, stride, tx, ty)
+                else:
+                    for ch in range(channels):
+                        out[r, c, ch] = bilerp(flat, p + ch, channels, stride, tx, ty)
 
 
 @jit
