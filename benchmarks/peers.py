@@ -12,6 +12,9 @@ float32 RGB, bilinear everywhere:
   4000x2000 / faces 1000^2, after a warm-up on other sizes);
 * that every library computes the same thing: mean absolute difference of its
   output from envmap's and from the analytic scene the inputs are made of;
+* envmap and py360convert + OpenCV called in turn, round after round: the
+  ratio of each round's pair, steadier on a shared machine than a ratio of
+  two medians taken minutes apart;
 * peak RSS of one conversion (each in its own child process) against the
   size of its input and output; ``--big`` adds a 16384x8192 -> 4096^2 envmap
   conversion.
@@ -211,6 +214,48 @@ def measure(lib: str, sizes: dict[str, Any], repeats: int, threads: int | None =
     del fresh, e2c, c2e
     gc.collect()
     return result
+
+
+def head_to_head(sizes: dict[str, Any], rounds: int) -> dict[str, Any]:
+    """envmap and py360convert + OpenCV called in turn, round after round.
+
+    On a shared machine the load changes from second to second; calls made
+    side by side see the same load, so the ratio of each round's pair is a
+    steadier figure than the ratio of two medians taken minutes apart.
+    Returns, per direction, each library's median time and the median and
+    range of the per-round ratios (py360convert's time / envmap's).
+    """
+    inputs = Inputs(sizes["width"], sizes["face"])
+    ours = dict(zip(("e2c", "c2e"), envmap_runner(inputs)))
+    theirs = dict(zip(("e2c", "c2e"), py360_runner(inputs)))
+    result: dict[str, Any] = {"rounds": rounds}
+    for name in ("e2c", "c2e"):
+        ours[name]()
+        theirs[name]()
+        pairs = []
+        for _ in range(rounds):
+            mine, _ = common.once(ours[name])
+            other, _ = common.once(theirs[name])
+            pairs.append((mine, other))
+        mine = np.array([p[0] for p in pairs])
+        other = np.array([p[1] for p in pairs])
+        ratios = other / mine
+        result[name] = {"envmap_median_s": float(np.median(mine)),
+                        "py360convert_opencv_median_s": float(np.median(other)),
+                        "ratio_median": float(np.median(ratios)),
+                        "ratio_min": float(ratios.min()), "ratio_max": float(ratios.max())}
+        gc.collect()
+    return result
+
+
+def head_to_head_table(data: dict[str, Any]) -> str:
+    rows = [[name, common.ms(d["envmap_median_s"]), common.ms(d["py360convert_opencv_median_s"]),
+             f"{d['ratio_median']:.2f}", f"{d['ratio_min']:.2f}-{d['ratio_max']:.2f}"]
+            for name, d in data.items() if name != "rounds"]
+    return (f"side by side, {data['rounds']} rounds of alternating calls (ms; x = "
+            "py360convert+OpenCV / envmap, per round)\n"
+            + common.format_table(["direction", "envmap", "py360convert+OpenCV", "x median",
+                                   "x range"], rows))
 
 
 def accuracy(inputs: Inputs, e2c_out: np.ndarray, c2e_out: np.ndarray,
@@ -431,10 +476,15 @@ def main(argv: list[str] | None = None) -> int:
     del reference, main_inputs
     gc.collect()
 
+    print("envmap and py360convert + OpenCV side by side ...", flush=True)
+    side_by_side = head_to_head(sizes, rounds=5 if args.quick else 15)
+
     memory = memory_cases(script, sizes, args.big)
 
-    data = {"quiet": quiet, "loadavg_after": os.getloadavg(), "sizes": sizes, "repeats": repeats, "versions": versions(), "backends": backends,
-            "timing": timing, "accuracy": acc, "memory": memory}
+    data = {"quiet": quiet, "loadavg_after": os.getloadavg(), "sizes": sizes,
+            "repeats": repeats, "versions": versions(), "backends": backends,
+            "timing": timing, "head_to_head": side_by_side, "accuracy": acc,
+            "memory": memory}
     path = common.write_json("peers-quick" if args.quick else "peers", data)
     print()
     print(report(data))
@@ -471,6 +521,8 @@ def report(data: dict[str, Any]) -> str:
                      f"{a['c2e_mad_vs_truth']:.2e}"])
     lines.append(common.format_table(["library", "e2c vs envmap", "e2c vs truth",
                                       "c2e vs envmap", "c2e vs truth"], rows))
+    if "head_to_head" in data:
+        lines += ["", head_to_head_table(data["head_to_head"])]
     lines += ["", memory_table(data["memory"])]
     return "\n".join(lines)
 

@@ -295,8 +295,9 @@ def _convert_by_plan(image, source, target, shape, rotation, filter_code, alpha,
             band = plan.rows(start, stop)
         if filter_code == FILTER_CODES["bilinear"]:
             gather_direct(flat, image.shape[1], band.taps, band.fractions, start, out)
-            gather_leftovers(image, *layout_tables, band.taps, band.fractions, band.leftovers,
-                             alpha, fill, start, out)
+            if band.leftovers.size:
+                gather_leftovers(image, *layout_tables, band.taps, band.fractions,
+                                 band.leftovers, alpha, fill, start, out)
         else:
             gather_general(image, *layout_tables, band.taps, band.fractions, filter_code,
                            alpha, fill, start, out)
