@@ -10,12 +10,14 @@ plan would not fit is planned and gathered in bands, keeping memory flat.
 
 from __future__ import annotations
 
+import threading
 from collections import OrderedDict
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
-from threading import Lock
 
 import numpy as np
 
+from .conventions import LATLONG
 from .projections import Projection
 
 __all__ = ["SamplingPlan", "plan_for", "clear_plans", "PLAN_CACHE_BYTES", "BAND_TEXELS"]
@@ -65,7 +67,7 @@ class SamplingPlan:
 
 
 _CACHE: OrderedDict[tuple, SamplingPlan] = OrderedDict()
-_LOCK = Lock()
+_LOCK = threading.Lock()
 
 
 def clear_plans() -> None:
@@ -80,22 +82,86 @@ def _key(source, source_shape, target, target_shape, rotation) -> tuple:
             np.asarray(rotation, dtype=np.float64).tobytes())
 
 
+CHUNK_TEXELS = 2**15
+"""Destination texels per chunk of plan computation (scratch: 40 bytes each)."""
+
+
 def compute_plan_rows(source: Projection, source_shape, target: Projection, target_shape,
                       src_from_dst: np.ndarray, row_start: int, row_stop: int) -> SamplingPlan:
-    """The plan of destination rows [row_start, row_stop)."""
-    from .kernels.plan import plan_coordinates
+    """The plan of destination rows [row_start, row_stop).
+
+    Rows are planned in chunks of about :data:`CHUNK_TEXELS` texels by a pool
+    of worker threads (the kernels release the GIL): a compiled pass finds
+    each texel's direction in the source frame, then one turns directions
+    into plan entries.  On a lat-long source the two arctangents per texel
+    are taken between them by NumPy, whose vectorised ``arctan2`` is several
+    times faster than a scalar one (the formulas are those of
+    ``envmap.kernels.geometry.latlong_uv``).
+    """
+    from .kernels import plan as kernels
 
     height, width = target_shape[:2]
     src_tables = source.tables(source_shape[:2])
     dst_tables = target.tables((height, width))
     rows = row_stop - row_start
-    taps = np.zeros((rows, width), dtype=np.int32)
-    fractions = np.zeros((rows, width, 2), dtype=np.uint16)
-    plan_coordinates(source.kind, int(source_shape[0]), int(source_shape[1]), src_tables.basis,
-                     src_tables.origin, src_tables.axis_cell, src_tables.face_size,
-                     target.kind, height, width, dst_tables.basis, dst_tables.grid,
-                     dst_tables.face_size, src_from_dst, row_start, taps, fractions)
+    taps = np.empty((rows, width), dtype=np.int32)
+    fractions = np.empty((rows, width, 2), dtype=np.uint16)
+    if target.kind == LATLONG:
+        columns_table = np.empty((width, 3))
+        rows_table = np.empty((height, 3))
+        kernels.latlong_axis_tables(height, width, dst_tables.basis, dst_tables.grid,
+                                    columns_table, rows_table)
+    else:
+        columns_table = rows_table = np.empty((0, 3))
+    chunk_rows = max(1, CHUNK_TEXELS // width)
+    chunks = [(first, min(first + chunk_rows, rows)) for first in range(0, rows, chunk_rows)]
+    scratch = threading.local()
+
+    def plan_chunk(chunk: tuple[int, int]) -> None:
+        first, stop = chunk
+        if getattr(scratch, "xyz", None) is None:
+            scratch.xyz = np.empty((chunk_rows * width, 3))
+            scratch.angles = np.empty((2, chunk_rows * width))
+            scratch.radial = np.empty(chunk_rows * width)
+        count = (stop - first) * width
+        xyz = scratch.xyz[:count]
+        kernels.plan_directions(target.kind, height, width, dst_tables.basis, dst_tables.grid,
+                                dst_tables.face_size, columns_table, rows_table, src_from_dst,
+                                row_start + first, row_start + stop, xyz)
+        if source.kind == LATLONG:
+            lon, lat = scratch.angles[0, :count], scratch.angles[1, :count]
+            radial = scratch.radial[:count]
+            x, y, z = xyz[:, 0], xyz[:, 1], xyz[:, 2]
+            np.arctan2(x, z, out=lon)
+            # sqrt(x^2 + z^2) for hypot: the directions are unit vectors, far
+            # from overflow, and below 1e-154 the latitude is +-90 degrees anyway
+            np.multiply(x, x, out=radial)
+            radial += z * z
+            np.sqrt(radial, out=radial)
+            np.arctan2(y, radial, out=lat)
+            kernels.plan_taps_from_angles(int(source_shape[0]), int(source_shape[1]),
+                                          src_tables.origin, lon, lat, first, stop, taps,
+                                          fractions)
+        else:
+            kernels.plan_taps(source.kind, int(source_shape[0]), int(source_shape[1]),
+                              src_tables.basis, src_tables.origin, src_tables.axis_cell,
+                              src_tables.face_size, xyz, first, stop, taps, fractions)
+
+    workers = min(len(chunks), _plan_threads())
+    if workers <= 1:
+        for chunk in chunks:
+            plan_chunk(chunk)
+    else:
+        with ThreadPoolExecutor(max_workers=workers) as pool:
+            list(pool.map(plan_chunk, chunks))
     return SamplingPlan(taps, fractions, np.flatnonzero(taps.reshape(-1) < 0))
+
+
+def _plan_threads() -> int:
+    """Threads for planning: as many as the compiled kernels may use."""
+    import numba
+
+    return numba.get_num_threads()
 
 
 def plan_for(source: Projection, source_shape, target: Projection, target_shape,

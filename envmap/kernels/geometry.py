@@ -55,6 +55,12 @@ def latlong_uv(x: float, y: float, z: float) -> tuple[float, float]:
     """(u, v) of a unit direction on the lat-long map (atan2 forms)."""
     lon = math.atan2(x, z)
     lat = math.atan2(y, math.hypot(x, z))
+    return latlong_uv_of_angles(lon, lat)
+
+
+@jit
+def latlong_uv_of_angles(lon: float, lat: float) -> tuple[float, float]:
+    """(u, v) on the lat-long map of longitude atan2(x, z) and latitude (radians)."""
     return 0.5 - lon / TWO_PI, 0.5 - lat / PI
 
 

@@ -1,17 +1,28 @@
 """Two-stage conversion: compute where each destination texel samples, then gather.
 
-Stage one (:func:`plan_coordinates`) does all the projection maths: for each
-destination texel it stores the continuous source coordinates and the source
-cube cell.  Stage two (:func:`gather`) only filters.  A plan depends on the
-geometry alone (layouts, sizes, presets, rotation), so repeated conversions
-with the same geometry reuse it and pay for the gather only.
+Stage one does all the projection maths, in chunks of rows (orchestrated by
+``envmap.plan.compute_plan_rows``): :func:`plan_directions` finds each
+destination texel's direction in the source frame, then :func:`plan_taps`
+(or, on a lat-long source, :func:`plan_taps_from_angles` after a vectorised
+arctangent) turns it into a plan entry.  Stage two only filters:
+:func:`gather_direct` blends the four taps the plan resolved, and
+:func:`gather_leftovers` (bilinear) or :func:`gather_general` (other filters)
+run the seamless filters where it could not.  A plan depends on the geometry
+alone (layouts, sizes, presets, rotation), so repeated conversions with the
+same geometry reuse it and pay for the gather only.
 
 A plan stores, per destination texel, a tap code (the flat index of the
 top-left bilinear tap where the gather can read the four taps directly, else
 an encoding of the tap for the general path, or :data:`NO_DIRECTION`) and the
 sample's fractional position between the taps.
-"""
 
+The hot loops call the per-projection formulas of
+:mod:`envmap.kernels.geometry` directly rather than their dispatchers
+(``image_point``, ``texel_direction``) where they can: measured on one
+thread, going through a dispatcher cost 12-30 ns more per texel than the
+formulas it dispatches to (the cube branches: 26 -> 14 ns per texel for
+destination directions, 44 -> 13.5 ns for source coordinates).
+"""
 from __future__ import annotations
 
 import math
@@ -19,7 +30,8 @@ import math
 import numpy as np
 
 from .._jit import jit, jit_parallel, jit_parallel_blend, prange
-from .geometry import image_point, texel_direction
+from .geometry import (FACE_EDGE_INSIDE, cube_face_direction, cube_face_uv, image_point,
+                       latlong_uv_of_angles, texel_direction)
 from .resample import disk_rim_point, sample_weighted
 
 NO_DIRECTION = -1
@@ -44,64 +56,183 @@ def decode_general(code, width):
     return value % (width + 2) - 1, value // (width + 2) - 1
 
 
-@jit_parallel
-def plan_coordinates(src_kind, src_height, src_width, src_basis, src_origin, src_axis_cell,
-                     src_face, dst_kind, dst_height, dst_width, dst_basis, dst_grid, dst_face,
-                     src_from_dst, row_start, taps, fractions):
-    """Fill taps (B, Wd) int32 and fractions (B, Wd, 2) uint16 for rows row_start.. of a band.
+@jit
+def latlong_axis_tables(height, width, basis, grid, columns, rows):
+    """Per-column and per-row factors of lat-long texel-centre directions.
 
-    Each texel centre samples the source at (i0 + 0.5 + fx, j0 + 0.5 + fy),
-    with (i0, j0) its top-left bilinear tap and (fx, fy) in [0, 1) stored in
-    ``fractions`` as multiples of 1 / 65536 (off by at most 1 / 65536).  ``taps`` holds, where all four
-    taps lie inside the image (lat-long) or inside the sampled cell (cube),
-    the flat index ``j0 * Ws + i0``, so the gather reads them directly;
-    elsewhere :func:`encode_general` of (i0, j0), or :data:`NO_DIRECTION`.
-    Disk texels whose centre is off the disk but which overlap it sample the
-    rim point nearest their centre.  Eight bytes per texel in all.
+    ``columns`` (W, 3) gets the direction at longitude of column c on the
+    equator, (sin lon, 0, cos lon); ``rows`` (H, 3) the direction at latitude
+    of row r on the prime meridian, (0, sin lat, cos lat).  The direction of
+    texel (r, c) is then (columns[c, 0] rows[r, 2], rows[r, 1],
+    columns[c, 2] rows[r, 2]): the very products
+    :func:`envmap.kernels.geometry.latlong_direction` forms, with the sines
+    and cosines taken once per column and row instead of once per texel.
+    ``basis`` and ``grid`` are the lat-long's (empty) layout tables.
     """
-    for b in prange(taps.shape[0]):
-        r = row_start + b
+    for c in range(width):
+        x, y, z, ok = texel_direction(0, c + 0.5, 0.5 * height, height, width, basis, grid, 1)
+        columns[c, 0] = x
+        columns[c, 1] = y
+        columns[c, 2] = z
+    for r in range(height):
+        x, y, z, ok = texel_direction(0, 0.5 * width, r + 0.5, height, width, basis, grid, 1)
+        rows[r, 0] = x
+        rows[r, 1] = y
+        rows[r, 2] = z
+
+
+@jit
+def plan_directions(dst_kind, dst_height, dst_width, dst_basis, dst_grid, dst_face,
+                    latlong_columns, latlong_rows, src_from_dst, row_first, row_stop, xyz):
+    """Source-frame directions of the texel centres of destination rows [row_first, row_stop).
+
+    Parameters
+    ----------
+    dst_kind, dst_height, dst_width, dst_basis, dst_grid, dst_face
+        The destination projection and its layout tables.
+    latlong_columns, latlong_rows : (Wd, 3), (Hd, 3) float64
+        :func:`latlong_axis_tables` of a lat-long destination (unused otherwise).
+    src_from_dst : (3, 3) float64
+        Rotation from destination to source frame.
+    row_first, row_stop : int
+    xyz : (>= (row_stop - row_first) * Wd, 3) float64
+        Filled row by row; NaN where the texel sees no direction.  Disk
+        texels whose centre is off the disk but which overlap it take the
+        rim point nearest their centre.
+    """
+    n = 0
+    for r in range(row_first, row_stop):
+        row = r + 0.5
         for c in range(dst_width):
             col = c + 0.5
-            row = r + 0.5
-            x, y, z, ok = texel_direction(dst_kind, col, row, dst_height, dst_width, dst_basis,
-                                          dst_grid, dst_face)
-            if not ok and (dst_kind == 1 or dst_kind == 2):
-                col, row, touches = disk_rim_point(col, row, dst_height, dst_width)
-                if touches:
-                    x, y, z, ok = texel_direction(dst_kind, col, row, dst_height, dst_width,
-                                                  dst_basis, dst_grid, dst_face)
-            if not ok:
+            if dst_kind == 0:
+                scale = latlong_rows[r, 2]
+                x = latlong_columns[c, 0] * scale
+                y = latlong_rows[r, 1]
+                z = latlong_columns[c, 2] * scale
+                ok = True
+            elif dst_kind == 3:
+                # texel_direction's cube branch, spelled out so that the
+                # cell lookup and face coordinates cost a few operations
+                cell_column = int(math.floor(col / dst_face))
+                cell_row = int(math.floor(row / dst_face))
+                cell = dst_grid[cell_row, cell_column]
+                ok = cell >= 0
+                if ok:
+                    x, y, z, ok = cube_face_direction(cell, (col - cell_column * dst_face) / dst_face,
+                                                      (row - cell_row * dst_face) / dst_face,
+                                                      dst_basis)
+                else:
+                    x = y = z = 0.0
+            else:
+                x, y, z, ok = texel_direction(dst_kind, col, row, dst_height, dst_width,
+                                              dst_basis, dst_grid, dst_face)
+                if not ok and (dst_kind == 1 or dst_kind == 2):
+                    rim_col, rim_row, touches = disk_rim_point(col, row, dst_height, dst_width)
+                    if touches:
+                        x, y, z, ok = texel_direction(dst_kind, rim_col, rim_row, dst_height,
+                                                      dst_width, dst_basis, dst_grid, dst_face)
+            if ok:
+                xyz[n, 0] = src_from_dst[0, 0] * x + src_from_dst[0, 1] * y + src_from_dst[0, 2] * z
+                xyz[n, 1] = src_from_dst[1, 0] * x + src_from_dst[1, 1] * y + src_from_dst[1, 2] * z
+                xyz[n, 2] = src_from_dst[2, 0] * x + src_from_dst[2, 1] * y + src_from_dst[2, 2] * z
+            else:
+                xyz[n, 0] = math.nan
+                xyz[n, 1] = math.nan
+                xyz[n, 2] = math.nan
+            n += 1
+
+
+@jit
+def store_tap(src_kind, src_height, src_width, src_origin, src_face, scol, srow, cell,
+              taps, fractions, b, c):
+    """Write the plan entry of a sample at source texel coordinates (scol, srow).
+
+    The sample sits at (i0 + 0.5 + fx, j0 + 0.5 + fy), with (i0, j0) its
+    top-left bilinear tap and (fx, fy) in [0, 1) stored as multiples of
+    1 / 65536 (rounded to the nearest; the last step, 65535, also takes the
+    sliver just below the next texel).  The tap code is the flat index
+    ``j0 * Ws + i0`` where all four taps lie inside the image (lat-long) or
+    the sampled cell (cube), so the gather reads them directly; elsewhere
+    :func:`encode_general` of (i0, j0).
+    """
+    fx = scol - 0.5
+    fy = srow - 0.5
+    i0 = int(math.floor(fx))
+    j0 = int(math.floor(fy))
+    fractions[b, c, 0] = min(int((fx - i0) * FRACTION_SCALE + 0.5), 65535)
+    fractions[b, c, 1] = min(int((fy - j0) * FRACTION_SCALE + 0.5), 65535)
+    if src_kind == 0:
+        low_i, high_i, low_j, high_j = 0, src_width - 1, 0, src_height - 1
+    elif src_kind == 3:
+        low_i = src_origin[cell, 1]
+        low_j = src_origin[cell, 0]
+        high_i = low_i + src_face - 1
+        high_j = low_j + src_face - 1
+    else:
+        low_i, high_i, low_j, high_j = 1, 0, 1, 0  # disks: always the general path
+    if low_i <= i0 and i0 < high_i and low_j <= j0 and j0 < high_j:
+        taps[b, c] = j0 * src_width + i0
+    else:
+        taps[b, c] = encode_general(i0, j0, src_width)
+
+
+@jit
+def plan_taps(src_kind, src_height, src_width, src_basis, src_origin, src_axis_cell, src_face,
+              xyz, row_first, row_stop, taps, fractions):
+    """Plan entries of band rows [row_first, row_stop) from their source-frame directions.
+
+    ``xyz`` as written by :func:`plan_directions` for those rows; ``taps``
+    (B, Wd) int32 and ``fractions`` (B, Wd, 2) uint16 are the band's plan.
+    """
+    width = taps.shape[1]
+    n = 0
+    for b in range(row_first, row_stop):
+        for c in range(width):
+            x = xyz[n, 0]
+            y = xyz[n, 1]
+            z = xyz[n, 2]
+            n += 1
+            if math.isnan(x):
                 taps[b, c] = NO_DIRECTION
                 fractions[b, c, 0] = 0
                 fractions[b, c, 1] = 0
                 continue
-            tx = src_from_dst[0, 0] * x + src_from_dst[0, 1] * y + src_from_dst[0, 2] * z
-            ty = src_from_dst[1, 0] * x + src_from_dst[1, 1] * y + src_from_dst[1, 2] * z
-            tz = src_from_dst[2, 0] * x + src_from_dst[2, 1] * y + src_from_dst[2, 2] * z
-            scol, srow, k = image_point(src_kind, tx, ty, tz, src_height, src_width, src_basis,
-                                        src_origin, src_axis_cell, src_face)
-            fx = scol - 0.5
-            fy = srow - 0.5
-            i0 = int(math.floor(fx))
-            j0 = int(math.floor(fy))
-            # rounded to the nearest step (the last step, 65535, also takes
-            # the sliver just below the next texel)
-            fractions[b, c, 0] = min(int((fx - i0) * FRACTION_SCALE + 0.5), 65535)
-            fractions[b, c, 1] = min(int((fy - j0) * FRACTION_SCALE + 0.5), 65535)
-            if src_kind == 0:
-                low_i, high_i, low_j, high_j = 0, src_width - 1, 0, src_height - 1
-            elif src_kind == 3:
-                low_i = src_origin[k, 1]
-                low_j = src_origin[k, 0]
-                high_i = low_i + src_face - 1
-                high_j = low_j + src_face - 1
+            if src_kind == 3:
+                # image_point's cube branch, spelled out (see plan_directions)
+                cell, u, v = cube_face_uv(x, y, z, src_basis, src_axis_cell)
+                scol = src_origin[cell, 1] + min(u, FACE_EDGE_INSIDE) * src_face
+                srow = src_origin[cell, 0] + min(v, FACE_EDGE_INSIDE) * src_face
             else:
-                low_i, high_i, low_j, high_j = 1, 0, 1, 0  # disks: always the general path
-            if low_i <= i0 and i0 < high_i and low_j <= j0 and j0 < high_j:
-                taps[b, c] = j0 * src_width + i0
+                scol, srow, cell = image_point(src_kind, x, y, z, src_height, src_width,
+                                               src_basis, src_origin, src_axis_cell, src_face)
+            store_tap(src_kind, src_height, src_width, src_origin, src_face, scol, srow, cell,
+                      taps, fractions, b, c)
+
+
+@jit
+def plan_taps_from_angles(src_height, src_width, src_origin, lon, lat, row_first, row_stop,
+                          taps, fractions):
+    """Plan entries on a lat-long source from each texel's longitude and latitude.
+
+    ``lon``, ``lat`` (>= (row_stop - row_first) * Wd,) float64 (NaN: no
+    direction) are ``atan2(x, z)`` and ``atan2(y, sqrt(x^2 + z^2))`` of the
+    :func:`plan_directions` output, computed in bulk by the caller;
+    ``src_origin`` is the lat-long's (empty) cell table.
+    """
+    width = taps.shape[1]
+    n = 0
+    for b in range(row_first, row_stop):
+        for c in range(width):
+            if math.isnan(lon[n]):
+                taps[b, c] = NO_DIRECTION
+                fractions[b, c, 0] = 0
+                fractions[b, c, 1] = 0
             else:
-                taps[b, c] = encode_general(i0, j0, src_width)
+                u, v = latlong_uv_of_angles(lon[n], lat[n])
+                store_tap(0, src_height, src_width, src_origin, 1, u * src_width,
+                          v * src_height, -1, taps, fractions, b, c)
+            n += 1
 
 
 @jit
