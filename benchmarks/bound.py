@@ -16,7 +16,12 @@ N^2 faces conversion (N = 1024 by default), for 1 thread and for all threads:
   envmap, fastmath off), checked against ``envmap.convert``; plus variants that
   add one of the costs envmap's generic kernel has (an integer ``%`` per tap,
   accumulating into the output array instead of registers);
-* ``envmap stages``: envmap's own compiled pieces in kernels of this file --
+* ``gather tiled``: the real gather walked in 16 x 128 output tiles, as
+  envmap's direct gather walks it;
+* ``envmap plan`` / ``envmap gather``: envmap's two stages -- computing the
+  sampling plan of the geometry (what a first call pays) and the warm
+  gather through it (what every later call pays);
+* ``envmap stages``: envmap's one-pass compiled pieces in kernels of this file --
   texel directions; + source coordinates; + ``resolve_tap`` per tap (blend
   inline); + ``add_tap``; the whole ``sample_weighted``.
 
@@ -84,6 +89,40 @@ def _gather(src, tap, weight, out):
         for ch in range(3):
             out[t, ch] = (w00 * flat[a + ch] + w01 * flat[b + ch] + w10 * flat[c + ch]
                           + w11 * flat[d + ch])
+
+
+@njit(parallel=True, **FLAGS)
+def _gather_tiled(src, tap, weight, out, face, tile_rows, tile_columns):
+    """:func:`_gather` over the (6 face, face) output in tiles instead of rows."""
+    height, width, _ = src.shape
+    flat = src.reshape(-1)
+    rows = 6 * face
+    across = (face + tile_columns - 1) // tile_columns
+    down = (rows + tile_rows - 1) // tile_rows
+    for tile in prange(down * across):
+        r0 = (tile // across) * tile_rows
+        c0 = (tile % across) * tile_columns
+        for r in range(r0, min(r0 + tile_rows, rows)):
+            for c in range(c0, min(c0 + tile_columns, face)):
+                t = r * face + c
+                base = tap[t]
+                wx = weight[t, 0]
+                wy = weight[t, 1]
+                j = base // width
+                i = base - j * width
+                i1 = i + 1 if i + 1 < width else 0
+                j1 = j + 1 if j + 1 < height else height - 1
+                w00 = (1.0 - wx) * (1.0 - wy)
+                w01 = wx * (1.0 - wy)
+                w10 = (1.0 - wx) * wy
+                w11 = wx * wy
+                a = 3 * (j * width + i)
+                b = 3 * (j * width + i1)
+                c_ = 3 * (j1 * width + i)
+                d = 3 * (j1 * width + i1)
+                for ch in range(3):
+                    out[t, ch] = (w00 * flat[a + ch] + w01 * flat[b + ch]
+                                  + w10 * flat[c_ + ch] + w11 * flat[d + ch])
 
 
 # --- arithmetic part ------------------------------------------------------------
@@ -413,6 +452,8 @@ def measure(face: int, threads: int) -> dict[str, float]:
     tap, weight = tap_positions(face, width)
     dst = np.empty((texels, 3), dtype=np.float32)
     out["gather_real_ns"] = best(lambda: _gather(src, tap, weight, dst)) * per
+    out["gather_real_tiled_ns"] = best(
+        lambda: _gather_tiled(src, tap, weight, dst, face, 16, 128)) * per
     rng = np.random.default_rng(1)
     random_tap = rng.integers(0, height * width, size=texels)
     out["gather_random_ns"] = best(lambda: _gather(src, random_tap, weight, dst)) * per
@@ -431,6 +472,20 @@ def measure(face: int, threads: int) -> dict[str, float]:
     out["fused_fresh_output_ns"] = best(
         lambda: _fused(src, BASIS, rot, np.empty((6, face, face, 3), np.float32), False,
                        False)) * per
+
+    # envmap's two stages on the same geometry: planning, and the warm gather
+    import envmap
+    from envmap.kernels.plan import gather_direct
+    from envmap.plan import compute_plan_rows
+
+    source, target = envmap.get_projection("latlong"), envmap.get_projection("faces")
+    shape = target.image_shape(face)
+    out["envmap_plan_ns"] = best(
+        lambda: compute_plan_rows(source, src.shape, target, shape, rot, 0, shape[0])) * per
+    plan = compute_plan_rows(source, src.shape, target, shape, rot, 0, shape[0])
+    flat = src.reshape(-1)
+    out["envmap_gather_ns"] = best(
+        lambda: gather_direct(flat, width, plan.taps, plan.fractions, 0, faces.reshape(shape + (3,)))) * per
     return out
 
 
