@@ -8,8 +8,9 @@ plain Python (slow, but useful for coverage and debugging).
 from __future__ import annotations
 
 import os
+from contextlib import contextmanager
 from pathlib import Path
-from typing import Callable, TypeVar
+from typing import Callable, Iterator, TypeVar
 
 import numba
 
@@ -49,18 +50,42 @@ def jit_parallel_blend(function: F) -> F:
 prange = numba.prange
 """Parallel range for use inside :func:`jit_parallel` kernels."""
 
+PARALLEL_MIN_NS = 5_000_000
+"""Least serial work (estimated, in ns) for which a parallel kernel uses every thread.
 
-def cache_is_warm(function) -> bool:
-    """Whether a compiled kernel's on-disk cache already holds an entry.
+A parallel call waits at its end for every worker thread; on a machine busy
+with other work (or with several envmap processes, as in a batch) a worker
+may not be scheduled for a time slice, and then every call costs 12-16 ms
+however small (measured: six 64^2 faces, 16 ms with two threads, 0.25 ms
+with one; six 512^2 faces, 26-39 ms against 17 ms).  Work that one thread
+does in under 5 ms runs on one thread: at most a few ms lost on idle cores."""
 
-    False on the first run after installing (or after an upgrade), when the
-    first call must compile: callers use it to tell the user why they wait.
+NS_PER_GATHER = 10.0
+"""Serial cost of one planned bilinear texel (measured 8-10 ns)."""
+NS_PER_SCANNED_VALUE = 0.5
+"""Serial cost of checking one float for NaN/Inf."""
+NS_PER_PLANNED_TEXEL = 35.0
+"""Serial cost of planning one texel (measured 23-35 ns)."""
+NS_PER_SAMPLE = 200.0
+"""Serial cost of one sample of the one-pass kernel (measured 160-260 ns)."""
+
+
+@contextmanager
+def threads_for(work_ns: float) -> Iterator[None]:
+    """Run the parallel kernels called inside on one thread when the work is small.
+
+    Parameters
+    ----------
+    work_ns : float
+        Estimated serial cost of the calls inside, in ns (see
+        :data:`PARALLEL_MIN_NS` and the ``NS_PER_*`` figures).
     """
-    source = Path(function.py_func.__code__.co_filename)
-    pattern = f"{source.stem}.{function.py_func.__name__}-*.nbi"
-    if os.environ.get("NUMBA_CACHE_DIR"):
-        places = [Path(os.environ["NUMBA_CACHE_DIR"])]
-    else:
-        places = [source.parent / "__pycache__"]
-    return any(next(place.rglob(pattern), None) is not None
-               for place in places if place.is_dir())
+    if work_ns >= PARALLEL_MIN_NS:
+        yield
+        return
+    threads = numba.get_num_threads()
+    numba.set_num_threads(1)
+    try:
+        yield
+    finally:
+        numba.set_num_threads(threads)

@@ -143,6 +143,7 @@ def convert(
     EnvironmentMap
         float32 pixels, same channels and metadata as ``env``.
     """
+    from ._jit import NS_PER_GATHER, NS_PER_SAMPLE, threads_for
     from .kernels.resample import resample
 
     if to not in LAYOUT_NAMES:
@@ -186,10 +187,12 @@ def convert(
     ranges = [(0, height)] if subset is None else [(k * size, (k + 1) * size) for k in subset]
     bands = _row_bands(ranges, height * width, progress is not None)
     report = _progress_reporter(progress, sum(stop - start for start, stop in ranges))
+    texels = sum(stop - start for start, stop in ranges) * width
     if supersample == 1 and not use_mip:
-        out = _convert_by_plan(source_image, source, target, (height, width), rotation,
-                               FILTER_CODES[filter], alpha, float(fill), bands, report,
-                               cache=subset is None)
+        with threads_for(texels * NS_PER_GATHER):
+            out = _convert_by_plan(source_image, source, target, (height, width), rotation,
+                                   FILTER_CODES[filter], alpha, float(fill), bands, report,
+                                   cache=subset is None)
         return _result(env, out, to, preset, int(size), subset)
     if use_mip and source_image is env.image:
         pyramid = env.pyramid
@@ -208,9 +211,12 @@ def convert(
         np.ascontiguousarray(rotation.T), FILTER_CODES[filter], supersample, adaptive, use_mip,
         float(lod_bias), alpha, float(fill),
     )
-    for start, stop in bands:
-        resample(*arguments, start, stop)
-        report(stop - start)
+    # at least fewest^2 samples per texel (adaptive), else supersample^2
+    samples = texels * (int(adaptive[1]) if supersample == 0 else supersample) ** 2
+    with threads_for(samples * NS_PER_SAMPLE):
+        for start, stop in bands:
+            resample(*arguments, start, stop)
+            report(stop - start)
     return _result(env, out, to, preset, int(size), subset)
 
 
@@ -325,13 +331,15 @@ def _finite_source(env: EnvironmentMap, policy: str) -> np.ndarray:
     """The source image after the NaN/Inf policy (the image itself when finite)."""
     if policy not in ("error", "zero", "keep"):
         raise EnvmapError(f"unknown nan policy {policy!r}; expected one of error, zero, keep")
+    from ._jit import NS_PER_SCANNED_VALUE, threads_for
     from .kernels.resample import count_non_finite
 
     image = env.image
     if policy == "keep":
         return image
     per_row = np.zeros(image.shape[0], dtype=np.int64)
-    count_non_finite(image.reshape(image.shape[0], -1).view(np.uint32), per_row)
+    with threads_for(image.size * NS_PER_SCANNED_VALUE):
+        count_non_finite(image.reshape(image.shape[0], -1).view(np.uint32), per_row)
     count = int(per_row.sum())
     if count == 0:
         return image

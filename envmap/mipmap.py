@@ -92,6 +92,7 @@ def build_pyramid(projection: Projection, image: np.ndarray,
     -------
     Pyramid
     """
+    from ._jit import threads_for
     from .kernels.resample import downsample
 
     shape = image.shape[:2]
@@ -104,7 +105,8 @@ def build_pyramid(projection: Projection, image: np.ndarray,
         height, width, face = dims[-1]
         out = np.zeros((height // 2, width // 2, image.shape[2]), dtype=np.float32)
         out_weights = np.zeros((height // 2, width // 2), dtype=np.float64)
-        downsample(levels[-1], weights, out, out_weights)
+        with threads_for(out.size * 4 * 2.0):  # ~2 ns per source value
+            downsample(levels[-1], weights, out, out_weights)
         levels.append(out)
         weights = out_weights
         dims.append((height // 2, width // 2, face // 2))

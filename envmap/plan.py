@@ -147,7 +147,7 @@ def compute_plan_rows(source: Projection, source_shape, target: Projection, targ
                               src_tables.basis, src_tables.origin, src_tables.axis_cell,
                               src_tables.face_size, xyz, first, stop, taps, fractions)
 
-    workers = min(len(chunks), _plan_threads())
+    workers = min(len(chunks), _plan_threads(rows * width))
     if workers <= 1:
         for chunk in chunks:
             plan_chunk(chunk)
@@ -157,11 +157,13 @@ def compute_plan_rows(source: Projection, source_shape, target: Projection, targ
     return SamplingPlan(taps, fractions, np.flatnonzero(taps.reshape(-1) < 0))
 
 
-def _plan_threads() -> int:
-    """Threads for planning: as many as the compiled kernels may use."""
+def _plan_threads(texels: int) -> int:
+    """Threads for planning: as many as the compiled kernels may use, one for small plans."""
     import numba
 
-    return numba.get_num_threads()
+    from ._jit import NS_PER_PLANNED_TEXEL, PARALLEL_MIN_NS
+
+    return numba.get_num_threads() if texels * NS_PER_PLANNED_TEXEL >= PARALLEL_MIN_NS else 1
 
 
 def plan_for(source: Projection, source_shape, target: Projection, target_shape,

@@ -69,3 +69,32 @@ def test_plans_are_reused_and_bounded():
     envmap.convert(env, "hcross", size=8, quality="fast", rotate=(10, 0, 0))
     assert len(envmap.plan._CACHE) == 2
     assert sum(p.nbytes for p in envmap.plan._CACHE.values()) <= envmap.plan.PLAN_CACHE_BYTES
+
+
+def test_small_work_runs_on_one_thread_and_restores_the_count():
+    import numba
+
+    from envmap._jit import PARALLEL_MIN_NS, threads_for
+
+    before = numba.get_num_threads()
+    with threads_for(PARALLEL_MIN_NS - 1):
+        assert numba.get_num_threads() == 1
+    assert numba.get_num_threads() == before
+    with threads_for(PARALLEL_MIN_NS):
+        assert numba.get_num_threads() == before
+    with pytest.raises(RuntimeError):
+        with threads_for(0):
+            raise RuntimeError("inside")
+    assert numba.get_num_threads() == before
+
+
+def test_one_thread_and_all_threads_give_the_same_conversion(monkeypatch):
+    """Small conversions run serially: the result must not depend on it."""
+    dirs, _ = envmap.texel_directions("latlong", 256)
+    env = envmap.EnvironmentMap.from_array(dirs, "latlong")
+    envmap.plan.clear_plans()
+    serial = envmap.convert(env, "hcross", size=64, quality="fast")
+    monkeypatch.setattr("envmap._jit.PARALLEL_MIN_NS", 0)
+    envmap.plan.clear_plans()
+    parallel = envmap.convert(env, "hcross", size=64, quality="fast")
+    np.testing.assert_array_equal(serial.pixels, parallel.pixels)
