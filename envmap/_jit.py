@@ -89,3 +89,19 @@ def threads_for(work_ns: float) -> Iterator[None]:
         yield
     finally:
         numba.set_num_threads(threads)
+
+
+def cache_is_warm(function) -> bool:
+    """Whether a compiled kernel's on-disk cache already holds an entry.
+
+    False on the first run after installing (or after an upgrade), when the
+    first call must compile: callers use it to tell the user why they wait.
+    """
+    source = Path(function.py_func.__code__.co_filename)
+    pattern = f"{source.stem}.{function.py_func.__name__}-*.nbi"
+    if os.environ.get("NUMBA_CACHE_DIR"):
+        places = [Path(os.environ["NUMBA_CACHE_DIR"])]
+    else:
+        places = [source.parent / "__pycache__"]
+    return any(next(place.rglob(pattern), None) is not None
+               for place in places if place.is_dir())
