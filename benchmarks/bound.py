@@ -65,30 +65,36 @@ def _copy(src, dst):
 # --- memory part: gathers at given tap positions ------------------------------
 
 
+@njit(**FLAGS)
+def _gather_texel(flat, height, width, tap, weight, t, out):
+    """out[t] = the bilinear blend of 4 taps x 3 channels at tap[t], weight[t]."""
+    base = tap[t]
+    wx = weight[t, 0]
+    wy = weight[t, 1]
+    j = base // width
+    i = base - j * width
+    i1 = i + 1 if i + 1 < width else 0
+    j1 = j + 1 if j + 1 < height else height - 1
+    w00 = (1.0 - wx) * (1.0 - wy)
+    w01 = wx * (1.0 - wy)
+    w10 = (1.0 - wx) * wy
+    w11 = wx * wy
+    a = 3 * (j * width + i)
+    b = 3 * (j * width + i1)
+    c = 3 * (j1 * width + i)
+    d = 3 * (j1 * width + i1)
+    for ch in range(3):
+        out[t, ch] = (w00 * flat[a + ch] + w01 * flat[b + ch] + w10 * flat[c + ch]
+                      + w11 * flat[d + ch])
+
+
 @njit(parallel=True, **FLAGS)
 def _gather(src, tap, weight, out):
     """out[t] = sum of 4 taps x 3 channels; tap[t] = flat index of the top-left tap."""
     height, width, _ = src.shape
     flat = src.reshape(-1)
     for t in prange(tap.shape[0]):
-        base = tap[t]
-        wx = weight[t, 0]
-        wy = weight[t, 1]
-        j = base // width
-        i = base - j * width
-        i1 = i + 1 if i + 1 < width else 0
-        j1 = j + 1 if j + 1 < height else height - 1
-        w00 = (1.0 - wx) * (1.0 - wy)
-        w01 = wx * (1.0 - wy)
-        w10 = (1.0 - wx) * wy
-        w11 = wx * wy
-        a = 3 * (j * width + i)
-        b = 3 * (j * width + i1)
-        c = 3 * (j1 * width + i)
-        d = 3 * (j1 * width + i1)
-        for ch in range(3):
-            out[t, ch] = (w00 * flat[a + ch] + w01 * flat[b + ch] + w10 * flat[c + ch]
-                          + w11 * flat[d + ch])
+        _gather_texel(flat, height, width, tap, weight, t, out)
 
 
 @njit(parallel=True, **FLAGS)
@@ -104,25 +110,7 @@ def _gather_tiled(src, tap, weight, out, face, tile_rows, tile_columns):
         c0 = (tile % across) * tile_columns
         for r in range(r0, min(r0 + tile_rows, rows)):
             for c in range(c0, min(c0 + tile_columns, face)):
-                t = r * face + c
-                base = tap[t]
-                wx = weight[t, 0]
-                wy = weight[t, 1]
-                j = base // width
-                i = base - j * width
-                i1 = i + 1 if i + 1 < width else 0
-                j1 = j + 1 if j + 1 < height else height - 1
-                w00 = (1.0 - wx) * (1.0 - wy)
-                w01 = wx * (1.0 - wy)
-                w10 = (1.0 - wx) * wy
-                w11 = wx * wy
-                a = 3 * (j * width + i)
-                b = 3 * (j * width + i1)
-                c_ = 3 * (j1 * width + i)
-                d = 3 * (j1 * width + i1)
-                for ch in range(3):
-                    out[t, ch] = (w00 * flat[a + ch] + w01 * flat[b + ch]
-                                  + w10 * flat[c_ + ch] + w11 * flat[d + ch])
+                _gather_texel(flat, height, width, tap, weight, r * face + c, out)
 
 
 # --- arithmetic part ------------------------------------------------------------
