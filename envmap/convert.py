@@ -25,9 +25,9 @@ NanPolicy = Literal["error", "zero", "keep"]
 QUALITY_LEVELS: dict[str, dict[str, object]] = {
     "fast": {"filter": "bilinear", "supersample": 1, "prefilter": False, "lod_bias": 0.0},
     "balanced": {"filter": "bilinear", "supersample": "adaptive", "adaptive": (1.5, 2, 4),
-                 "prefilter": True, "lod_bias": 0.0},
+                 "prefilter": True, "lod_bias": 0.0, "weights": "solid_angle"},
     "best": {"filter": "bilinear", "supersample": "adaptive", "adaptive": (2.0, 4, 8),
-             "prefilter": True, "lod_bias": 0.0},
+             "prefilter": True, "lod_bias": 0.0, "weights": "solid_angle"},
 }
 """What each ``quality`` means.
 
@@ -36,6 +36,12 @@ QUALITY_LEVELS: dict[str, dict[str, object]] = {
   output texel (2 x 2 to 4 x 4 stratified), with mip levels beyond that.
 * ``best``: about two samples per source texel and axis (4 x 4 to 8 x 8), with
   mips beyond: texel means, hence the flux, are integrated.
+
+``balanced`` and ``best`` weight by solid angle (``"weights": "solid_angle"``):
+each sample by the output's solid angle at it, each bilinear tap by
+tent x its own solid angle, so that a source texel's flux lands centred on the
+texel (round trips keep a sun in place; docs/accuracy.md).  Without the key,
+samples are averaged with equal weights.
 
 ``adaptive`` is (samples per source texel and axis, fewest, most per axis).
 ``filter=`` and ``supersample=`` override a level's choice.  The measurements
@@ -208,8 +214,9 @@ def convert(
         np.ascontiguousarray(rotation.T), FILTER_CODES[filter], supersample, adaptive, use_mip,
         float(lod_bias), alpha, float(fill),
     )
+    metric = level.get("weights") == "solid_angle"
     for start, stop in bands:
-        resample(*arguments, start, stop)
+        resample(*arguments, start, stop, metric)
         report(stop - start)
     return _result(env, out, to, preset, int(size), subset)
 

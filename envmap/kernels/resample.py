@@ -182,6 +182,65 @@ def sample_bicubic(src, kind, col, row, k, cell_basis, cell_origin, axis_cell, f
 
 
 @jit
+def sample_bilinear_metric(src, kind, col, row, k, cell_basis, cell_origin, axis_cell, face_size,
+                           scale, out, r, c):
+    """Add a bilinear sample at (col, row) whose taps are weighted by tent x solid angle.
+
+    Tap (i, j) gets ``scale x tent x Omega(i, j) / Omega(col, row)``, with
+    Omega the solid angle of a texel-sized patch
+    (:func:`envmap.kernels.footprint.texel_solid_angle`) at the tap's centre
+    (its position past an edge on the sampled face's extended plane, or past a
+    lat-long pole, which has the solid angle of the row it resolves to) and
+    at the sample.  The weights are not renormalised here: the caller divides
+    by the total weight of the texel, so that, summed over a destination
+    texel's samples, each source texel's contribution is proportional to
+    ``Omega_i x (the tent's integral over the footprint)`` -- its share of the
+    flux, centred on the texel's own centre.  A plain tent centres it
+    ``(1/6) grad ln Omega`` texel away (docs/accuracy.md, "Drift over round
+    trips").  Returns the weight added.
+    """
+    height = src.shape[0]
+    width = src.shape[1]
+    fx = col - 0.5
+    fy = row - 0.5
+    i0 = int(math.floor(fx))
+    j0 = int(math.floor(fy))
+    tx = fx - i0
+    ty = fy - j0
+    inverse = scale / max(texel_solid_angle(kind, col, row, height, width, face_size,
+                                            cell_origin, k), 1e-300)
+    total = 0.0
+    for dj in range(2):
+        wy = ty if dj == 1 else 1.0 - ty
+        # on a lat-long the solid angle depends on the row alone
+        row_omega = 0.0
+        if kind == 0:
+            row_omega = texel_solid_angle(0, col, j0 + dj + 0.5, height, width, face_size,
+                                          cell_origin, k)
+        for di in range(2):
+            wx = tx if di == 1 else 1.0 - tx
+            w = wx * wy
+            if w == 0.0:
+                continue
+            tr, tc, ok = resolve_tap(kind, i0 + di, j0 + dj, height, width, k, cell_basis,
+                                     cell_origin, axis_cell, face_size)
+            if not ok:
+                continue
+            omega = row_omega
+            if kind != 0:
+                omega = texel_solid_angle(kind, i0 + di + 0.5, j0 + dj + 0.5, height, width,
+                                          face_size, cell_origin, k)
+            w *= omega * inverse
+            add_tap(src, tr, tc, w, out, r, c)
+            total += w
+    if total == 0.0:
+        tr, tc = disk_fallback(col, row, height, width)
+        add_tap(src, tr, tc, scale, out, r, c)
+        total = scale
+    return total
+
+
+@jit
 def sample_weighted(src, kind, col, row, k, filter_code, cell_basis, cell_origin, axis_cell,
                     face_size, scale, out, r, c):
     """Add scale x one filtered sample at continuous source texel coordinates to out[r, c].
@@ -221,12 +280,14 @@ def sample_point(src, kind, col, row, k, filter_code, cell_basis, cell_origin, a
 
 @jit
 def sample_mip(levels, offsets, dims, origins, kind, col, row, k, lod, filter_code, cell_basis,
-               axis_cell, out, r, c):
-    """Add a trilinear blend of two pyramid levels at level-0 coordinates to out[r, c].
+               axis_cell, out, r, c, scale=1.0, metric=False):
+    """Add scale x a trilinear blend of two pyramid levels at level-0 coordinates to out[r, c].
 
     ``levels`` is every level's pixels, flattened one after another;
     ``offsets`` (L,), ``dims`` (L, 3) = (height, width, face size) and
     ``origins`` (L, 6, 2) describe each level.  ``lod`` is the fractional level.
+    ``metric`` weights bilinear taps by their solid angle
+    (:func:`sample_bilinear_metric`).  Returns the weight added.
     """
     count = offsets.shape[0]
     channels = out.shape[2]
@@ -244,9 +305,14 @@ def sample_mip(levels, offsets, dims, origins, kind, col, row, k, lod, filter_co
         start = offsets[level]
         src = levels[start:start + height * width * channels].reshape((height, width, channels))
         ratio = width / dims[0, 1]
-        total += sample_weighted(src, kind, col * ratio, row * ratio, k, filter_code,
-                                 cell_basis, origins[level], axis_cell, dims[level, 2], weight,
-                                 out, r, c)
+        if metric and filter_code == 1:
+            total += sample_bilinear_metric(src, kind, col * ratio, row * ratio, k, cell_basis,
+                                            origins[level], axis_cell, dims[level, 2],
+                                            scale * weight, out, r, c)
+        else:
+            total += sample_weighted(src, kind, col * ratio, row * ratio, k, filter_code,
+                                     cell_basis, origins[level], axis_cell, dims[level, 2],
+                                     scale * weight, out, r, c)
     return total
 
 
@@ -304,7 +370,7 @@ def adaptive_count(src_kind, dst_kind, col, row, height, width, dst_basis, dst_g
 def resample(levels, offsets, dims, origins, src_kind, src_basis, src_axis_cell,
              out, dst_kind, dst_basis, dst_grid, dst_origin, dst_face,
              src_from_dst, filter_code, supersample, adaptive, use_mip, lod_bias,
-             alpha_channel, fill, row_start, row_stop):
+             alpha_channel, fill, row_start, row_stop, metric=False):
     """Fill ``out`` by sampling the source along every destination texel's direction.
 
     Parameters
@@ -350,6 +416,12 @@ def resample(levels, offsets, dims, origins, src_kind, src_basis, src_axis_cell,
         Value of texels wholly outside a disk and of empty cells of a cross.
     row_start, row_stop : int
         The band of destination rows to fill (the whole image: 0, Hd).
+    metric : bool
+        Weight by solid angle: each sample by the destination's solid angle
+        at it (the texel mean is then an integral over the sphere, not over
+        the image), and each bilinear tap by tent x its solid angle
+        (:func:`sample_bilinear_metric`).  Off: the samples are averaged with
+        equal weights.
 
     Disk texels whose centre is off the disk but which overlap it take the
     value at the rim point nearest their centre, so their share of the
@@ -398,10 +470,14 @@ def resample(levels, offsets, dims, origins, src_kind, src_basis, src_axis_cell,
                     tz = src_from_dst[2, 0] * x + src_from_dst[2, 1] * y + src_from_dst[2, 2] * z
                     scol, srow, k = image_point(src_kind, tx, ty, tz, src_height, src_width,
                                                 src_basis, src_origin, src_axis_cell, src_face)
+                    kd = 0
+                    if dst_kind == 3:
+                        kd = dst_grid[int(row // dst_face), int(col // dst_face)]
+                    share = 1.0
+                    if metric:
+                        share = texel_solid_angle(dst_kind, col, row, height, width, dst_face,
+                                                  dst_origin, kd)
                     if use_mip:
-                        kd = 0
-                        if dst_kind == 3:
-                            kd = dst_grid[int(row // dst_face), int(col // dst_face)]
                         reach = texel_solid_angle(dst_kind, col, row, height, width, dst_face,
                                                   dst_origin, kd) * inv * inv
                         grain = texel_solid_angle(src_kind, scol, srow, src_height, src_width,
@@ -412,11 +488,15 @@ def resample(levels, offsets, dims, origins, src_kind, src_basis, src_axis_cell,
                         lod += lod_bias * min(max(lod, 0.0), 1.0)
                         weight += sample_mip(levels, offsets, dims, origins, src_kind, scol,
                                              srow, k, lod, filter_code, src_basis,
-                                             src_axis_cell, out, r, c)
+                                             src_axis_cell, out, r, c, share, metric)
+                    elif metric and filter_code == 1:
+                        weight += sample_bilinear_metric(level0, src_kind, scol, srow, k,
+                                                         src_basis, src_origin, src_axis_cell,
+                                                         src_face, share, out, r, c)
                     else:
                         weight += sample_weighted(level0, src_kind, scol, srow, k, filter_code,
                                                   src_basis, src_origin, src_axis_cell,
-                                                  src_face, 1.0, out, r, c)
+                                                  src_face, share, out, r, c)
             if weight > 0.0:
                 scale = 1.0 / weight
                 for ch in range(channels):
