@@ -25,7 +25,7 @@ NanPolicy = Literal["error", "zero", "keep"]
 QUALITY_LEVELS: dict[str, dict[str, object]] = {
     "fast": {"filter": "bilinear", "supersample": 1, "prefilter": False, "lod_bias": 0.0},
     "balanced": {"filter": "bilinear", "supersample": "adaptive", "adaptive": (1.5, 2, 4),
-                 "prefilter": True, "lod_bias": 0.0, "weights": "solid_angle"},
+                 "prefilter": True, "lod_bias": 0.0},
     "best": {"filter": "bilinear", "supersample": "adaptive", "adaptive": (2.0, 4, 8),
              "prefilter": True, "lod_bias": 0.0, "weights": "solid_angle"},
 }
@@ -37,11 +37,13 @@ QUALITY_LEVELS: dict[str, dict[str, object]] = {
 * ``best``: about two samples per source texel and axis (4 x 4 to 8 x 8), with
   mips beyond: texel means, hence the flux, are integrated.
 
-``balanced`` and ``best`` weight by solid angle (``"weights": "solid_angle"``):
-each sample by the output's solid angle at it, each bilinear tap by
-tent x its own solid angle, so that a source texel's flux lands centred on the
-texel (round trips keep a sun in place; docs/accuracy.md).  Without the key,
-samples are averaged with equal weights.
+``best`` weighs by solid angle (``"weights": "solid_angle"``): each sample by
+the output's solid angle at it, each bilinear tap by tent x its own solid angle,
+so that a source texel's flux lands centred on the texel and round trips keep a
+sun in place.  The price is a bias of interpolated values towards the larger
+texels, about a quarter of the gradient of ln(solid angle) per texel (0.1 texel
+on 8-texel cube faces, 0.007 on 128-texel ones); ``balanced`` keeps equal
+weights for that reason (docs/accuracy.md, "Drift over round trips").
 
 ``adaptive`` is (samples per source texel and axis, fewest, most per axis).
 ``filter=`` and ``supersample=`` override a level's choice.  The measurements
