@@ -164,3 +164,76 @@ def raytrace_mirror_ball(scene, size, supersample=1):
     colour = colour.reshape(size, k, size, k, -1).mean(axis=(1, 3))
     coverage = hit.reshape(size, k, size, k).mean(axis=(1, 3))
     return colour, coverage
+
+
+# --- solid-angle-weighted supersampling (quality "balanced" and "best") ---------------
+
+
+def latlong_texel_density(v, height, width):
+    """Solid angle of a texel-sized patch of a lat-long at height fraction v.
+
+    (2 pi / W)(pi / H) cos(lat), held above its value half a texel from a pole
+    (rows past a pole, lat beyond +-90 degrees, take that floor too).
+    """
+    lat = np.pi * (0.5 - np.asarray(v, float))
+    floor = np.sin(0.5 * np.pi / height)
+    return (2 * np.pi / width) * (np.pi / height) * np.maximum(np.cos(lat), floor)
+
+
+def cube_texel_density(u, v, n):
+    """Solid angle of a texel-sized patch of an n x n cube face at face (u, v)."""
+    a, b = 2 * np.asarray(u, float) - 1, 2 * np.asarray(v, float) - 1
+    return (2.0 / n) ** 2 / (1 + a * a + b * b) ** 1.5
+
+
+def bilinear_latlong_by_solid_angle(image, u, v):
+    """Bilinear sample of a lat-long whose four taps weigh tent x Omega(tap) / Omega(sample).
+
+    Returns (weighted sum (..., C), total weight (...)), not normalised: the
+    caller sums both over a texel's samples and divides.  Wraps like
+    :func:`bilinear_latlong`; a row past a pole weighs as the row it repeats.
+    """
+    h, w, c = image.shape
+    top = np.roll(image[:1], w // 2, axis=1)
+    bottom = np.roll(image[-1:], w // 2, axis=1)
+    padded = np.concatenate([top, image, bottom], axis=0)
+    padded = np.concatenate([padded[:, -1:], padded, padded[:, :1]], axis=1)
+    x = np.asarray(u) * w - 0.5 + 1
+    y = np.asarray(v) * h - 0.5 + 1
+    x0, y0 = np.floor(x).astype(int), np.floor(y).astype(int)
+    tx, ty = x - x0, y - y0
+    x0 = np.mod(x0 - 1, w) + 1
+    here = latlong_texel_density(v, h, w)
+    total = np.zeros(np.shape(x) + (c,))
+    weight = np.zeros(np.shape(x))
+    for dy, wy in ((0, 1 - ty), (1, ty)):
+        # padded row y0 + dy is image row y0 + dy - 1, centred at (y0 + dy - 0.5) / h
+        omega = latlong_texel_density((y0 + dy - 0.5) / h, h, w)
+        for dx, wx in ((0, 1 - tx), (1, tx)):
+            tap = wx * wy * omega / here
+            total += tap[..., None] * padded[y0 + dy, x0 + dx]
+            weight += tap
+    return total, weight
+
+
+def supersample_latlong_by_solid_angle(image, directions, density, shape, k):
+    """Texels of a (H, W) destination from a lat-long source, k x k samples each.
+
+    ``directions(col, row)`` gives the source direction seen at continuous
+    destination texel coordinates, ``density(col, row)`` the destination's
+    solid angle per texel there.  Samples sit at the centres of a k x k grid
+    of sub-texels and weigh ``density``; their taps weigh tent x solid angle
+    (:func:`bilinear_latlong_by_solid_angle`); each texel is the weighted sum
+    over its samples divided by the total weight.
+    """
+    height, width = shape
+    offsets = (np.arange(k) + 0.5) / k
+    rows = (np.arange(height)[:, None] + offsets[None, :]).reshape(-1)
+    cols = (np.arange(width)[:, None] + offsets[None, :]).reshape(-1)
+    col, row = np.meshgrid(cols, rows)                 # (H k, W k)
+    uv = latlong_uv(directions(col, row))
+    values, weights = bilinear_latlong_by_solid_angle(image, uv[..., 0], uv[..., 1])
+    share = density(col, row)
+    values = (share[..., None] * values).reshape(height, k, width, k, -1).sum(axis=(1, 3))
+    weights = (share * weights).reshape(height, k, width, k).sum(axis=(1, 3))
+    return values / weights[..., None]

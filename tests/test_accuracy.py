@@ -141,26 +141,83 @@ def test_the_centroid_of_a_lone_sun_is_its_axis():
         assert offset < 0.01, (index, offset)
 
 
-@pytest.mark.xfail(
+_FAST_DRIFTS = pytest.mark.xfail(
     strict=True,
     reason="known: single-tap bilinear round trips move these sub-texel to 1.5-texel suns by "
-           "0.09-0.25 texel in ten trips (best quality: 0.02-0.13); see docs/accuracy.md",
-)
-@pytest.mark.parametrize("index", range(len(gt.SCENE.suns)))
-def test_round_trips_do_not_move_a_sun(index):
-    """Ten bilinear round trips latlong -> hcross -> latlong move a sun's centroid < 0.05 texel.
+           "0.09-0.25 texel in ten trips (aliasing of one tap per texel); see docs/accuracy.md")
+_BALANCED_DRIFTS = pytest.mark.xfail(
+    strict=True,
+    reason="known: equal-weight supersampling leaves the metric bias (0.062 and 0.125 texel "
+           "for suns 0 and 2); only `best` weighs by solid angle; see docs/accuracy.md")
+DRIFT_CASES = [
+    pytest.param(index, quality, id=f"{index}-{quality}",
+                 marks=[_FAST_DRIFTS] if quality == "fast"
+                 else [_BALANCED_DRIFTS] if quality == "balanced" and index != 1 else [])
+    for quality in ("fast", "balanced", "best")
+    for index in range(len(gt.SCENE.suns))
+]
+"""(sun, quality) cases of the drift test: ``best`` weighs by solid angle and keeps the
+bound for every sun; ``fast`` (one tap per texel) keeps it for none, ``balanced``
+(equal-weight samples) for sun 1 only."""
+
+
+@pytest.mark.parametrize("index, quality", DRIFT_CASES)
+def test_round_trips_do_not_move_a_sun(index, quality):
+    """Ten round trips latlong -> hcross -> latlong move a sun's centroid < 0.05 texel.
 
     The lat-long is 512 x 256, the cross has 128-texel faces (natural sizes);
     a texel is the lat-long's row pitch, 0.70 degree.  The figure is printed
     after each round trip.
     """
-    drifts = _drifts(index, filter="bilinear", quality="fast")
+    drifts = _drifts(index, filter="bilinear", quality=quality)
     sun = gt.SCENE.suns[index]
-    print(f"sun {index} ({sun.width_deg:.2f} deg wide) drift per round trip, texels: "
+    print(f"sun {index} ({sun.width_deg:.2f} deg wide), {quality}: drift per round trip, texels: "
           + " ".join(f"{d:.4f}" for d in drifts))
     assert drifts[-1] < DRIFT_TOLERANCE_TEXELS, (
         f"sun {index}: centroid moved {drifts[-1]:.3f} texel in {DRIFT_ROUND_TRIPS} round trips "
-        f"(bound {DRIFT_TOLERANCE_TEXELS})")
+        f"at {quality!r} (bound {DRIFT_TOLERANCE_TEXELS})")
+
+
+@pytest.mark.parametrize("target", ["latlong", "vstrip"])
+def test_solid_angle_weighting_matches_the_reference(target):
+    """``best`` weighs samples and taps by solid angle as the NumPy reference does."""
+    from tests import reference
+
+    rng = np.random.default_rng(3)
+    image = rng.uniform(0.1, 2.0, size=(24, 48, 3)).astype(np.float32)
+    env = envmap.EnvironmentMap.from_array(image, "latlong")
+    rotation = envmap.rotation_matrix(30, -20, 15)
+    size, k = (40, 3) if target == "latlong" else (10, 2)
+    out = envmap.convert(env, target, size=size, rotate=rotation, quality="best",
+                         supersample=k, prefilter=False)
+    height, width = out.image.shape[:2]
+    if target == "latlong":
+        def directions(col, row):
+            return reference.latlong_direction(col / width, row / height) @ rotation
+
+        def density(col, row):
+            return reference.latlong_texel_density(row / height, height, width)
+    else:
+        faces = reference.CANONICAL_FACES
+
+        def directions(col, row):
+            k_face = np.minimum(row // size, 5).astype(int)
+            u, v = col / size, row / size - k_face
+            d = np.zeros(col.shape + (3,))
+            for face in range(6):
+                mine = k_face == face
+                d[mine] = reference.strip_direction(faces, face, u[mine], v[mine])
+            return d @ rotation
+
+        def density(col, row):
+            return reference.cube_texel_density(col / size, row / size % 1.0, size)
+    expected = reference.supersample_latlong_by_solid_angle(
+        image.astype(np.float64), directions, density, (height, width), k)
+    np.testing.assert_allclose(out.image, expected, rtol=2e-5, atol=2e-6)
+    # and it is not the equal-weight average
+    plain = envmap.convert(env, target, size=size, rotate=rotation, quality="fast",
+                           supersample=k, prefilter=False)
+    assert np.abs(plain.image - expected).max() > 1e-4
 
 
 def test_identity_conversions_do_not_move_a_sun():
