@@ -27,7 +27,7 @@ QUALITY_LEVELS: dict[str, dict[str, object]] = {
     "balanced": {"filter": "bilinear", "supersample": "adaptive", "adaptive": (1.5, 2, 4),
                  "prefilter": True, "lod_bias": 0.0},
     "best": {"filter": "bilinear", "supersample": "adaptive", "adaptive": (2.0, 4, 8),
-             "prefilter": True, "lod_bias": 0.0},
+             "prefilter": True, "lod_bias": 0.0, "weights": "solid_angle"},
 }
 """What each ``quality`` means.
 
@@ -36,6 +36,14 @@ QUALITY_LEVELS: dict[str, dict[str, object]] = {
   output texel (2 x 2 to 4 x 4 stratified), with mip levels beyond that.
 * ``best``: about two samples per source texel and axis (4 x 4 to 8 x 8), with
   mips beyond: texel means, hence the flux, are integrated.
+
+``best`` weighs by solid angle (``"weights": "solid_angle"``): each sample by
+the output's solid angle at it, each bilinear tap by tent x its own solid angle,
+so that a source texel's flux lands centred on the texel and round trips keep a
+sun in place.  The price is a bias of interpolated values towards the larger
+texels, about a quarter of the gradient of ln(solid angle) per texel (0.1 texel
+on 8-texel cube faces, 0.007 on 128-texel ones); ``balanced`` keeps equal
+weights for that reason (docs/accuracy.md, "Drift over round trips").
 
 ``adaptive`` is (samples per source texel and axis, fewest, most per axis).
 ``filter=`` and ``supersample=`` override a level's choice.  The measurements
@@ -211,11 +219,12 @@ def convert(
         np.ascontiguousarray(rotation.T), FILTER_CODES[filter], supersample, adaptive, use_mip,
         float(lod_bias), alpha, float(fill),
     )
+    metric = level.get("weights") == "solid_angle"
     # at least fewest^2 samples per texel (adaptive), else supersample^2
     samples = texels * (int(adaptive[1]) if supersample == 0 else supersample) ** 2
     with threads_for(samples * NS_PER_SAMPLE):
         for start, stop in bands:
-            resample(*arguments, start, stop)
+            resample(*arguments, start, stop, metric)
             report(stop - start)
     return _result(env, out, to, preset, int(size), subset)
 
