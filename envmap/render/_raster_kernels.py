@@ -19,9 +19,9 @@ Pipeline (each stage a kernel; :mod:`envmap.render.raster` drives them):
    small) and fan-triangulated into extra raster triangles.
 4. :func:`count_bins` / :func:`fill_bins` -- raster triangles are listed
    per band of sample rows.
-5. :func:`raster_triangle` -- coverage and depth test of one raster
-   triangle within one band; :func:`rasterize_bands` runs it over all bands
-   in parallel for the visibility and coverage-count queries, and the
+5. :func:`raster_band` -- coverage and depth test of a band's raster
+   triangles within that band; :func:`rasterize_bands` runs it over all
+   bands in parallel for the visibility and coverage-count queries, and the
    shading kernel calls it band by band.
 
 Fill rule
@@ -401,14 +401,20 @@ def is_top_left(a, b):
 
 
 @jit
-def raster_triangle(t, tri_fixed, tri_q, tri_src, tri_box, row_lo, row_hi, row_offset,
-                    depth, ids, count_only):
-    """Cover the samples of raster triangle t in sample rows [row_lo, row_hi).
+def raster_band(bins, start, stop, tri_fixed, tri_q, tri_src, tri_box, row_lo, row_hi,
+                row_offset, depth, ids, count_only):
+    """Cover the samples of raster triangles ``bins[start:stop]`` in sample rows [row_lo, row_hi).
+
+    One call draws a band's whole list: the triangles are small (a few
+    samples each at 100 000 triangles), and a call per triangle would cost
+    more in passing arrays than in drawing.
 
     Parameters
     ----------
-    t : int
-        Raster triangle.
+    bins : (B,) int64
+        Raster triangle indices (see :func:`fill_bins`).
+    start, stop : int
+        The range of ``bins`` to draw.
     tri_fixed, tri_q, tri_src, tri_box
         Raster triangles (see :func:`setup_triangles`).
     row_lo, row_hi : int
@@ -423,58 +429,60 @@ def raster_triangle(t, tri_fixed, tri_q, tri_src, tri_box, row_lo, row_hi, row_o
     count_only : bool
         Count coverage instead of depth testing (for tests of the fill rule).
     """
-    col_lo = tri_box[t, 0]
-    col_hi = tri_box[t, 1]
-    r0 = max(tri_box[t, 2], row_lo)
-    r1 = min(tri_box[t, 3], row_hi - 1)
-    if r0 > r1 or col_lo > col_hi:
-        return
-    x0 = tri_fixed[t, 0]
-    y0 = tri_fixed[t, 1]
-    x1 = tri_fixed[t, 2]
-    y1 = tri_fixed[t, 3]
-    x2 = tri_fixed[t, 4]
-    y2 = tri_fixed[t, 5]
-    # edge i is opposite corner i: E_i(p) = A_i (px - a_x) + B_i (py - a_y)
-    a0 = y1 - y2
-    b0 = x2 - x1
-    a1 = y2 - y0
-    b1 = x0 - x2
-    a2 = y0 - y1
-    b2 = x1 - x0
-    bias0 = 0 if is_top_left(a0, b0) else -1
-    bias1 = 0 if is_top_left(a1, b1) else -1
-    bias2 = 0 if is_top_left(a2, b2) else -1
-    area = b0 * (y0 - y1) + a0 * (x0 - x1)
-    inv_area = 1.0 / area
-    q0 = tri_q[t, 0]
-    q1 = tri_q[t, 1]
-    q2 = tri_q[t, 2]
-    source = tri_src[t]
-    step0 = a0 * SUBPIXEL
-    step1 = a1 * SUBPIXEL
-    step2 = a2 * SUBPIXEL
-    px = col_lo * SUBPIXEL + HALF_SUBPIXEL
-    for row in range(r0, r1 + 1):
-        py = row * SUBPIXEL + HALF_SUBPIXEL
-        # biased edge values: covered iff all three are >= 0
-        e0 = a0 * (px - x1) + b0 * (py - y1) + bias0
-        e1 = a1 * (px - x2) + b1 * (py - y2) + bias1
-        e2 = a2 * (px - x0) + b2 * (py - y0) + bias2
-        local = row - row_offset
-        for col in range(col_lo, col_hi + 1):
-            if (e0 | e1 | e2) >= 0:
-                if count_only:
-                    ids[local, col] += 1
-                else:
-                    q = ((e0 - bias0) * q0 + (e1 - bias1) * q1 + (e2 - bias2) * q2) * inv_area
-                    best = depth[local, col]
-                    if q > best or (q == best and source < ids[local, col]):
-                        depth[local, col] = q
-                        ids[local, col] = source
-            e0 += step0
-            e1 += step1
-            e2 += step2
+    for n in range(start, stop):
+        t = bins[n]
+        col_lo = tri_box[t, 0]
+        col_hi = tri_box[t, 1]
+        r0 = max(tri_box[t, 2], row_lo)
+        r1 = min(tri_box[t, 3], row_hi - 1)
+        if r0 > r1 or col_lo > col_hi:
+            continue
+        x0 = tri_fixed[t, 0]
+        y0 = tri_fixed[t, 1]
+        x1 = tri_fixed[t, 2]
+        y1 = tri_fixed[t, 3]
+        x2 = tri_fixed[t, 4]
+        y2 = tri_fixed[t, 5]
+        # edge i is opposite corner i: E_i(p) = A_i (px - a_x) + B_i (py - a_y)
+        a0 = y1 - y2
+        b0 = x2 - x1
+        a1 = y2 - y0
+        b1 = x0 - x2
+        a2 = y0 - y1
+        b2 = x1 - x0
+        bias0 = 0 if is_top_left(a0, b0) else -1
+        bias1 = 0 if is_top_left(a1, b1) else -1
+        bias2 = 0 if is_top_left(a2, b2) else -1
+        area = b0 * (y0 - y1) + a0 * (x0 - x1)
+        inv_area = 1.0 / area
+        q0 = tri_q[t, 0]
+        q1 = tri_q[t, 1]
+        q2 = tri_q[t, 2]
+        source = tri_src[t]
+        step0 = a0 * SUBPIXEL
+        step1 = a1 * SUBPIXEL
+        step2 = a2 * SUBPIXEL
+        px = col_lo * SUBPIXEL + HALF_SUBPIXEL
+        for row in range(r0, r1 + 1):
+            py = row * SUBPIXEL + HALF_SUBPIXEL
+            # biased edge values: covered iff all three are >= 0
+            e0 = a0 * (px - x1) + b0 * (py - y1) + bias0
+            e1 = a1 * (px - x2) + b1 * (py - y2) + bias1
+            e2 = a2 * (px - x0) + b2 * (py - y0) + bias2
+            local = row - row_offset
+            for col in range(col_lo, col_hi + 1):
+                if (e0 | e1 | e2) >= 0:
+                    if count_only:
+                        ids[local, col] += 1
+                    else:
+                        q = ((e0 - bias0) * q0 + (e1 - bias1) * q1 + (e2 - bias2) * q2) * inv_area
+                        best = depth[local, col]
+                        if q > best or (q == best and source < ids[local, col]):
+                            depth[local, col] = q
+                            ids[local, col] = source
+                e0 += step0
+                e1 += step1
+                e2 += step2
 
 
 @jit_parallel
@@ -491,6 +499,5 @@ def rasterize_bands(bins, offsets, band_rows, tri_fixed, tri_q, tri_src, tri_box
     for b in prange(bands):
         row_lo = b * band_rows
         row_hi = min(height, row_lo + band_rows)
-        for k in range(offsets[b], offsets[b + 1]):
-            raster_triangle(bins[k], tri_fixed, tri_q, tri_src, tri_box, row_lo, row_hi, 0,
-                            depth, ids, count_only)
+        raster_band(bins, offsets[b], offsets[b + 1], tri_fixed, tri_q, tri_src, tri_box,
+                    row_lo, row_hi, 0, depth, ids, count_only)

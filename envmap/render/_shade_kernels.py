@@ -2,7 +2,7 @@
 
 :func:`render_bands` draws the image band by band. Each worker owns a
 scratch z-buffer for one band of sample rows; it rasterizes the band's
-triangles into it (:func:`envmap.render._raster_kernels.raster_triangle`),
+triangles into it (:func:`envmap.render._raster_kernels.raster_band`),
 then shades every sample of the band and box-filters the k x k samples of
 each pixel into the output. Only samples a triangle covers are shaded as
 mirror; the others take the background. Nothing is allocated per band or
@@ -37,10 +37,13 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
+
 from .._jit import jit, jit_parallel, prange
 from ..kernels.geometry import normalize
 from ..kernels.resample import sample_direction, sample_point
-from ._raster_kernels import raster_triangle
+from ._latlong import latlong_points
+from ._raster_kernels import raster_band
 
 REFLECT = 0
 """Mode code: per-pixel reflection vector, environment in its own layout."""
@@ -56,6 +59,13 @@ BACKGROUND_COLOUR = 2
 
 MIRRORBALL_KIND = 1
 """Projection code of the mirror ball (see ``envmap.conventions``)."""
+
+LOOKUP_NONE = 0.0
+"""A sample with nothing left to look up (finished, or nothing to show)."""
+LOOKUP_BACKGROUND = 1.0
+"""A sample showing the environment along its view ray."""
+LOOKUP_MIRROR = 2.0
+"""A sample showing the environment along its reflected ray."""
 
 
 @jit
@@ -102,15 +112,21 @@ def schlick(cosine, f0):
 
 @jit_parallel
 def render_bands(slots, band_px, spp, bins, offsets, tri_fixed, tri_q, tri_src, tri_box,
-                 depth_scratch, id_scratch, acc, view, positions, normals, faces, texcoords,
+                 depth_scratch, id_scratch, rays, pixel_sums, acc, view, positions, normals, faces, texcoords,
                  mode, env, kind, basis, origin, axis_cell, face_size, filter_code,
                  ball, ball_basis, ball_origin, ball_axis_cell, channel_map, alpha_index,
                  background_code, params, out):
     """Rasterize, shade and box-filter the image, bands of rows in parallel.
 
-    The per-sample steps are written out in this one loop rather than in
+    The per-sample steps are written out in this one function rather than in
     helper functions: every call that passes arrays costs reference-count
-    updates, which dominate at a million samples.
+    updates, which dominate at a million samples. Each sample row is shaded
+    in three passes: (a) every sample's lookup direction (the view ray, or
+    the reflected ray of a covered sample; ``spheremap`` samples and plain
+    backgrounds are finished here), (b) for a bilinear lat-long map, the
+    texel points of the whole row at once
+    (:func:`envmap.render._latlong.latlong_points`, vectorised), (c) the
+    filtered lookups, added to the pixels' sums.
 
     Parameters
     ----------
@@ -128,6 +144,12 @@ def render_bands(slots, band_px, spp, bins, offsets, tri_fixed, tri_q, tri_src, 
         Raster triangles (see ``_raster_kernels.setup_triangles``).
     depth_scratch, id_scratch : (slots, band_px k, W k) float64, int32
         Per-worker z-buffers of one band.
+    rays : (slots, 9, W k) float64
+        Per-worker scratch of one sample row: lookup direction (rows 0-2),
+        lat-long texel point (3-4), colour multiplier (5-7) and what to look
+        up (8: :data:`LOOKUP_NONE`, :data:`LOOKUP_BACKGROUND`, :data:`LOOKUP_MIRROR`).
+    pixel_sums : (slots, 4, W) float64
+        Per-worker sums of one pixel row: red, green, blue, covered samples.
     acc : (slots, P, C) float32
         Per-worker filter accumulator (C environment channels) in row 0 of
         each worker's block; the P - 1 spare rows keep workers' rows on
@@ -168,7 +190,7 @@ def render_bands(slots, band_px, spp, bins, offsets, tri_fixed, tri_q, tri_src, 
     width = out.shape[1]
     channels = acc.shape[2]
     bands = offsets.shape[0] - 1
-    band_rows = band_px * spp
+    samples_wide = width * spp
     inv_samples = 1.0 / (spp * spp)
     # camera (see _raster_kernels.project_vertices)
     ex, ey, ez = view[0], view[1], view[2]
@@ -186,9 +208,24 @@ def render_bands(slots, band_px, spp, bins, offsets, tri_fixed, tri_q, tri_src, 
     red_ch, green_ch, blue_ch = channel_map[0], channel_map[1], channel_map[2]
     ball_size = ball.shape[0]
     latlong_bilinear = kind == 0 and filter_code == 1
+    env_height = env.shape[0]
+    env_width = env.shape[1]
     for slot in prange(slots):
         depth = depth_scratch[slot]
         ids = id_scratch[slot]
+        # one sample row's lookups: direction (0:3), lat-long texel point (3:5),
+        # colour multiplier (5:8) and what to do (8: LOOKUP_NONE / _BACKGROUND / _MIRROR)
+        qx = rays[slot, 0]
+        qy = rays[slot, 1]
+        qz = rays[slot, 2]
+        cols = rays[slot, 3]
+        rows = rays[slot, 4]
+        mul_r = rays[slot, 5]
+        mul_g = rays[slot, 6]
+        mul_b = rays[slot, 7]
+        todo = rays[slot, 8]
+        # one pixel row's sums: red, green, blue, covered samples
+        sums = pixel_sums[slot]
         for band in range(slot, bands, slots):
             row0 = band * band_px
             row1 = min(height, row0 + band_px)
@@ -196,138 +233,209 @@ def render_bands(slots, band_px, spp, bins, offsets, tri_fixed, tri_q, tri_src, 
             srow1 = row1 * spp
             # 1. clear the band's z-buffer and draw its triangles
             for lr in range(srow1 - srow0):
-                for sc in range(ids.shape[1]):
+                for sc in range(samples_wide):
                     depth[lr, sc] = -math.inf
                     ids[lr, sc] = -1
-            for k in range(offsets[band], offsets[band + 1]):
-                raster_triangle(bins[k], tri_fixed, tri_q, tri_src, tri_box, srow0, srow1,
-                                srow0, depth, ids, False)
-            # 2. shade each sample and box-filter the pixel
+            raster_band(bins, offsets[band], offsets[band + 1], tri_fixed, tri_q, tri_src,
+                        tri_box, srow0, srow1, srow0, depth, ids, False)
+            # 2. shade the samples row by row and box-filter the pixels
             for r in range(row0, row1):
-                for c in range(width):
-                    red = 0.0
-                    green = 0.0
-                    blue = 0.0
-                    covered = 0
-                    for sy in range(spp):
-                        lr = (r - row0) * spp + sy
-                        b = (cy - (r * spp + sy + 0.5)) * inv_focal       # image up
-                        for sx in range(spp):
-                            sc = c * spp + sx
-                            tri = ids[lr, sc]
-                            if tri < 0 and background_code != BACKGROUND_ENV:
-                                if background_code == BACKGROUND_COLOUR:
-                                    red += params[5]
-                                    green += params[6]
-                                    blue += params[7]
-                                continue
-                            # the camera ray through the sample centre
-                            a = (sc + 0.5 - cx) * inv_focal                # image right
-                            if perspective:
-                                ox, oy, oz = ex, ey, ez
-                                # forward + a right + b up has length >= 1: no scaling needed
-                                dx = fx_ + a * rx_ + b * ux_
-                                dy = fy_ + a * ry_ + b * uy_
-                                dz = fz_ + a * rz_ + b * uz_
-                                inv = 1.0 / math.sqrt(dx * dx + dy * dy + dz * dz)
-                                dx *= inv
-                                dy *= inv
-                                dz *= inv
-                            else:
-                                ox = ex + a * rx_ + b * ux_
-                                oy = ey + a * ry_ + b * uy_
-                                oz = ez + a * rz_ + b * uz_
-                                dx, dy, dz = fx_, fy_, fz_
-                            for ch in range(channels):
-                                acc[slot, 0, ch] = 0.0
-                            scale = 1.0
-                            weight = 0.0
-                            # the direction to look the environment up in (background: the ray)
-                            qx, qy, qz = dx, dy, dz
-                            need_env = True
-                            if tri >= 0:
-                                covered += 1
-                                # where the ray meets the source triangle's plane
-                                i0 = faces[tri, 0]
-                                i1 = faces[tri, 1]
-                                i2 = faces[tri, 2]
-                                p0x = positions[i0, 0]
-                                p0y = positions[i0, 1]
-                                p0z = positions[i0, 2]
-                                e1x = positions[i1, 0] - p0x
-                                e1y = positions[i1, 1] - p0y
-                                e1z = positions[i1, 2] - p0z
-                                e2x = positions[i2, 0] - p0x
-                                e2y = positions[i2, 1] - p0y
-                                e2z = positions[i2, 2] - p0z
-                                u, v = barycentrics(ox, oy, oz, dx, dy, dz, p0x, p0y, p0z,
-                                                    e1x, e1y, e1z, e2x, e2y, e2z)
-                                w = 1.0 - u - v
-                                # geometric normal: which side of the mirror the eye sees
-                                gx = e1y * e2z - e1z * e2y
-                                gy = e1z * e2x - e1x * e2z
-                                gz = e1x * e2y - e1y * e2x
-                                back = gx * dx + gy * dy + gz * dz > 0.0
-                                nx, ny, nz, ok = normalize(
-                                    w * normals[i0, 0] + u * normals[i1, 0] + v * normals[i2, 0],
-                                    w * normals[i0, 1] + u * normals[i1, 1] + v * normals[i2, 1],
-                                    w * normals[i0, 2] + u * normals[i1, 2] + v * normals[i2, 2])
-                                if not ok:
-                                    nx, ny, nz, _ = normalize(gx, gy, gz)
-                                if back:
-                                    nx = -nx
-                                    ny = -ny
-                                    nz = -nz
-                                d_dot_n = dx * nx + dy * ny + dz * nz
-                                if use_fresnel:
-                                    scale = schlick(d_dot_n, f0)
-                                if mode == REFLECT:
-                                    # |r| = |d| = 1 for a unit normal: no renormalising
-                                    qx = dx - 2.0 * d_dot_n * nx
-                                    qy = dy - 2.0 * d_dot_n * ny
-                                    qz = dz - 2.0 * d_dot_n * nz
-                                else:
-                                    need_env = False
-                                    s = (w * texcoords[i0, 0] + u * texcoords[i1, 0]
-                                         + v * texcoords[i2, 0])
-                                    t = (w * texcoords[i0, 1] + u * texcoords[i1, 1]
-                                         + v * texcoords[i2, 1])
-                                    if back:
-                                        s = 1.0 - s
-                                        t = 1.0 - t
-                                    weight = sample_point(ball, MIRRORBALL_KIND, s * ball_size,
-                                                          (1.0 - t) * ball_size, -1,
-                                                          filter_code, ball_basis, ball_origin,
-                                                          ball_axis_cell, 0, acc, slot, 0)
-                            # sample_direction is called here, not through a helper: each
-                            # call level that passes arrays costs ~30 ns per sample.  The
-                            # commonest case, a bilinear lat-long, gets constant codes so
-                            # the compiler specialises it.
-                            if need_env and latlong_bilinear:
-                                weight = sample_direction(env, 0, basis, origin, axis_cell, 0,
-                                                          qx, qy, qz, 1, acc, slot, 0)
-                            elif need_env:
-                                weight = sample_direction(env, kind, basis, origin, axis_cell,
-                                                          face_size, qx, qy, qz, filter_code,
-                                                          acc, slot, 0)
-                            # the filtered value, divided by its weight (and alpha)
-                            if weight > 0.0:
-                                scale /= weight
+                for m in range(4):
+                    for c in range(width):
+                        sums[m, c] = 0.0
+                for sy in range(spp):
+                    lr = (r - row0) * spp + sy
+                    b = (cy - (r * spp + sy + 0.5)) * inv_focal       # image up
+                    # 2a. what each sample looks up: the view ray (background) or the
+                    # reflected ray (mirror); spheremap mode and other backgrounds
+                    # are done here
+                    for sc in range(samples_wide):
+                        c = sc // spp
+                        tri = ids[lr, sc]
+                        todo[sc] = LOOKUP_NONE
+                        qx[sc] = 0.0
+                        qy[sc] = 0.0
+                        qz[sc] = 1.0
+                        if tri < 0 and background_code != BACKGROUND_ENV:
+                            if background_code == BACKGROUND_COLOUR:
+                                sums[0, c] += params[5]
+                                sums[1, c] += params[6]
+                                sums[2, c] += params[7]
+                            continue
+                        # the camera ray through the sample centre
+                        a = (sc + 0.5 - cx) * inv_focal                # image right
+                        if perspective:
+                            ox, oy, oz = ex, ey, ez
+                            # forward + a right + b up has length >= 1: no scaling needed
+                            dx = fx_ + a * rx_ + b * ux_
+                            dy = fy_ + a * ry_ + b * uy_
+                            dz = fz_ + a * rz_ + b * uz_
+                            inv = 1.0 / math.sqrt(dx * dx + dy * dy + dz * dz)
+                            dx *= inv
+                            dy *= inv
+                            dz *= inv
+                        else:
+                            ox = ex + a * rx_ + b * ux_
+                            oy = ey + a * ry_ + b * uy_
+                            oz = ez + a * rz_ + b * uz_
+                            dx, dy, dz = fx_, fy_, fz_
+                        if tri < 0:
+                            # the environment along the view ray
+                            qx[sc] = dx
+                            qy[sc] = dy
+                            qz[sc] = dz
+                            mul_r[sc] = 1.0
+                            mul_g[sc] = 1.0
+                            mul_b[sc] = 1.0
+                            todo[sc] = LOOKUP_BACKGROUND
+                            continue
+                        sums[3, c] += 1.0
+                        # where the ray meets the source triangle's plane
+                        i0 = faces[tri, 0]
+                        i1 = faces[tri, 1]
+                        i2 = faces[tri, 2]
+                        p0x = positions[i0, 0]
+                        p0y = positions[i0, 1]
+                        p0z = positions[i0, 2]
+                        e1x = positions[i1, 0] - p0x
+                        e1y = positions[i1, 1] - p0y
+                        e1z = positions[i1, 2] - p0z
+                        e2x = positions[i2, 0] - p0x
+                        e2y = positions[i2, 1] - p0y
+                        e2z = positions[i2, 2] - p0z
+                        u, v = barycentrics(ox, oy, oz, dx, dy, dz, p0x, p0y, p0z,
+                                            e1x, e1y, e1z, e2x, e2y, e2z)
+                        w = 1.0 - u - v
+                        # geometric normal: which side of the mirror the eye sees
+                        gx = e1y * e2z - e1z * e2y
+                        gy = e1z * e2x - e1x * e2z
+                        gz = e1x * e2y - e1y * e2x
+                        back = gx * dx + gy * dy + gz * dz > 0.0
+                        nx, ny, nz, ok = normalize(
+                            w * normals[i0, 0] + u * normals[i1, 0] + v * normals[i2, 0],
+                            w * normals[i0, 1] + u * normals[i1, 1] + v * normals[i2, 1],
+                            w * normals[i0, 2] + u * normals[i1, 2] + v * normals[i2, 2])
+                        if not ok:
+                            nx, ny, nz, _ = normalize(gx, gy, gz)
+                        if back:
+                            nx = -nx
+                            ny = -ny
+                            nz = -nz
+                        d_dot_n = dx * nx + dy * ny + dz * nz
+                        scale = 1.0
+                        if use_fresnel:
+                            scale = schlick(d_dot_n, f0)
+                        if mode == REFLECT:
+                            # |r| = |d| = 1 for a unit normal: no renormalising
+                            qx[sc] = dx - 2.0 * d_dot_n * nx
+                            qy[sc] = dy - 2.0 * d_dot_n * ny
+                            qz[sc] = dz - 2.0 * d_dot_n * nz
+                            mul_r[sc] = scale * tint_r
+                            mul_g[sc] = scale * tint_g
+                            mul_b[sc] = scale * tint_b
+                            todo[sc] = LOOKUP_MIRROR
+                            continue
+                        s = w * texcoords[i0, 0] + u * texcoords[i1, 0] + v * texcoords[i2, 0]
+                        t = w * texcoords[i0, 1] + u * texcoords[i1, 1] + v * texcoords[i2, 1]
+                        if back:
+                            s = 1.0 - s
+                            t = 1.0 - t
+                        for ch in range(channels):
+                            acc[slot, 0, ch] = 0.0
+                        weight = sample_point(ball, MIRRORBALL_KIND, s * ball_size,
+                                              (1.0 - t) * ball_size, -1, filter_code,
+                                              ball_basis, ball_origin, ball_axis_cell, 0, acc,
+                                              slot, 0)
+                        scale = filtered_scale(acc, slot, weight, alpha_index, scale)
+                        sums[0, c] += acc[slot, 0, red_ch] * scale * tint_r
+                        sums[1, c] += acc[slot, 0, green_ch] * scale * tint_g
+                        sums[2, c] += acc[slot, 0, blue_ch] * scale * tint_b
+                    # 2b. lat-long texel points of the whole row at once (a loop the
+                    # compiler vectorises)
+                    if latlong_bilinear:
+                        latlong_points(qx, qy, qz, samples_wide, env_height, env_width, cols,
+                                       rows)
+                    # 2c. the lookups
+                    for sc in range(samples_wide):
+                        if todo[sc] == LOOKUP_NONE:
+                            continue
+                        c = sc // spp
+                        if latlong_bilinear:
+                            # the commonest map, a bilinear lat-long, is filtered here, as
+                            # sample_direction would: its chain of helpers passes arrays,
+                            # and every call level costs reference-count updates (more
+                            # than the lookup itself). Taps that need the seamless rules
+                            # (seam, poles) go the generic way.
+                            fx = cols[sc] - 0.5
+                            fy = rows[sc] - 0.5
+                            ti = int(math.floor(fx))
+                            tj = int(math.floor(fy))
+                            if 0 <= ti < env_width - 1 and 0 <= tj < env_height - 1:
+                                tx = fx - ti
+                                ty = fy - tj
+                                w00 = (1.0 - tx) * (1.0 - ty)
+                                w01 = tx * (1.0 - ty)
+                                w10 = (1.0 - tx) * ty
+                                w11 = tx * ty
+                                # rounded to float32, as the generic path's accumulator is
+                                vr = float(np.float32(
+                                    w00 * env[tj, ti, red_ch] + w01 * env[tj, ti + 1, red_ch]
+                                    + w10 * env[tj + 1, ti, red_ch]
+                                    + w11 * env[tj + 1, ti + 1, red_ch]))
+                                vg = float(np.float32(
+                                    w00 * env[tj, ti, green_ch] + w01 * env[tj, ti + 1, green_ch]
+                                    + w10 * env[tj + 1, ti, green_ch]
+                                    + w11 * env[tj + 1, ti + 1, green_ch]))
+                                vb = float(np.float32(
+                                    w00 * env[tj, ti, blue_ch] + w01 * env[tj, ti + 1, blue_ch]
+                                    + w10 * env[tj + 1, ti, blue_ch]
+                                    + w11 * env[tj + 1, ti + 1, blue_ch]))
+                                scale = 1.0
                                 if alpha_index >= 0:
-                                    alpha = acc[slot, 0, alpha_index] / weight
+                                    alpha = float(np.float32(
+                                        w00 * env[tj, ti, alpha_index]
+                                        + w01 * env[tj, ti + 1, alpha_index]
+                                        + w10 * env[tj + 1, ti, alpha_index]
+                                        + w11 * env[tj + 1, ti + 1, alpha_index]))
                                     if alpha > 1e-6:
                                         scale /= alpha
-                            else:
-                                scale = 0.0
-                            if tri < 0:
-                                red += acc[slot, 0, red_ch] * scale
-                                green += acc[slot, 0, green_ch] * scale
-                                blue += acc[slot, 0, blue_ch] * scale
-                            else:
-                                red += acc[slot, 0, red_ch] * scale * tint_r
-                                green += acc[slot, 0, green_ch] * scale * tint_g
-                                blue += acc[slot, 0, blue_ch] * scale * tint_b
-                    out[r, c, 0] = red * inv_samples
-                    out[r, c, 1] = green * inv_samples
-                    out[r, c, 2] = blue * inv_samples
-                    out[r, c, 3] = covered * inv_samples
+                                sums[0, c] += vr * scale * mul_r[sc]
+                                sums[1, c] += vg * scale * mul_g[sc]
+                                sums[2, c] += vb * scale * mul_b[sc]
+                                continue
+                        for ch in range(channels):
+                            acc[slot, 0, ch] = 0.0
+                        if latlong_bilinear:
+                            weight = sample_direction(env, 0, basis, origin, axis_cell, 0,
+                                                      qx[sc], qy[sc], qz[sc], 1, acc, slot, 0)
+                        else:
+                            weight = sample_direction(env, kind, basis, origin, axis_cell,
+                                                      face_size, qx[sc], qy[sc], qz[sc],
+                                                      filter_code, acc, slot, 0)
+                        scale = filtered_scale(acc, slot, weight, alpha_index, 1.0)
+                        sums[0, c] += acc[slot, 0, red_ch] * scale * mul_r[sc]
+                        sums[1, c] += acc[slot, 0, green_ch] * scale * mul_g[sc]
+                        sums[2, c] += acc[slot, 0, blue_ch] * scale * mul_b[sc]
+                for c in range(width):
+                    out[r, c, 0] = sums[0, c] * inv_samples
+                    out[r, c, 1] = sums[1, c] * inv_samples
+                    out[r, c, 2] = sums[2, c] * inv_samples
+                    out[r, c, 3] = sums[3, c] * inv_samples
+
+
+@jit
+def filtered_scale(acc, slot, weight, alpha_index, scale):
+    """``scale`` divided by a filtered sample's weight and, with an alpha channel, its alpha.
+
+    ``acc[slot, 0]`` holds the weighted sum of the taps; a map with alpha
+    (a mirror ball's soft rim) has its colour divided by the filtered alpha.
+    Zero weight (no tap) gives 0.
+    """
+    if weight <= 0.0:
+        return 0.0
+    scale /= weight
+    if alpha_index >= 0:
+        alpha = acc[slot, 0, alpha_index] / weight
+        if alpha > 1e-6:
+            scale /= alpha
+    return scale

@@ -533,6 +533,8 @@ def draw(mesh: Mesh, env: EnvironmentMap, unit: Camera, world: Camera, options: 
     # filter accumulators: row 0 of each worker's block is used; the padding keeps the
     # workers' rows on different cache lines (sharing one costs 2x per sample)
     acc = np.zeros((slots, ACC_PAD, env.channels), np.float32)
+    rays = np.zeros((slots, 9, setup.width))                              # one sample row
+    pixel_sums = np.zeros((slots, 4, unit.width))                          # one pixel row
     params = np.zeros(8)
     params[0:3] = options.tint
     params[3] = 0.0 if options.fresnel is None else options.fresnel
@@ -540,7 +542,8 @@ def draw(mesh: Mesh, env: EnvironmentMap, unit: Camera, world: Camera, options: 
     params[5:8] = options.background_colour
     out = np.zeros((unit.height, unit.width, 4), np.float32)               # RGB + coverage
     render_bands(slots, band_px, k, setup.bins, setup.offsets, setup.tri_fixed, setup.tri_q,
-                 setup.tri_src, setup.tri_box, depth_scratch, id_scratch, acc, setup.view,
+                 setup.tri_src, setup.tri_box, depth_scratch, id_scratch, rays, pixel_sums, acc,
+                 setup.view,
                  mesh.unit_vertices, mesh.normals, mesh.faces, texcoords,
                  REFLECT if options.mode == "reflect" else SPHEREMAP, image,
                  env.projection.kind, tables.basis, tables.origin, tables.axis_cell,
