@@ -80,8 +80,11 @@ def project_vertices(positions, view, limits, clip, outcode):
         perspective camera or 0.0 for an orthographic one (15).
     limits : (5,) float64
         Near distance and guard band (see :func:`plane_distance`).
-    clip : (V, 4) float64
-        Output: ``hx, hy, hw, ed`` per vertex.
+    clip : (V, 7) float64
+        Output: ``hx, hy, hw, ed`` per vertex, then for vertices inside every
+        plane their screen point ``hx / hw, hy / hw`` and depth key
+        (:func:`depth_key`), which :func:`setup_triangles` would otherwise
+        compute once per triangle corner (zeros for the others).
     outcode : (V,) int64
         Output: bit p set when the vertex is outside clip plane p.
     """
@@ -112,6 +115,14 @@ def project_vertices(positions, view, limits, clip, outcode):
                               ymin, ymax) < 0.0:
                 code |= 1 << plane
         outcode[v] = code
+        if code == 0:
+            clip[v, 4] = clip[v, 0] / clip[v, 2]
+            clip[v, 5] = clip[v, 1] / clip[v, 2]
+            clip[v, 6] = depth_key(ed, perspective)
+        else:
+            clip[v, 4] = 0.0
+            clip[v, 5] = 0.0
+            clip[v, 6] = 0.0
 
 
 @jit
@@ -151,14 +162,14 @@ def mark_empty(slot, tri_box):
 
 
 @jit
-def emit_triangle(x0, y0, q0, x1, y1, q1, x2, y2, q2, source, slot, width, height,
-                  tri_fixed, tri_q, tri_src, tri_box):
-    """Snap one screen triangle and store it as raster triangle ``slot``.
+def snap_triangle(x0, y0, q0, x1, y1, q1, x2, y2, q2, width, height):
+    """Snap one screen triangle to fixed point; scalars in, scalars out.
 
     The triangle is wound so that its edge functions are positive inside.
     Its box is the range of sample columns and rows whose centres may be
-    covered, clipped to the image. Returns False (and stores an empty box)
-    for triangles with no area or no sample centre in their box.
+    covered, clipped to the image. Returns ``(ok, fx0, fy0, fx1, fy1, fx2,
+    fy2, q0, q1, q2, col_lo, col_hi, row_lo, row_hi)``; ``ok`` is False for
+    triangles with no area or no sample centre in their box.
     """
     fx0 = snap(x0)
     fy0 = snap(y0)
@@ -167,9 +178,6 @@ def emit_triangle(x0, y0, q0, x1, y1, q1, x2, y2, q2, source, slot, width, heigh
     fx2 = snap(x2)
     fy2 = snap(y2)
     area = (fx2 - fx1) * (fy0 - fy1) - (fy2 - fy1) * (fx0 - fx1)
-    if area == 0:
-        mark_empty(slot, tri_box)
-        return False
     if area < 0:
         fx1, fx2 = fx2, fx1
         fy1, fy2 = fy2, fy1
@@ -179,8 +187,20 @@ def emit_triangle(x0, y0, q0, x1, y1, q1, x2, y2, q2, source, slot, width, heigh
     col_hi = min((max(fx0, fx1, fx2) - HALF_SUBPIXEL) // SUBPIXEL, width - 1)
     row_lo = max(-((HALF_SUBPIXEL - min(fy0, fy1, fy2)) // SUBPIXEL), 0)
     row_hi = min((max(fy0, fy1, fy2) - HALF_SUBPIXEL) // SUBPIXEL, height - 1)
-    if col_lo > col_hi or row_lo > row_hi:
-        mark_empty(slot, tri_box)
+    ok = area != 0 and col_lo <= col_hi and row_lo <= row_hi
+    return (ok, fx0, fy0, fx1, fy1, fx2, fy2, q0, q1, q2, col_lo, col_hi, row_lo, row_hi)
+
+
+@jit
+def store_triangle(snapped, source, slot, tri_fixed, tri_q, tri_src, tri_box):
+    """Store a :func:`snap_triangle` result as raster triangle ``slot`` (an empty box if not ok)."""
+    (ok, fx0, fy0, fx1, fy1, fx2, fy2, q0, q1, q2, col_lo, col_hi, row_lo,
+     row_hi) = snapped
+    if not ok:
+        tri_box[slot, 0] = 0
+        tri_box[slot, 1] = -1
+        tri_box[slot, 2] = 0
+        tri_box[slot, 3] = -1
         return False
     tri_fixed[slot, 0] = fx0
     tri_fixed[slot, 1] = fy0
@@ -200,6 +220,18 @@ def emit_triangle(x0, y0, q0, x1, y1, q1, x2, y2, q2, source, slot, width, heigh
 
 
 @jit
+def emit_triangle(x0, y0, q0, x1, y1, q1, x2, y2, q2, source, slot, width, height,
+                  tri_fixed, tri_q, tri_src, tri_box):
+    """Snap one screen triangle and store it as raster triangle ``slot``.
+
+    Returns False (and stores an empty box) for triangles with no area or
+    no sample centre in their box (see :func:`snap_triangle`).
+    """
+    return store_triangle(snap_triangle(x0, y0, q0, x1, y1, q1, x2, y2, q2, width, height),
+                          source, slot, tri_fixed, tri_q, tri_src, tri_box)
+
+
+@jit
 def depth_key(ed, perspective):
     """The z-buffer key of an eye depth: larger is nearer."""
     if perspective:
@@ -216,7 +248,7 @@ def setup_triangles(faces, clip, outcode, positions, view, cull_back, width, hei
     ----------
     faces : (F, 3) int64
         Vertex indices, wound so that ``(p1 - p0) x (p2 - p0)`` is the outer side.
-    clip, outcode : (V, 4) float64, (V,) int64
+    clip, outcode : (V, 7) float64, (V,) int64
         From :func:`project_vertices`.
     positions : (V, 3) float64
         Vertex positions (for the back-face test).
@@ -234,10 +266,13 @@ def setup_triangles(faces, clip, outcode, positions, view, cull_back, width, hei
         (col_lo, col_hi, row_lo, row_hi).
     """
     perspective = view[15] > 0.5
+    # no calls that pass arrays here: each would cost reference-count updates that
+    # the workers contend for (more than the triangle's own work)
     for t in prange(faces.shape[0]):
         i0 = faces[t, 0]
         i1 = faces[t, 1]
         i2 = faces[t, 2]
+        draw = True
         if cull_back:
             ax = positions[i1, 0] - positions[i0, 0]
             ay = positions[i1, 1] - positions[i0, 1]
@@ -253,25 +288,41 @@ def setup_triangles(faces, clip, outcode, positions, view, cull_back, width, hei
                           + gz * (positions[i0, 2] - view[2]))
             else:
                 facing = gx * view[9] + gy * view[10] + gz * view[11]
-            if facing > 0.0:
-                status[t] = 0
-                mark_empty(t, tri_box)
-                continue
-        # all corners outside one plane -> nothing to draw; some outside -> clip
-        if outcode[i0] & outcode[i1] & outcode[i2]:
-            status[t] = 0
-            mark_empty(t, tri_box)
-            continue
-        if outcode[i0] | outcode[i1] | outcode[i2]:
-            status[t] = 2
-            mark_empty(t, tri_box)
-            continue
-        ok = emit_triangle(
-            clip[i0, 0] / clip[i0, 2], clip[i0, 1] / clip[i0, 2], depth_key(clip[i0, 3], perspective),
-            clip[i1, 0] / clip[i1, 2], clip[i1, 1] / clip[i1, 2], depth_key(clip[i1, 3], perspective),
-            clip[i2, 0] / clip[i2, 2], clip[i2, 1] / clip[i2, 2], depth_key(clip[i2, 3], perspective),
-            t, t, width, height, tri_fixed, tri_q, tri_src, tri_box)
-        status[t] = 1 if ok else 0
+            draw = not facing > 0.0
+        code = 0
+        if draw:
+            if outcode[i0] & outcode[i1] & outcode[i2]:
+                draw = False               # all corners outside one plane: nothing to draw
+            elif outcode[i0] | outcode[i1] | outcode[i2]:
+                code = 2                   # some corners outside: clip
+                draw = False
+        if draw:
+            (ok, fx0, fy0, fx1, fy1, fx2, fy2, q0, q1, q2, col_lo, col_hi, row_lo,
+             row_hi) = snap_triangle(clip[i0, 4], clip[i0, 5], clip[i0, 6],
+                                     clip[i1, 4], clip[i1, 5], clip[i1, 6],
+                                     clip[i2, 4], clip[i2, 5], clip[i2, 6], width, height)
+            if ok:
+                code = 1
+                tri_fixed[t, 0] = fx0
+                tri_fixed[t, 1] = fy0
+                tri_fixed[t, 2] = fx1
+                tri_fixed[t, 3] = fy1
+                tri_fixed[t, 4] = fx2
+                tri_fixed[t, 5] = fy2
+                tri_q[t, 0] = q0
+                tri_q[t, 1] = q1
+                tri_q[t, 2] = q2
+                tri_src[t] = t
+                tri_box[t, 0] = col_lo
+                tri_box[t, 1] = col_hi
+                tri_box[t, 2] = row_lo
+                tri_box[t, 3] = row_hi
+        status[t] = code
+        if code != 1:
+            tri_box[t, 0] = 0                  # an empty box: binning skips it
+            tri_box[t, 1] = -1
+            tri_box[t, 2] = 0
+            tri_box[t, 3] = -1
 
 
 @jit

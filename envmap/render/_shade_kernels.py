@@ -103,6 +103,21 @@ def barycentrics(ox, oy, oz, dx, dy, dz, p0x, p0y, p0z, e1x, e1y, e1z, e2x, e2y,
 
 
 @jit
+def unit_vector(x, y, z):
+    """(x, y, z) scaled to unit length, and whether it could be.
+
+    One square root and one division where the squared length is safely in
+    range (always, for interpolated unit normals that do not cancel);
+    otherwise the overflow-safe :func:`envmap.kernels.geometry.normalize`.
+    """
+    squared = x * x + y * y + z * z
+    if 1e-200 < squared < 1e200:
+        inv = 1.0 / math.sqrt(squared)
+        return x * inv, y * inv, z * inv, True
+    return normalize(x, y, z)
+
+
+@jit
 def schlick(cosine, f0):
     """Schlick's Fresnel reflectance ``F0 + (1 - F0) (1 - cos)^5``."""
     m = 1.0 - min(abs(cosine), 1.0)
@@ -311,7 +326,7 @@ def render_bands(slots, band_px, spp, bins, offsets, tri_fixed, tri_q, tri_src, 
                         gy = e1z * e2x - e1x * e2z
                         gz = e1x * e2y - e1y * e2x
                         back = gx * dx + gy * dy + gz * dz > 0.0
-                        nx, ny, nz, ok = normalize(
+                        nx, ny, nz, ok = unit_vector(
                             w * normals[i0, 0] + u * normals[i1, 0] + v * normals[i2, 0],
                             w * normals[i0, 1] + u * normals[i1, 1] + v * normals[i2, 1],
                             w * normals[i0, 2] + u * normals[i1, 2] + v * normals[i2, 2])

@@ -132,7 +132,7 @@ def prepare(mesh: Mesh, camera: Camera, k: int = 1, *, backfaces: str = "shade",
     positions = mesh.unit_vertices
     faces = mesh.faces
 
-    clip = np.zeros((len(positions), 4))                                  # (V, 4)
+    clip = np.zeros((len(positions), 7))                                  # (V, 7)
     outcode = np.zeros(len(positions), np.int64)                           # (V,)
     project_vertices(positions, view, limits, clip, outcode)
     count = len(faces)
