@@ -60,12 +60,6 @@ BACKGROUND_COLOUR = 2
 MIRRORBALL_KIND = 1
 """Projection code of the mirror ball (see ``envmap.conventions``)."""
 
-LOOKUP_NONE = 0.0
-"""A sample with nothing left to look up (finished, or nothing to show)."""
-LOOKUP_BACKGROUND = 1.0
-"""A sample showing the environment along its view ray."""
-LOOKUP_MIRROR = 2.0
-"""A sample showing the environment along its reflected ray."""
 
 
 @jit
@@ -130,7 +124,7 @@ def render_bands(slots, band_px, spp, bins, offsets, tri_fixed, tri_q, tri_src, 
                  depth_scratch, id_scratch, rays, pixel_sums, acc, view, positions, normals, faces, texcoords,
                  mode, env, kind, basis, origin, axis_cell, face_size, filter_code,
                  ball, ball_basis, ball_origin, ball_axis_cell, channel_map, alpha_index,
-                 background_code, params, out):
+                 background_code, params, image, coverage):
     """Rasterize, shade and box-filter the image, bands of rows in parallel.
 
     The per-sample steps are written out in this one function rather than in
@@ -160,9 +154,9 @@ def render_bands(slots, band_px, spp, bins, offsets, tri_fixed, tri_q, tri_src, 
     depth_scratch, id_scratch : (slots, band_px k, W k) float64, int32
         Per-worker z-buffers of one band.
     rays : (slots, 9, W k) float64
-        Per-worker scratch of one sample row: lookup direction (rows 0-2),
-        lat-long texel point (3-4), colour multiplier (5-7) and what to look
-        up (8: :data:`LOOKUP_NONE`, :data:`LOOKUP_BACKGROUND`, :data:`LOOKUP_MIRROR`).
+        Per-worker scratch: the environment lookups of one sample row, packed
+        in sample order: direction (rows 0-2), lat-long texel point (3-4),
+        colour multiplier (5-7) and the pixel column they add to (8).
     pixel_sums : (slots, 4, W) float64
         Per-worker sums of one pixel row: red, green, blue, covered samples.
     acc : (slots, P, C) float32
@@ -197,12 +191,15 @@ def render_bands(slots, band_px, spp, bins, offsets, tri_fixed, tri_q, tri_src, 
     params : (8,) float64
         Tint (0:3), Schlick F0 (3), 1.0 to apply Fresnel (4), background
         colour (5:8).
-    out : (H, W, 4) float32
-        Output: RGB and the fraction of the pixel's samples the mesh covers.
-        With a transparent background the RGB is premultiplied by it.
+    image : (H, W, 3) or (H, W, 4) float32
+        Output: RGB, and with a fourth channel (a transparent background) the
+        coverage as alpha, the RGB then being premultiplied by it.
+    coverage : (H, W) float32
+        Output: the fraction of each pixel's samples the mesh covers.
     """
-    height = out.shape[0]
-    width = out.shape[1]
+    height = image.shape[0]
+    width = image.shape[1]
+    with_alpha = image.shape[2] == 4
     channels = acc.shape[2]
     bands = offsets.shape[0] - 1
     samples_wide = width * spp
@@ -228,8 +225,8 @@ def render_bands(slots, band_px, spp, bins, offsets, tri_fixed, tri_q, tri_src, 
     for slot in prange(slots):
         depth = depth_scratch[slot]
         ids = id_scratch[slot]
-        # one sample row's lookups: direction (0:3), lat-long texel point (3:5),
-        # colour multiplier (5:8) and what to do (8: LOOKUP_NONE / _BACKGROUND / _MIRROR)
+        # one sample row's lookups, packed: direction (0:3), lat-long texel point
+        # (3:5), colour multiplier (5:8) and the pixel column they add to (8)
         qx = rays[slot, 0]
         qy = rays[slot, 1]
         qz = rays[slot, 2]
@@ -238,7 +235,7 @@ def render_bands(slots, band_px, spp, bins, offsets, tri_fixed, tri_q, tri_src, 
         mul_r = rays[slot, 5]
         mul_g = rays[slot, 6]
         mul_b = rays[slot, 7]
-        todo = rays[slot, 8]
+        column = rays[slot, 8]
         # one pixel row's sums: red, green, blue, covered samples
         sums = pixel_sums[slot]
         for band in range(slot, bands, slots):
@@ -262,15 +259,17 @@ def render_bands(slots, band_px, spp, bins, offsets, tri_fixed, tri_q, tri_src, 
                     lr = (r - row0) * spp + sy
                     b = (cy - (r * spp + sy + 0.5)) * inv_focal       # image up
                     # 2a. what each sample looks up: the view ray (background) or the
-                    # reflected ray (mirror); spheremap mode and other backgrounds
-                    # are done here
+                    # reflected ray (mirror), listed in order; spheremap mode and other
+                    # backgrounds are done here
+                    lookups = 0
+                    c = -1                                  # sc // spp, without dividing
+                    sx = spp - 1
                     for sc in range(samples_wide):
-                        c = sc // spp
+                        sx += 1
+                        if sx == spp:
+                            sx = 0
+                            c += 1
                         tri = ids[lr, sc]
-                        todo[sc] = LOOKUP_NONE
-                        qx[sc] = 0.0
-                        qy[sc] = 0.0
-                        qz[sc] = 1.0
                         if tri < 0 and background_code != BACKGROUND_ENV:
                             if background_code == BACKGROUND_COLOUR:
                                 sums[0, c] += params[5]
@@ -296,13 +295,14 @@ def render_bands(slots, band_px, spp, bins, offsets, tri_fixed, tri_q, tri_src, 
                             dx, dy, dz = fx_, fy_, fz_
                         if tri < 0:
                             # the environment along the view ray
-                            qx[sc] = dx
-                            qy[sc] = dy
-                            qz[sc] = dz
-                            mul_r[sc] = 1.0
-                            mul_g[sc] = 1.0
-                            mul_b[sc] = 1.0
-                            todo[sc] = LOOKUP_BACKGROUND
+                            qx[lookups] = dx
+                            qy[lookups] = dy
+                            qz[lookups] = dz
+                            mul_r[lookups] = 1.0
+                            mul_g[lookups] = 1.0
+                            mul_b[lookups] = 1.0
+                            column[lookups] = c
+                            lookups += 1
                             continue
                         sums[3, c] += 1.0
                         # where the ray meets the source triangle's plane
@@ -342,13 +342,14 @@ def render_bands(slots, band_px, spp, bins, offsets, tri_fixed, tri_q, tri_src, 
                             scale = schlick(d_dot_n, f0)
                         if mode == REFLECT:
                             # |r| = |d| = 1 for a unit normal: no renormalising
-                            qx[sc] = dx - 2.0 * d_dot_n * nx
-                            qy[sc] = dy - 2.0 * d_dot_n * ny
-                            qz[sc] = dz - 2.0 * d_dot_n * nz
-                            mul_r[sc] = scale * tint_r
-                            mul_g[sc] = scale * tint_g
-                            mul_b[sc] = scale * tint_b
-                            todo[sc] = LOOKUP_MIRROR
+                            qx[lookups] = dx - 2.0 * d_dot_n * nx
+                            qy[lookups] = dy - 2.0 * d_dot_n * ny
+                            qz[lookups] = dz - 2.0 * d_dot_n * nz
+                            mul_r[lookups] = scale * tint_r
+                            mul_g[lookups] = scale * tint_g
+                            mul_b[lookups] = scale * tint_b
+                            column[lookups] = c
+                            lookups += 1
                             continue
                         s = w * texcoords[i0, 0] + u * texcoords[i1, 0] + v * texcoords[i2, 0]
                         t = w * texcoords[i0, 1] + u * texcoords[i1, 1] + v * texcoords[i2, 1]
@@ -367,22 +368,19 @@ def render_bands(slots, band_px, spp, bins, offsets, tri_fixed, tri_q, tri_src, 
                         sums[2, c] += acc[slot, 0, blue_ch] * scale * tint_b
                     # 2b. lat-long texel points of the whole row at once (a loop the
                     # compiler vectorises)
-                    if latlong_bilinear:
-                        latlong_points(qx, qy, qz, samples_wide, env_height, env_width, cols,
-                                       rows)
+                    if latlong_bilinear and lookups > 0:
+                        latlong_points(qx, qy, qz, lookups, env_height, env_width, cols, rows)
                     # 2c. the lookups
-                    for sc in range(samples_wide):
-                        if todo[sc] == LOOKUP_NONE:
-                            continue
-                        c = sc // spp
+                    for n in range(lookups):
+                        c = int(column[n])
                         if latlong_bilinear:
                             # the commonest map, a bilinear lat-long, is filtered here, as
                             # sample_direction would: its chain of helpers passes arrays,
                             # and every call level costs reference-count updates (more
                             # than the lookup itself). Taps that need the seamless rules
                             # (seam, poles) go the generic way.
-                            fx = cols[sc] - 0.5
-                            fy = rows[sc] - 0.5
+                            fx = cols[n] - 0.5
+                            fy = rows[n] - 0.5
                             ti = int(math.floor(fx))
                             tj = int(math.floor(fy))
                             if 0 <= ti < env_width - 1 and 0 <= tj < env_height - 1:
@@ -414,28 +412,30 @@ def render_bands(slots, band_px, spp, bins, offsets, tri_fixed, tri_q, tri_src, 
                                         + w11 * env[tj + 1, ti + 1, alpha_index]))
                                     if alpha > 1e-6:
                                         scale /= alpha
-                                sums[0, c] += vr * scale * mul_r[sc]
-                                sums[1, c] += vg * scale * mul_g[sc]
-                                sums[2, c] += vb * scale * mul_b[sc]
+                                sums[0, c] += vr * scale * mul_r[n]
+                                sums[1, c] += vg * scale * mul_g[n]
+                                sums[2, c] += vb * scale * mul_b[n]
                                 continue
                         for ch in range(channels):
                             acc[slot, 0, ch] = 0.0
                         if latlong_bilinear:
                             weight = sample_direction(env, 0, basis, origin, axis_cell, 0,
-                                                      qx[sc], qy[sc], qz[sc], 1, acc, slot, 0)
+                                                      qx[n], qy[n], qz[n], 1, acc, slot, 0)
                         else:
                             weight = sample_direction(env, kind, basis, origin, axis_cell,
-                                                      face_size, qx[sc], qy[sc], qz[sc],
+                                                      face_size, qx[n], qy[n], qz[n],
                                                       filter_code, acc, slot, 0)
                         scale = filtered_scale(acc, slot, weight, alpha_index, 1.0)
-                        sums[0, c] += acc[slot, 0, red_ch] * scale * mul_r[sc]
-                        sums[1, c] += acc[slot, 0, green_ch] * scale * mul_g[sc]
-                        sums[2, c] += acc[slot, 0, blue_ch] * scale * mul_b[sc]
+                        sums[0, c] += acc[slot, 0, red_ch] * scale * mul_r[n]
+                        sums[1, c] += acc[slot, 0, green_ch] * scale * mul_g[n]
+                        sums[2, c] += acc[slot, 0, blue_ch] * scale * mul_b[n]
                 for c in range(width):
-                    out[r, c, 0] = sums[0, c] * inv_samples
-                    out[r, c, 1] = sums[1, c] * inv_samples
-                    out[r, c, 2] = sums[2, c] * inv_samples
-                    out[r, c, 3] = sums[3, c] * inv_samples
+                    image[r, c, 0] = sums[0, c] * inv_samples
+                    image[r, c, 1] = sums[1, c] * inv_samples
+                    image[r, c, 2] = sums[2, c] * inv_samples
+                    coverage[r, c] = sums[3, c] * inv_samples
+                    if with_alpha:
+                        image[r, c, 3] = sums[3, c] * inv_samples
 
 
 @jit

@@ -28,7 +28,7 @@ from numpy.typing import NDArray
 from .camera import Camera, CameraError
 from .mesh import Mesh
 
-__all__ = ["RasterSetup", "prepare", "unit_camera", "view_array", "visibility",
+__all__ = ["RasterSetup", "Scratch", "prepare", "unit_camera", "view_array", "visibility",
            "coverage_counts", "BACKFACE_MODES", "NEAR_PLANE", "GUARD_BAND"]
 
 BACKFACE_MODES = ("shade", "cull")
@@ -78,6 +78,36 @@ class RasterSetup:
     clipped: int
 
 
+class Scratch:
+    """Work buffers kept between renders of one mesh (see ``renderer.draw``).
+
+    :meth:`take` hands out a buffer of a given name, shape and dtype,
+    reusing the one from the previous call when it fits, so that a
+    turntable or any loop over views of the same mesh does not allocate,
+    zero and page in some 15 MB per frame. Contents are left as they were:
+    only buffers that the kernels overwrite completely are taken from it.
+    One scratch serves one render at a time.
+    """
+
+    def __init__(self) -> None:
+        self._buffers: dict[str, np.ndarray] = {}
+
+    def take(self, name: str, shape: tuple[int, ...], dtype=np.float64) -> np.ndarray:
+        """An uninitialised (shape) array of ``dtype``, the same one as last time if it fits."""
+        shape = tuple(int(n) for n in shape)
+        size = int(np.prod(shape))
+        buffer = self._buffers.get(name)
+        if buffer is None or buffer.dtype != np.dtype(dtype) or buffer.size < size:
+            buffer = np.empty(size, dtype)
+            self._buffers[name] = buffer
+        return buffer[:size].reshape(shape)
+
+
+def _zeros(name: str, shape: tuple[int, ...], dtype=np.float64) -> np.ndarray:
+    """:meth:`Scratch.take` without a scratch: a new zero-filled array."""
+    return np.zeros(shape, dtype)
+
+
 def unit_camera(mesh: Mesh, camera: Camera) -> Camera:
     """The camera moved into the mesh's unit frame (same image, same directions)."""
     eye = mesh.to_unit(camera.eye)
@@ -105,7 +135,7 @@ def view_array(camera: Camera, k: int) -> NDArray[np.float64]:
 
 
 def prepare(mesh: Mesh, camera: Camera, k: int = 1, *, backfaces: str = "shade",
-            band_rows: int | None = None) -> RasterSetup:
+            band_rows: int | None = None, scratch: Scratch | None = None) -> RasterSetup:
     """Project, classify, clip and bin the mesh's triangles for a unit-frame camera.
 
     Parameters
@@ -118,6 +148,10 @@ def prepare(mesh: Mesh, camera: Camera, k: int = 1, *, backfaces: str = "shade",
     backfaces : {"shade", "cull"}
     band_rows : int, optional
         Sample rows per band; by default ``8 k``.
+    scratch : Scratch, optional
+        Where to take the per-vertex and per-triangle buffers from; the
+        result then shares them (and is only valid until the scratch's next
+        use). By default they are new arrays.
     """
     from ._raster_kernels import (FAN_SLOTS, MAX_POLYGON, clip_triangles, count_bins, fill_bins,
                                   project_vertices, setup_triangles)
@@ -132,15 +166,18 @@ def prepare(mesh: Mesh, camera: Camera, k: int = 1, *, backfaces: str = "shade",
     positions = mesh.unit_vertices
     faces = mesh.faces
 
-    clip = np.zeros((len(positions), 7))                                  # (V, 7)
-    outcode = np.zeros(len(positions), np.int64)                           # (V,)
+    # every entry of these is written by the kernels (tri_* wherever the box is
+    # not empty), so reused buffers need no clearing
+    take = _zeros if scratch is None else scratch.take
+    vertices, count = len(positions), len(faces)
+    clip = take("clip", (vertices, 7))                                     # (V, 7)
+    outcode = take("outcode", (vertices,), np.int64)                       # (V,)
     project_vertices(positions, view, limits, clip, outcode)
-    count = len(faces)
-    status = np.zeros(count, np.int8)
-    tri_fixed = np.zeros((count, 6), np.int64)
-    tri_q = np.zeros((count, 3))
-    tri_src = np.zeros(count, np.int64)
-    tri_box = np.zeros((count, 4), np.int64)
+    status = take("status", (count,), np.int8)
+    tri_fixed = take("tri_fixed", (count, 6), np.int64)
+    tri_q = take("tri_q", (count, 3))
+    tri_src = take("tri_src", (count,), np.int64)
+    tri_box = take("tri_box", (count, 4), np.int64)
     setup_triangles(faces, clip, outcode, positions, view, backfaces == "cull", width, height,
                     status, tri_fixed, tri_q, tri_src, tri_box)
     todo = np.flatnonzero(status == 2).astype(np.int64)
@@ -159,7 +196,7 @@ def prepare(mesh: Mesh, camera: Camera, k: int = 1, *, backfaces: str = "shade",
     bands = -(-height // band_rows)
     offsets = np.zeros(bands + 1, np.int64)
     count_bins(tri_box, band_rows, offsets)
-    bins = np.zeros(int(offsets[-1]), np.int64)
+    bins = take("bins", (int(offsets[-1]),), np.int64)                     # all filled
     fill_bins(tri_box, band_rows, offsets, np.zeros(bands, np.int64), bins)
     return RasterSetup(view, k, width, height, band_rows, tri_fixed, tri_q, tri_src, tri_box,
                        bins, offsets, len(todo))

@@ -23,10 +23,12 @@ from __future__ import annotations
 
 import math
 import os
+import threading
 import time
 import weakref
+from contextlib import contextmanager
 from dataclasses import dataclass, field
-from typing import Any, Literal, Sequence
+from typing import Any, Iterator, Literal, Sequence
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -35,7 +37,7 @@ from ..environment import EnvironmentMap, detect_layout
 from ..errors import EnvmapError
 from .camera import DEFAULT_ORBIT, Camera, CameraError
 from .mesh import Mesh, as_mesh
-from .raster import BACKFACE_MODES, prepare, unit_camera
+from .raster import BACKFACE_MODES, Scratch, prepare, unit_camera
 
 __all__ = ["render", "draw", "check_options", "checked_environment", "ShadingOptions",
            "RenderResult", "RenderError", "resolve_camera", "as_environment", "parse_background",
@@ -501,17 +503,50 @@ def draw(mesh: Mesh, env: EnvironmentMap, unit: Camera, world: Camera, options: 
          *, ball_size: int | None = None) -> RenderResult:
     """Render with a unit-frame camera and validated options (:func:`render` without the checks).
 
-    ``world`` is only reported in the result.
+    ``world`` is only reported in the result. Work buffers are kept with the
+    mesh between calls (:func:`_scratch_for`); the result shares none of them.
     """
+    start = time.perf_counter()
+    with _scratch_for(mesh) as scratch:
+        return _draw_with(scratch, mesh, env, unit, world, options, ball_size, start)
+
+
+_POOLS: "weakref.WeakKeyDictionary[Mesh, list[Scratch]]" = weakref.WeakKeyDictionary()
+"""Work buffers of recent renders, per mesh (see :class:`envmap.render.raster.Scratch`)."""
+_POOLS_LOCK = threading.Lock()
+POOL_SIZE = 2
+"""Scratches kept per mesh (more only while renders of it run at the same time)."""
+
+
+@contextmanager
+def _scratch_for(mesh: Mesh) -> Iterator[Scratch]:
+    """A scratch for one render of ``mesh``: the pool's, or a new one; returned afterwards.
+
+    Renders of the same mesh one after another (a turntable, any loop over
+    views) reuse one set of buffers, released with the mesh; renders running
+    at the same time each get their own.
+    """
+    with _POOLS_LOCK:
+        pool = _POOLS.setdefault(mesh, [])
+        scratch = pool.pop() if pool else Scratch()
+    try:
+        yield scratch
+    finally:
+        with _POOLS_LOCK:
+            if len(pool) < POOL_SIZE:
+                pool.append(scratch)
+
+
+def _draw_with(scratch: Scratch, mesh: Mesh, env: EnvironmentMap, unit: Camera, world: Camera,
+               options: ShadingOptions, ball_size: int | None, start: float) -> RenderResult:
     from ..conventions import FILTER_CODES
     from ..layouts import EMPTY_TABLES
     from ._shade_kernels import REFLECT, SPHEREMAP, render_bands
 
-    start = time.perf_counter()
     k = options.k
     channel_map, alpha_index = _channels(env)
     image = env.image
-    setup = prepare(mesh, unit, k, backfaces=options.backfaces)
+    setup = prepare(mesh, unit, k, backfaces=options.backfaces, scratch=scratch)
     timings = {"setup": time.perf_counter() - start}
 
     ball_edge = None
@@ -528,19 +563,22 @@ def draw(mesh: Mesh, env: EnvironmentMap, unit: Camera, world: Camera, options: 
     tables = env.projection.tables(image.shape[:2])
     slots = _slots()
     band_px = setup.band_rows // k
-    depth_scratch = np.zeros((slots, setup.band_rows, setup.width))        # per-worker z-buffer
-    id_scratch = np.zeros((slots, setup.band_rows, setup.width), np.int32)
+    # per-worker buffers, all written before they are read
+    depth_scratch = scratch.take("depth", (slots, setup.band_rows, setup.width))   # z-buffer
+    id_scratch = scratch.take("ids", (slots, setup.band_rows, setup.width), np.int32)
+    rays = scratch.take("rays", (slots, 9, setup.width))                 # one sample row
+    pixel_sums = scratch.take("pixel_sums", (slots, 4, unit.width))      # one pixel row
     # filter accumulators: row 0 of each worker's block is used; the padding keeps the
     # workers' rows on different cache lines (sharing one costs 2x per sample)
-    acc = np.zeros((slots, ACC_PAD, env.channels), np.float32)
-    rays = np.zeros((slots, 9, setup.width))                              # one sample row
-    pixel_sums = np.zeros((slots, 4, unit.width))                          # one pixel row
+    acc = scratch.take("acc", (slots, ACC_PAD, env.channels), np.float32)
     params = np.zeros(8)
     params[0:3] = options.tint
     params[3] = 0.0 if options.fresnel is None else options.fresnel
     params[4] = 0.0 if options.fresnel is None else 1.0
     params[5:8] = options.background_colour
-    out = np.zeros((unit.height, unit.width, 4), np.float32)               # RGB + coverage
+    # the results: every pixel is written
+    pixels = np.empty((unit.height, unit.width, 4 if options.transparent else 3), np.float32)
+    coverage = np.empty((unit.height, unit.width), np.float32)
     render_bands(slots, band_px, k, setup.bins, setup.offsets, setup.tri_fixed, setup.tri_q,
                  setup.tri_src, setup.tri_box, depth_scratch, id_scratch, rays, pixel_sums, acc,
                  setup.view,
@@ -549,11 +587,8 @@ def draw(mesh: Mesh, env: EnvironmentMap, unit: Camera, world: Camera, options: 
                  env.projection.kind, tables.basis, tables.origin, tables.axis_cell,
                  tables.face_size, FILTER_CODES[options.filter], ball, EMPTY_TABLES.basis,
                  EMPTY_TABLES.origin, EMPTY_TABLES.axis_cell, channel_map, alpha_index,
-                 options.background_code, params, out)
+                 options.background_code, params, pixels, coverage)
     timings["shade"] = time.perf_counter() - tick
     timings["total"] = time.perf_counter() - start
-
-    coverage = np.ascontiguousarray(out[..., 3])
-    pixels = out if options.transparent else np.ascontiguousarray(out[..., :3])
     return RenderResult(pixels, coverage, world, options.mode, k * k, ball_edge, timings,
                         setup.clipped)
