@@ -75,9 +75,11 @@ def _check_target(path: Path, overwrite: bool, transparent: bool) -> None:
 
 
 def write_result(result: RenderResult, path: str | os.PathLike[str], *, exposure: float = 0.0,
-                 overwrite: bool = False) -> Path:
+                 overwrite: bool = False, shown: NDArray[np.float32] | None = None) -> Path:
     """Write a rendered image: linear for EXR/HDR, tone-mapped sRGB for PNG/JPEG/TIFF.
 
+    ``shown`` is ``display(result.image, exposure)`` when the caller has it
+    already (a turntable computes it once for the frame and the GIF).
     Returns the path written. Raises :class:`envmap.ImageIOError` (or
     :class:`envmap.OutputExistsError`) when the file cannot be written.
     """
@@ -87,7 +89,7 @@ def write_result(result: RenderResult, path: str | os.PathLike[str], *, exposure
     _check_target(path, overwrite, result.has_alpha)
     pixels = result.image
     if path.suffix.lower() in DISPLAY_EXTENSIONS:
-        pixels = display(pixels, exposure, alpha=result.has_alpha)
+        pixels = display(pixels, exposure, alpha=result.has_alpha) if shown is None else shown
     names = ("R", "G", "B", "A") if result.has_alpha else ("R", "G", "B")
     write_image(path, pixels, channel_names=names, overwrite=overwrite,
                 metadata={"ImageDescription": _description(result)})
@@ -232,9 +234,13 @@ def render_turntable(mesh_path: Any, env_path: Any, pattern: str | os.PathLike[s
         frame_unit = unit.rotated(angle, centre)
         frame_world = world.rotated(angle, world_centre) if np.all(np.isfinite(world.eye)) else world
         result = draw(mesh, env, frame_unit, frame_world, shading, ball_size=ball_size)
-        write_result(result, path, exposure=exposure, overwrite=overwrite)
+        # the display image, once for the frame and the GIF
+        displayed = None
+        if gif_path is not None or path.suffix.lower() in DISPLAY_EXTENSIONS:
+            displayed = display(result.image, exposure, alpha=result.has_alpha)
+        write_result(result, path, exposure=exposure, overwrite=overwrite, shown=displayed)
         if gif_path is not None:
-            shown.append(_gif_frame(result, exposure))
+            shown.append(_gif_frame(result, exposure, displayed))
         if first is None:
             first = result
         if progress is not None:
@@ -245,11 +251,16 @@ def render_turntable(mesh_path: Any, env_path: Any, pattern: str | os.PathLike[s
     return {"frames": paths, "gif": gif_path, "seconds_per_frame": seconds, "first": first}
 
 
-def _gif_frame(result: RenderResult, exposure: float) -> NDArray[np.uint8]:
-    """8-bit sRGB frame for the GIF; transparent pixels over :data:`TRANSPARENT_MATTE`."""
+def _gif_frame(result: RenderResult, exposure: float,
+               shown: NDArray[np.float32] | None = None) -> NDArray[np.uint8]:
+    """8-bit sRGB frame for the GIF; transparent pixels over :data:`TRANSPARENT_MATTE`.
+
+    ``shown`` is ``display(result.image, exposure)`` if already computed.
+    """
     from ..io import linear_to_srgb
 
-    shown = display(result.image, exposure, alpha=result.has_alpha)
+    if shown is None:
+        shown = display(result.image, exposure, alpha=result.has_alpha)
     if result.has_alpha:
         colour, alpha = shown[..., :3], shown[..., 3:]
         shown = colour + (1.0 - alpha) * np.float32(TRANSPARENT_MATTE)
