@@ -23,7 +23,10 @@ Rows:
   ``NUMBA_CACHE_DIR``: every kernel compiles) and warm (the same directory
   after a first run), for ``import envmap.render`` plus one 512 spp 4 render;
 * a 36-frame turntable of the 512 spp 4 scene written as PNG frames plus the
-  animated GIF (``render_turntable``): seconds per frame.
+  animated GIF (``render_turntable``): seconds per frame;
+* where the time of a 512 spp 4 frame goes, with two threads and with one
+  (:func:`stage_breakdown`): each stage timed on its own or as the difference
+  of two renders that differ by it (minima over repeats).
 
 Writes ``benchmarks/results/render.json`` (``render-quick.json`` with
 ``--quick``: fewer repeats, no 1024 spp 16 row).
@@ -69,6 +72,75 @@ def knot_mesh():
     from envmap.render.shapes import torus_knot
 
     return R.Mesh.from_arrays(*torus_knot(segments=1000, sides=50))
+
+
+def stage_breakdown(mesh, env, repeats: int) -> dict:
+    """Seconds of each stage of the 512 x 512 spp 4 frame (minima over ``repeats``).
+
+    * ``front``: option checks, mesh and map checks, the camera;
+    * ``raster setup``: projection, triangle setup, clipping, binning
+      (:func:`envmap.render.raster.prepare`);
+    * ``rasterization``: drawing every band's triangles into full-size
+      buffers, without shading (``rasterize_bands``, as the visibility query
+      does; the renderer draws each band into a small scratch buffer
+      instead, so this is an upper bound);
+    * ``mirror shading``: a render with a transparent background (only the
+      mirror's samples are shaded) less the two stages above;
+    * ``background lookups``: a render with the environment as background
+      less the transparent one;
+    * ``python and results``: ``render`` less ``draw`` and ``front``;
+    * ``display and PNG``: the tone-mapped PNG of the frame (a turntable's
+      per-frame output, without the GIF).
+    """
+    import numpy as np
+
+    import envmap.render as R
+    from envmap.render import raster, renderer
+    from envmap.render._raster_kernels import rasterize_bands
+    from envmap.render.output import write_result
+
+    def best(function) -> float:
+        return common.timed(function, repeats=repeats)["min_s"]
+
+    size, spp = (512, 512), 4
+    options = renderer.check_options(spp=spp)
+    transparent = renderer.check_options(spp=spp, background="transparent")
+    unit, world, _ = renderer.resolve_camera(mesh, size=size)
+    front = best(lambda: (renderer.check_options(spp=spp), renderer.as_mesh(mesh),
+                          renderer.checked_environment(renderer.as_environment(env)),
+                          renderer.resolve_camera(mesh, size=size)))
+    scratch = raster.Scratch()
+    setup_s = best(lambda: raster.prepare(mesh, unit, 2, scratch=scratch))
+    setup = raster.prepare(mesh, unit, 2)
+    depth = np.full((setup.height, setup.width), -np.inf)
+    ids = np.full((setup.height, setup.width), -1, np.int32)
+
+    def rasterize():
+        depth.fill(-np.inf)
+        ids.fill(-1)
+        rasterize_bands(setup.bins, setup.offsets, setup.band_rows, setup.tri_fixed, setup.tri_q,
+                        setup.tri_src, setup.tri_box, depth, ids, False)
+
+    raster_s = best(rasterize)
+    clear_s = best(lambda: (depth.fill(-np.inf), ids.fill(-1)))
+    draw_transparent = best(lambda: renderer.draw(mesh, env, unit, world, transparent))
+    draw_env = best(lambda: renderer.draw(mesh, env, unit, world, options))
+    full = best(lambda: R.render(mesh, env, size=size, spp=spp))
+    result = R.render(mesh, env, size=size, spp=spp)
+    with tempfile.TemporaryDirectory(prefix="envmap-stages-") as folder:
+        png = Path(folder) / "frame.png"
+        png_s = best(lambda: write_result(result, png, overwrite=True))
+    raster_only = max(raster_s - clear_s, 0.0)
+    return {
+        "front": front,
+        "raster setup": setup_s,
+        "rasterization": raster_only,
+        "mirror shading": draw_transparent - setup_s - raster_only,
+        "background lookups": draw_env - draw_transparent,
+        "python and results": full - draw_env - front,
+        "render total": full,
+        "display and PNG": png_s,
+    }
 
 
 def first_call(cache_dir: str) -> dict:
@@ -136,6 +208,13 @@ def main(argv: list[str] | None = None) -> dict:
     turntable = {"frames": 36, "total_s": turntable_s, "per_frame_s": turntable_s / 36,
                  "render_and_write_per_frame_s": report["seconds_per_frame"]}
 
+    stages = {}
+    for count in sorted({threads, 1}, reverse=True):
+        numba.set_num_threads(count)
+        common.wait_for_quiet(min(args.wait_quiet, 120.0))
+        stages[f"{count} threads"] = stage_breakdown(mesh, env, repeats)
+    numba.set_num_threads(threads)
+
     table = []
     for name, timing in rows.items():
         target = TARGETS.get(name)
@@ -157,12 +236,17 @@ def main(argv: list[str] | None = None) -> dict:
     print()
     print(f"turntable, 36 frames of 512x512 spp 4 with PNG frames and a GIF: "
           f"{turntable['per_frame_s']:.3f} s per frame ({turntable_s:.1f} s in all)")
+    print()
+    names = list(next(iter(stages.values())))
+    print(common.format_table(
+        ["512x512 spp 4 stage, ms (min)"] + list(stages),
+        [[name] + [f"{stages[key][name] * 1e3:.1f}" for key in stages] for name in names]))
 
     payload = {"quiet": quiet, "loadavg_before": load_before, "loadavg_after": os.getloadavg(),
                "threads": threads, "triangles": int(len(mesh.faces)), "environment": SKY.name,
                "targets_s": TARGETS, "warm": rows, "first_call": {"cold": cold,
                                                                  "warm_cache": warm_cache},
-               "turntable": turntable}
+               "turntable": turntable, "stages_s": stages}
     path = common.write_json("render-quick" if args.quick else "render", payload)
     print(f"\nwrote {path.relative_to(common.REPO)}")
     return payload
