@@ -19,7 +19,11 @@ Per covered sample (the steps are written out in :func:`render_bands`):
    on a back face (geometric normal facing away from the eye) it is
    negated: the inside of the mirror;
 4. ``reflect`` mode: ``r = d - 2 (d . n) n`` is looked up in the
-   environment in its own layout (:func:`envmap.kernels.resample.sample_direction`);
+   environment in its own layout: a bilinear lat-long map by the kernel
+   itself (the texel points of a row of samples at once, by
+   :func:`envmap.render._latlong.latlong_points`; the generic sampler only
+   for taps across the seam or a pole), any other map by
+   :func:`envmap.kernels.resample.sample_direction`;
    ``spheremap`` mode: per-vertex sphere-map coordinates are interpolated
    with the same barycentrics (flipped to ``1 - st`` on back faces) and
    looked up in the mirror-ball image;
