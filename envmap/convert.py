@@ -11,7 +11,7 @@ from .conventions import FILTER_CODES
 from .environment import EnvironmentMap
 from .errors import EnvmapError, LayoutError
 from .mipmap import build_pyramid, single_level
-from .plan import BAND_TEXELS, compute_plan_rows, plan_for
+from .plan import BAND_TEXELS, compute_plan_rows, plan_for, plan_is_cacheable
 from .presets import get_preset
 from .projections import LAYOUT_NAMES, get_projection
 from .rotation import RotationLike, as_rotation
@@ -193,10 +193,13 @@ def convert(
     alpha = -1 if env.alpha_channel is None else env.alpha_channel
     subset = _face_subset(faces, to, preset)
     ranges = [(0, height)] if subset is None else [(k * size, (k + 1) * size) for k in subset]
-    bands = _row_bands(ranges, height * width, progress is not None)
+    planned = supersample == 1 and not use_mip
+    # bands serve progress reports, and bound the memory of plans that are not kept
+    uncached_plan = planned and (subset is not None or not plan_is_cacheable((height, width)))
+    bands = _row_bands(ranges, height * width, progress is not None, uncached_plan)
     report = _progress_reporter(progress, sum(stop - start for start, stop in ranges))
     texels = sum(stop - start for start, stop in ranges) * width
-    if supersample == 1 and not use_mip:
+    if planned:
         with threads_for(texels * NS_PER_GATHER):
             out = _convert_by_plan(source_image, source, target, (height, width), rotation,
                                    FILTER_CODES[filter], alpha, float(fill), bands, report,
@@ -256,10 +259,16 @@ def _face_subset(faces, to, preset) -> list[int] | None:
     return sorted(set(chosen))
 
 
-def _row_bands(ranges, texels, reporting) -> list[tuple[int, int]]:
-    """Split row ranges into bands: for progress reports, or to bound plan memory."""
+def _row_bands(ranges, texels, reporting, bound_memory) -> list[tuple[int, int]]:
+    """Split row ranges into bands: for progress reports, or to bound plan memory.
+
+    A kernel call waits for its slowest thread, so a band is a cost too: the
+    ranges stay whole unless progress is reported or each band's plan must be
+    computed and dropped (``bound_memory``).
+    """
     pieces = PROGRESS_BANDS if reporting else 1
-    pieces = max(pieces, -(-texels // (4 * BAND_TEXELS)))
+    if bound_memory:
+        pieces = max(pieces, -(-texels // (4 * BAND_TEXELS)))
     rows = max(1, sum(stop - start for start, stop in ranges))
     bands = []
     for start, stop in ranges:

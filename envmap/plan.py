@@ -20,7 +20,8 @@ import numpy as np
 from .conventions import LATLONG
 from .projections import Projection
 
-__all__ = ["SamplingPlan", "plan_for", "clear_plans", "PLAN_CACHE_BYTES", "BAND_TEXELS"]
+__all__ = ["SamplingPlan", "plan_for", "plan_is_cacheable", "clear_plans", "PLAN_CACHE_BYTES",
+           "BAND_TEXELS"]
 
 PLAN_BYTES_PER_TEXEL = 8
 """An int32 tap code and two uint16 fractions (plus the short list of leftovers)."""
@@ -166,11 +167,17 @@ def _plan_threads(texels: int) -> int:
     return numba.get_num_threads() if texels * NS_PER_PLANNED_TEXEL >= PARALLEL_MIN_NS else 1
 
 
+def plan_is_cacheable(target_shape) -> bool:
+    """Whether the plan of a destination this large may be kept (half the cache at most)."""
+    height, width = target_shape[:2]
+    return PLAN_BYTES_PER_TEXEL * height * width <= PLAN_CACHE_BYTES // 2
+
+
 def plan_for(source: Projection, source_shape, target: Projection, target_shape,
              src_from_dst: np.ndarray) -> SamplingPlan | None:
     """The cached plan of a geometry, computing it if needed; None if too large to cache."""
     height, width = target_shape[:2]
-    if PLAN_BYTES_PER_TEXEL * height * width > PLAN_CACHE_BYTES // 2:
+    if not plan_is_cacheable(target_shape):
         return None
     key = _key(source, source_shape, target, target_shape, src_from_dst)
     with _LOCK:
