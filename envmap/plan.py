@@ -84,7 +84,7 @@ def _key(source, source_shape, target, target_shape, rotation) -> tuple:
 
 
 CHUNK_TEXELS = 2**15
-"""Destination texels per chunk of plan computation (scratch: 40 bytes each)."""
+"""Destination texels per chunk of plan computation (scratch: 56 bytes each)."""
 
 
 def compute_plan_rows(source: Projection, source_shape, target: Projection, target_shape,
@@ -124,6 +124,7 @@ def compute_plan_rows(source: Projection, source_shape, target: Projection, targ
             scratch.xyz = np.empty((chunk_rows * width, 3))
             scratch.angles = np.empty((2, chunk_rows * width))
             scratch.radial = np.empty(chunk_rows * width)
+            scratch.square = np.empty(chunk_rows * width)
         count = (stop - first) * width
         xyz = scratch.xyz[:count]
         kernels.plan_directions(target.kind, height, width, dst_tables.basis, dst_tables.grid,
@@ -131,13 +132,14 @@ def compute_plan_rows(source: Projection, source_shape, target: Projection, targ
                                 row_start + first, row_start + stop, xyz)
         if source.kind == LATLONG:
             lon, lat = scratch.angles[0, :count], scratch.angles[1, :count]
-            radial = scratch.radial[:count]
+            radial, square = scratch.radial[:count], scratch.square[:count]
             x, y, z = xyz[:, 0], xyz[:, 1], xyz[:, 2]
             np.arctan2(x, z, out=lon)
             # sqrt(x^2 + z^2) for hypot: the directions are unit vectors, far
             # from overflow, and below 1e-154 the latitude is +-90 degrees anyway
             np.multiply(x, x, out=radial)
-            radial += z * z
+            np.multiply(z, z, out=square)
+            radial += square
             np.sqrt(radial, out=radial)
             np.arctan2(y, radial, out=lat)
             kernels.plan_taps_from_angles(int(source_shape[0]), int(source_shape[1]),
