@@ -9,6 +9,7 @@ import numpy as np
 
 from .conventions import FILTER_CODES
 from .environment import EnvironmentMap
+from .buffers import output_buffer
 from .errors import EnvmapError, LayoutError
 from .mipmap import build_pyramid, single_level
 from .plan import BAND_TEXELS, compute_plan_rows, plan_for, plan_is_cacheable
@@ -306,7 +307,10 @@ def _convert_by_plan(image, source, target, shape, rotation, filter_code, alpha,
     # the bands' texels are all written below (direct gather, leftovers or
     # fill); rows outside them (faces not asked for) stay 0
     whole = sum(stop - start for start, stop in bands) == height
-    out = (np.empty if whole else np.zeros)((height, width, image.shape[2]), dtype=np.float32)
+    if whole:
+        out = output_buffer((height, width, image.shape[2]))
+    else:
+        out = np.zeros((height, width, image.shape[2]), dtype=np.float32)
     plan = plan_for(source, image.shape, target, shape, src_from_dst) if cache else None
     flat = image.reshape(-1)
     layout_tables = (source.kind, tables.basis, tables.origin, tables.axis_cell, tables.grid,

@@ -98,3 +98,40 @@ def test_one_thread_and_all_threads_give_the_same_conversion(monkeypatch):
     envmap.plan.clear_plans()
     parallel = envmap.convert(env, "hcross", size=64, quality="fast")
     np.testing.assert_array_equal(serial.pixels, parallel.pixels)
+
+
+def _address(array):
+    return array.__array_interface__["data"][0]
+
+
+def test_output_memory_is_reused_only_once_nothing_refers_to_it():
+    import envmap.buffers
+
+    envmap.buffers.clear_buffers()
+    rng = np.random.default_rng(3)
+    first = envmap.EnvironmentMap.from_array(rng.uniform(size=(64, 128, 3)), "latlong")
+    second = envmap.EnvironmentMap.from_array(rng.uniform(size=(64, 128, 3)), "latlong")
+
+    kept = envmap.convert(first, "hcross", size=16, quality="fast")
+    kept_copy = kept.pixels.copy()
+    other = envmap.convert(second, "hcross", size=16, quality="fast")
+    # a result the caller holds is never handed out again
+    assert _address(other.pixels) != _address(kept.pixels)
+    np.testing.assert_array_equal(kept.pixels, kept_copy)
+
+    # nor is one that only a view of it keeps alive
+    face = other.pixels[4:8]
+    face_copy = face.copy()
+    address = _address(other.pixels)
+    del other
+    third = envmap.convert(first, "hcross", size=16, quality="fast")
+    assert _address(third.pixels) != address
+    np.testing.assert_array_equal(face, face_copy)
+
+    # once dropped, the memory serves the next conversion of that size
+    address = _address(third.pixels)
+    del third
+    fourth = envmap.convert(second, "hcross", size=16, quality="fast")
+    assert _address(fourth.pixels) == address
+    np.testing.assert_array_equal(
+        fourth.pixels, envmap.convert(second, "hcross", size=16, quality="fast").pixels)
