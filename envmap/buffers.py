@@ -5,9 +5,10 @@ page of it as the kernel first writes there, about a quarter of a warm
 lat-long 4096 -> six 1024^2 faces conversion on this machine (the arrays are
 far above the size the C allocator recycles, so each one is new memory).  A
 pipeline converting many maps of one geometry pays it on every map.  This
-module keeps the most recent output buffer of each of a few shapes and
+module keeps the most recent output buffer (of one shape, up to 256 MB) and
 hands it out again once nothing else refers to it: the caller got a new
 result, dropped the old one, and the memory is reused instead of remapped.
+:func:`clear_buffers` lets it go.
 
 A buffer is reused only when this module holds the sole reference to it
 (any result, view or slice of it the caller still holds keeps it out of
@@ -24,9 +25,10 @@ import numpy as np
 
 __all__ = ["output_buffer", "clear_buffers", "KEPT_SHAPES", "KEPT_BYTES"]
 
-KEPT_SHAPES = 2
-"""Most output shapes whose latest buffer is kept."""
-KEPT_BYTES = 512 * 2**20
+KEPT_SHAPES = 1
+"""Most output shapes whose latest buffer is kept: one, so that what is kept
+after its result is dropped is at most one output's memory."""
+KEPT_BYTES = 256 * 2**20
 """Largest buffer kept (bytes); larger outputs are always fresh memory."""
 
 _KEPT: OrderedDict[tuple, np.ndarray] = OrderedDict()
