@@ -32,7 +32,7 @@ import numpy as np
 from .._jit import jit, jit_parallel, jit_parallel_blend, prange
 from .geometry import (FACE_EDGE_INSIDE, cube_face_direction, cube_face_uv, image_point,
                        latlong_uv_of_angles, texel_direction)
-from .resample import disk_rim_point, sample_weighted
+from .resample import disk_rim_point, sample_cell, sample_weighted
 
 NO_DIRECTION = -1
 """Plan tap code: the destination texel sees no direction (it gets the fill)."""
@@ -156,12 +156,9 @@ def store_tap(src_kind, src_height, src_width, src_origin, src_face, scol, srow,
     the sampled cell (cube), so the gather reads them directly; elsewhere
     :func:`encode_general` of (i0, j0).
     """
-    fx = scol - 0.5
-    fy = srow - 0.5
-    i0 = int(math.floor(fx))
-    j0 = int(math.floor(fy))
-    fractions[b, c, 0] = min(int((fx - i0) * FRACTION_SCALE + 0.5), 65535)
-    fractions[b, c, 1] = min(int((fy - j0) * FRACTION_SCALE + 0.5), 65535)
+    i0, j0, tx, ty = sample_cell(scol, srow)
+    fractions[b, c, 0] = min(int(tx * FRACTION_SCALE + 0.5), 65535)
+    fractions[b, c, 1] = min(int(ty * FRACTION_SCALE + 0.5), 65535)
     if src_kind == 0:
         low_i, high_i, low_j, high_j = 0, src_width - 1, 0, src_height - 1
     elif src_kind == 3:

@@ -78,6 +78,17 @@ def disk_fallback(col, row, height, width):
 
 
 @jit
+def sample_cell(col, row):
+    """(i0, j0, tx, ty): the top-left tap of a sample at texel coordinates (col, row)
+    (texel centres at +0.5) and the sample's fraction past it, in [0, 1)."""
+    fx = col - 0.5
+    fy = row - 0.5
+    i0 = int(math.floor(fx))
+    j0 = int(math.floor(fy))
+    return i0, j0, fx - i0, fy - j0
+
+
+@jit
 def catmull_rom(t):
     """Catmull-Rom weights of the taps at -1, 0, 1, 2 for a fraction t in [0, 1)."""
     t2 = t * t
@@ -92,12 +103,7 @@ def sample_bilinear(src, kind, col, row, k, cell_basis, cell_origin, axis_cell, 
     """Add scale x the bilinear sample at (col, row) to out[r, c]; return the weight added."""
     height = src.shape[0]
     width = src.shape[1]
-    fx = col - 0.5
-    fy = row - 0.5
-    i0 = int(math.floor(fx))
-    j0 = int(math.floor(fy))
-    tx = fx - i0
-    ty = fy - j0
+    i0, j0, tx, ty = sample_cell(col, row)
     if kind == 0 or kind == 3:
         # all four taps inside the image (lat-long) or the cell (cube): read
         # them directly, without the seamless tap rules
@@ -148,12 +154,9 @@ def sample_bicubic(src, kind, col, row, k, cell_basis, cell_origin, axis_cell, f
     """
     height = src.shape[0]
     width = src.shape[1]
-    fx = col - 0.5
-    fy = row - 0.5
-    i0 = int(math.floor(fx))
-    j0 = int(math.floor(fy))
-    wx0, wx1, wx2, wx3 = catmull_rom(fx - i0)
-    wy0, wy1, wy2, wy3 = catmull_rom(fy - j0)
+    i0, j0, tx, ty = sample_cell(col, row)
+    wx0, wx1, wx2, wx3 = catmull_rom(tx)
+    wy0, wy1, wy2, wy3 = catmull_rom(ty)
     if kind == 1 or kind == 2:
         for dj in range(-1, 3):
             for di in range(-1, 3):
@@ -201,12 +204,7 @@ def sample_bilinear_metric(src, kind, col, row, k, cell_basis, cell_origin, axis
     """
     height = src.shape[0]
     width = src.shape[1]
-    fx = col - 0.5
-    fy = row - 0.5
-    i0 = int(math.floor(fx))
-    j0 = int(math.floor(fy))
-    tx = fx - i0
-    ty = fy - j0
+    i0, j0, tx, ty = sample_cell(col, row)
     inverse = scale / max(texel_solid_angle(kind, col, row, height, width, face_size,
                                             cell_origin, k), 1e-300)
     total = 0.0

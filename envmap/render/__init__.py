@@ -39,9 +39,6 @@ import sys
 import types
 
 from .analysis import self_reflection_mask
-import sys
-import types
-
 from .camera import Camera, CameraError
 from .mesh import MESH_EXTENSIONS, Mesh, MeshError, load_mesh
 from .output import FRAME_TOKEN, render_file, render_turntable
