@@ -47,6 +47,17 @@ def jit_parallel_blend(function: F) -> F:
     return numba.njit(parallel=True, **flags)(function)
 
 
+def jit_blend(function: F) -> F:
+    """Compile a serial helper of the blending kernels, with :data:`GATHER_FASTMATH`.
+
+    A helper inlined into a :func:`jit_parallel_blend` kernel keeps its own
+    flags: compiled strictly, its lerps would not fuse (measured: 10 % of the
+    lat-long -> cube gather).
+    """
+    flags = {**JIT_FLAGS, "fastmath": GATHER_FASTMATH}
+    return numba.njit(**flags)(function)
+
+
 prange = numba.prange
 """Parallel range for use inside :func:`jit_parallel` kernels."""
 

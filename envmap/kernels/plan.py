@@ -29,7 +29,7 @@ import math
 
 import numpy as np
 
-from .._jit import jit, jit_parallel, jit_parallel_blend, prange
+from .._jit import jit, jit_blend, jit_parallel, jit_parallel_blend, prange
 from .geometry import (FACE_EDGE_INSIDE, cube_face_direction, cube_face_uv, image_point,
                        latlong_uv_of_angles, texel_direction)
 from .resample import disk_rim_point, sample_cell, sample_weighted
@@ -232,13 +232,14 @@ def plan_taps_from_angles(src_height, src_width, src_origin, lon, lat, row_first
             n += 1
 
 
-@jit
+@jit_blend
 def bilerp(flat, p, step_x, step_y, tx, ty):
     """Bilinear blend of flat[p], flat[p + step_x], flat[p + step_y], flat[p + step_x + step_y].
 
     Two lerps along x, then one along y, in the precision of ``flat`` and
     ``tx``/``ty``: fewer operations than the four-weight sum, and the exact
-    value wherever the taps are equal.
+    value wherever the taps are equal.  ``p``, ``step_x`` and ``step_y`` are
+    uint64 (no wrap-around test per load).
     """
     top = flat[p]
     top += tx * (flat[p + step_x] - top)
@@ -274,7 +275,10 @@ def gather_direct(flat, width, taps, fractions, row_start, out):
     thread: 1.6x faster on the side faces, 1.25x on the polar ones.
     """
     channels = out.shape[2]
-    stride = width * channels
+    # unsigned offsets: a signed index costs a wrap-around test per load
+    # (negative indices count from the end), 15-20 % of this loop's time
+    texel_step = np.uint64(channels)
+    stride = np.uint64(width * channels)
     step = np.float32(1.0 / FRACTION_SCALE)
     rows, columns = taps.shape
     tiles_across = (columns + TILE_COLUMNS - 1) // TILE_COLUMNS
@@ -283,22 +287,28 @@ def gather_direct(flat, width, taps, fractions, row_start, out):
         first_row = (tile // tiles_across) * TILE_ROWS
         first_column = (tile % tiles_across) * TILE_COLUMNS
         for b in range(first_row, min(first_row + TILE_ROWS, rows)):
-            r = row_start + b
+            out_row = out[row_start + b]
+            tap_row = taps[b]
+            fraction_row = fractions[b]
             for c in range(first_column, min(first_column + TILE_COLUMNS, columns)):
-                t = taps[b, c]
+                t = tap_row[c]
                 if t < 0:
                     continue
                 # float32 throughout (see bilerp)
-                tx = np.float32(fractions[b, c, 0]) * step
-                ty = np.float32(fractions[b, c, 1]) * step
-                p = t * channels
+                tx = np.float32(fraction_row[c, 0]) * step
+                ty = np.float32(fraction_row[c, 1]) * step
                 if channels == 3:
                     # a literal channel count lets the compiler unroll the texel
+                    # and fold the offsets of its taps
+                    p = np.uint64(t) * np.uint64(3)
                     for ch in range(3):
-                        out[r, c, ch] = bilerp(flat, p + ch, channels, stride, tx, ty)
+                        out_row[c, ch] = bilerp(flat, p + np.uint64(ch), np.uint64(3), stride,
+                                                tx, ty)
                 else:
+                    p = np.uint64(t) * texel_step
                     for ch in range(channels):
-                        out[r, c, ch] = bilerp(flat, p + ch, channels, stride, tx, ty)
+                        out_row[c, ch] = bilerp(flat, p + np.uint64(ch), texel_step, stride,
+                                                tx, ty)
 
 
 @jit
