@@ -463,7 +463,7 @@ def measure(face: int, threads: int) -> dict[str, float]:
 
     # envmap's two stages on the same geometry: planning, and the warm gather
     import envmap
-    from envmap.kernels.plan import gather_direct
+    from envmap.kernels.plan import gather_direct, gather_tile_count
     from envmap.plan import compute_plan_rows
 
     source, target = envmap.get_projection("latlong"), envmap.get_projection("faces")
@@ -472,8 +472,10 @@ def measure(face: int, threads: int) -> dict[str, float]:
         lambda: compute_plan_rows(source, src.shape, target, shape, rot, 0, shape[0])) * per
     plan = compute_plan_rows(source, src.shape, target, shape, rot, 0, shape[0])
     flat = src.reshape(-1)
+    tile_sums = np.empty(gather_tile_count(*shape), dtype=np.float32)
     out["envmap_gather_ns"] = best(
-        lambda: gather_direct(flat, width, plan.taps, plan.fractions, 0, faces.reshape(shape + (3,)))) * per
+        lambda: gather_direct(flat, width, plan.taps, plan.fractions, 0,
+                              faces.reshape(shape + (3,)), tile_sums)) * per
     return out
 
 

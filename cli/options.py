@@ -222,7 +222,8 @@ supersample_opt = click.option(
 nan_opt = click.option(
     "--nan", "nan_policy", type=click.Choice(("error", "zero", "keep")), default="error",
     show_default=True,
-    help="NaN/Inf input: refuse (reporting count and first place), replace with 0, or keep.",
+    help="NaN/Inf input the conversion reads: refuse (reporting count and first place), "
+         "replace with 0, or keep.",
 )
 linear_input_opt = click.option(
     "--linear-input", is_flag=True, default=False,

@@ -133,9 +133,11 @@ def convert(
         Added to the mip level of detail of minified samples (positive blurs,
         negative sharpens).
     nan : {"error", "zero", "keep"}
-        What to do with NaN or infinite input values: refuse (the message
-        gives their count and the first one's place), replace them with 0, or
-        let them spread into neighbouring output texels.
+        What to do when the conversion reads NaN or infinite input values:
+        refuse (the message gives the source's count of them and the first
+        one's place), replace them with 0, or let them spread into
+        neighbouring output texels.  Values never read (outside a ball's
+        disk, on faces not asked for) do not matter.
     fill : float
         Value of output texels wholly outside the disk of a mirror ball or
         angular map and of empty cells of a cross; alpha there is 0.
@@ -152,9 +154,6 @@ def convert(
     EnvironmentMap
         float32 pixels, same channels and metadata as ``env``.
     """
-    from ._jit import NS_PER_GATHER, NS_PER_SAMPLE, threads_for
-    from .kernels.resample import resample
-
     if to not in LAYOUT_NAMES:
         raise LayoutError(f"unknown layout {to!r}; expected one of {', '.join(LAYOUT_NAMES)}")
     if quality not in QUALITY_LEVELS:
@@ -185,14 +184,42 @@ def convert(
     supersample = int(supersample)
     rotation = as_rotation(rotate)
 
-    source_image = _finite_source(env, nan)
+    if nan not in ("error", "zero", "keep"):
+        raise EnvmapError(f"unknown nan policy {nan!r}; expected one of error, zero, keep")
+    settings = dict(target=get_projection(to, preset), size=int(size), rotation=rotation,
+                    filter_code=FILTER_CODES[filter], supersample=supersample,
+                    prefilter=bool(prefilter), lod_bias=float(lod_bias), adaptive=adaptive,
+                    metric=level.get("weights") == "solid_angle", fill=float(fill),
+                    subset=_face_subset(faces, to, preset), progress=progress)
+    out, finite = _resample_image(env, env.image, **settings)
+    if not finite and nan != "keep":
+        # a NaN or Inf was read (or a sum overflowed): find out which, on the whole source
+        count, place = _non_finite_values(env)
+        if count and nan == "error":
+            raise EnvmapError(
+                f"{env.source or 'environment'}: expected finite values; found {count} NaN/Inf "
+                f"(first at {place}); use --nan zero|keep (nan=...) to convert anyway"
+            )
+        if count:
+            clean = np.where(np.isfinite(env.image), env.image, np.float32(0))
+            out, _ = _resample_image(env, clean, **settings)
+    return _result(env, out, to, preset, int(size), settings["subset"])
+
+
+def _resample_image(env, image, *, target, size, rotation, filter_code, supersample, prefilter,
+                    lod_bias, adaptive, metric, fill, subset, progress):
+    """Resample ``image`` (``env``'s pixels, or a cleaned copy) into ``target``.
+
+    Returns the (H, W, C) float32 output and whether it is all finite (False
+    as soon as a NaN or Inf was read; see :func:`_convert_by_plan`).
+    """
+    from ._jit import NS_PER_GATHER, NS_PER_SAMPLE, threads_for
+    from .kernels.resample import resample
+
     source = env.projection
-    target = get_projection(to, preset)
-    height, width = target.image_shape(int(size))
-    use_mip = bool(prefilter) and _minifies(source, source_image.shape, target,
-                                            (height, width))
+    height, width = target.image_shape(size)
+    use_mip = prefilter and _minifies(source, image.shape, target, (height, width))
     alpha = -1 if env.alpha_channel is None else env.alpha_channel
-    subset = _face_subset(faces, to, preset)
     ranges = [(0, height)] if subset is None else [(k * size, (k + 1) * size) for k in subset]
     planned = supersample == 1 and not use_mip
     # bands serve progress reports, and bound the memory of plans that are not kept
@@ -202,17 +229,16 @@ def convert(
     texels = sum(stop - start for start, stop in ranges) * width
     if planned:
         with threads_for(texels * NS_PER_GATHER):
-            out = _convert_by_plan(source_image, source, target, (height, width), rotation,
-                                   FILTER_CODES[filter], alpha, float(fill), bands, report,
-                                   cache=subset is None)
-        return _result(env, out, to, preset, int(size), subset)
-    if use_mip and source_image is env.image:
+            return _convert_by_plan(image, source, target, (height, width), rotation,
+                                    filter_code, alpha, fill, bands, report,
+                                    cache=subset is None)
+    if use_mip and image is env.image:
         pyramid = env.pyramid
     elif use_mip:
-        pyramid = build_pyramid(source, source_image)
+        pyramid = build_pyramid(source, image)
     else:
-        pyramid = single_level(source, source_image)
-    source_tables = source.tables(source_image.shape[:2])
+        pyramid = single_level(source, image)
+    source_tables = source.tables(image.shape[:2])
     target_tables = target.tables((height, width))
     out = np.zeros((height, width, env.channels), dtype=np.float32)
     arguments = (
@@ -220,17 +246,16 @@ def convert(
         source.kind, source_tables.basis, source_tables.axis_cell,
         out, target.kind, target_tables.basis, target_tables.grid, target_tables.origin,
         target_tables.face_size,
-        np.ascontiguousarray(rotation.T), FILTER_CODES[filter], supersample, adaptive, use_mip,
-        float(lod_bias), alpha, float(fill),
+        np.ascontiguousarray(rotation.T), filter_code, supersample, adaptive, use_mip,
+        lod_bias, alpha, fill,
     )
-    metric = level.get("weights") == "solid_angle"
     # at least fewest^2 samples per texel (adaptive), else supersample^2
     samples = texels * (int(adaptive[1]) if supersample == 0 else supersample) ** 2
     with threads_for(samples * NS_PER_SAMPLE):
         for start, stop in bands:
             resample(*arguments, start, stop, metric)
             report(stop - start)
-    return _result(env, out, to, preset, int(size), subset)
+    return out, _all_finite(out)
 
 
 def _result(env, out, to, preset, size, subset):
@@ -297,24 +322,28 @@ def _convert_by_plan(image, source, target, shape, rotation, filter_code, alpha,
 
     The plan of the whole output is cached for the next conversion of the
     same geometry; plans too large for the cache, or of a subset of faces,
-    are computed band by band and dropped.
+    are computed band by band and dropped.  Returns the (H, W, C) output and
+    whether every value written is finite (the direct gather sums each tile
+    as it goes: no second pass over the output or the source).
     """
-    from .kernels.plan import gather_direct, gather_general, gather_leftovers
+    from .kernels.plan import gather_direct, gather_general, gather_leftovers, gather_tile_count
 
     height, width = shape
+    channels = image.shape[2]
     src_from_dst = np.ascontiguousarray(rotation.T)
     tables = source.tables(image.shape[:2])
     # the bands' texels are all written below (direct gather, leftovers or
     # fill); rows outside them (faces not asked for) stay 0
     whole = sum(stop - start for start, stop in bands) == height
     if whole:
-        out = output_buffer((height, width, image.shape[2]))
+        out = output_buffer((height, width, channels))
     else:
-        out = np.zeros((height, width, image.shape[2]), dtype=np.float32)
+        out = np.zeros((height, width, channels), dtype=np.float32)
     plan = plan_for(source, image.shape, target, shape, src_from_dst) if cache else None
     flat = image.reshape(-1)
     layout_tables = (source.kind, tables.basis, tables.origin, tables.axis_cell, tables.grid,
                      tables.face_size)
+    finite = True
     for start, stop in bands:
         if plan is None:
             band = compute_plan_rows(source, image.shape, target, shape, src_from_dst,
@@ -322,15 +351,54 @@ def _convert_by_plan(image, source, target, shape, rotation, filter_code, alpha,
         else:
             band = plan.rows(start, stop)
         if filter_code == FILTER_CODES["bilinear"]:
-            gather_direct(flat, image.shape[1], band.taps, band.fractions, start, out)
+            tile_sums = np.empty(gather_tile_count(stop - start, width), dtype=np.float32)
+            gather_direct(flat, image.shape[1], band.taps, band.fractions, start, out,
+                          tile_sums)
+            finite = finite and bool(np.isfinite(tile_sums.sum(dtype=np.float64)))
             if band.leftovers.size:
                 gather_leftovers(image, *layout_tables, band.taps, band.fractions,
                                  band.leftovers, alpha, fill, start, out)
+                written = out.reshape(-1, channels)[start * width + band.leftovers]
+                finite = finite and bool(np.isfinite(written).all())
         else:
             gather_general(image, *layout_tables, band.taps, band.fractions, filter_code,
                            alpha, fill, start, out)
+            finite = finite and _all_finite(out[start:stop])
         report(stop - start)
-    return out
+    return out, finite
+
+
+def _all_finite(values: np.ndarray) -> bool:
+    """True when no value of ``values`` (float32, C-contiguous) is NaN or Inf."""
+    return not _non_finite_per_row(values).any()
+
+
+def _non_finite_per_row(values: np.ndarray) -> np.ndarray:
+    """(H,) int64 count of NaN/Inf values in each row of ``values`` (H, ...) float32."""
+    from ._jit import NS_PER_SCANNED_VALUE, threads_for
+    from .kernels.resample import count_non_finite
+
+    rows = values.reshape(values.shape[0], -1)
+    per_row = np.zeros(rows.shape[0], dtype=np.int64)
+    with threads_for(values.size * NS_PER_SCANNED_VALUE):
+        count_non_finite(rows.view(np.uint32), per_row)
+    return per_row
+
+
+def _non_finite_values(env: EnvironmentMap) -> tuple[int, str]:
+    """How many values of ``env`` are NaN or Inf, and where the first one is."""
+    image = env.image
+    per_row = _non_finite_per_row(image)
+    count = int(per_row.sum())
+    if not count:
+        return 0, ""
+    row = int(np.flatnonzero(per_row)[0])
+    col, channel = (int(i) for i in np.argwhere(~np.isfinite(image[row]))[0])
+    name = env.channel_names[channel]
+    if env.layout == "faces":
+        n = env.pixels.shape[1]
+        return count, f"face {row // n}, row {row % n}, column {col}, channel {name}"
+    return count, f"row {row}, column {col}, channel {name}"
 
 
 def _sphere_texels(projection, shape: tuple[int, int]) -> float:
@@ -347,37 +415,6 @@ def _minifies(source, source_shape, target, target_shape) -> bool:
     """True when the output's texels are on average much larger than the source's."""
     return (_sphere_texels(source, source_shape)
             > MIP_THRESHOLD * _sphere_texels(target, target_shape))
-
-
-def _finite_source(env: EnvironmentMap, policy: str) -> np.ndarray:
-    """The source image after the NaN/Inf policy (the image itself when finite)."""
-    if policy not in ("error", "zero", "keep"):
-        raise EnvmapError(f"unknown nan policy {policy!r}; expected one of error, zero, keep")
-    from ._jit import NS_PER_SCANNED_VALUE, threads_for
-    from .kernels.resample import count_non_finite
-
-    image = env.image
-    if policy == "keep":
-        return image
-    per_row = np.zeros(image.shape[0], dtype=np.int64)
-    with threads_for(image.size * NS_PER_SCANNED_VALUE):
-        count_non_finite(image.reshape(image.shape[0], -1).view(np.uint32), per_row)
-    count = int(per_row.sum())
-    if count == 0:
-        return image
-    if policy == "zero":
-        return np.where(np.isfinite(image), image, np.float32(0))
-    first_row = int(np.flatnonzero(per_row)[0])
-    col, channel = (int(i) for i in np.argwhere(~np.isfinite(image[first_row]))[0])
-    row = first_row
-    place = f"row {row}, column {col}, channel {env.channel_names[channel]}"
-    if env.layout == "faces":
-        n = env.pixels.shape[1]
-        place = f"face {row // n}, row {row % n}, column {col}, channel {env.channel_names[channel]}"
-    raise EnvmapError(
-        f"{env.source or 'environment'}: expected finite values; found {count} NaN/Inf "
-        f"(first at {place}); use --nan zero|keep (nan=...) to convert anyway"
-    )
 
 
 def sample(env: EnvironmentMap, dirs: np.ndarray, filter: FilterName = "bilinear") -> np.ndarray:

@@ -170,6 +170,85 @@ def test_nan_zero_replaces_and_keep_propagates():
     assert np.isnan(kept.pixels[3, 5, 1]) and np.isinf(kept.pixels[6, 2, 0])
 
 
+_READ_PATHS = [  # (quality, filter): the direct gather, the general gather, the resamplers
+    ("fast", "bilinear"), ("fast", "nearest"), ("fast", "bicubic"), ("balanced", None),
+    ("best", None),
+]
+
+
+@pytest.mark.parametrize("quality, filter_name", _READ_PATHS)
+@pytest.mark.parametrize("source_layout", ["latlong", "hcross"])
+def test_a_nan_that_is_read_is_refused_on_every_path(source_layout, quality, filter_name):
+    # a 2 x 2 block of NaN: every path reads at least one of them
+    env = envmap.convert(_latlong(_smooth, 32), source_layout, size=8 if source_layout != "latlong"
+                         else 32, quality="fast")
+    pixels = env.pixels.copy()
+    pixels[5:7, 9:11, 0] = np.nan
+    pixels[0, 0, 2] = -np.inf
+    env = envmap.EnvironmentMap.from_array(pixels, source_layout)
+    with pytest.raises(envmap.EnvmapError, match=r"found 5 NaN/Inf \(first at row 0, column 0, "
+                                                  r"channel B\)"):
+        envmap.convert(env, "latlong", size=32, quality=quality, filter=filter_name)
+
+
+def test_nan_the_conversion_never_reads_does_not_stop_it():
+    # outside a mirror ball's disk: never sampled
+    ball = envmap.convert(_latlong(_smooth, 64), "mirrorball", size=32, quality="fast")
+    pixels = ball.pixels.copy()
+    pixels[0, 0] = np.nan
+    pixels[31, 31, 1] = np.inf
+    out = envmap.convert(envmap.EnvironmentMap.from_array(pixels, "mirrorball"), "latlong",
+                         size=64)
+    np.testing.assert_array_equal(out.pixels, envmap.convert(ball, "latlong", size=64).pixels)
+    # one face of a cube asked for: the lat-long's far side is never read
+    image = _latlong(_smooth, 64).pixels.copy()
+    dirs, _ = envmap.texel_directions("latlong", 64)
+    row, col = np.unravel_index(np.argmin(dirs[..., 0]), dirs.shape[:2])
+    image[row, col] = np.nan  # towards -X
+    one_face = envmap.convert(envmap.EnvironmentMap.from_array(image, "latlong"), "faces",
+                              size=16, faces=["px"], quality="fast")
+    assert np.isfinite(one_face.pixels).all()
+    with pytest.raises(envmap.EnvmapError, match="3 NaN/Inf"):
+        envmap.convert(envmap.EnvironmentMap.from_array(image, "latlong"), "faces", size=16,
+                       faces=["nx"], quality="fast")
+
+
+@settings(max_examples=25, deadline=None)
+@given(st.integers(0, 2**32 - 1), st.sampled_from(_READ_PATHS),
+       st.sampled_from(["latlong", "hcross", "mirrorball"]))
+def test_the_nan_policies_agree_with_what_reaches_the_output(seed, path, source_layout):
+    # refused exactly when the values kept would reach the output; otherwise
+    # the same output as with the NaN replaced by 0
+    quality, filter_name = path
+    rng = np.random.default_rng(seed)
+    base = envmap.convert(_latlong(_smooth, 32), source_layout, size=16 if source_layout ==
+                          "mirrorball" else (8 if source_layout == "hcross" else 32),
+                          quality="fast")
+    pixels = base.pixels.copy()
+    flat = pixels.reshape(-1)
+    flat[rng.integers(0, flat.size, rng.integers(1, 4))] = rng.choice([np.nan, np.inf, -np.inf])
+    env = envmap.EnvironmentMap.from_array(pixels, source_layout)
+    options = dict(size=24, quality=quality, filter=filter_name)
+    kept = envmap.convert(env, "latlong", nan="keep", **options).pixels.copy()
+    zeroed = envmap.convert(env, "latlong", nan="zero", **options).pixels.copy()
+    assert np.isfinite(zeroed).all()
+    if np.isfinite(kept).all():
+        np.testing.assert_array_equal(envmap.convert(env, "latlong", **options).pixels, zeroed)
+        np.testing.assert_array_equal(kept, zeroed)
+    else:
+        with pytest.raises(envmap.EnvmapError, match="NaN/Inf"):
+            envmap.convert(env, "latlong", **options)
+
+
+def test_huge_finite_values_are_not_mistaken_for_nan():
+    # tile sums overflow float32 here; the source itself is finite
+    image = np.full((64, 128, 3), 3.0e38, np.float32)
+    out = envmap.convert(envmap.EnvironmentMap.from_array(image, "latlong"), "faces", size=32,
+                         quality="fast")
+    assert np.isfinite(out.pixels).all()
+    np.testing.assert_allclose(out.pixels, 3.0e38, rtol=1e-6)
+
+
 def test_tiny_and_huge_values_survive_a_conversion():
     for value in (0.0, 1e-30, 6e4, 1e6):
         image = np.full((16, 32, 3), value, np.float32)

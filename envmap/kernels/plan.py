@@ -249,7 +249,7 @@ def bilerp(flat, p, step_x, step_y, tx, ty):
 
 
 @jit_parallel_blend
-def gather_direct(flat, width, taps, fractions, row_start, out):
+def gather_direct(flat, width, taps, fractions, row_start, out, tile_sums):
     """Bilinear samples whose four taps the plan resolved, straight from ``flat``.
 
     Parameters
@@ -264,6 +264,11 @@ def gather_direct(flat, width, taps, fractions, row_start, out):
     row_start : int
         Output row of the band's first row.
     out : (Hd, Wd, C) float32
+    tile_sums : (gather_tile_count(B, Wd),) float32
+        Filled with the sum of each tile's output values: finite unless a
+        tap read a NaN or Inf (the lerps carry them even at weight 0) or the
+        sum overflowed, so a finite total proves every value read was finite
+        without a pass over the source.
 
     Notes
     -----
@@ -286,6 +291,7 @@ def gather_direct(flat, width, taps, fractions, row_start, out):
     for tile in prange(tiles_down * tiles_across):
         first_row = (tile // tiles_across) * TILE_ROWS
         first_column = (tile % tiles_across) * TILE_COLUMNS
+        total = np.float32(0.0)
         for b in range(first_row, min(first_row + TILE_ROWS, rows)):
             out_row = out[row_start + b]
             tap_row = taps[b]
@@ -301,14 +307,25 @@ def gather_direct(flat, width, taps, fractions, row_start, out):
                     # a literal channel count lets the compiler unroll the texel
                     # and fold the offsets of its taps
                     p = np.uint64(t) * np.uint64(3)
-                    for ch in range(3):
-                        out_row[c, ch] = bilerp(flat, p + np.uint64(ch), np.uint64(3), stride,
-                                                tx, ty)
+                    red = bilerp(flat, p, np.uint64(3), stride, tx, ty)
+                    green = bilerp(flat, p + np.uint64(1), np.uint64(3), stride, tx, ty)
+                    blue = bilerp(flat, p + np.uint64(2), np.uint64(3), stride, tx, ty)
+                    out_row[c, 0] = red
+                    out_row[c, 1] = green
+                    out_row[c, 2] = blue
+                    total += red + green + blue
                 else:
                     p = np.uint64(t) * texel_step
                     for ch in range(channels):
-                        out_row[c, ch] = bilerp(flat, p + np.uint64(ch), texel_step, stride,
-                                                tx, ty)
+                        value = bilerp(flat, p + np.uint64(ch), texel_step, stride, tx, ty)
+                        out_row[c, ch] = value
+                        total += value
+        tile_sums[tile] = total
+
+
+def gather_tile_count(rows: int, columns: int) -> int:
+    """Number of tiles :func:`gather_direct` walks in a band of rows x columns texels."""
+    return (-(-rows // TILE_ROWS)) * (-(-columns // TILE_COLUMNS))
 
 
 @jit
