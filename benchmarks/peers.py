@@ -12,9 +12,10 @@ float32 RGB, bilinear everywhere:
   4000x2000 / faces 1000^2, after a warm-up on other sizes);
 * that every library computes the same thing: mean absolute difference of its
   output from envmap's and from the analytic scene the inputs are made of;
-* envmap and py360convert + OpenCV called in turn, round after round: the
-  ratio of each round's pair, steadier on a shared machine than a ratio of
-  two medians taken minutes apart;
+* envmap and py360convert called in turn, round after round (with OpenCV in
+  this process, with scipy in the child process): the ratio of each round's
+  pair, steadier on a shared machine than a ratio of two medians taken
+  minutes apart;
 * peak RSS of one conversion (each in its own child process) against the
   size of its input and output; ``--big`` adds a 16384x8192 -> 4096^2 envmap
   conversion.
@@ -216,19 +217,21 @@ def measure(lib: str, sizes: dict[str, Any], repeats: int, threads: int | None =
     return result
 
 
-def head_to_head(sizes: dict[str, Any], rounds: int) -> dict[str, Any]:
-    """envmap and py360convert + OpenCV called in turn, round after round.
+def head_to_head(sizes: dict[str, Any], rounds: int, peer: str) -> dict[str, Any]:
+    """envmap and py360convert called in turn, round after round.
 
     On a shared machine the load changes from second to second; calls made
     side by side see the same load, so the ratio of each round's pair is a
     steadier figure than the ratio of two medians taken minutes apart.
-    Returns, per direction, each library's median time and the median and
-    range of the per-round ratios (py360convert's time / envmap's).
+    ``peer`` names py360convert's set-up in this process (with OpenCV, or
+    scipy in the child process that hides OpenCV).  Returns, per direction,
+    each library's median time and the median and range of the per-round
+    ratios (py360convert's time / envmap's).
     """
     inputs = Inputs(sizes["width"], sizes["face"])
     ours = dict(zip(("e2c", "c2e"), envmap_runner(inputs)))
     theirs = dict(zip(("e2c", "c2e"), py360_runner(inputs)))
-    result: dict[str, Any] = {"rounds": rounds}
+    result: dict[str, Any] = {"rounds": rounds, "peer": peer}
     for name in ("e2c", "c2e"):
         ours[name]()
         theirs[name]()
@@ -241,7 +244,7 @@ def head_to_head(sizes: dict[str, Any], rounds: int) -> dict[str, Any]:
         other = np.array([p[1] for p in pairs])
         ratios = other / mine
         result[name] = {"envmap_median_s": float(np.median(mine)),
-                        "py360convert_opencv_median_s": float(np.median(other)),
+                        "peer_median_s": float(np.median(other)),
                         "ratio_median": float(np.median(ratios)),
                         "ratio_min": float(ratios.min()), "ratio_max": float(ratios.max())}
         gc.collect()
@@ -249,13 +252,13 @@ def head_to_head(sizes: dict[str, Any], rounds: int) -> dict[str, Any]:
 
 
 def head_to_head_table(data: dict[str, Any]) -> str:
-    rows = [[name, common.ms(d["envmap_median_s"]), common.ms(d["py360convert_opencv_median_s"]),
+    peer = data["peer"]
+    rows = [[name, common.ms(d["envmap_median_s"]), common.ms(d["peer_median_s"]),
              f"{d['ratio_median']:.2f}", f"{d['ratio_min']:.2f}-{d['ratio_max']:.2f}"]
-            for name, d in data.items() if name != "rounds"]
-    return (f"side by side, {data['rounds']} rounds of alternating calls (ms; x = "
-            "py360convert+OpenCV / envmap, per round)\n"
-            + common.format_table(["direction", "envmap", "py360convert+OpenCV", "x median",
-                                   "x range"], rows))
+            for name, d in data.items() if name in ("e2c", "c2e")]
+    return (f"side by side with {peer}, {data['rounds']} rounds of alternating calls (ms; "
+            f"x = {peer} / envmap, per round)\n"
+            + common.format_table(["direction", "envmap", peer, "x median", "x range"], rows))
 
 
 def accuracy(inputs: Inputs, e2c_out: np.ndarray, c2e_out: np.ndarray,
@@ -281,14 +284,18 @@ def envmap_reference(inputs: Inputs) -> dict[str, np.ndarray]:
 # --- workers (child processes) ----------------------------------------------
 
 
-def worker_py360_scipy(sizes: dict[str, Any], repeats: int) -> None:
+def worker_py360_scipy(sizes: dict[str, Any], repeats: int, rounds: int) -> None:
     hide_opencv()
     backend = check_py360_backend(expect_cv2=False)
     result = measure("py360convert", sizes, repeats, keep_outputs=True)
     main = Inputs(sizes["width"], sizes["face"])
     acc = accuracy(main, result["e2c"].pop("output"), result["c2e"].pop("output"),
                    envmap_reference(main))
-    common.worker_reply({"backend": backend, "timing": result, "accuracy": acc})
+    del main
+    gc.collect()
+    side_by_side = head_to_head(sizes, rounds, "py360convert, scipy")
+    common.worker_reply({"backend": backend, "timing": result, "accuracy": acc,
+                         "head_to_head": side_by_side})
 
 
 def worker_rss(lib: str, direction: str, width: int, face: int, no_cv2: bool) -> None:
@@ -365,6 +372,11 @@ def memory_table(memory: list[dict[str, Any]]) -> str:
                                    "peak", "extra", "s"], rows))
 
 
+def scipy_rounds(quick: bool) -> int:
+    """Side-by-side rounds with py360convert's scipy path (about 3 s a round at full size)."""
+    return 3 if quick else 7
+
+
 def sizes_for(quick: bool) -> dict[str, Any]:
     if quick:
         return {"width": 2048, "face": 512, "new_width": 2000, "new_face": 500,
@@ -407,7 +419,7 @@ def main(argv: list[str] | None = None) -> int:
     repeats = args.repeats or (3 if args.quick else 7)
 
     if args.worker == "py360-scipy":
-        worker_py360_scipy(sizes, repeats)
+        worker_py360_scipy(sizes, repeats, scipy_rounds(args.quick))
         return 0
     if args.worker == "rss":
         worker_rss(args.lib, args.direction, args.width, args.face, args.no_cv2)
@@ -465,6 +477,7 @@ def main(argv: list[str] | None = None) -> int:
                                + (["--quick"] if args.quick else [])
                                + ["--repeats", str(repeats)])
     timing["py360convert, scipy"] = answer["timing"]
+    scipy_side_by_side = answer["head_to_head"]
     acc["py360convert, scipy"] = answer["accuracy"]
     backends["py360convert, scipy"] = answer["backend"]
 
@@ -477,13 +490,14 @@ def main(argv: list[str] | None = None) -> int:
     gc.collect()
 
     print("envmap and py360convert + OpenCV side by side ...", flush=True)
-    side_by_side = head_to_head(sizes, rounds=5 if args.quick else 15)
+    side_by_side = head_to_head(sizes, 5 if args.quick else 15, "py360convert + OpenCV")
 
     memory = memory_cases(script, sizes, args.big)
 
     data = {"quiet": quiet, "loadavg_after": os.getloadavg(), "sizes": sizes,
             "repeats": repeats, "versions": versions(), "backends": backends,
-            "timing": timing, "head_to_head": side_by_side, "accuracy": acc,
+            "timing": timing, "head_to_head": side_by_side,
+            "head_to_head_scipy": scipy_side_by_side, "accuracy": acc,
             "memory": memory}
     path = common.write_json("peers-quick" if args.quick else "peers", data)
     print()
@@ -521,8 +535,9 @@ def report(data: dict[str, Any]) -> str:
                      f"{a['c2e_mad_vs_truth']:.2e}"])
     lines.append(common.format_table(["library", "e2c vs envmap", "e2c vs truth",
                                       "c2e vs envmap", "c2e vs truth"], rows))
-    if "head_to_head" in data:
-        lines += ["", head_to_head_table(data["head_to_head"])]
+    for key in ("head_to_head", "head_to_head_scipy"):
+        if key in data:
+            lines += ["", head_to_head_table(data[key])]
     lines += ["", memory_table(data["memory"])]
     return "\n".join(lines)
 
