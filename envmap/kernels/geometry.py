@@ -20,6 +20,7 @@ from __future__ import annotations
 import math
 
 from .._jit import jit
+from .arctan import atan2
 
 PI = math.pi
 TWO_PI = 2.0 * math.pi
@@ -52,9 +53,15 @@ def normalize(x: float, y: float, z: float) -> tuple[float, float, float, bool]:
 
 @jit
 def latlong_uv(x: float, y: float, z: float) -> tuple[float, float]:
-    """(u, v) of a unit direction on the lat-long map (atan2 forms)."""
-    lon = math.atan2(x, z)
-    lat = math.atan2(y, math.hypot(x, z))
+    """(u, v) of a unit direction on the lat-long map (atan2 forms).
+
+    With :func:`envmap.kernels.arctan.atan2` (2 ulp, about a quarter of the
+    time of the C library's) and ``sqrt`` for ``hypot``: a unit direction
+    cannot overflow, and a subnormal x or z only loses what the angle cannot
+    show.
+    """
+    lon = atan2(x, z)
+    lat = atan2(y, math.sqrt(x * x + z * z))
     return latlong_uv_of_angles(lon, lat)
 
 
