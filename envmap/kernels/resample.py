@@ -474,6 +474,19 @@ def resample(levels, offsets, dims, origins, src_kind, src_basis, src_axis_cell,
                                        int(adaptive[2]))
             inv = 1.0 / count
             weight = 0.0
+            # every sample of a texel lies in the texel's own cube cell: look it
+            # up once (texel_direction would per sample)
+            cell = 0
+            cell_row = 0
+            cell_column = 0
+            if dst_kind == 3:
+                cell_row = r // dst_face
+                cell_column = c // dst_face
+                cell = dst_grid[cell_row, cell_column]
+                if cell < 0:
+                    for ch in range(channels):
+                        out[r, c, ch] = 0.0 if ch == alpha_channel else fill
+                    continue
             for sy in range(count + 1):
                 if sy == count:
                     # no sample saw a direction: a disk texel overlapping the rim
@@ -490,26 +503,28 @@ def resample(levels, offsets, dims, origins, src_kind, src_basis, src_axis_cell,
                 for sx in range(count_x):
                     if sy < count:
                         col = c + (sx + 0.5) * inv
-                    x, y, z, ok = texel_direction(dst_kind, col, row, height, width,
-                                                  dst_basis, dst_grid, dst_face)
-                    if not ok:
-                        continue
+                    if dst_kind == 3:
+                        x, y, z, ok = cube_face_direction(
+                            cell, (col - cell_column * dst_face) / dst_face,
+                            (row - cell_row * dst_face) / dst_face, dst_basis)
+                    else:
+                        x, y, z, ok = texel_direction(dst_kind, col, row, height, width,
+                                                      dst_basis, dst_grid, dst_face)
+                        if not ok:
+                            continue
                     tx = src_from_dst[0, 0] * x + src_from_dst[0, 1] * y + src_from_dst[0, 2] * z
                     ty = src_from_dst[1, 0] * x + src_from_dst[1, 1] * y + src_from_dst[1, 2] * z
                     tz = src_from_dst[2, 0] * x + src_from_dst[2, 1] * y + src_from_dst[2, 2] * z
                     scol, srow, k = image_point(src_kind, tx, ty, tz, src_height, src_width,
                                                 src_basis, src_origin, src_axis_cell, src_face)
-                    kd = 0
-                    if dst_kind == 3:
-                        kd = dst_grid[int(math.floor(row / dst_face)), int(math.floor(col / dst_face))]
                     share = 1.0
                     if metric:
                         share = texel_solid_angle(dst_kind, col, row, height, width, dst_face,
-                                                  dst_origin, kd)
+                                                  dst_origin, cell)
                     lod = 0.0
                     if use_mip:
                         reach = texel_solid_angle(dst_kind, col, row, height, width, dst_face,
-                                                  dst_origin, kd) * inv * inv
+                                                  dst_origin, cell) * inv * inv
                         grain = texel_solid_angle(src_kind, scol, srow, src_height, src_width,
                                                   src_face, src_origin, k)
                         lod = 0.5 * math.log2(max(reach / grain, 1e-30))
