@@ -157,8 +157,21 @@ def store_tap(src_kind, src_height, src_width, src_origin, src_face, scol, srow,
     :func:`encode_general` of (i0, j0).
     """
     i0, j0, tx, ty = sample_cell(scol, srow)
-    fractions[b, c, 0] = min(int(tx * FRACTION_SCALE + 0.5), 65535)
-    fractions[b, c, 1] = min(int(ty * FRACTION_SCALE + 0.5), 65535)
+    step_x = min(int(tx * FRACTION_SCALE + 0.5), 65535)
+    step_y = min(int(ty * FRACTION_SCALE + 0.5), 65535)
+    if src_kind == 3:
+        # the entry does not name the cell, which is found again from the
+        # point: one rounded onto the cell's far edge (a direction on a cube
+        # edge, kept inside its cell by FACE_EDGE_INSIDE) would be read from
+        # the neighbouring cell, so it stays a step inside
+        end_i = src_origin[cell, 1] + src_face
+        end_j = src_origin[cell, 0] + src_face
+        if i0 + 0.5 + step_x / FRACTION_SCALE >= end_i:
+            step_x = int((end_i - i0 - 0.5) * FRACTION_SCALE) - 1
+        if j0 + 0.5 + step_y / FRACTION_SCALE >= end_j:
+            step_y = int((end_j - j0 - 0.5) * FRACTION_SCALE) - 1
+    fractions[b, c, 0] = step_x
+    fractions[b, c, 1] = step_y
     if src_kind == 0:
         low_i, high_i, low_j, high_j = 0, src_width - 1, 0, src_height - 1
     elif src_kind == 3:
