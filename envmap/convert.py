@@ -14,6 +14,7 @@ from .errors import EnvmapError, LayoutError
 from .mipmap import build_pyramid, single_level
 from .plan import BAND_TEXELS, compute_plan_rows, plan_for, plan_is_cacheable
 from .presets import get_preset
+from .supersample import resample_supersampled
 from .projections import LAYOUT_NAMES, get_projection
 from .rotation import RotationLike, as_rotation
 
@@ -22,6 +23,7 @@ __all__ = ["convert", "sample", "natural_size", "QUALITY_LEVELS", "FilterName", 
 FilterName = Literal["nearest", "bilinear", "bicubic"]
 QualityName = Literal["fast", "balanced", "best"]
 NanPolicy = Literal["error", "zero", "keep"]
+BILINEAR = FILTER_CODES["bilinear"]
 
 QUALITY_LEVELS: dict[str, dict[str, object]] = {
     "fast": {"filter": "bilinear", "supersample": 1, "prefilter": False, "lod_bias": 0.0},
@@ -232,6 +234,18 @@ def _resample_image(env, image, *, target, size, rotation, filter_code, supersam
             return _convert_by_plan(image, source, target, (height, width), rotation,
                                     filter_code, alpha, fill, bands, report,
                                     cache=subset is None)
+    # at least fewest^2 samples per texel (adaptive), else supersample^2
+    samples = texels * (int(adaptive[1]) if supersample == 0 else supersample) ** 2
+    if not use_mip and not metric and filter_code == BILINEAR:
+        # the common supersampled case, in stages through plan entries
+        import numba
+
+        with threads_for(samples * NS_PER_SAMPLE):
+            out = resample_supersampled(image, source, target, (height, width),
+                                        np.ascontiguousarray(rotation.T), supersample,
+                                        adaptive, alpha, fill, bands, report,
+                                        numba.get_num_threads())
+        return out, _all_finite(out)
     if use_mip and image is env.image:
         pyramid = env.pyramid
     elif use_mip:
@@ -249,8 +263,6 @@ def _resample_image(env, image, *, target, size, rotation, filter_code, supersam
         np.ascontiguousarray(rotation.T), filter_code, supersample, adaptive, use_mip,
         lod_bias, alpha, fill,
     )
-    # at least fewest^2 samples per texel (adaptive), else supersample^2
-    samples = texels * (int(adaptive[1]) if supersample == 0 else supersample) ** 2
     with threads_for(samples * NS_PER_SAMPLE):
         for start, stop in bands:
             resample(*arguments, start, stop, metric)

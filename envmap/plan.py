@@ -84,7 +84,7 @@ def _key(source, source_shape, target, target_shape, rotation) -> tuple:
 
 
 CHUNK_TEXELS = 2**15
-"""Destination texels per chunk of plan computation (scratch: 56 bytes each)."""
+"""Destination texels per chunk of plan computation (scratch: 40 bytes each)."""
 
 
 def compute_plan_rows(source: Projection, source_shape, target: Projection, target_shape,
@@ -123,32 +123,13 @@ def compute_plan_rows(source: Projection, source_shape, target: Projection, targ
         if getattr(scratch, "xyz", None) is None:
             scratch.xyz = np.empty((chunk_rows * width, 3))
             scratch.angles = np.empty((2, chunk_rows * width))
-            scratch.radial = np.empty(chunk_rows * width)
-            scratch.square = np.empty(chunk_rows * width)
         count = (stop - first) * width
         xyz = scratch.xyz[:count]
         kernels.plan_directions(target.kind, height, width, dst_tables.basis, dst_tables.grid,
                                 dst_tables.face_size, columns_table, rows_table, src_from_dst,
                                 row_start + first, row_start + stop, xyz)
-        if source.kind == LATLONG:
-            lon, lat = scratch.angles[0, :count], scratch.angles[1, :count]
-            radial, square = scratch.radial[:count], scratch.square[:count]
-            x, y, z = xyz[:, 0], xyz[:, 1], xyz[:, 2]
-            np.arctan2(x, z, out=lon)
-            # sqrt(x^2 + z^2) for hypot: the directions are unit vectors, far
-            # from overflow, and below 1e-154 the latitude is +-90 degrees anyway
-            np.multiply(x, x, out=radial)
-            np.multiply(z, z, out=square)
-            radial += square
-            np.sqrt(radial, out=radial)
-            np.arctan2(y, radial, out=lat)
-            kernels.plan_taps_from_angles(int(source_shape[0]), int(source_shape[1]),
-                                          src_tables.origin, lon, lat, first, stop, taps,
-                                          fractions)
-        else:
-            kernels.plan_taps(source.kind, int(source_shape[0]), int(source_shape[1]),
-                              src_tables.basis, src_tables.origin, src_tables.axis_cell,
-                              src_tables.face_size, xyz, first, stop, taps, fractions)
+        plan_entries(source, source_shape, src_tables, xyz, scratch.angles[:, :count], first,
+                     stop, taps, fractions)
 
     workers = min(len(chunks), _plan_threads(rows * width))
     if workers <= 1:
@@ -158,6 +139,50 @@ def compute_plan_rows(source: Projection, source_shape, target: Projection, targ
         with ThreadPoolExecutor(max_workers=workers) as pool:
             list(pool.map(plan_chunk, chunks))
     return SamplingPlan(taps, fractions, np.flatnonzero(taps.reshape(-1) < 0))
+
+
+def plan_entries(source: Projection, source_shape, src_tables, xyz: np.ndarray,
+                 angles: np.ndarray, first: int, stop: int, taps: np.ndarray,
+                 fractions: np.ndarray) -> None:
+    """Plan entries of rows [first, stop) of ``taps``/``fractions`` from their directions.
+
+    ``xyz`` ((stop - first) * W, 3) float64 source-frame directions (NaN: none),
+    row by row; ``angles`` (2, >= len(xyz)) float64 scratch.  On a lat-long
+    source the two arctangents per direction are NumPy's (vectorised), then
+    ``plan_taps_from_angles``; elsewhere ``plan_taps``.
+    """
+    from .kernels import plan as kernels
+
+    if source.kind == LATLONG:
+        lon, lat = latlong_angles(xyz, angles)
+        kernels.plan_taps_from_angles(int(source_shape[0]), int(source_shape[1]),
+                                      src_tables.origin, lon, lat, first, stop, taps, fractions)
+    else:
+        kernels.plan_taps(source.kind, int(source_shape[0]), int(source_shape[1]),
+                          src_tables.basis, src_tables.origin, src_tables.axis_cell,
+                          src_tables.face_size, xyz, first, stop, taps, fractions)
+
+
+def latlong_angles(xyz: np.ndarray, angles: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Longitude ``atan2(x, z)`` and latitude of directions, into ``angles`` (2, >= n).
+
+    ``xyz`` (n, 3) float64 unit vectors (NaN rows give NaN); the formulas of
+    ``envmap.kernels.geometry.latlong_uv`` with NumPy's vectorised
+    ``arctan2``.  Returns the views ``angles[0, :n]``, ``angles[1, :n]``.
+    """
+    count = xyz.shape[0]
+    lon, lat = angles[0, :count], angles[1, :count]
+    x, y, z = xyz[:, 0], xyz[:, 1], xyz[:, 2]
+    # sqrt(x^2 + z^2) for hypot (in ``lat``, with ``lon`` as scratch): the
+    # directions are unit vectors, far from overflow, and below 1e-154 the
+    # latitude is +-90 degrees anyway
+    np.multiply(x, x, out=lat)
+    np.multiply(z, z, out=lon)
+    lat += lon
+    np.sqrt(lat, out=lat)
+    np.arctan2(y, lat, out=lat)
+    np.arctan2(x, z, out=lon)
+    return lon, lat
 
 
 def _plan_threads(texels: int) -> int:

@@ -16,7 +16,8 @@ from envmap.mipmap import single_level
 LAYOUTS = ("latlong", "mirrorball", "angular", "hcross", "vcross", "hstrip", "vstrip")
 
 
-def _one_pass(env, to, size, filter_name, rotation):
+def _one_pass(env, to, size, filter_name, rotation, supersample=1, adaptive=(2.0, 2, 8),
+              alpha=-1, fill=0.0):
     source = env.projection
     target = envmap.get_projection(to)
     height, width = target.image_shape(size)
@@ -26,8 +27,9 @@ def _one_pass(env, to, size, filter_name, rotation):
     out = np.zeros((height, width, env.channels), np.float32)
     resample(pyramid.levels, pyramid.offsets, pyramid.dims, pyramid.origins, source.kind,
              src.basis, src.axis_cell, out, target.kind, dst.basis, dst.grid, dst.origin,
-             dst.face_size, np.ascontiguousarray(rotation.T), FILTER_CODES[filter_name], 1,
-             np.array([2.0, 2, 8]), False, 0.0, -1, 0.0, 0, height)
+             dst.face_size, np.ascontiguousarray(rotation.T), FILTER_CODES[filter_name],
+             supersample, np.array(adaptive, dtype=np.float64), False, 0.0, alpha, fill, 0,
+             height)
     return out
 
 
@@ -47,6 +49,59 @@ def test_plan_and_gather_equal_the_one_pass_kernel(source, target):
         # [0, 1] change by at most ~1.5 per texel under these filters
         atol = 1.5 * 2 * 2.0**-16 + 1e-6
         np.testing.assert_allclose(planned.image, expected, atol=atol)
+
+
+@pytest.mark.parametrize("source, target", list(itertools.product(LAYOUTS, LAYOUTS)))
+def test_supersampled_stages_equal_the_one_pass_kernel(source, target):
+    # envmap.supersample: the same k x k samples (fixed and adaptive k), the
+    # disk rim rule, alpha and fill, through plan entries
+    rng = np.random.default_rng(11)
+    shape = envmap.get_projection(source).image_shape(16 if source != "latlong" else 32)
+    pixels = rng.uniform(size=shape + (4,))
+    env = envmap.EnvironmentMap.from_array(pixels, source, channel_names=("R", "G", "B", "A"))
+    rotation = envmap.rotation_matrix(-35, 20, 70)
+    size = 12 if target != "latlong" else 24
+    for supersample, adaptive in ((3, (2.0, 2, 8)), ("adaptive", (2.0, 2, 8))):
+        staged = envmap.convert(env, target, size=size, rotate=rotation, quality="fast",
+                                supersample=supersample, prefilter=False, fill=0.25)
+        expected = _one_pass(env, target, size, "bilinear", rotation,
+                             0 if supersample == "adaptive" else supersample, adaptive,
+                             alpha=env.alpha_channel, fill=0.25)
+        # sample positions in steps of 2^-16 texel, as for one-tap plans
+        np.testing.assert_allclose(staged.image, expected, atol=1.5 * 2 * 2.0**-16 + 1e-6)
+
+
+@pytest.mark.parametrize("supersample", [1, "adaptive"])
+def test_samples_on_cube_edges_are_read_from_their_own_face(supersample):
+    # a mirror ball's texels see directions with |x| = |y| exactly, on cube
+    # edges; a plan entry rounded onto its cell's far edge was read from the
+    # neighbouring face (values near 0 instead of the direction)
+    dirs, _ = envmap.texel_directions("vstrip", 8)
+    env = envmap.EnvironmentMap.from_array(dirs, "vstrip")
+    out = envmap.convert(env, "mirrorball", size=32, quality="fast", supersample=supersample,
+                         prefilter=False)
+    expected = _one_pass(env, "mirrorball", 32, "bilinear", np.eye(3),
+                         0 if supersample == "adaptive" else 1)
+    np.testing.assert_allclose(out.image, expected, atol=1.5 * 2 * 2.0**-16 + 1e-6)
+
+
+def test_balanced_takes_the_staged_path_where_it_applies(monkeypatch):
+    import importlib
+
+    convert_module = importlib.import_module("envmap.convert")
+    calls = []
+    original = convert_module.resample_supersampled
+
+    def spy(*args, **kwargs):
+        calls.append(args[5])
+        return original(*args, **kwargs)
+
+    monkeypatch.setattr(convert_module, "resample_supersampled", spy)
+    env = envmap.EnvironmentMap.from_array(np.ones((32, 64, 3), np.float32), "latlong")
+    envmap.convert(env, "hcross", size=16)               # 1:1, balanced: staged
+    envmap.convert(env, "hcross", size=4)                # minified: mip levels, one pass
+    envmap.convert(env, "hcross", size=16, quality="best")  # solid-angle weights: one pass
+    assert calls == [0]
 
 
 def test_banded_plans_equal_cached_plans(monkeypatch):

@@ -1,0 +1,225 @@
+"""Supersampled conversions in stages, through plan entries: the kernels.
+
+The one-pass resampler (:func:`envmap.kernels.resample.resample`) takes each
+sample from its destination point to a direction, to a source point, to a
+blend, one after another: about 100 ns a sample, most of it the latency of
+the divisions, square roots and arc tangents in that chain.  Here the same
+samples go through the stages of a sampling plan instead, a batch of texels
+at a time (``envmap.supersample`` drives them):
+
+1. :func:`sample_counts_of_points`: each texel's k (``supersample``, or the
+   rule of :func:`envmap.kernels.resample.adaptive_count`, from the source
+   point of the texel's centre);
+2. :func:`subsample_directions`: the source-frame directions of the k x k
+   samples of a batch of texels that share k, at the very points the
+   one-pass kernel uses (``c + (sx + 0.5) / k``), with the disk rim rule;
+3. plan entries of those directions (``envmap.plan.plan_entries``, NumPy's
+   vectorised arc tangents for lat-long sources);
+4. :func:`average_subsamples`: each texel's equal-weight mean of its samples,
+   read straight from the source where the four taps lie inside it, through
+   the seamless filters elsewhere.
+
+Only bilinear samples with equal weights and without mip levels take this
+path; the result equals the one-pass kernel's to the plan's 2^-16 texel
+quantisation of sample positions (tested).
+"""
+
+from __future__ import annotations
+
+import math
+
+from .._jit import jit
+from .footprint import texel_solid_angle
+from .geometry import (cube_face_direction, image_point, latlong_direction,
+                       latlong_uv_of_angles, texel_direction)
+from .plan import FRACTION_SCALE, NO_DIRECTION, decode_general
+from .resample import disk_rim_point, sample_weighted
+
+
+@jit
+def sample_counts_of_points(src_kind, dst_kind, height, width, dst_grid, dst_origin, dst_face,
+                            src_height, src_width, src_basis, src_origin, src_axis_cell,
+                            src_face, xyz, lon, lat, texels, density, fewest, most, counts):
+    """Adaptive samples per axis of listed texels, from their centres' source directions.
+
+    The rule of :func:`envmap.kernels.resample.adaptive_count`, in stages:
+    ``xyz`` (n, 3) holds the centres' source-frame directions (NaN: none,
+    which gets ``fewest``; from :func:`subsample_directions` with k = 1 and
+    no rim rule), ``lon``/``lat`` (n,) their arc tangents on a lat-long
+    source (unused otherwise).  ``counts`` (n,) uint8 gets the counts.
+    """
+    for i in range(texels.shape[0]):
+        if math.isnan(xyz[i, 0]):
+            counts[i] = fewest
+            continue
+        r = texels[i] // width
+        c = texels[i] % width
+        if src_kind == 0:
+            u, v = latlong_uv_of_angles(lon[i], lat[i])
+            scol = u * src_width
+            srow = v * src_height
+            cell = -1
+        else:
+            scol, srow, cell = image_point(src_kind, xyz[i, 0], xyz[i, 1], xyz[i, 2], src_height,
+                                           src_width, src_basis, src_origin, src_axis_cell,
+                                           src_face)
+        kd = 0
+        if dst_kind == 3:
+            kd = dst_grid[r // dst_face, c // dst_face]
+        ratio = (texel_solid_angle(dst_kind, c + 0.5, r + 0.5, height, width, dst_face,
+                                   dst_origin, kd)
+                 / texel_solid_angle(src_kind, scol, srow, src_height, src_width, src_face,
+                                     src_origin, cell))
+        count = int(math.ceil(density * math.sqrt(ratio) - 1e-9))
+        counts[i] = min(max(count, fewest), most)
+
+
+@jit
+def subsample_directions(dst_kind, height, width, dst_basis, dst_grid, dst_face, src_from_dst,
+                         texels, count, rim, xyz):
+    """Source-frame directions of the count x count samples of each listed texel.
+
+    Parameters
+    ----------
+    dst_kind, height, width, dst_basis, dst_grid, dst_face
+        The destination projection and its layout tables.
+    src_from_dst : (3, 3) float64
+    texels : (n,) int64
+        Flat destination texel indices ``r * Wd + c``.
+    count : int
+        Samples per axis k.
+    xyz : (>= n * k * k, 3) float64
+        Sample ``sy * k + sx`` of texel i goes to row ``i * k * k + sy * k + sx``;
+        NaN where it sees no direction.  With ``rim``, a disk texel none of
+        whose samples sees one but which overlaps the disk gets the rim point
+        nearest its centre as its first sample (as in the one-pass kernel).
+    """
+    inv = 1.0 / count
+    per_texel = count * count
+    for i in range(texels.shape[0]):
+        r = texels[i] // width
+        c = texels[i] % width
+        base = i * per_texel
+        cell = 0
+        cell_row = 0
+        cell_column = 0
+        if dst_kind == 3:
+            cell_row = r // dst_face
+            cell_column = c // dst_face
+            cell = dst_grid[cell_row, cell_column]
+        seen = False
+        for sy in range(count):
+            row = r + (sy + 0.5) * inv
+            for sx in range(count):
+                col = c + (sx + 0.5) * inv
+                if dst_kind == 3:
+                    ok = cell >= 0
+                    x = y = z = 0.0
+                    if ok:
+                        x, y, z, ok = cube_face_direction(
+                            cell, (col - cell_column * dst_face) / dst_face,
+                            (row - cell_row * dst_face) / dst_face, dst_basis)
+                elif dst_kind == 0:
+                    x, y, z, ok = latlong_direction(col / width, row / height)
+                else:
+                    x, y, z, ok = texel_direction(dst_kind, col, row, height, width, dst_basis,
+                                                  dst_grid, dst_face)
+                n = base + sy * count + sx
+                if ok:
+                    seen = True
+                    store_rotated(src_from_dst, x, y, z, xyz, n)
+                else:
+                    xyz[n, 0] = math.nan
+                    xyz[n, 1] = math.nan
+                    xyz[n, 2] = math.nan
+        if rim and not seen and (dst_kind == 1 or dst_kind == 2):
+            col, row, touches = disk_rim_point(c + 0.5, r + 0.5, height, width)
+            if touches:
+                x, y, z, ok = texel_direction(dst_kind, col, row, height, width, dst_basis,
+                                              dst_grid, dst_face)
+                if ok:
+                    store_rotated(src_from_dst, x, y, z, xyz, base)
+
+
+@jit
+def store_rotated(rotation, x, y, z, xyz, n):
+    """xyz[n] = rotation @ (x, y, z)."""
+    xyz[n, 0] = rotation[0, 0] * x + rotation[0, 1] * y + rotation[0, 2] * z
+    xyz[n, 1] = rotation[1, 0] * x + rotation[1, 1] * y + rotation[1, 2] * z
+    xyz[n, 2] = rotation[2, 0] * x + rotation[2, 1] * y + rotation[2, 2] * z
+
+
+@jit
+def average_subsamples(src, src_kind, src_basis, src_origin, src_axis_cell, src_grid, src_face,
+                       taps, fractions, count, texels, alpha_channel, fill, out):
+    """Each listed texel's equal-weight mean of its count x count planned samples.
+
+    Parameters
+    ----------
+    src : (Hs, Ws, C) float32
+        The source image.
+    src_kind, src_basis, src_origin, src_axis_cell, src_grid, src_face
+        The source projection and its layout tables.
+    taps, fractions : (n * k * k,) int32, (n * k * k, 2) uint16
+        Plan entries of the samples, in :func:`subsample_directions`' order.
+    count : int
+        Samples per axis k.
+    texels : (n,) int64
+        Flat destination texel indices ``r * Wd + c``.
+    alpha_channel, fill
+        As for :func:`envmap.kernels.resample.resample`: a texel with no
+        sample gets ``fill``, and 0 in alpha.
+    out : (Hd, Wd, C) float32
+        Zero at the listed texels on entry.
+
+    Notes
+    -----
+    A sample whose four taps lie inside the image (or cube cell) adds its
+    bilinear blend with weight 1, the others go through
+    :func:`envmap.kernels.resample.sample_weighted` (seams, cube edges,
+    disks), which returns the weight it added: the sums and weights of the
+    one-pass kernel.
+    """
+    channels = src.shape[2]
+    width = src.shape[1]
+    out_width = out.shape[1]
+    per_texel = count * count
+    step = 1.0 / FRACTION_SCALE
+    for i in range(texels.shape[0]):
+        r = texels[i] // out_width
+        c = texels[i] % out_width
+        weight = 0.0
+        for s in range(i * per_texel, (i + 1) * per_texel):
+            tap = taps[s]
+            if tap == NO_DIRECTION:
+                continue
+            tx = fractions[s, 0] * step
+            ty = fractions[s, 1] * step
+            if tap >= 0:
+                i0 = tap % width
+                j0 = tap // width
+                w00 = (1.0 - tx) * (1.0 - ty)
+                w01 = tx * (1.0 - ty)
+                w10 = (1.0 - tx) * ty
+                w11 = tx * ty
+                for ch in range(channels):
+                    out[r, c, ch] += (w00 * src[j0, i0, ch] + w01 * src[j0, i0 + 1, ch]
+                                      + w10 * src[j0 + 1, i0, ch]
+                                      + w11 * src[j0 + 1, i0 + 1, ch])
+                weight += 1.0
+                continue
+            i0, j0 = decode_general(tap, width)
+            col = i0 + 0.5 + tx
+            row = j0 + 0.5 + ty
+            cell = 0
+            if src_kind == 3:
+                cell = src_grid[int(row // src_face), int(col // src_face)]
+            weight += sample_weighted(src, src_kind, col, row, cell, 1, src_basis, src_origin,
+                                      src_axis_cell, src_face, 1.0, out, r, c)
+        if weight > 0.0:
+            scale = 1.0 / weight
+            for ch in range(channels):
+                out[r, c, ch] *= scale
+        else:
+            for ch in range(channels):
+                out[r, c, ch] = 0.0 if ch == alpha_channel else fill
