@@ -70,6 +70,7 @@ def resample_supersampled(image: np.ndarray, source: Projection, target: Project
     dst_tables = target.tables((height, width))
     out = np.zeros((height, width, channels), dtype=np.float32)
     scratch = threading.local()
+    terms = _latlong_terms(target, height, width, supersample, adaptive)
 
     def scratch_for(samples: int):
         if getattr(scratch, "xyz", None) is None:
@@ -85,7 +86,7 @@ def resample_supersampled(image: np.ndarray, source: Projection, target: Project
         xyz, angles, _, _ = scratch_for(texels.size)
         kernels.subsample_directions(target.kind, height, width, dst_tables.basis,
                                      dst_tables.grid, dst_tables.face_size, src_from_dst, texels,
-                                     1, False, xyz)
+                                     1, False, *terms[1], xyz)
         if source.kind == LATLONG:
             latlong_angles(xyz, angles)
         kernels.sample_counts_of_points(
@@ -99,7 +100,7 @@ def resample_supersampled(image: np.ndarray, source: Projection, target: Project
         xyz, angles, taps, fractions = scratch_for(texels.size * count * count)
         kernels.subsample_directions(target.kind, height, width, dst_tables.basis,
                                      dst_tables.grid, dst_tables.face_size, src_from_dst, texels,
-                                     count, True, xyz)
+                                     count, True, *terms[count], xyz)
         plan_entries(source, image.shape, src_tables, xyz, angles, 0, 1, taps, fractions)
         kernels.average_subsamples(image, source.kind, src_tables.basis, src_tables.origin,
                                    src_tables.axis_cell, src_tables.grid, src_tables.face_size,
@@ -119,6 +120,23 @@ def resample_supersampled(image: np.ndarray, source: Projection, target: Project
                 list(pool.map(run_batch, _batches(counts, texels)))
             report(stop - start)
     return out
+
+
+def _latlong_terms(target, height, width, supersample, adaptive) -> dict:
+    """k -> (sub-column, sub-row) sine/cosine tables of a lat-long target, for every k used."""
+    from .kernels.supersample import latlong_subsample_terms
+
+    counts = [1, supersample] if supersample > 0 else range(1, int(adaptive[2]) + 1)
+    terms = {}
+    for count in counts:
+        if target.kind == LATLONG:
+            columns = np.empty((width * count, 2))
+            rows = np.empty((height * count, 2))
+            latlong_subsample_terms(height, width, count, columns, rows)
+        else:
+            columns = rows = np.empty((0, 2))
+        terms[count] = (columns, rows)
+    return terms
 
 
 def _batches(counts: np.ndarray, texels: np.ndarray) -> list[tuple[int, np.ndarray]]:

@@ -30,8 +30,7 @@ import math
 
 from .._jit import jit
 from .footprint import texel_solid_angle
-from .geometry import (cube_face_direction, image_point, latlong_direction,
-                       latlong_uv_of_angles, texel_direction)
+from .geometry import PI, cube_face_direction, image_point, latlong_uv_of_angles, texel_direction
 from .plan import FRACTION_SCALE, NO_DIRECTION, decode_general
 from .resample import disk_rim_point, sample_weighted
 
@@ -75,8 +74,31 @@ def sample_counts_of_points(src_kind, dst_kind, height, width, dst_grid, dst_ori
 
 
 @jit
+def latlong_subsample_terms(height, width, count, columns, rows):
+    """Sine and cosine of the longitude of each lat-long sub-column and latitude of each sub-row.
+
+    ``columns`` (Wd * k, 2) gets (sin, cos) of the longitude at column
+    ``c + (sx + 0.5) / k`` in row ``c * k + sx``, ``rows`` (Hd * k, 2) those
+    of the latitude at row ``r + (sy + 0.5) / k``: the factors
+    :func:`envmap.kernels.geometry.latlong_direction` multiplies, once per
+    sub-column and sub-row.
+    """
+    inv = 1.0 / count
+    for c in range(width):
+        for sx in range(count):
+            lon = PI * (1.0 - 2.0 * ((c + (sx + 0.5) * inv) / width))
+            columns[c * count + sx, 0] = math.sin(lon)
+            columns[c * count + sx, 1] = math.cos(lon)
+    for r in range(height):
+        for sy in range(count):
+            lat = PI * (0.5 - (r + (sy + 0.5) * inv) / height)
+            rows[r * count + sy, 0] = math.sin(lat)
+            rows[r * count + sy, 1] = math.cos(lat)
+
+
+@jit
 def subsample_directions(dst_kind, height, width, dst_basis, dst_grid, dst_face, src_from_dst,
-                         texels, count, rim, xyz):
+                         texels, count, rim, latlong_columns, latlong_rows, xyz):
     """Source-frame directions of the count x count samples of each listed texel.
 
     Parameters
@@ -88,6 +110,11 @@ def subsample_directions(dst_kind, height, width, dst_basis, dst_grid, dst_face,
         Flat destination texel indices ``r * Wd + c``.
     count : int
         Samples per axis k.
+    rim : bool
+        Apply the disk rim rule (below).
+    latlong_columns, latlong_rows : (Wd * k, 2), (Hd * k, 2) float64
+        :func:`latlong_subsample_terms` of a lat-long destination (unused
+        otherwise).
     xyz : (>= n * k * k, 3) float64
         Sample ``sy * k + sx`` of texel i goes to row ``i * k * k + sy * k + sx``;
         NaN where it sees no direction.  With ``rim``, a disk texel none of
@@ -120,7 +147,11 @@ def subsample_directions(dst_kind, height, width, dst_basis, dst_grid, dst_face,
                             cell, (col - cell_column * dst_face) / dst_face,
                             (row - cell_row * dst_face) / dst_face, dst_basis)
                 elif dst_kind == 0:
-                    x, y, z, ok = latlong_direction(col / width, row / height)
+                    cos_lat = latlong_rows[r * count + sy, 1]
+                    x = latlong_columns[c * count + sx, 0] * cos_lat
+                    y = latlong_rows[r * count + sy, 0]
+                    z = latlong_columns[c * count + sx, 1] * cos_lat
+                    ok = True
                 else:
                     x, y, z, ok = texel_direction(dst_kind, col, row, height, width, dst_basis,
                                                   dst_grid, dst_face)
