@@ -124,9 +124,10 @@ PROGRESS_MIN_TEXELS = 4_000_000
 def _announce_first_compile() -> None:
     """Say why the very first conversion after installing takes longer."""
     from envmap._jit import cache_is_warm
-    from envmap.kernels.resample import resample
+    from envmap.kernels.supersample import average_subsamples
 
-    if not cache_is_warm(resample):
+    # the kernel of the default conversion (balanced, natural size)
+    if not cache_is_warm(average_subsamples):
         log.info("compiling envmap's kernels (first run only; cached for later runs)...")
 
 
