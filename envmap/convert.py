@@ -220,10 +220,12 @@ def _resample_image(env, image, *, target, size, rotation, filter_code, supersam
 
     source = env.projection
     height, width = target.image_shape(size)
-    use_mip = prefilter and _minifies(source, image.shape, target, (height, width))
+    path = _path(source, image.shape, target, (height, width), supersample, prefilter, metric,
+                 filter_code)
+    use_mip = path == "one-pass, mip levels"
     alpha = -1 if env.alpha_channel is None else env.alpha_channel
     ranges = [(0, height)] if subset is None else [(k * size, (k + 1) * size) for k in subset]
-    planned = supersample == 1 and not use_mip
+    planned = path == "plan"
     # bands serve progress reports, and bound the memory of plans that are not kept
     uncached_plan = planned and (subset is not None or not plan_is_cacheable((height, width)))
     bands = _row_bands(ranges, height * width, progress is not None, uncached_plan)
@@ -236,7 +238,7 @@ def _resample_image(env, image, *, target, size, rotation, filter_code, supersam
                                     cache=subset is None)
     # at least fewest^2 samples per texel (adaptive), else supersample^2
     samples = texels * (int(adaptive[1]) if supersample == 0 else supersample) ** 2
-    if not use_mip and not metric and filter_code == BILINEAR:
+    if path == "staged":
         # the common supersampled case, in stages through plan entries
         import numba
 
@@ -268,6 +270,57 @@ def _resample_image(env, image, *, target, size, rotation, filter_code, supersam
             resample(*arguments, start, stop, metric)
             report(stop - start)
     return out, _all_finite(out)
+
+
+def _path(source, source_shape, target, target_shape, supersample, prefilter, metric,
+          filter_code) -> str:
+    """Which of convert's paths a conversion takes (see DESIGN.md, "One conversion step").
+
+    ``"plan"`` (one tap per texel), ``"staged"`` (supersampled bilinear with
+    equal weights and no mip levels), ``"one-pass"`` or ``"one-pass, mip
+    levels"`` (the pyramid is built only when the output minifies).
+    """
+    use_mip = prefilter and _minifies(source, source_shape, target, target_shape)
+    if use_mip:
+        return "one-pass, mip levels"
+    if supersample == 1:
+        return "plan"
+    if not metric and filter_code == BILINEAR:
+        return "staged"
+    return "one-pass"
+
+
+def conversion_kernel(env: EnvironmentMap, to: str, size: int | None = None,
+                      filter: FilterName | None = None, *, quality: QualityName = "balanced",
+                      supersample: int | Literal["adaptive"] | None = None,
+                      prefilter: bool | None = None):
+    """The compiled kernel doing most of the work of :func:`convert` with these settings.
+
+    For telling a user, before a first call compiles it, why they wait
+    (``envmap._jit.cache_is_warm``).  Settings as for :func:`convert`;
+    invalid ones give the one-pass kernel (``convert`` reports them).
+    """
+    from .kernels.plan import gather_direct, gather_general
+    from .kernels.resample import resample
+    from .kernels.supersample import average_subsamples
+
+    level = QUALITY_LEVELS.get(quality, QUALITY_LEVELS["balanced"])
+    filter = level["filter"] if filter is None else filter
+    supersample = level["supersample"] if supersample is None else supersample
+    prefilter = level["prefilter"] if prefilter is None else prefilter
+    if to not in LAYOUT_NAMES or filter not in FILTER_CODES:
+        return resample
+    target = get_projection(to)
+    try:
+        size = natural_size(env, to) if size is None else int(size)
+        count = 0 if supersample == "adaptive" else int(supersample)
+    except (TypeError, ValueError):
+        return resample
+    path = _path(env.projection, env.image.shape, target, target.image_shape(size), count,
+                 bool(prefilter), level.get("weights") == "solid_angle", FILTER_CODES[filter])
+    if path == "plan":
+        return gather_direct if filter == "bilinear" else gather_general
+    return average_subsamples if path == "staged" else resample
 
 
 def _result(env, out, to, preset, size, subset):

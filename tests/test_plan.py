@@ -104,6 +104,21 @@ def test_balanced_takes_the_staged_path_where_it_applies(monkeypatch):
     assert calls == [0]
 
 
+def test_conversion_kernel_names_the_kernel_each_path_runs():
+    from envmap.convert import conversion_kernel
+    from envmap.kernels.plan import gather_direct, gather_general
+    from envmap.kernels.resample import resample
+    from envmap.kernels.supersample import average_subsamples
+
+    env = envmap.EnvironmentMap.from_array(np.ones((32, 64, 3), np.float32), "latlong")
+    assert conversion_kernel(env, "hcross", 16) is average_subsamples
+    assert conversion_kernel(env, "hcross", 4) is resample          # mip levels
+    assert conversion_kernel(env, "hcross", 16, quality="best") is resample
+    assert conversion_kernel(env, "hcross", 16, quality="fast") is gather_direct
+    assert conversion_kernel(env, "hcross", 16, "nearest", quality="fast") is gather_general
+    assert conversion_kernel(env, "hcross", 16, supersample="x") is resample  # refused later
+
+
 def test_banded_plans_equal_cached_plans(monkeypatch):
     dirs, _ = envmap.texel_directions("latlong", 128)
     env = envmap.EnvironmentMap.from_array(dirs, "latlong")
