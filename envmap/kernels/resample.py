@@ -56,6 +56,29 @@ def resolve_tap(kind, i, j, height, width, k, cell_basis, cell_origin, axis_cell
 
 
 @jit
+def texel_cell(grid, face_size, r, c):
+    """(cell, grid row, grid column) of cube-layout texel (r, c); cell -1 where empty.
+
+    Every point of the texel, supersamples included, lies in that cell.
+    """
+    cell_row = r // face_size
+    cell_column = c // face_size
+    return grid[cell_row, cell_column], cell_row, cell_column
+
+
+@jit
+def finish_texel(out, r, c, weight, alpha_channel, fill):
+    """Divide out[r, c] by the weight it gathered, or fill it if it gathered none."""
+    if weight > 0.0:
+        scale = 1.0 / weight
+        for ch in range(out.shape[2]):
+            out[r, c, ch] *= scale
+    else:
+        for ch in range(out.shape[2]):
+            out[r, c, ch] = 0.0 if ch == alpha_channel else fill
+
+
+@jit
 def add_tap(src, row, col, weight, out, r, c):
     """out[r, c, :] += weight * src[row, col, :]."""
     for ch in range(src.shape[2]):
@@ -102,7 +125,7 @@ def add_interior_bilinear(src, kind, col, row, k, cell_origin, face_size, scale,
     """Add scale x the bilinear sample at (col, row) to out[r, c] if its taps need no rules.
 
     True when all four taps lie inside the lat-long image or inside cube
-    cell ``k`` (then read directly, exactly as :func:`sample_bilinear` does);
+    cell ``k`` (then read directly; :func:`sample_bilinear` starts with it);
     False, leaving ``out`` alone, anywhere else (seams, poles, cube edges,
     disks), where the seamless tap rules apply.
     """
@@ -134,26 +157,11 @@ def sample_bilinear(src, kind, col, row, k, cell_basis, cell_origin, axis_cell, 
     """Add scale x the bilinear sample at (col, row) to out[r, c]; return the weight added."""
     height = src.shape[0]
     width = src.shape[1]
+    # all four taps inside the image (lat-long) or the cell (cube): read them
+    # directly, without the seamless tap rules
+    if add_interior_bilinear(src, kind, col, row, k, cell_origin, face_size, scale, out, r, c):
+        return scale
     i0, j0, tx, ty = sample_cell(col, row)
-    if kind == 0 or kind == 3:
-        # all four taps inside the image (lat-long) or the cell (cube): read
-        # them directly, without the seamless tap rules
-        if kind == 0:
-            low_i, high_i, low_j, high_j = 0, width - 1, 0, height - 1
-        else:
-            low_i = cell_origin[k, 1]
-            low_j = cell_origin[k, 0]
-            high_i = low_i + face_size - 1
-            high_j = low_j + face_size - 1
-        if low_i <= i0 and i0 < high_i and low_j <= j0 and j0 < high_j:
-            w00 = scale * (1.0 - tx) * (1.0 - ty)
-            w01 = scale * tx * (1.0 - ty)
-            w10 = scale * (1.0 - tx) * ty
-            w11 = scale * tx * ty
-            for ch in range(src.shape[2]):
-                out[r, c, ch] += (w00 * src[j0, i0, ch] + w01 * src[j0, i0 + 1, ch]
-                                  + w10 * src[j0 + 1, i0, ch] + w11 * src[j0 + 1, i0 + 1, ch])
-            return scale
     total = 0.0
     for dj in range(2):
         wy = ty if dj == 1 else 1.0 - ty
@@ -480,9 +488,7 @@ def resample(levels, offsets, dims, origins, src_kind, src_basis, src_axis_cell,
             cell_row = 0
             cell_column = 0
             if dst_kind == 3:
-                cell_row = r // dst_face
-                cell_column = c // dst_face
-                cell = dst_grid[cell_row, cell_column]
+                cell, cell_row, cell_column = texel_cell(dst_grid, dst_face, r, c)
                 if cell < 0:
                     for ch in range(channels):
                         out[r, c, ch] = 0.0 if ch == alpha_channel else fill
@@ -551,13 +557,7 @@ def resample(levels, offsets, dims, origins, src_kind, src_basis, src_axis_cell,
                         weight += sample_weighted(level0, src_kind, scol, srow, k, filter_code,
                                                   src_basis, src_origin, src_axis_cell,
                                                   src_face, share, out, r, c)
-            if weight > 0.0:
-                scale = 1.0 / weight
-                for ch in range(channels):
-                    out[r, c, ch] *= scale
-            else:
-                for ch in range(channels):
-                    out[r, c, ch] = 0.0 if ch == alpha_channel else fill
+            finish_texel(out, r, c, weight, alpha_channel, fill)
 
 
 @jit_parallel

@@ -32,7 +32,7 @@ from .._jit import jit
 from .footprint import texel_solid_angle
 from .geometry import PI, cube_face_direction, image_point, latlong_uv_of_angles, texel_direction
 from .plan import FRACTION_SCALE, NO_DIRECTION, decode_general
-from .resample import disk_rim_point, sample_weighted
+from .resample import disk_rim_point, finish_texel, sample_weighted, texel_cell
 
 
 @jit
@@ -131,9 +131,7 @@ def subsample_directions(dst_kind, height, width, dst_basis, dst_grid, dst_face,
         cell_row = 0
         cell_column = 0
         if dst_kind == 3:
-            cell_row = r // dst_face
-            cell_column = c // dst_face
-            cell = dst_grid[cell_row, cell_column]
+            cell, cell_row, cell_column = texel_cell(dst_grid, dst_face, r, c)
         seen = False
         for sy in range(count):
             row = r + (sy + 0.5) * inv
@@ -247,10 +245,4 @@ def average_subsamples(src, src_kind, src_basis, src_origin, src_axis_cell, src_
                 cell = src_grid[int(row // src_face), int(col // src_face)]
             weight += sample_weighted(src, src_kind, col, row, cell, 1, src_basis, src_origin,
                                       src_axis_cell, src_face, 1.0, out, r, c)
-        if weight > 0.0:
-            scale = 1.0 / weight
-            for ch in range(channels):
-                out[r, c, ch] *= scale
-        else:
-            for ch in range(channels):
-                out[r, c, ch] = 0.0 if ch == alpha_channel else fill
+        finish_texel(out, r, c, weight, alpha_channel, fill)
