@@ -7,7 +7,7 @@ from typing import Callable, Literal, Sequence
 
 import numpy as np
 
-from .conventions import FILTER_CODES
+from .conventions import CUBE, FILTER_CODES, LATLONG
 from .environment import EnvironmentMap
 from .buffers import output_buffer
 from .errors import EnvmapError, LayoutError
@@ -277,15 +277,19 @@ def _path(source, source_shape, target, target_shape, supersample, prefilter, me
     """Which of convert's paths a conversion takes (see DESIGN.md, "One conversion step").
 
     ``"plan"`` (one tap per texel), ``"staged"`` (supersampled bilinear with
-    equal weights and no mip levels), ``"one-pass"`` or ``"one-pass, mip
-    levels"`` (the pyramid is built only when the output minifies).
+    equal weights and no mip levels, from a lat-long or cube source),
+    ``"one-pass"`` or ``"one-pass, mip levels"`` (the pyramid is built only
+    when the output minifies).  Disk sources stay with the one-pass kernel:
+    every tap of theirs goes through the seamless sampler, and staged they
+    measured up to 1.8 times slower (lat-long and cube sources 1.5-2.1 times
+    faster).
     """
     use_mip = prefilter and _minifies(source, source_shape, target, target_shape)
     if use_mip:
         return "one-pass, mip levels"
     if supersample == 1:
         return "plan"
-    if not metric and filter_code == BILINEAR:
+    if not metric and filter_code == BILINEAR and source.kind in (LATLONG, CUBE):
         return "staged"
     return "one-pass"
 

@@ -12,6 +12,7 @@ import envmap.plan
 from envmap.conventions import FILTER_CODES
 from envmap.kernels.resample import resample
 from envmap.mipmap import single_level
+from envmap.supersample import resample_supersampled
 
 LAYOUTS = ("latlong", "mirrorball", "angular", "hcross", "vcross", "hstrip", "vstrip")
 
@@ -61,14 +62,18 @@ def test_supersampled_stages_equal_the_one_pass_kernel(source, target):
     env = envmap.EnvironmentMap.from_array(pixels, source, channel_names=("R", "G", "B", "A"))
     rotation = envmap.rotation_matrix(-35, 20, 70)
     size = 12 if target != "latlong" else 24
-    for supersample, adaptive in ((3, (2.0, 2, 8)), ("adaptive", (2.0, 2, 8))):
-        staged = envmap.convert(env, target, size=size, rotate=rotation, quality="fast",
-                                supersample=supersample, prefilter=False, fill=0.25)
-        expected = _one_pass(env, target, size, "bilinear", rotation,
-                             0 if supersample == "adaptive" else supersample, adaptive,
+    projection = envmap.get_projection(target)
+    shape = projection.image_shape(size)
+    for supersample, adaptive in ((3, (2.0, 2, 8)), (0, (1.5, 2, 4))):
+        # called directly: convert() keeps disk sources on the one-pass kernel
+        staged = resample_supersampled(
+            env.image, env.projection, projection, shape, np.ascontiguousarray(rotation.T),
+            supersample, np.array(adaptive), env.alpha_channel, 0.25, [(0, shape[0])],
+            lambda rows: None, 2)
+        expected = _one_pass(env, target, size, "bilinear", rotation, supersample, adaptive,
                              alpha=env.alpha_channel, fill=0.25)
         # sample positions in steps of 2^-16 texel, as for one-tap plans
-        np.testing.assert_allclose(staged.image, expected, atol=1.5 * 2 * 2.0**-16 + 1e-6)
+        np.testing.assert_allclose(staged, expected, atol=1.5 * 2 * 2.0**-16 + 1e-6)
 
 
 @pytest.mark.parametrize("supersample", [1, "adaptive"])
@@ -117,6 +122,8 @@ def test_conversion_kernel_names_the_kernel_each_path_runs():
     assert conversion_kernel(env, "hcross", 16, quality="fast") is gather_direct
     assert conversion_kernel(env, "hcross", 16, "nearest", quality="fast") is gather_general
     assert conversion_kernel(env, "hcross", 16, supersample="x") is resample  # refused later
+    ball = envmap.EnvironmentMap.from_array(np.ones((32, 32, 3), np.float32), "mirrorball")
+    assert conversion_kernel(ball, "latlong", 64) is resample       # disk sources
 
 
 def test_banded_plans_equal_cached_plans(monkeypatch):
