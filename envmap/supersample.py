@@ -23,7 +23,8 @@ from .projections import Projection
 __all__ = ["resample_supersampled", "BATCH_SAMPLES"]
 
 BATCH_SAMPLES = 2**15
-"""Samples per batch (scratch: 56 bytes each, per thread)."""
+"""Samples per batch (scratch: 48 bytes each, per thread; more when one texel
+has more samples than that)."""
 PIECE_TEXELS = 2**18
 """Texels whose counts are taken and grouped at a time (a few bytes each)."""
 
@@ -72,12 +73,15 @@ def resample_supersampled(image: np.ndarray, source: Projection, target: Project
     scratch = threading.local()
     terms = _latlong_terms(target, height, width, supersample, adaptive)
 
+    most = supersample if supersample > 0 else int(adaptive[2])
+    capacity = max(BATCH_SAMPLES, most * most)  # a batch holds at least one texel
+
     def scratch_for(samples: int):
         if getattr(scratch, "xyz", None) is None:
-            scratch.xyz = np.empty((BATCH_SAMPLES, 3))
-            scratch.angles = np.empty((2, BATCH_SAMPLES))
-            scratch.taps = np.empty((1, BATCH_SAMPLES), dtype=np.int32)
-            scratch.fractions = np.empty((1, BATCH_SAMPLES, 2), dtype=np.uint16)
+            scratch.xyz = np.empty((capacity, 3))
+            scratch.angles = np.empty((2, capacity))
+            scratch.taps = np.empty((1, capacity), dtype=np.int32)
+            scratch.fractions = np.empty((1, capacity, 2), dtype=np.uint16)
         return (scratch.xyz[:samples], scratch.angles[:, :samples], scratch.taps[:, :samples],
                 scratch.fractions[:, :samples])
 
@@ -112,7 +116,7 @@ def resample_supersampled(image: np.ndarray, source: Projection, target: Project
             for first in range(start, stop, rows_per_piece):
                 last = min(first + rows_per_piece, stop)
                 texels = np.arange(first * width, last * width, dtype=np.int64)
-                counts = np.full(texels.size, supersample, dtype=np.uint8)
+                counts = np.full(texels.size, supersample, dtype=np.uint16)
                 if supersample == 0:
                     list(pool.map(count_batch, [
                         (texels[i:i + BATCH_SAMPLES], counts[i:i + BATCH_SAMPLES])

@@ -90,6 +90,18 @@ def test_samples_on_cube_edges_are_read_from_their_own_face(supersample):
     np.testing.assert_allclose(out.image, expected, atol=1.5 * 2 * 2.0**-16 + 1e-6)
 
 
+def test_more_samples_per_texel_than_a_batch_holds():
+    # k^2 = 40000 > BATCH_SAMPLES: one texel a batch, with scratch to match
+    from envmap.supersample import BATCH_SAMPLES
+
+    assert 200**2 > BATCH_SAMPLES
+    rng = np.random.default_rng(1)
+    env = envmap.EnvironmentMap.from_array(rng.uniform(size=(16, 32, 3)), "latlong")
+    out = envmap.convert(env, "hcross", size=2, supersample=200, quality="fast")
+    expected = _one_pass(env, "hcross", 2, "bilinear", np.eye(3), 200)
+    np.testing.assert_allclose(out.image, expected, atol=1.5 * 2 * 2.0**-16 + 1e-6)
+
+
 def test_balanced_takes_the_staged_path_where_it_applies(monkeypatch):
     import importlib
 

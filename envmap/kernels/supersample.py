@@ -45,7 +45,7 @@ def sample_counts_of_points(src_kind, dst_kind, height, width, dst_grid, dst_ori
     ``xyz`` (n, 3) holds the centres' source-frame directions (NaN: none,
     which gets ``fewest``; from :func:`subsample_directions` with k = 1 and
     no rim rule), ``lon``/``lat`` (n,) their arc tangents on a lat-long
-    source (unused otherwise).  ``counts`` (n,) uint8 gets the counts.
+    source (unused otherwise).  ``counts`` (n,) uint16 gets the counts.
     """
     for i in range(texels.shape[0]):
         if math.isnan(xyz[i, 0]):
