@@ -38,8 +38,8 @@ NO_DIRECTION = -1
 """Plan tap code: the destination texel sees no direction (it gets the fill)."""
 FRACTION_SCALE = 65536.0
 """Plan fractions are stored as uint16 steps of 1 / 65536 texel."""
-TILE_ROWS = 16
-TILE_COLUMNS = 128
+TILE_ROWS = 32
+TILE_COLUMNS = 32
 """Output tile of the direct gather (see :func:`gather_direct`)."""
 
 
@@ -290,7 +290,10 @@ def gather_direct(flat, width, taps, fractions, row_start, out, tile_sums):
     neighbouring source texels, so a tile's taps stay in cache where a whole
     output row (on a cube face near the poles, a long curve across the
     lat-long) would not.  Measured on lat-long 4096 -> 1024² faces, one
-    thread: 1.6x faster on the side faces, 1.25x on the polar ones.
+    thread: 16 x 128 tiles 1.6x faster than rows on the side faces, 1.25x on
+    the polar ones; square 32 x 32 tiles another 8-9 % on the whole (12 % on
+    the polar faces, whose taps fan out across the lat-long's top and bottom
+    rows) and 1-7 % on the way back.
     """
     channels = out.shape[2]
     # unsigned offsets: a signed index costs a wrap-around test per load
