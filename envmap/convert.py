@@ -203,8 +203,9 @@ def convert(
                 f"(first at {place}); use --nan zero|keep (nan=...) to convert anyway"
             )
         if count:
+            # again from the cleaned source (its progress is not reported twice)
             clean = np.where(np.isfinite(env.image), env.image, np.float32(0))
-            out, _ = _resample_image(env, clean, **settings)
+            out, _ = _resample_image(env, clean, **{**settings, "progress": None})
     return _result(env, out, to, preset, int(size), settings["subset"])
 
 

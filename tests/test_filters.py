@@ -191,6 +191,23 @@ def test_a_nan_that_is_read_is_refused_on_every_path(source_layout, quality, fil
         envmap.convert(env, "latlong", size=32, quality=quality, filter=filter_name)
 
 
+@pytest.mark.parametrize("supersample", [1, 2])
+def test_an_inf_in_the_outer_ring_of_bicubic_taps_is_not_clamped_away(supersample):
+    # the clamp to the four nearest taps would turn the Inf into a finite value
+    image = np.ones((32, 64, 3), np.float32)
+    image[3, 2] = np.inf
+    env = envmap.EnvironmentMap.from_array(image, "latlong")
+    options = dict(size=8, filter="bicubic", quality="fast", supersample=supersample)
+    with pytest.raises(envmap.EnvmapError, match="3 NaN/Inf"):
+        envmap.convert(env, "latlong", **options)
+    assert not np.isfinite(envmap.convert(env, "latlong", nan="keep", **options).pixels).all()
+    zeroed = np.where(np.isfinite(image), image, np.float32(0))
+    np.testing.assert_array_equal(
+        envmap.convert(env, "latlong", nan="zero", **options).pixels,
+        envmap.convert(envmap.EnvironmentMap.from_array(zeroed, "latlong"), "latlong",
+                       **options).pixels)
+
+
 def test_nan_the_conversion_never_reads_does_not_stop_it():
     # outside a mirror ball's disk: never sampled
     ball = envmap.convert(_latlong(_smooth, 64), "mirrorball", size=32, quality="fast")

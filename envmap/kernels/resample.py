@@ -188,8 +188,9 @@ def sample_bicubic(src, kind, col, row, k, cell_basis, cell_origin, axis_cell, f
     """Add scale x the clamped Catmull-Rom sample at (col, row) to out[r, c].
 
     The result of each channel is clamped to the range of the 2 x 2 nearest
-    taps, so it never rings or turns negative around HDR highlights.  Where a
-    tap falls off a disk, the sample is bilinear instead.  Returns the weight.
+    taps, so it never rings or turns negative around HDR highlights (a
+    non-finite result, from a NaN or Inf tap, is left as it is).  Where a tap
+    falls off a disk, the sample is bilinear instead.  Returns the weight.
     """
     height = src.shape[0]
     width = src.shape[1]
@@ -219,7 +220,10 @@ def sample_bicubic(src, kind, col, row, k, cell_basis, cell_origin, axis_cell, f
                 if (di == 0 or di == 1) and (dj == 0 or dj == 1):
                     low = min(low, tap)
                     high = max(high, tap)
-        out[r, c, ch] += scale * min(max(value, low), high)
+        # a NaN or Inf among the taps is passed on, not clamped away: the NaN
+        # policy sees what a conversion read in its output
+        clamped = min(max(value, low), high) if math.isfinite(value) else value
+        out[r, c, ch] += scale * clamped
     return scale
 
 
