@@ -162,9 +162,7 @@ def convert(
         raise EnvmapError(
             f"unknown quality {quality!r}; expected one of {', '.join(QUALITY_LEVELS)}")
     level = QUALITY_LEVELS[quality]
-    filter = level["filter"] if filter is None else filter
-    supersample = level["supersample"] if supersample is None else supersample
-    prefilter = level["prefilter"] if prefilter is None else prefilter
+    filter, supersample, prefilter = _level_choices(level, filter, supersample, prefilter)
     lod_bias = level["lod_bias"] if lod_bias is None else lod_bias
     adaptive = np.asarray(level.get("adaptive", ADAPTIVE_DEFAULT), dtype=np.float64)
     if filter not in FILTER_CODES:
@@ -273,6 +271,13 @@ def _resample_image(env, image, *, target, size, rotation, filter_code, supersam
     return out, _all_finite(out)
 
 
+def _level_choices(level, filter, supersample, prefilter):
+    """A quality level's filter, supersample and prefilter, where the caller named none."""
+    return (level["filter"] if filter is None else filter,
+            level["supersample"] if supersample is None else supersample,
+            level["prefilter"] if prefilter is None else prefilter)
+
+
 def _path(source, source_shape, target, target_shape, supersample, prefilter, metric,
           filter_code) -> str:
     """Which of convert's paths a conversion takes (see DESIGN.md, "One conversion step").
@@ -310,9 +315,7 @@ def conversion_kernel(env: EnvironmentMap, to: str, size: int | None = None,
     from .kernels.supersample import average_subsamples
 
     level = QUALITY_LEVELS.get(quality, QUALITY_LEVELS["balanced"])
-    filter = level["filter"] if filter is None else filter
-    supersample = level["supersample"] if supersample is None else supersample
-    prefilter = level["prefilter"] if prefilter is None else prefilter
+    filter, supersample, prefilter = _level_choices(level, filter, supersample, prefilter)
     if to not in LAYOUT_NAMES or filter not in FILTER_CODES:
         return resample
     target = get_projection(to)
