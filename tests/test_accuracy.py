@@ -90,6 +90,35 @@ def test_conversions_keep_the_total_flux(source, target, quality):
         f"(bound {100 * FLUX_TOLERANCE[quality]:.1f} %)")
 
 
+@pytest.mark.parametrize("quality", ["fast", "balanced", "best"])
+def test_every_cube_corner_texel_passes_on_its_own_flux(quality):
+    """Each of the 24 corner texels of a cube, converted alone, keeps its flux; all alike.
+
+    Three faces meet at a corner, so a bilinear footprint there has three taps.
+    Each texel is an impulse in its own channel; the lat-long is 16 times finer
+    than the faces, so the output integrates each texel's footprint densely.
+    What is left is first order in the texel size (0.2-0.8 % at 64-texel
+    faces, halving with each doubling).  A fourth tap resolved through the tie
+    of the extended plane read one of the three corner texels twice: it gave
+    up to +1.8 % to some and -1.3 % to others.
+    """
+    size = 64
+    omega = envmap.EnvironmentMap.from_array(
+        np.ones((6, size, size, 3), np.float32), "faces").solid_angles()
+    corners = [(face, row, col) for face in range(6)
+               for row in (0, size - 1) for col in (0, size - 1)]
+    image = np.zeros((6, size, size, len(corners)), np.float32)
+    for channel, place in enumerate(corners):
+        image[place + (channel,)] = 1.0
+    env = envmap.EnvironmentMap.from_array(image, "faces")
+    out = envmap.convert(env, "latlong", size=16 * size, quality=quality,
+                         supersample=1 if quality == "fast" else 8, prefilter=False)
+    change = out.flux()[:len(corners)] / np.array([omega[place] for place in corners]) - 1
+    print(f"corner texels at {quality}: flux change {change.min():+.4f} to {change.max():+.4f}")
+    assert np.abs(change).max() < 0.01, change
+    assert change.max() - change.min() < 0.002, change
+
+
 # --- drift --------------------------------------------------------------------------
 
 

@@ -56,6 +56,23 @@ def resolve_tap(kind, i, j, height, width, k, cell_basis, cell_origin, axis_cell
 
 
 @jit
+def past_cube_corner(kind, i, j, k, cell_origin, face_size):
+    """True for a tap of cube cell k that lies past both of its edges at a corner.
+
+    Three faces meet at a cube corner, so a bilinear footprint there has three
+    texels, not four: the fourth tap would read a texel that one of the other
+    two already covers (whichever face wins the tie of the extended plane's
+    direction), and that corner texel would pass on 1.6 % more than its flux.
+    The bilinear samplers skip it and renormalise over the three.
+    """
+    if kind != 3:
+        return False
+    li = i - cell_origin[k, 1]
+    lj = j - cell_origin[k, 0]
+    return (li < 0 or li >= face_size) and (lj < 0 or lj >= face_size)
+
+
+@jit
 def texel_cell(grid, face_size, r, c):
     """(cell, grid row, grid column) of cube-layout texel (r, c); cell -1 where empty.
 
@@ -168,7 +185,7 @@ def sample_bilinear(src, kind, col, row, k, cell_basis, cell_origin, axis_cell, 
         for di in range(2):
             wx = tx if di == 1 else 1.0 - tx
             w = wx * wy
-            if w == 0.0:
+            if w == 0.0 or past_cube_corner(kind, i0 + di, j0 + dj, k, cell_origin, face_size):
                 continue
             tr, tc, ok = resolve_tap(kind, i0 + di, j0 + dj, height, width, k, cell_basis,
                                      cell_origin, axis_cell, face_size)
@@ -261,7 +278,7 @@ def sample_bilinear_metric(src, kind, col, row, k, cell_basis, cell_origin, axis
         for di in range(2):
             wx = tx if di == 1 else 1.0 - tx
             w = wx * wy
-            if w == 0.0:
+            if w == 0.0 or past_cube_corner(kind, i0 + di, j0 + dj, k, cell_origin, face_size):
                 continue
             tr, tc, ok = resolve_tap(kind, i0 + di, j0 + dj, height, width, k, cell_basis,
                                      cell_origin, axis_cell, face_size)
