@@ -187,7 +187,7 @@ def cube_texel_density(u, v, n):
 
 
 def bilinear_latlong_by_solid_angle(image, u, v):
-    """Bilinear sample of a lat-long whose four taps weigh tent x Omega(tap) / Omega(sample).
+    """Bilinear sample of a lat-long whose four taps weigh tent x sqrt(Omega(tap) / Omega(sample)).
 
     Returns (weighted sum (..., C), total weight (...)), not normalised: the
     caller sums both over a texel's samples and divides.  Wraps like
@@ -210,7 +210,7 @@ def bilinear_latlong_by_solid_angle(image, u, v):
         # padded row y0 + dy is image row y0 + dy - 1, centred at (y0 + dy - 0.5) / h
         omega = latlong_texel_density((y0 + dy - 0.5) / h, h, w)
         for dx, wx in ((0, 1 - tx), (1, tx)):
-            tap = wx * wy * omega / here
+            tap = wx * wy * np.sqrt(omega / here)
             total += tap[..., None] * padded[y0 + dy, x0 + dx]
             weight += tap
     return total, weight
@@ -222,8 +222,8 @@ def supersample_latlong_by_solid_angle(image, directions, density, shape, k):
     ``directions(col, row)`` gives the source direction seen at continuous
     destination texel coordinates, ``density(col, row)`` the destination's
     solid angle per texel there.  Samples sit at the centres of a k x k grid
-    of sub-texels and weigh ``density``; their taps weigh tent x solid angle
-    (:func:`bilinear_latlong_by_solid_angle`); each texel is the weighted sum
+    of sub-texels and weigh ``density``; their taps weigh tent x the square
+    root of the solid angle ratio (:func:`bilinear_latlong_by_solid_angle`); each texel is the weighted sum
     over its samples divided by the total weight.
     """
     height, width = shape

@@ -247,34 +247,35 @@ def sample_bicubic(src, kind, col, row, k, cell_basis, cell_origin, axis_cell, f
 @jit
 def sample_bilinear_metric(src, kind, col, row, k, cell_basis, cell_origin, axis_cell, face_size,
                            scale, out, r, c):
-    """Add a bilinear sample at (col, row) whose taps are weighted by tent x solid angle.
+    """Add a bilinear sample at (col, row) whose taps are weighted by tent x sqrt(solid angle).
 
-    Tap (i, j) gets ``scale x tent x Omega(i, j) / Omega(col, row)``, with
-    Omega the solid angle of a texel-sized patch
+    Tap (i, j) gets ``scale x tent x sqrt(Omega(i, j) / Omega(col, row))``,
+    with Omega the solid angle of a texel-sized patch
     (:func:`envmap.kernels.footprint.texel_solid_angle`) at the tap's centre
     (its position past an edge on the sampled face's extended plane, or past a
     lat-long pole, which has the solid angle of the row it resolves to) and
     at the sample.  The weights are not renormalised here: the caller divides
-    by the total weight of the texel, so that, summed over a destination
-    texel's samples, each source texel's contribution is proportional to
-    ``Omega_i x (the tent's integral over the footprint)`` -- its share of the
-    flux, centred on the texel's own centre.  A plain tent centres it
-    ``(1/6) grad ln Omega`` texel away (docs/accuracy.md, "Drift over round
-    trips").  Returns the weight added.
+    by the total weight of the texel.  A plain tent passes a source texel's
+    flux on centred ``(1/6) grad ln Omega`` texel away from the texel's centre,
+    towards its larger neighbours, and the full ratio ``Omega(i, j) /
+    Omega(col, row)`` centres it on the texel; the square root takes half the
+    shift away, as much as keeps both the drift of round trips and the flux
+    near cube edges, where the solid angle has a kink, within their bounds
+    (docs/accuracy.md, "Drift over round trips").  Returns the weight added.
     """
     height = src.shape[0]
     width = src.shape[1]
     i0, j0, tx, ty = sample_cell(col, row)
-    inverse = scale / max(texel_solid_angle(kind, col, row, height, width, face_size,
-                                            cell_origin, k), 1e-300)
+    root = scale / math.sqrt(max(texel_solid_angle(kind, col, row, height, width, face_size,
+                                                   cell_origin, k), 1e-300))
     total = 0.0
     for dj in range(2):
         wy = ty if dj == 1 else 1.0 - ty
         # on a lat-long the solid angle depends on the row alone
-        row_omega = 0.0
+        row_root = 0.0
         if kind == 0:
-            row_omega = texel_solid_angle(0, col, j0 + dj + 0.5, height, width, face_size,
-                                          cell_origin, k)
+            row_root = math.sqrt(texel_solid_angle(0, col, j0 + dj + 0.5, height, width,
+                                                   face_size, cell_origin, k))
         for di in range(2):
             wx = tx if di == 1 else 1.0 - tx
             w = wx * wy
@@ -284,11 +285,11 @@ def sample_bilinear_metric(src, kind, col, row, k, cell_basis, cell_origin, axis
                                      cell_origin, axis_cell, face_size)
             if not ok:
                 continue
-            omega = row_omega
+            tap_root = row_root
             if kind != 0:
-                omega = texel_solid_angle(kind, i0 + di + 0.5, j0 + dj + 0.5, height, width,
-                                          face_size, cell_origin, k)
-            w *= omega * inverse
+                tap_root = math.sqrt(texel_solid_angle(kind, i0 + di + 0.5, j0 + dj + 0.5,
+                                                       height, width, face_size, cell_origin, k))
+            w *= tap_root * root
             add_tap(src, tr, tc, w, out, r, c)
             total += w
     if total == 0.0:
