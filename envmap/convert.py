@@ -186,10 +186,12 @@ def convert(
 
     if nan not in ("error", "zero", "keep"):
         raise EnvmapError(f"unknown nan policy {nan!r}; expected one of error, zero, keep")
-    settings = dict(target=get_projection(to, preset), size=int(size), rotation=rotation,
+    target = get_projection(to, preset)
+    metric = level.get("weights") == "solid_angle"
+    settings = dict(target=target, size=int(size), rotation=rotation,
                     filter_code=FILTER_CODES[filter], supersample=supersample,
                     prefilter=bool(prefilter), lod_bias=float(lod_bias), adaptive=adaptive,
-                    metric=level.get("weights") == "solid_angle", fill=float(fill),
+                    metric=metric, fill=float(fill),
                     subset=_face_subset(faces, to, preset), progress=progress)
     out, finite = _resample_image(env, env.image, **settings)
     if not finite and nan != "keep":
@@ -219,7 +221,7 @@ def _resample_image(env, image, *, target, size, rotation, filter_code, supersam
 
     source = env.projection
     height, width = target.image_shape(size)
-    path = _path(source, image.shape, target, (height, width), supersample, prefilter, metric,
+    path = _path(source, image.shape, target, (height, width), supersample, prefilter,
                  filter_code)
     use_mip = path == "one-pass, mip levels"
     alpha = -1 if env.alpha_channel is None else env.alpha_channel
@@ -245,7 +247,7 @@ def _resample_image(env, image, *, target, size, rotation, filter_code, supersam
             out = resample_supersampled(image, source, target, (height, width),
                                         np.ascontiguousarray(rotation.T), supersample,
                                         adaptive, alpha, fill, bands, report,
-                                        numba.get_num_threads())
+                                        numba.get_num_threads(), metric)
         return out, _all_finite(out)
     if use_mip and image is env.image:
         pyramid = env.pyramid
@@ -278,12 +280,12 @@ def _level_choices(level, filter, supersample, prefilter):
             level["prefilter"] if prefilter is None else prefilter)
 
 
-def _path(source, source_shape, target, target_shape, supersample, prefilter, metric,
+def _path(source, source_shape, target, target_shape, supersample, prefilter,
           filter_code) -> str:
     """Which of convert's paths a conversion takes (see DESIGN.md, "One conversion step").
 
-    ``"plan"`` (one tap per texel), ``"staged"`` (supersampled bilinear with
-    equal weights and no mip levels, from a lat-long or cube source),
+    ``"plan"`` (one tap per texel), ``"staged"`` (supersampled bilinear
+    without mip levels, from a lat-long or cube source),
     ``"one-pass"`` or ``"one-pass, mip levels"`` (the pyramid is built only
     when the output minifies).  Disk sources stay with the one-pass kernel:
     every tap of theirs goes through the seamless sampler, and staged they
@@ -295,7 +297,7 @@ def _path(source, source_shape, target, target_shape, supersample, prefilter, me
         return "one-pass, mip levels"
     if supersample == 1:
         return "plan"
-    if not metric and filter_code == BILINEAR and source.kind in (LATLONG, CUBE):
+    if filter_code == BILINEAR and source.kind in (LATLONG, CUBE):
         return "staged"
     return "one-pass"
 
@@ -325,7 +327,7 @@ def conversion_kernel(env: EnvironmentMap, to: str, size: int | None = None,
     except (TypeError, ValueError):
         return resample
     path = _path(env.projection, env.image.shape, target, target.image_shape(size), count,
-                 bool(prefilter), level.get("weights") == "solid_angle", FILTER_CODES[filter])
+                 bool(prefilter), FILTER_CODES[filter])
     if path == "plan":
         return gather_direct if filter == "bilinear" else gather_general
     return average_subsamples if path == "staged" else resample

@@ -33,8 +33,8 @@ def resample_supersampled(image: np.ndarray, source: Projection, target: Project
                           shape: tuple[int, int], src_from_dst: np.ndarray, supersample: int,
                           adaptive: np.ndarray, alpha: int, fill: float,
                           bands: Sequence[tuple[int, int]], report: Callable[[int], None],
-                          threads: int) -> np.ndarray:
-    """Equal-weight means of k x k bilinear samples per texel, without mip levels.
+                          threads: int, metric: bool = False) -> np.ndarray:
+    """Means of k x k bilinear samples per texel, without mip levels.
 
     Parameters
     ----------
@@ -55,13 +55,15 @@ def resample_supersampled(image: np.ndarray, source: Projection, target: Project
         Row bands to fill (rows outside stay 0); ``report(rows)`` after each.
     threads : int
         Worker threads.
+    metric : bool
+        Solid-angle weights (quality ``best``), as the one-pass kernel's.
 
     Returns
     -------
     (Hd, Wd, C) float32
         The same samples and weights as ``envmap.kernels.resample.resample``
-        with ``filter_code=1``, ``use_mip=False``, ``metric=False``, up to the
-        plan's 2^-16 texel steps of sample positions.
+        with ``filter_code=1``, ``use_mip=False`` and the same ``metric``, up
+        to the plan's 2^-16 texel steps of sample positions.
     """
     from .kernels import supersample as kernels
 
@@ -72,6 +74,8 @@ def resample_supersampled(image: np.ndarray, source: Projection, target: Project
     out = np.zeros((height, width, channels), dtype=np.float32)
     scratch = threading.local()
     terms = _latlong_terms(target, height, width, supersample, adaptive)
+
+    tap_roots = _solid_angle_roots(source, src_tables, image.shape[:2], metric)
 
     most = supersample if supersample > 0 else int(adaptive[2])
     capacity = max(BATCH_SAMPLES, most * most)  # a batch holds at least one texel
@@ -108,7 +112,9 @@ def resample_supersampled(image: np.ndarray, source: Projection, target: Project
         plan_entries(source, image.shape, src_tables, xyz, angles, 0, 1, taps, fractions)
         kernels.average_subsamples(image, source.kind, src_tables.basis, src_tables.origin,
                                    src_tables.axis_cell, src_tables.grid, src_tables.face_size,
-                                   taps[0], fractions[0], count, texels, alpha, fill, out)
+                                   taps[0], fractions[0], count, texels, alpha, fill, out,
+                                   metric, tap_roots, target.kind, dst_tables.origin,
+                                   dst_tables.grid, dst_tables.face_size)
 
     rows_per_piece = max(1, PIECE_TEXELS // width)
     with ThreadPoolExecutor(max_workers=max(1, threads)) as pool:
@@ -141,6 +147,19 @@ def _latlong_terms(target, height, width, supersample, adaptive) -> dict:
             columns = rows = np.empty((0, 2))
         terms[count] = (columns, rows)
     return terms
+
+
+def _solid_angle_roots(source, tables, shape, metric) -> np.ndarray:
+    """The tap weights of metric samples (``solid_angle_roots``); a dummy without ``metric``."""
+    from .kernels.supersample import solid_angle_roots
+
+    if not metric:
+        return np.zeros((1, 1))
+    height, width = shape
+    rows = height if source.kind == LATLONG else tables.face_size
+    roots = np.empty((rows, 1 if source.kind == LATLONG else tables.face_size))
+    solid_angle_roots(source.kind, height, width, tables.face_size, tables.origin, roots)
+    return roots
 
 
 def _batches(counts: np.ndarray, texels: np.ndarray) -> list[tuple[int, np.ndarray]]:

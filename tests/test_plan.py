@@ -18,7 +18,7 @@ LAYOUTS = ("latlong", "mirrorball", "angular", "hcross", "vcross", "hstrip", "vs
 
 
 def _one_pass(env, to, size, filter_name, rotation, supersample=1, adaptive=(2.0, 2, 8),
-              alpha=-1, fill=0.0):
+              alpha=-1, fill=0.0, metric=False):
     source = env.projection
     target = envmap.get_projection(to)
     height, width = target.image_shape(size)
@@ -30,7 +30,7 @@ def _one_pass(env, to, size, filter_name, rotation, supersample=1, adaptive=(2.0
              src.basis, src.axis_cell, out, target.kind, dst.basis, dst.grid, dst.origin,
              dst.face_size, np.ascontiguousarray(rotation.T), FILTER_CODES[filter_name],
              supersample, np.array(adaptive, dtype=np.float64), False, 0.0, alpha, fill, 0,
-             height)
+             height, metric)
     return out
 
 
@@ -64,14 +64,15 @@ def test_supersampled_stages_equal_the_one_pass_kernel(source, target):
     size = 12 if target != "latlong" else 24
     projection = envmap.get_projection(target)
     shape = projection.image_shape(size)
-    for supersample, adaptive in ((3, (2.0, 2, 8)), (0, (1.5, 2, 4))):
+    for supersample, adaptive, metric in ((3, (2.0, 2, 8), False), (0, (1.5, 2, 4), False),
+                                          (3, (2.0, 2, 8), True), (0, (2.0, 4, 8), True)):
         # called directly: convert() keeps disk sources on the one-pass kernel
         staged = resample_supersampled(
             env.image, env.projection, projection, shape, np.ascontiguousarray(rotation.T),
             supersample, np.array(adaptive), env.alpha_channel, 0.25, [(0, shape[0])],
-            lambda rows: None, 2)
+            lambda rows: None, 2, metric)
         expected = _one_pass(env, target, size, "bilinear", rotation, supersample, adaptive,
-                             alpha=env.alpha_channel, fill=0.25)
+                             alpha=env.alpha_channel, fill=0.25, metric=metric)
         # sample positions in steps of 2^-16 texel, as for one-tap plans
         np.testing.assert_allclose(staged, expected, atol=1.5 * 2 * 2.0**-16 + 1e-6)
 
@@ -117,8 +118,9 @@ def test_balanced_takes_the_staged_path_where_it_applies(monkeypatch):
     env = envmap.EnvironmentMap.from_array(np.ones((32, 64, 3), np.float32), "latlong")
     envmap.convert(env, "hcross", size=16)               # 1:1, balanced: staged
     envmap.convert(env, "hcross", size=4)                # minified: mip levels, one pass
-    envmap.convert(env, "hcross", size=16, quality="best")  # solid-angle weights: one pass
-    assert calls == [0]
+    envmap.convert(env, "hcross", size=16, quality="best")  # solid-angle weights: staged
+    envmap.convert(env, "hcross", size=16, filter="bicubic")  # bicubic: one pass
+    assert calls == [0, 0]
 
 
 def test_conversion_kernel_names_the_kernel_each_path_runs():
@@ -130,7 +132,8 @@ def test_conversion_kernel_names_the_kernel_each_path_runs():
     env = envmap.EnvironmentMap.from_array(np.ones((32, 64, 3), np.float32), "latlong")
     assert conversion_kernel(env, "hcross", 16) is average_subsamples
     assert conversion_kernel(env, "hcross", 4) is resample          # mip levels
-    assert conversion_kernel(env, "hcross", 16, quality="best") is resample
+    assert conversion_kernel(env, "hcross", 16, quality="best") is average_subsamples
+    assert conversion_kernel(env, "hcross", 4, quality="best") is resample  # mip levels
     assert conversion_kernel(env, "hcross", 16, quality="fast") is gather_direct
     assert conversion_kernel(env, "hcross", 16, "nearest", quality="fast") is gather_general
     assert conversion_kernel(env, "hcross", 16, supersample="x") is resample  # refused later

@@ -15,13 +15,13 @@ at a time (``envmap.supersample`` drives them):
    one-pass kernel uses (``c + (sx + 0.5) / k``), with the disk rim rule;
 3. plan entries of those directions (``envmap.plan.plan_entries``, NumPy's
    vectorised arc tangents for lat-long sources);
-4. :func:`average_subsamples`: each texel's equal-weight mean of its samples,
+4. :func:`average_subsamples`: each texel's mean of its samples,
    read straight from the source where the four taps lie inside it, through
    the seamless filters elsewhere.
 
-Only bilinear samples with equal weights and without mip levels take this
-path; the result equals the one-pass kernel's to the plan's 2^-16 texel
-quantisation of sample positions (tested).
+Only bilinear samples without mip levels take this path, with equal weights
+or with the solid-angle weights of ``metric``; the result equals the one-pass
+kernel's to the plan's 2^-16 texel quantisation of sample positions (tested).
 """
 
 from __future__ import annotations
@@ -32,7 +32,8 @@ from .._jit import jit
 from .footprint import texel_solid_angle
 from .geometry import PI, cube_face_direction, image_point, latlong_uv_of_angles, texel_direction
 from .plan import FRACTION_SCALE, NO_DIRECTION, decode_general
-from .resample import disk_rim_point, finish_texel, sample_weighted, texel_cell
+from .resample import (disk_rim_point, finish_texel, sample_bilinear_metric, sample_weighted,
+                       texel_cell)
 
 
 @jit
@@ -180,8 +181,9 @@ def store_rotated(rotation, x, y, z, xyz, n):
 
 @jit
 def average_subsamples(src, src_kind, src_basis, src_origin, src_axis_cell, src_grid, src_face,
-                       taps, fractions, count, texels, alpha_channel, fill, out):
-    """Each listed texel's equal-weight mean of its count x count planned samples.
+                       taps, fractions, count, texels, alpha_channel, fill, out, metric,
+                       tap_roots, dst_kind, dst_origin, dst_grid, dst_face):
+    """Each listed texel's mean of its count x count planned samples.
 
     Parameters
     ----------
@@ -200,6 +202,15 @@ def average_subsamples(src, src_kind, src_basis, src_origin, src_axis_cell, src_
         sample gets ``fill``, and 0 in alpha.
     out : (Hd, Wd, C) float32
         Zero at the listed texels on entry.
+    metric : bool
+        Weigh each sample by the destination's solid angle at it and its taps
+        by tent x sqrt(solid angle ratio)
+        (:func:`envmap.kernels.resample.sample_bilinear_metric`), as the
+        one-pass kernel's ``metric``; off: equal weights.
+    tap_roots : (Hs, 1) or (N, N) float64
+        With ``metric``: :func:`solid_angle_roots` of the source.
+    dst_kind, dst_origin, dst_grid, dst_face
+        The destination projection and its layout tables (used with ``metric``).
 
     Notes
     -----
@@ -207,16 +218,23 @@ def average_subsamples(src, src_kind, src_basis, src_origin, src_axis_cell, src_
     bilinear blend with weight 1, the others go through
     :func:`envmap.kernels.resample.sample_weighted` (seams, cube edges,
     disks), which returns the weight it added: the sums and weights of the
-    one-pass kernel.
+    one-pass kernel.  With ``metric`` the same holds for
+    :func:`~envmap.kernels.resample.sample_bilinear_metric`, whose tap
+    weights an inside sample takes from ``tap_roots``.
     """
     channels = src.shape[2]
     width = src.shape[1]
     out_width = out.shape[1]
     per_texel = count * count
     step = 1.0 / FRACTION_SCALE
+    out_height = out.shape[0]
+    inv = 1.0 / count
     for i in range(texels.shape[0]):
         r = texels[i] // out_width
         c = texels[i] % out_width
+        dst_cell = 0
+        if metric and dst_kind == 3:
+            dst_cell = dst_grid[r // dst_face, c // dst_face]
         weight = 0.0
         for s in range(i * per_texel, (i + 1) * per_texel):
             tap = taps[s]
@@ -224,6 +242,53 @@ def average_subsamples(src, src_kind, src_basis, src_origin, src_axis_cell, src_
                 continue
             tx = fractions[s, 0] * step
             ty = fractions[s, 1] * step
+            if metric:
+                # the sample's share of the destination (a disk texel's rim
+                # sample is its only one: the share cancels)
+                q = s - i * per_texel
+                share = texel_solid_angle(dst_kind, c + (q % count + 0.5) * inv,
+                                          r + (q // count + 0.5) * inv, out_height, out_width,
+                                          dst_face, dst_origin, dst_cell)
+                if tap < 0:
+                    i0, j0 = decode_general(tap, width)
+                    col = i0 + 0.5 + tx
+                    row = j0 + 0.5 + ty
+                    cell = 0
+                    if src_kind == 3:
+                        cell = src_grid[int(row // src_face), int(col // src_face)]
+                    weight += sample_bilinear_metric(src, src_kind, col, row, cell, src_basis,
+                                                     src_origin, src_axis_cell, src_face, share,
+                                                     out, r, c)
+                    continue
+                # four taps inside: sample_bilinear_metric's weights, from the table
+                i0 = tap % width
+                j0 = tap // width
+                col = i0 + 0.5 + tx
+                row = j0 + 0.5 + ty
+                cell = 0
+                if src_kind == 3:
+                    cell = src_grid[j0 // src_face, i0 // src_face]
+                    li = i0 - src_origin[cell, 1]
+                    lj = j0 - src_origin[cell, 0]
+                    q00 = tap_roots[lj, li]
+                    q01 = tap_roots[lj, li + 1]
+                    q10 = tap_roots[lj + 1, li]
+                    q11 = tap_roots[lj + 1, li + 1]
+                else:
+                    q00 = q01 = tap_roots[j0, 0]
+                    q10 = q11 = tap_roots[j0 + 1, 0]
+                root = share / math.sqrt(max(texel_solid_angle(
+                    src_kind, col, row, src.shape[0], width, src_face, src_origin, cell), 1e-300))
+                w00 = (1.0 - tx) * (1.0 - ty) * q00 * root
+                w01 = tx * (1.0 - ty) * q01 * root
+                w10 = (1.0 - tx) * ty * q10 * root
+                w11 = tx * ty * q11 * root
+                for ch in range(channels):
+                    out[r, c, ch] += (w00 * src[j0, i0, ch] + w01 * src[j0, i0 + 1, ch]
+                                      + w10 * src[j0 + 1, i0, ch]
+                                      + w11 * src[j0 + 1, i0 + 1, ch])
+                weight += w00 + w01 + w10 + w11
+                continue
             if tap >= 0:
                 i0 = tap % width
                 j0 = tap // width
@@ -246,3 +311,25 @@ def average_subsamples(src, src_kind, src_basis, src_origin, src_axis_cell, src_
             weight += sample_weighted(src, src_kind, col, row, cell, 1, src_basis, src_origin,
                                       src_axis_cell, src_face, 1.0, out, r, c)
         finish_texel(out, r, c, weight, alpha_channel, fill)
+
+
+@jit
+def solid_angle_roots(src_kind, height, width, face_size, origin, roots):
+    """Square roots of the solid angle at the texel centres a metric bilinear tap reads.
+
+    ``roots`` is (H, 1) for a lat-long (row j: the root of
+    :func:`~envmap.kernels.footprint.texel_solid_angle` at row j + 0.5) and
+    (N, N) for a cube (texel (j, i) of any face, which all have the same
+    solid angles): the tap weights of
+    :func:`envmap.kernels.resample.sample_bilinear_metric`.
+    """
+    if src_kind == 0:
+        for j in range(roots.shape[0]):
+            roots[j, 0] = math.sqrt(texel_solid_angle(0, 0.5, j + 0.5, height, width, face_size,
+                                                      origin, 0))
+        return
+    for j in range(roots.shape[0]):
+        for i in range(roots.shape[1]):
+            roots[j, i] = math.sqrt(texel_solid_angle(3, origin[0, 1] + i + 0.5,
+                                                      origin[0, 0] + j + 0.5, height, width,
+                                                      face_size, origin, 0))
