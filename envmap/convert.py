@@ -188,6 +188,11 @@ def convert(
         raise EnvmapError(f"unknown nan policy {nan!r}; expected one of error, zero, keep")
     target = get_projection(to, preset)
     metric = level.get("weights") == "solid_angle"
+    if _copies_texels(env, target, int(size), rotation):
+        # the same cube texels in another layout or preset: each output texel
+        # is the source texel with its centre's direction, copied, at every
+        # quality (a filter would only blur it)
+        filter, supersample, prefilter, metric = "nearest", 1, False, False
     settings = dict(target=target, size=int(size), rotation=rotation,
                     filter_code=FILTER_CODES[filter], supersample=supersample,
                     prefilter=bool(prefilter), lod_bias=float(lod_bias), adaptive=adaptive,
@@ -273,6 +278,16 @@ def _resample_image(env, image, *, target, size, rotation, filter_code, supersam
     return out, _all_finite(out)
 
 
+def _copies_texels(env: EnvironmentMap, target, size: int, rotation: np.ndarray) -> bool:
+    """Whether a conversion only rearranges cube texels (SPEC: layouts are never resampled).
+
+    Cube to cube with the same face size and no rotation: every output texel
+    centre's direction is a source texel centre's.
+    """
+    return (env.projection.kind == CUBE and target.kind == CUBE and size == env.size
+            and np.array_equal(rotation, np.eye(3)))
+
+
 def _level_choices(level, filter, supersample, prefilter):
     """A quality level's filter, supersample and prefilter, where the caller named none."""
     return (level["filter"] if filter is None else filter,
@@ -326,6 +341,8 @@ def conversion_kernel(env: EnvironmentMap, to: str, size: int | None = None,
         count = 0 if supersample == "adaptive" else int(supersample)
     except (TypeError, ValueError):
         return resample
+    if _copies_texels(env, target, size, np.eye(3)):
+        return gather_general
     path = _path(env.projection, env.image.shape, target, target.image_shape(size), count,
                  bool(prefilter), FILTER_CODES[filter])
     if path == "plan":

@@ -135,3 +135,28 @@ def test_grid_shapes_match_aspect_ratios():
         assert len(cells) == 6
         assert sorted(c.axis for c in cells) == list(range(6))
         assert all(c.row < rows and c.col < cols for c in cells)
+
+
+@pytest.mark.parametrize("quality", ["fast", "balanced", "best"])
+@pytest.mark.parametrize("layout, preset", list(itertools.product(CUBE_LAYOUTS, PRESETS)))
+def test_cube_layouts_convert_by_copying_texels(layout, preset, quality):
+    """Between cube layouts of one face size, every texel is copied, never resampled.
+
+    Each output texel must hold exactly the source texel that looks the same
+    way (found here by the largest dot product of the texels' directions),
+    at every quality: a filter would blur the faces and move their flux.
+    """
+    size = 6
+    rng = np.random.default_rng(5)
+    pixels = rng.uniform(0.0, 10.0, size=(6, size, size, 3)).astype(np.float32)
+    source = envmap.EnvironmentMap.from_array(pixels, "faces")
+    out = envmap.convert(source, layout, preset=preset, quality=quality)
+    assert out.size == size
+    source_dirs, _ = source.directions()
+    out_dirs, valid = out.directions()
+    nearest = np.argmax(out_dirs[valid].reshape(-1, 3) @ source_dirs.reshape(-1, 3).T, axis=1)
+    expected = source.pixels.reshape(-1, 3)[nearest]
+    np.testing.assert_array_equal(out.pixels[valid].reshape(-1, 3), expected)
+    # and back, bit for bit
+    back = envmap.convert(out, "faces", quality=quality)
+    np.testing.assert_array_equal(back.pixels, source.pixels)
