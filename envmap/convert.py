@@ -28,7 +28,7 @@ BILINEAR = FILTER_CODES["bilinear"]
 QUALITY_LEVELS: dict[str, dict[str, object]] = {
     "fast": {"filter": "bilinear", "supersample": 1, "prefilter": False, "lod_bias": 0.0},
     "balanced": {"filter": "bilinear", "supersample": "adaptive", "adaptive": (1.5, 2, 4),
-                 "prefilter": True, "lod_bias": 0.0},
+                 "prefilter": True, "lod_bias": 0.0, "weights": "solid_angle"},
     "best": {"filter": "bilinear", "supersample": "adaptive", "adaptive": (2.0, 4, 8),
              "prefilter": True, "lod_bias": 0.0, "weights": "solid_angle"},
 }
@@ -36,23 +36,23 @@ QUALITY_LEVELS: dict[str, dict[str, object]] = {
 
 * ``fast``: one bilinear tap per texel; aliases when the output is smaller.
 * ``balanced``: about 1.5 bilinear samples per source texel and axis under each
-  output texel (2 x 2 to 4 x 4 stratified), with mip levels beyond that.
+  output texel (2 x 2 to 4 x 4 stratified), with mip levels beyond that; the
+  default.
 * ``best``: about two samples per source texel and axis (4 x 4 to 8 x 8), with
   mips beyond: texel means, hence the flux, are integrated.
 
-``best`` weighs by solid angle (``"weights": "solid_angle"``): each sample by
-the output's solid angle at it, each bilinear tap by tent x its own solid angle,
-so that a source texel's flux lands centred on the texel and round trips keep a
-sun in place.  The price is a bias of interpolated values towards the larger
-texels, about a quarter of the gradient of ln(solid angle) per texel (0.1 texel
-on 8-texel cube faces, 0.007 on 128-texel ones); ``balanced`` keeps equal
-weights for that reason (docs/accuracy.md, "Drift over round trips").
-
-``adaptive`` is (samples per source texel and axis, fewest, most per axis).
-``filter=`` and ``supersample=`` override a level's choice.  The measurements
-behind these choices are in docs/accuracy.md.  Bicubic (``filter="bicubic"``)
-is sharper when magnifying but its clamp trades energy near highlights, so no
-level uses it by default.
+Both weigh by solid angle (``"weights": "solid_angle"``): each sample by the
+output's solid angle at it, each bilinear tap by tent x the square root of its
+own solid angle over the sample's.  A plain tent passes a source texel's flux
+on centred (1/6) grad ln(solid angle) texel away from the texel, towards its
+larger neighbours, and round trips walk (a sun 10 degrees from the zenith moved
+0.125 texel in ten lat-long <-> cube trips); the square root takes half that
+shift away, which keeps the walk under 0.05 texel and the flux near cube edges
+(where the solid angle has a kink) within 0.1 % (docs/accuracy.md, "Drift over
+round trips").  The price is a bias of interpolated values towards the larger
+texels, a twelfth of the gradient of ln(solid angle) per texel: median 0.02
+texel on 8-texel faces (0.006 with equal weights), 0.001 on 128-texel ones,
+up to 0.07 texel on the rows next to a lat-long pole.
 """
 
 ADAPTIVE_DEFAULT = (2.0, 2, 8)

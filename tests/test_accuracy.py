@@ -174,20 +174,15 @@ _FAST_DRIFTS = pytest.mark.xfail(
     strict=True,
     reason="known: single-tap bilinear round trips move these sub-texel to 1.5-texel suns by "
            "0.09-0.25 texel in ten trips (aliasing of one tap per texel); see docs/accuracy.md")
-_BALANCED_DRIFTS = pytest.mark.xfail(
-    strict=True,
-    reason="known: equal-weight supersampling leaves the metric bias (0.062 and 0.125 texel "
-           "for suns 0 and 2); only `best` weighs by solid angle; see docs/accuracy.md")
 DRIFT_CASES = [
     pytest.param(index, quality, id=f"{index}-{quality}",
-                 marks=[_FAST_DRIFTS] if quality == "fast"
-                 else [_BALANCED_DRIFTS] if quality == "balanced" and index != 1 else [])
+                 marks=[_FAST_DRIFTS] if quality == "fast" else [])
     for quality in ("fast", "balanced", "best")
     for index in range(len(gt.SCENE.suns))
 ]
-"""(sun, quality) cases of the drift test: ``best`` weighs by solid angle and keeps the
-bound for every sun; ``fast`` (one tap per texel) keeps it for none, ``balanced``
-(equal-weight samples) for sun 1 only."""
+"""(sun, quality) cases of the drift test: ``balanced`` and ``best`` integrate each
+texel's footprint and weigh by solid angle and keep the bound for every sun; ``fast``
+(one tap per texel) keeps it for none."""
 
 
 @pytest.mark.parametrize("index, quality", DRIFT_CASES)
