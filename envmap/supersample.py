@@ -114,7 +114,7 @@ def resample_supersampled(image: np.ndarray, source: Projection, target: Project
                                    src_tables.axis_cell, src_tables.grid, src_tables.face_size,
                                    taps[0], fractions[0], count, texels, alpha, fill, out,
                                    metric, tap_roots, target.kind, dst_tables.origin,
-                                   dst_tables.grid, dst_tables.face_size)
+                                   dst_tables.grid, dst_tables.face_size, terms[count][1])
 
     rows_per_piece = max(1, PIECE_TEXELS // width)
     with ThreadPoolExecutor(max_workers=max(1, threads)) as pool:

@@ -182,7 +182,7 @@ def store_rotated(rotation, x, y, z, xyz, n):
 @jit
 def average_subsamples(src, src_kind, src_basis, src_origin, src_axis_cell, src_grid, src_face,
                        taps, fractions, count, texels, alpha_channel, fill, out, metric,
-                       tap_roots, dst_kind, dst_origin, dst_grid, dst_face):
+                       tap_roots, dst_kind, dst_origin, dst_grid, dst_face, dst_latlong_rows):
     """Each listed texel's mean of its count x count planned samples.
 
     Parameters
@@ -211,6 +211,9 @@ def average_subsamples(src, src_kind, src_basis, src_origin, src_axis_cell, src_
         With ``metric``: :func:`solid_angle_roots` of the source.
     dst_kind, dst_origin, dst_grid, dst_face
         The destination projection and its layout tables (used with ``metric``).
+    dst_latlong_rows : (Hd * k, 2) float64
+        :func:`latlong_subsample_terms` rows of a lat-long destination (used
+        with ``metric``; empty otherwise).
 
     Notes
     -----
@@ -229,6 +232,12 @@ def average_subsamples(src, src_kind, src_basis, src_origin, src_axis_cell, src_
     step = 1.0 / FRACTION_SCALE
     out_height = out.shape[0]
     inv = 1.0 / count
+    # the lat-long terms of texel_solid_angle, once
+    src_height = src.shape[0]
+    src_scale = (2.0 * math.pi / width) * (math.pi / src_height)
+    src_floor = math.sin(0.5 * math.pi / src_height)
+    dst_scale = (2.0 * math.pi / out_width) * (math.pi / out_height)
+    dst_floor = math.sin(0.5 * math.pi / out_height)
     for i in range(texels.shape[0]):
         r = texels[i] // out_width
         c = texels[i] % out_width
@@ -246,9 +255,14 @@ def average_subsamples(src, src_kind, src_basis, src_origin, src_axis_cell, src_
                 # the sample's share of the destination (a disk texel's rim
                 # sample is its only one: the share cancels)
                 q = s - i * per_texel
-                share = texel_solid_angle(dst_kind, c + (q % count + 0.5) * inv,
-                                          r + (q // count + 0.5) * inv, out_height, out_width,
-                                          dst_face, dst_origin, dst_cell)
+                if dst_kind == 0:
+                    # texel_solid_angle of a lat-long, from the sub-row's cosine
+                    share = dst_scale * max(dst_latlong_rows[r * count + q // count, 1],
+                                            dst_floor)
+                else:
+                    share = texel_solid_angle(dst_kind, c + (q % count + 0.5) * inv,
+                                              r + (q // count + 0.5) * inv, out_height,
+                                              out_width, dst_face, dst_origin, dst_cell)
                 if tap < 0:
                     i0, j0 = decode_general(tap, width)
                     col = i0 + 0.5 + tx
@@ -277,8 +291,15 @@ def average_subsamples(src, src_kind, src_basis, src_origin, src_axis_cell, src_
                 else:
                     q00 = q01 = tap_roots[j0, 0]
                     q10 = q11 = tap_roots[j0 + 1, 0]
-                root = share / math.sqrt(max(texel_solid_angle(
-                    src_kind, col, row, src.shape[0], width, src_face, src_origin, cell), 1e-300))
+                # share / sqrt(texel_solid_angle of the source at the sample)
+                if src_kind == 3:
+                    a = 2.0 * (col - src_origin[cell, 1]) / src_face - 1.0
+                    b = 2.0 * (row - src_origin[cell, 0]) / src_face - 1.0
+                    t = 1.0 + a * a + b * b
+                    root = share * (0.5 * src_face) * math.sqrt(t * math.sqrt(t))
+                else:
+                    lat = math.pi * (0.5 - row / src_height)
+                    root = share / math.sqrt(src_scale * max(math.cos(lat), src_floor))
                 w00 = (1.0 - tx) * (1.0 - ty) * q00 * root
                 w01 = tx * (1.0 - ty) * q01 * root
                 w10 = (1.0 - tx) * ty * q10 * root
