@@ -138,6 +138,22 @@ def catmull_rom(t):
 
 
 @jit
+def inside_image_or_cell(kind, i0, j0, height, width, k, cell_origin, face_size):
+    """Whether the 2 x 2 taps from (i0, j0) lie inside a lat-long image or cube cell ``k``.
+
+    Such taps need none of the seamless tap rules (False for disks).
+    """
+    if kind == 0:
+        return 0 <= i0 and i0 < width - 1 and 0 <= j0 and j0 < height - 1
+    if kind == 3:
+        low_i = cell_origin[k, 1]
+        low_j = cell_origin[k, 0]
+        return (low_i <= i0 and i0 < low_i + face_size - 1
+                and low_j <= j0 and j0 < low_j + face_size - 1)
+    return False
+
+
+@jit
 def add_interior_bilinear(src, kind, col, row, k, cell_origin, face_size, scale, out, r, c):
     """Add scale x the bilinear sample at (col, row) to out[r, c] if its taps need no rules.
 
@@ -146,17 +162,9 @@ def add_interior_bilinear(src, kind, col, row, k, cell_origin, face_size, scale,
     False, leaving ``out`` alone, anywhere else (seams, poles, cube edges,
     disks), where the seamless tap rules apply.
     """
-    if kind != 0 and kind != 3:
-        return False
     i0, j0, tx, ty = sample_cell(col, row)
-    if kind == 0:
-        low_i, high_i, low_j, high_j = 0, src.shape[1] - 1, 0, src.shape[0] - 1
-    else:
-        low_i = cell_origin[k, 1]
-        low_j = cell_origin[k, 0]
-        high_i = low_i + face_size - 1
-        high_j = low_j + face_size - 1
-    if not (low_i <= i0 and i0 < high_i and low_j <= j0 and j0 < high_j):
+    if not inside_image_or_cell(kind, i0, j0, src.shape[0], src.shape[1], k, cell_origin,
+                                face_size):
         return False
     w00 = scale * (1.0 - tx) * (1.0 - ty)
     w01 = scale * tx * (1.0 - ty)
@@ -268,6 +276,30 @@ def sample_bilinear_metric(src, kind, col, row, k, cell_basis, cell_origin, axis
     i0, j0, tx, ty = sample_cell(col, row)
     root = scale / math.sqrt(max(texel_solid_angle(kind, col, row, height, width, face_size,
                                                    cell_origin, k), 1e-300))
+    if inside_image_or_cell(kind, i0, j0, height, width, k, cell_origin, face_size):
+        # the common case, without the tap rules: the same weights, blended at once
+        if kind == 0:
+            q00 = q01 = math.sqrt(texel_solid_angle(0, col, j0 + 0.5, height, width, face_size,
+                                                    cell_origin, k))
+            q10 = q11 = math.sqrt(texel_solid_angle(0, col, j0 + 1.5, height, width, face_size,
+                                                    cell_origin, k))
+        else:
+            q00 = math.sqrt(texel_solid_angle(3, i0 + 0.5, j0 + 0.5, height, width, face_size,
+                                              cell_origin, k))
+            q01 = math.sqrt(texel_solid_angle(3, i0 + 1.5, j0 + 0.5, height, width, face_size,
+                                              cell_origin, k))
+            q10 = math.sqrt(texel_solid_angle(3, i0 + 0.5, j0 + 1.5, height, width, face_size,
+                                              cell_origin, k))
+            q11 = math.sqrt(texel_solid_angle(3, i0 + 1.5, j0 + 1.5, height, width, face_size,
+                                              cell_origin, k))
+        w00 = (1.0 - tx) * (1.0 - ty) * q00 * root
+        w01 = tx * (1.0 - ty) * q01 * root
+        w10 = (1.0 - tx) * ty * q10 * root
+        w11 = tx * ty * q11 * root
+        for ch in range(src.shape[2]):
+            out[r, c, ch] += (w00 * src[j0, i0, ch] + w01 * src[j0, i0 + 1, ch]
+                              + w10 * src[j0 + 1, i0, ch] + w11 * src[j0 + 1, i0 + 1, ch])
+        return w00 + w01 + w10 + w11
     total = 0.0
     for dj in range(2):
         wy = ty if dj == 1 else 1.0 - ty
@@ -567,7 +599,7 @@ def resample(levels, offsets, dims, origins, src_kind, src_basis, src_axis_cell,
                         # would at level 0 (measured: a balanced lat-long 2048 -> 512²
                         # faces went from 1066 to 790 ns a texel on one thread)
                         weight += share
-                    elif use_mip:
+                    elif use_mip and not (metric and filter_code == 1 and lod <= 0.0):
                         weight += sample_mip(levels, offsets, dims, origins, src_kind, scol,
                                              srow, k, lod, filter_code, src_basis,
                                              src_axis_cell, out, r, c, share, metric)
