@@ -251,6 +251,7 @@ def average_subsamples(src, src_kind, src_basis, src_origin, src_axis_cell, src_
                 continue
             tx = fractions[s, 0] * step
             ty = fractions[s, 1] * step
+            share = 1.0
             if metric:
                 # the sample's share of the destination (a disk texel's rim
                 # sample is its only one: the share cancels)
@@ -263,23 +264,34 @@ def average_subsamples(src, src_kind, src_basis, src_origin, src_axis_cell, src_
                     share = texel_solid_angle(dst_kind, c + (q % count + 0.5) * inv,
                                               r + (q // count + 0.5) * inv, out_height,
                                               out_width, dst_face, dst_origin, dst_cell)
-                if tap < 0:
-                    i0, j0 = decode_general(tap, width)
-                    col = i0 + 0.5 + tx
-                    row = j0 + 0.5 + ty
-                    cell = 0
-                    if src_kind == 3:
-                        cell = src_grid[int(row // src_face), int(col // src_face)]
-                    weight += sample_bilinear_metric(src, src_kind, col, row, cell, src_basis,
-                                                     src_origin, src_axis_cell, src_face, share,
-                                                     out, r, c)
-                    continue
-                # four taps inside: sample_bilinear_metric's weights, from the table
-                i0 = tap % width
-                j0 = tap // width
+            if tap < 0:
+                # seams, cube edges, disks: through the seamless samplers
+                i0, j0 = decode_general(tap, width)
                 col = i0 + 0.5 + tx
                 row = j0 + 0.5 + ty
                 cell = 0
+                if src_kind == 3:
+                    cell = src_grid[int(row // src_face), int(col // src_face)]
+                if metric:
+                    weight += sample_bilinear_metric(src, src_kind, col, row, cell, src_basis,
+                                                     src_origin, src_axis_cell, src_face, share,
+                                                     out, r, c)
+                else:
+                    weight += sample_weighted(src, src_kind, col, row, cell, 1, src_basis,
+                                              src_origin, src_axis_cell, src_face, 1.0, out,
+                                              r, c)
+                continue
+            # four taps inside the image or cell: blended here
+            i0 = tap % width
+            j0 = tap // width
+            w00 = (1.0 - tx) * (1.0 - ty)
+            w01 = tx * (1.0 - ty)
+            w10 = (1.0 - tx) * ty
+            w11 = tx * ty
+            if metric:
+                # sample_bilinear_metric's weights, the taps' roots from the table
+                col = i0 + 0.5 + tx
+                row = j0 + 0.5 + ty
                 if src_kind == 3:
                     cell = src_grid[j0 // src_face, i0 // src_face]
                     li = i0 - src_origin[cell, 1]
@@ -288,49 +300,26 @@ def average_subsamples(src, src_kind, src_basis, src_origin, src_axis_cell, src_
                     q01 = tap_roots[lj, li + 1]
                     q10 = tap_roots[lj + 1, li]
                     q11 = tap_roots[lj + 1, li + 1]
-                else:
-                    q00 = q01 = tap_roots[j0, 0]
-                    q10 = q11 = tap_roots[j0 + 1, 0]
-                # share / sqrt(texel_solid_angle of the source at the sample)
-                if src_kind == 3:
+                    # share / sqrt(texel_solid_angle of the source at the sample)
                     a = 2.0 * (col - src_origin[cell, 1]) / src_face - 1.0
                     b = 2.0 * (row - src_origin[cell, 0]) / src_face - 1.0
                     t = 1.0 + a * a + b * b
                     root = share * (0.5 * src_face) * math.sqrt(t * math.sqrt(t))
                 else:
+                    q00 = q01 = tap_roots[j0, 0]
+                    q10 = q11 = tap_roots[j0 + 1, 0]
                     lat = math.pi * (0.5 - row / src_height)
                     root = share / math.sqrt(src_scale * max(math.cos(lat), src_floor))
-                w00 = (1.0 - tx) * (1.0 - ty) * q00 * root
-                w01 = tx * (1.0 - ty) * q01 * root
-                w10 = (1.0 - tx) * ty * q10 * root
-                w11 = tx * ty * q11 * root
-                for ch in range(channels):
-                    out[r, c, ch] += (w00 * src[j0, i0, ch] + w01 * src[j0, i0 + 1, ch]
-                                      + w10 * src[j0 + 1, i0, ch]
-                                      + w11 * src[j0 + 1, i0 + 1, ch])
+                w00 *= q00 * root
+                w01 *= q01 * root
+                w10 *= q10 * root
+                w11 *= q11 * root
                 weight += w00 + w01 + w10 + w11
-                continue
-            if tap >= 0:
-                i0 = tap % width
-                j0 = tap // width
-                w00 = (1.0 - tx) * (1.0 - ty)
-                w01 = tx * (1.0 - ty)
-                w10 = (1.0 - tx) * ty
-                w11 = tx * ty
-                for ch in range(channels):
-                    out[r, c, ch] += (w00 * src[j0, i0, ch] + w01 * src[j0, i0 + 1, ch]
-                                      + w10 * src[j0 + 1, i0, ch]
-                                      + w11 * src[j0 + 1, i0 + 1, ch])
+            else:
                 weight += 1.0
-                continue
-            i0, j0 = decode_general(tap, width)
-            col = i0 + 0.5 + tx
-            row = j0 + 0.5 + ty
-            cell = 0
-            if src_kind == 3:
-                cell = src_grid[int(row // src_face), int(col // src_face)]
-            weight += sample_weighted(src, src_kind, col, row, cell, 1, src_basis, src_origin,
-                                      src_axis_cell, src_face, 1.0, out, r, c)
+            for ch in range(channels):
+                out[r, c, ch] += (w00 * src[j0, i0, ch] + w01 * src[j0, i0 + 1, ch]
+                                  + w10 * src[j0 + 1, i0, ch] + w11 * src[j0 + 1, i0 + 1, ch])
         finish_texel(out, r, c, weight, alpha_channel, fill)
 
 
