@@ -53,6 +53,13 @@ round trips").  The price is a bias of interpolated values towards the larger
 texels, a twelfth of the gradient of ln(solid angle) per texel: median 0.02
 texel on 8-texel faces (0.006 with equal weights), 0.001 on 128-texel ones,
 up to 0.07 texel on the rows next to a lat-long pole.
+
+``adaptive`` is (samples per source texel and axis, fewest, most per axis).
+``filter=`` and ``supersample=`` override a level's choice.  The measurements
+behind these choices are in docs/accuracy.md.  Bicubic (``filter="bicubic"``)
+is sharper when magnifying but its clamp trades energy near highlights, so no
+level uses it by default.  Between cube layouts of one face size, without a
+rotation, every level copies texels (SPEC: layouts are rearrangements).
 """
 
 ADAPTIVE_DEFAULT = (2.0, 2, 8)
