@@ -510,9 +510,9 @@ def resample(levels, offsets, dims, origins, src_kind, src_basis, src_axis_cell,
     metric : bool
         Weight by solid angle: each sample by the destination's solid angle
         at it (the texel mean is then an integral over the sphere, not over
-        the image), and each bilinear tap by tent x its solid angle
-        (:func:`sample_bilinear_metric`).  Off: the samples are averaged with
-        equal weights.
+        the image), and each bilinear tap by tent x the square root of its
+        solid angle over the sample's (:func:`sample_bilinear_metric`).  Off:
+        the samples are averaged with equal weights.
 
     Disk texels whose centre is off the disk but which overlap it take the
     value at the rim point nearest their centre, so their share of the
