@@ -208,8 +208,9 @@ size_opt = click.option(
 quality_opt = click.option(
     "--quality", type=click.Choice(("fast", "balanced", "best")), default="balanced",
     show_default=True,
-    help="Speed-accuracy trade: fast = one bilinear tap; balanced = bilinear from the mip "
-         "level matching each texel; best = clamped bicubic from mips, 2x2 samples per texel.",
+    help="Speed-accuracy trade: fast = one bilinear tap per texel; balanced = 2x2 to 4x4 "
+         "bilinear samples per texel weighted by solid angle, mip levels when shrinking; "
+         "best = the same with 4x4 to 8x8 samples.",
 )
 filter_opt = click.option(
     "--filter", "filter_name", type=click.Choice(tuple(FILTER_CODES)), default=None,
