@@ -121,13 +121,14 @@ PROGRESS_MIN_TEXELS = 4_000_000
 """Conversions with at least this many output texels show a progress bar."""
 
 
-def _announce_first_compile(env, to_layout, size, quality, filter_name, supersample) -> None:
+def _announce_first_compile(env, to_layout, size, quality, filter_name, supersample,
+                            rotate) -> None:
     """Say why the very first conversion of its kind after installing takes longer."""
     from envmap._jit import cache_is_warm
     from envmap.convert import conversion_kernel
 
     kernel = conversion_kernel(env, to_layout, size, filter_name, quality=quality,
-                               supersample=supersample)
+                               supersample=supersample, rotate=rotate)
     if not cache_is_warm(kernel):
         log.info("compiling envmap's kernels (first run only; cached for later runs)...")
 
@@ -217,7 +218,7 @@ def convert(ctx, in_path, out_path, to_layout, from_layout, from_preset, size, q
     env = envmap.read(in_path, layout=from_layout, preset=from_preset,
                       linear=True if linear_input else None)
     log.debug("read %s: %r", in_path, env)
-    _announce_first_compile(env, to_layout, size, quality, filter_name, supersample)
+    _announce_first_compile(env, to_layout, size, quality, filter_name, supersample, rotate)
     with _progress_bar(ctx, env, to_layout, size, preset) as report:
         out = envmap.convert(env, to_layout, size=size, filter=filter_name, rotate=rotate,
                              preset=preset, quality=quality, supersample=supersample,

@@ -47,9 +47,9 @@ own solid angle over the sample's.  A plain tent passes a source texel's flux
 on centred (1/6) grad ln(solid angle) texel away from the texel, towards its
 larger neighbours, and round trips walk (a sun 10 degrees from the zenith moved
 0.125 texel in ten lat-long <-> cube trips); the square root takes half that
-shift away, which keeps the walk under 0.05 texel and the flux near cube edges
-(where the solid angle has a kink) within 0.1 % (docs/accuracy.md, "Drift over
-round trips").  The price is a bias of interpolated values towards the larger
+shift away, which keeps the walk under 0.05 texel and, at ``best``, the flux
+of 16-texel faces (their edges, where the solid angle has a kink, count most)
+within 0.1 % (docs/accuracy.md, "Drift over round trips").  The price is a bias of interpolated values towards the larger
 texels, a twelfth of the gradient of ln(solid angle) per texel: median 0.02
 texel on 8-texel faces (0.006 with equal weights), 0.001 on 128-texel ones,
 up to 0.07 texel on the rows next to a lat-long pole.
@@ -59,7 +59,8 @@ up to 0.07 texel on the rows next to a lat-long pole.
 behind these choices are in docs/accuracy.md.  Bicubic (``filter="bicubic"``)
 is sharper when magnifying but its clamp trades energy near highlights, so no
 level uses it by default.  Between cube layouts of one face size, without a
-rotation, every level copies texels (SPEC: layouts are rearrangements).
+rotation, every level and filter copies texels (SPEC: layouts are
+rearrangements), unless ``supersample=`` asks for samples.
 """
 
 ADAPTIVE_DEFAULT = (2.0, 2, 8)
@@ -169,6 +170,7 @@ def convert(
         raise EnvmapError(
             f"unknown quality {quality!r}; expected one of {', '.join(QUALITY_LEVELS)}")
     level = QUALITY_LEVELS[quality]
+    chosen_sampling = supersample is not None and supersample != 1
     filter, supersample, prefilter = _level_choices(level, filter, supersample, prefilter)
     lod_bias = level["lod_bias"] if lod_bias is None else lod_bias
     adaptive = np.asarray(level.get("adaptive", ADAPTIVE_DEFAULT), dtype=np.float64)
@@ -195,7 +197,7 @@ def convert(
         raise EnvmapError(f"unknown nan policy {nan!r}; expected one of error, zero, keep")
     target = get_projection(to, preset)
     metric = level.get("weights") == "solid_angle"
-    if _copies_texels(env, target, int(size), rotation):
+    if not chosen_sampling and _copies_texels(env, target, int(size), rotation):
         # the same cube texels in another layout or preset: each output texel
         # is the source texel with its centre's direction, copied, at every
         # quality (a filter would only blur it)
@@ -233,7 +235,7 @@ def _resample_image(env, image, *, target, size, rotation, filter_code, supersam
 
     source = env.projection
     height, width = target.image_shape(size)
-    path = _path(source, image.shape, target, (height, width), supersample, prefilter,
+    path = _path(source, image.shape, target, (height, width), supersample, prefilter, metric,
                  filter_code)
     use_mip = path == "one-pass, mip levels"
     alpha = -1 if env.alpha_channel is None else env.alpha_channel
@@ -289,7 +291,9 @@ def _copies_texels(env: EnvironmentMap, target, size: int, rotation: np.ndarray)
     """Whether a conversion only rearranges cube texels (SPEC: layouts are never resampled).
 
     Cube to cube with the same face size and no rotation: every output texel
-    centre's direction is a source texel centre's.
+    centre's direction is a source texel centre's, where every filter reads
+    the texel itself.  ``convert`` then copies texels at any quality and with
+    any filter, unless the caller asked for supersampling.
     """
     return (env.projection.kind == CUBE and target.kind == CUBE and size == env.size
             and np.array_equal(rotation, np.eye(3)))
@@ -302,12 +306,13 @@ def _level_choices(level, filter, supersample, prefilter):
             level["prefilter"] if prefilter is None else prefilter)
 
 
-def _path(source, source_shape, target, target_shape, supersample, prefilter,
+def _path(source, source_shape, target, target_shape, supersample, prefilter, metric,
           filter_code) -> str:
     """Which of convert's paths a conversion takes (see DESIGN.md, "One conversion step").
 
-    ``"plan"`` (one tap per texel), ``"staged"`` (supersampled bilinear
-    without mip levels, from a lat-long or cube source),
+    ``"plan"`` (one tap per texel, without solid-angle weights),
+    ``"staged"`` (bilinear samples without mip levels, from a lat-long or
+    cube source),
     ``"one-pass"`` or ``"one-pass, mip levels"`` (the pyramid is built only
     when the output minifies).  Disk sources stay with the one-pass kernel:
     every tap of theirs goes through the seamless sampler, and staged they
@@ -317,7 +322,9 @@ def _path(source, source_shape, target, target_shape, supersample, prefilter,
     use_mip = prefilter and _minifies(source, source_shape, target, target_shape)
     if use_mip:
         return "one-pass, mip levels"
-    if supersample == 1:
+    if supersample == 1 and not (metric and filter_code == BILINEAR):
+        # one tap per texel (the solid-angle weights, which only bilinear
+        # taps take, need the samplers even then)
         return "plan"
     if filter_code == BILINEAR and source.kind in (LATLONG, CUBE):
         return "staged"
@@ -327,7 +334,7 @@ def _path(source, source_shape, target, target_shape, supersample, prefilter,
 def conversion_kernel(env: EnvironmentMap, to: str, size: int | None = None,
                       filter: FilterName | None = None, *, quality: QualityName = "balanced",
                       supersample: int | Literal["adaptive"] | None = None,
-                      prefilter: bool | None = None):
+                      prefilter: bool | None = None, rotate: RotationLike = None):
     """The compiled kernel doing most of the work of :func:`convert` with these settings.
 
     For telling a user, before a first call compiles it, why they wait
@@ -339,6 +346,7 @@ def conversion_kernel(env: EnvironmentMap, to: str, size: int | None = None,
     from .kernels.supersample import average_subsamples
 
     level = QUALITY_LEVELS.get(quality, QUALITY_LEVELS["balanced"])
+    chosen_sampling = supersample is not None and supersample != 1
     filter, supersample, prefilter = _level_choices(level, filter, supersample, prefilter)
     if to not in LAYOUT_NAMES or filter not in FILTER_CODES:
         return resample
@@ -346,12 +354,13 @@ def conversion_kernel(env: EnvironmentMap, to: str, size: int | None = None,
     try:
         size = natural_size(env, to) if size is None else int(size)
         count = 0 if supersample == "adaptive" else int(supersample)
-    except (TypeError, ValueError):
+        rotation = as_rotation(rotate)
+    except (TypeError, ValueError, EnvmapError):
         return resample
-    if _copies_texels(env, target, size, np.eye(3)):
+    if not chosen_sampling and _copies_texels(env, target, size, rotation):
         return gather_general
     path = _path(env.projection, env.image.shape, target, target.image_shape(size), count,
-                 bool(prefilter), FILTER_CODES[filter])
+                 bool(prefilter), level.get("weights") == "solid_angle", FILTER_CODES[filter])
     if path == "plan":
         return gather_direct if filter == "bilinear" else gather_general
     return average_subsamples if path == "staged" else resample

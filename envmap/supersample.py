@@ -56,7 +56,8 @@ def resample_supersampled(image: np.ndarray, source: Projection, target: Project
     threads : int
         Worker threads.
     metric : bool
-        Solid-angle weights (quality ``best``), as the one-pass kernel's.
+        Solid-angle weights (qualities ``balanced`` and ``best``), as the
+        one-pass kernel's.
 
     Returns
     -------

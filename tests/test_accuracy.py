@@ -92,7 +92,7 @@ def test_conversions_keep_the_total_flux(source, target, quality):
 
 @pytest.mark.parametrize("quality", ["fast", "balanced", "best"])
 def test_every_cube_corner_texel_passes_on_its_own_flux(quality):
-    """Each of the 24 corner texels of a cube, converted alone, keeps its flux; all alike.
+    """Each of the 24 corner texels of a cube, converted alone, keeps its flux, all about alike.
 
     Three faces meet at a corner, so a bilinear footprint there has three taps.
     Each texel is an impulse in its own channel; the lat-long is 16 times finer
@@ -116,7 +116,9 @@ def test_every_cube_corner_texel_passes_on_its_own_flux(quality):
     change = out.flux()[:len(corners)] / np.array([omega[place] for place in corners]) - 1
     print(f"corner texels at {quality}: flux change {change.min():+.4f} to {change.max():+.4f}")
     assert np.abs(change).max() < 0.01, change
-    assert change.max() - change.min() < 0.002, change
+    # one tap per texel reads each corner at its own phase (+0.27 to +0.47 %);
+    # the double-read tap spread them over 2.7 to 3.0 %
+    assert change.max() - change.min() < (0.005 if quality == "fast" else 0.001), change
 
 
 # --- drift --------------------------------------------------------------------------

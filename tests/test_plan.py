@@ -227,3 +227,34 @@ def test_output_memory_is_reused_only_once_nothing_refers_to_it():
     assert _address(fourth.pixels) == address
     np.testing.assert_array_equal(
         fourth.pixels, envmap.convert(second, "hcross", size=16, quality="fast").pixels)
+
+
+def test_one_weighted_sample_per_texel_keeps_the_weights():
+    # supersample=1 at a weighted level is not the unweighted one-tap plan
+    rng = np.random.default_rng(2)
+    env = envmap.EnvironmentMap.from_array(rng.uniform(size=(32, 64, 3)), "latlong")
+    weighted = envmap.convert(env, "hcross", size=12, quality="balanced", supersample=1,
+                              prefilter=False)
+    expected = _one_pass(env, "hcross", 12, "bilinear", np.eye(3), 1, metric=True)
+    np.testing.assert_allclose(weighted.image, expected, atol=1.5 * 2 * 2.0**-16 + 1e-6)
+    plain = envmap.convert(env, "hcross", size=12, quality="fast")
+    assert np.abs(weighted.image - plain.image).max() > 1e-4
+
+
+def test_cube_copies_give_way_to_supersampling_or_a_rotation():
+    from envmap.convert import conversion_kernel
+    from envmap.kernels.plan import gather_general
+
+    rng = np.random.default_rng(4)
+    env = envmap.EnvironmentMap.from_array(rng.uniform(size=(6, 8, 8, 3)), "faces")
+    copied = envmap.convert(env, "hcross")
+    assert conversion_kernel(env, "hcross") is gather_general
+    # every filter reads a texel centre as the texel itself
+    for name in ("nearest", "bilinear", "bicubic"):
+        assert conversion_kernel(env, "hcross", filter=name) is gather_general
+        np.testing.assert_array_equal(envmap.convert(env, "hcross", filter=name).image,
+                                      copied.image)
+    for options in ({"supersample": 3}, {"rotate": (10, 0, 0)}):
+        assert conversion_kernel(env, "hcross", **options) is not gather_general, options
+        out = envmap.convert(env, "hcross", **options)
+        assert np.abs(out.image - copied.image).max() > 1e-3, options

@@ -62,8 +62,9 @@ def past_cube_corner(kind, i, j, k, cell_origin, face_size):
     Three faces meet at a cube corner, so a bilinear footprint there has three
     texels, not four: the fourth tap would read a texel that one of the other
     two already covers (whichever face wins the tie of the extended plane's
-    direction), and that corner texel would pass on 1.6 % more than its flux.
-    The bilinear samplers skip it and renormalise over the three.
+    direction): corner texels of 64-texel faces passed on between -1.3 and
+    +1.8 % of their flux.  The bilinear samplers skip it and renormalise over
+    the three.
     """
     if kind != 3:
         return False
@@ -377,8 +378,9 @@ def sample_mip(levels, offsets, dims, origins, kind, col, row, k, lod, filter_co
     ``levels`` is every level's pixels, flattened one after another;
     ``offsets`` (L,), ``dims`` (L, 3) = (height, width, face size) and
     ``origins`` (L, 6, 2) describe each level.  ``lod`` is the fractional level.
-    ``metric`` weights bilinear taps by their solid angle
-    (:func:`sample_bilinear_metric`).  Returns the weight added.
+    ``metric`` weights bilinear taps by the square root of their solid angle
+    over the sample's (:func:`sample_bilinear_metric`).  Returns the weight
+    added.
     """
     count = offsets.shape[0]
     channels = out.shape[2]
