@@ -155,6 +155,14 @@ def inside_image_or_cell(kind, i0, j0, height, width, k, cell_origin, face_size)
 
 
 @jit
+def add_four_taps(src, i0, j0, w00, w01, w10, w11, out, r, c):
+    """out[r, c, :] += the 2 x 2 taps from (i0, j0) with weights w00 (top left) to w11."""
+    for ch in range(src.shape[2]):
+        out[r, c, ch] += (w00 * src[j0, i0, ch] + w01 * src[j0, i0 + 1, ch]
+                          + w10 * src[j0 + 1, i0, ch] + w11 * src[j0 + 1, i0 + 1, ch])
+
+
+@jit
 def add_interior_bilinear(src, kind, col, row, k, cell_origin, face_size, scale, out, r, c):
     """Add scale x the bilinear sample at (col, row) to out[r, c] if its taps need no rules.
 
@@ -167,13 +175,8 @@ def add_interior_bilinear(src, kind, col, row, k, cell_origin, face_size, scale,
     if not inside_image_or_cell(kind, i0, j0, src.shape[0], src.shape[1], k, cell_origin,
                                 face_size):
         return False
-    w00 = scale * (1.0 - tx) * (1.0 - ty)
-    w01 = scale * tx * (1.0 - ty)
-    w10 = scale * (1.0 - tx) * ty
-    w11 = scale * tx * ty
-    for ch in range(src.shape[2]):
-        out[r, c, ch] += (w00 * src[j0, i0, ch] + w01 * src[j0, i0 + 1, ch]
-                          + w10 * src[j0 + 1, i0, ch] + w11 * src[j0 + 1, i0 + 1, ch])
+    add_four_taps(src, i0, j0, scale * (1.0 - tx) * (1.0 - ty), scale * tx * (1.0 - ty),
+                  scale * (1.0 - tx) * ty, scale * tx * ty, out, r, c)
     return True
 
 
@@ -297,9 +300,7 @@ def sample_bilinear_metric(src, kind, col, row, k, cell_basis, cell_origin, axis
         w01 = tx * (1.0 - ty) * q01 * root
         w10 = (1.0 - tx) * ty * q10 * root
         w11 = tx * ty * q11 * root
-        for ch in range(src.shape[2]):
-            out[r, c, ch] += (w00 * src[j0, i0, ch] + w01 * src[j0, i0 + 1, ch]
-                              + w10 * src[j0 + 1, i0, ch] + w11 * src[j0 + 1, i0 + 1, ch])
+        add_four_taps(src, i0, j0, w00, w01, w10, w11, out, r, c)
         return w00 + w01 + w10 + w11
     total = 0.0
     for dj in range(2):
@@ -580,13 +581,15 @@ def resample(levels, offsets, dims, origins, src_kind, src_basis, src_axis_cell,
                     scol, srow, k = image_point(src_kind, tx, ty, tz, src_height, src_width,
                                                 src_basis, src_origin, src_axis_cell, src_face)
                     share = 1.0
+                    dst_omega = 0.0
+                    if metric or use_mip:
+                        dst_omega = texel_solid_angle(dst_kind, col, row, height, width,
+                                                      dst_face, dst_origin, cell)
                     if metric:
-                        share = texel_solid_angle(dst_kind, col, row, height, width, dst_face,
-                                                  dst_origin, cell)
+                        share = dst_omega
                     lod = 0.0
                     if use_mip:
-                        reach = texel_solid_angle(dst_kind, col, row, height, width, dst_face,
-                                                  dst_origin, cell) * inv * inv
+                        reach = dst_omega * inv * inv
                         grain = texel_solid_angle(src_kind, scol, srow, src_height, src_width,
                                                   src_face, src_origin, k)
                         lod = 0.5 * math.log2(max(reach / grain, 1e-30))

@@ -32,8 +32,8 @@ from .._jit import jit
 from .footprint import texel_solid_angle
 from .geometry import PI, cube_face_direction, image_point, latlong_uv_of_angles, texel_direction
 from .plan import FRACTION_SCALE, NO_DIRECTION, decode_general
-from .resample import (disk_rim_point, finish_texel, sample_bilinear_metric, sample_weighted,
-                       texel_cell)
+from .resample import (add_four_taps, disk_rim_point, finish_texel, sample_bilinear_metric,
+                       sample_weighted, texel_cell)
 
 
 @jit
@@ -243,7 +243,7 @@ def average_subsamples(src, src_kind, src_basis, src_origin, src_axis_cell, src_
         c = texels[i] % out_width
         dst_cell = 0
         if metric and dst_kind == 3:
-            dst_cell = dst_grid[r // dst_face, c // dst_face]
+            dst_cell = texel_cell(dst_grid, dst_face, r, c)[0]
         weight = 0.0
         for s in range(i * per_texel, (i + 1) * per_texel):
             tap = taps[s]
@@ -317,9 +317,7 @@ def average_subsamples(src, src_kind, src_basis, src_origin, src_axis_cell, src_
                 weight += w00 + w01 + w10 + w11
             else:
                 weight += 1.0
-            for ch in range(channels):
-                out[r, c, ch] += (w00 * src[j0, i0, ch] + w01 * src[j0, i0 + 1, ch]
-                                  + w10 * src[j0 + 1, i0, ch] + w11 * src[j0 + 1, i0 + 1, ch])
+            add_four_taps(src, i0, j0, w00, w01, w10, w11, out, r, c)
         finish_texel(out, r, c, weight, alpha_channel, fill)
 
 
