@@ -464,7 +464,7 @@ def measure(face: int, threads: int) -> dict[str, float]:
     # envmap's two stages on the same geometry: planning, and the warm gather
     import envmap
     from envmap.kernels.plan import gather_direct, gather_tile_count
-    from envmap.plan import compute_plan_rows
+    from envmap.sampling.plan import compute_plan_rows
 
     source, target = envmap.get_projection("latlong"), envmap.get_projection("faces")
     shape = target.image_shape(face)

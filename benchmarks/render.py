@@ -53,7 +53,7 @@ import json, sys, time
 start = time.perf_counter()
 import envmap
 import envmap.render as R
-from envmap.render.shapes import torus_knot
+from envmap.data.shapes import torus_knot
 imported = time.perf_counter() - start
 mesh = R.Mesh.from_arrays(*torus_knot(segments=1000, sides=50))
 env = envmap.read(sys.argv[1])
@@ -69,7 +69,7 @@ print(json.dumps({"import_s": imported, "first_render_s": first, "second_render_
 
 def knot_mesh():
     import envmap.render as R
-    from envmap.render.shapes import torus_knot
+    from envmap.data.shapes import torus_knot
 
     return R.Mesh.from_arrays(*torus_knot(segments=1000, sides=50))
 

@@ -8,7 +8,7 @@ lat-long, lat-long -> mirror ball, lat-long -> angular) at three scale ratios
 it), every filter of ``envmap.conventions.FILTER_CODES`` (one sample per
 texel, no mip pyramid) and every quality level of
 ``envmap.convert.QUALITY_LEVELS`` is timed (median of several warm runs) and
-scored against the ground truth of :mod:`envmap.groundtruth`:
+scored against the ground truth of :mod:`envmap.testing.groundtruth`:
 
 * the source is ``exact_texels`` of the source layout at the source size;
 * the reference is ``exact_texels`` of the target layout at the target size;
@@ -109,7 +109,7 @@ def methods() -> list[dict[str, Any]]:
 
 
 def _scene_key(spacing: float, min_samples: int) -> str:
-    from envmap import groundtruth
+    from envmap.testing import groundtruth
 
     settings = (spacing, min_samples, groundtruth.SMOOTH_SPACING_FACTOR, groundtruth.MAX_SAMPLES)
     text = repr(groundtruth.SCENE) + repr(settings)
@@ -119,7 +119,7 @@ def _scene_key(spacing: float, min_samples: int) -> str:
 
 def ground_truth(layout: str, size: int, spacing: float, min_samples: int) -> np.ndarray:
     """``exact_texels(layout, size)`` as float64, from the cache when it is there."""
-    from envmap import groundtruth
+    from envmap.testing import groundtruth
 
     CACHE.mkdir(parents=True, exist_ok=True)
     path = CACHE / f"{layout}-{size}-{_scene_key(spacing, min_samples)}.npy"
@@ -157,7 +157,7 @@ def timed(function, repeats: int, warmup: int = 1) -> dict[str, Any]:
 
 def score(out, reference: np.ndarray, source_flux: np.ndarray) -> dict[str, float]:
     """Errors of a converted map against the reference texels."""
-    from envmap import groundtruth as gt
+    from envmap.testing import groundtruth as gt
 
     weights = out.solid_angles() * out.valid_mask()
     pixels = out.pixels[..., :3].astype(np.float64)
@@ -230,7 +230,7 @@ def markdown(rows: list[dict], settings: dict[str, Any], machine: dict[str, Any]
         f"{settings['warmup_runs']} untimed one, on {machine.get('cpus', '?')} CPUs "
         f"({machine.get('cpu', 'unknown CPU')}); CPU: median CPU time of the process over "
         f"all threads.{load}",
-        "Errors are against `envmap.groundtruth.exact_texels` of the target: relative L1 and "
+        "Errors are against `envmap.testing.groundtruth.exact_texels` of the target: relative L1 and "
         "PSNR weighted by solid angle over the valid texels, tone-mapped PSNR after "
         "`x / (1 + x)` and gamma 2.2; the flux error is against the source map's flux.",
         f"The target has an equivalent lat-long width of {settings['target_width']}; sizes "

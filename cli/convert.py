@@ -33,7 +33,7 @@ def _output_paths(out_path: str, to_layout: str, preset: str,
                   faces: list[str] | None = None) -> list[Path]:
     """The files a conversion will write: one, or one per face for a ``{face}`` pattern."""
     from envmap.environment import FACE_TOKEN
-    from envmap.presets import PRESETS
+    from envmap.projections.presets import PRESETS
 
     if to_layout != "faces":
         return [Path(out_path)]
@@ -124,7 +124,7 @@ PROGRESS_MIN_TEXELS = 4_000_000
 def _announce_first_compile(env, to_layout, size, quality, filter_name, supersample,
                             rotate) -> None:
     """Say why the very first conversion of its kind after installing takes longer."""
-    from envmap._jit import cache_is_warm
+    from envmap.kernels.jit import cache_is_warm
     from envmap.convert import conversion_kernel
 
     kernel = conversion_kernel(env, to_layout, size, filter_name, quality=quality,
@@ -193,7 +193,7 @@ def convert(ctx, in_path, out_path, to_layout, from_layout, from_preset, size, q
     """
     from_layout = _check_arguments(ctx, in_path, out_path, to_layout, from_layout, size)
     if faces is not None:
-        from envmap.presets import PRESETS
+        from envmap.projections.presets import PRESETS
 
         if to_layout != "faces":
             raise click.BadParameter(

@@ -22,7 +22,7 @@ import click
 from envmap.conventions import FILTER_CODES
 from envmap.environment import FACE_TOKEN
 from envmap.errors import EnvmapError
-from envmap.presets import PRESETS
+from envmap.projections.presets import PRESETS
 from envmap.projections import LAYOUT_NAMES
 
 __all__ = [

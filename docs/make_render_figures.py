@@ -50,7 +50,7 @@ from PIL import Image  # noqa: E402
 import envmap  # noqa: E402
 import envmap.render as R  # noqa: E402
 from envmap.io import linear_to_srgb  # noqa: E402
-from envmap.render.shapes import grid_patch, icosphere  # noqa: E402
+from envmap.data.shapes import grid_patch, icosphere  # noqa: E402
 
 ROOT = Path(__file__).resolve().parent.parent
 SAMPLES = ROOT / "samples"

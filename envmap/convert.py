@@ -9,12 +9,12 @@ import numpy as np
 
 from .conventions import CUBE, FILTER_CODES, LATLONG
 from .environment import EnvironmentMap
-from .buffers import output_buffer
+from .sampling.buffers import output_buffer
 from .errors import EnvmapError, LayoutError
-from .mipmap import build_pyramid, single_level
-from .plan import BAND_TEXELS, compute_plan_rows, plan_for, plan_is_cacheable
-from .presets import get_preset
-from .supersample import resample_supersampled
+from .sampling.mipmap import build_pyramid, single_level
+from .sampling.plan import BAND_TEXELS, compute_plan_rows, plan_for, plan_is_cacheable
+from .projections.presets import get_preset
+from .sampling.supersample import resample_supersampled
 from .projections import LAYOUT_NAMES, get_projection
 from .rotation import RotationLike, as_rotation
 
@@ -230,7 +230,7 @@ def _resample_image(env, image, *, target, size, rotation, filter_code, supersam
     Returns the (H, W, C) float32 output and whether it is all finite (False
     as soon as a NaN or Inf was read; see :func:`_convert_by_plan`).
     """
-    from ._jit import NS_PER_GATHER, NS_PER_SAMPLE, threads_for
+    from .kernels.jit import NS_PER_GATHER, NS_PER_SAMPLE, threads_for
     from .kernels.resample import resample
 
     source = env.projection
@@ -338,7 +338,7 @@ def conversion_kernel(env: EnvironmentMap, to: str, size: int | None = None,
     """The compiled kernel doing most of the work of :func:`convert` with these settings.
 
     For telling a user, before a first call compiles it, why they wait
-    (``envmap._jit.cache_is_warm``).  Settings as for :func:`convert`;
+    (``envmap.kernels.jit.cache_is_warm``).  Settings as for :func:`convert`;
     invalid ones give the one-pass kernel (``convert`` reports them).
     """
     from .kernels.plan import gather_direct, gather_general
@@ -483,7 +483,7 @@ def _all_finite(values: np.ndarray) -> bool:
 
 def _non_finite_per_row(values: np.ndarray) -> np.ndarray:
     """(H,) int64 count of NaN/Inf values in each row of ``values`` (H, ...) float32."""
-    from ._jit import NS_PER_SCANNED_VALUE, threads_for
+    from .kernels.jit import NS_PER_SCANNED_VALUE, threads_for
     from .kernels.resample import count_non_finite
 
     rows = values.reshape(values.shape[0], -1)

@@ -10,7 +10,7 @@ from typing import Any
 import numpy as np
 
 from .errors import ImageIOError, LayoutError
-from .presets import get_preset
+from .projections.presets import get_preset
 from .projections import LAYOUT_NAMES, Projection, get_projection
 
 __all__ = ["EnvironmentMap", "read", "detect_layout", "FACE_TOKEN"]
@@ -200,7 +200,7 @@ class EnvironmentMap:
     @cached_property
     def pyramid(self):
         """The mip pyramid of this map (built once, on first use)."""
-        from .mipmap import build_pyramid
+        from .sampling.mipmap import build_pyramid
 
         return build_pyramid(self.projection, self.image)
 
@@ -379,7 +379,7 @@ def read(
 
 
 def _known_presets() -> tuple[str, ...]:
-    from .presets import PRESETS
+    from .projections.presets import PRESETS
 
     return tuple(PRESETS)
 

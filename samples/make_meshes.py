@@ -26,7 +26,7 @@ from pathlib import Path
 
 import numpy as np
 
-from envmap.render.shapes import bumpy_sphere, torus_knot
+from envmap.data.shapes import bumpy_sphere, torus_knot
 
 SAMPLES_DIR = Path(__file__).resolve().parent
 """Default output folder: the folder holding this script."""

@@ -2,13 +2,13 @@
 
 Run ``python samples/make_samples.py`` from anywhere; the files are written
 next to this script (or to ``--output-dir``). Every sample comes from an
-analytic scene of :mod:`envmap.scenes`, so its exact content is known, and
+analytic scene of :mod:`envmap.data.scenes`, so its exact content is known, and
 each file records its own description in its ``ImageDescription`` attribute.
 
 Samples
 -------
 ``sky_latlong.exr``
-    :func:`envmap.scenes.sky_scene` as a 1024 x 512 lat-long, RGB half float,
+    :func:`envmap.data.scenes.sky_scene` as a 1024 x 512 lat-long, RGB half float,
     zip compression, with OpenEXR's ``envmap = latlong`` attribute. Each texel
     is the mean of the scene over a 4 x 4 stratified grid of points inside
     it (sub-texel centres), which antialiases the small suns. Evaluated
@@ -16,7 +16,7 @@ Samples
     layout.
 ``sky_mirrorball.exr``
     The same scene seen in a perfect mirror sphere: the independent ray trace
-    :func:`envmap.raytrace.render_mirror_sphere` at 512 x 512 with 4 x 4 rays
+    :func:`envmap.testing.raytrace.render_mirror_sphere` at 512 x 512 with 4 x 4 rays
     per pixel. RGBA half float; alpha is the fraction of rays that hit the
     sphere and colour is premultiplied by it, so pixels outside the disk are
     0.
@@ -27,7 +27,7 @@ Samples
     :data:`HCROSS_EXPOSURE` and Reinhard ``x / (1 + x)`` per channel. Written
     as 8-bit sRGB; the six empty cells are black.
 ``orientation_latlong.png``
-    :func:`envmap.scenes.orientation_pattern` as a 1024 x 512 lat-long,
+    :func:`envmap.data.scenes.orientation_pattern` as a 1024 x 512 lat-long,
     evaluated directly at a 2 x 2 stratified grid of points per texel and
     averaged. The pattern's values are taken as linear and written as 8-bit
     sRGB, so :func:`envmap.read` gives the pattern back.
@@ -46,8 +46,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 import envmap
-from envmap.raytrace import render_mirror_sphere
-from envmap.scenes import orientation_pattern, sky_scene
+from envmap.testing.raytrace import render_mirror_sphere
+from envmap.data.scenes import orientation_pattern, sky_scene
 
 SAMPLES_DIR = Path(__file__).resolve().parent
 """Default output folder: the folder holding this script."""
@@ -135,7 +135,7 @@ def reinhard(radiance: NDArray[np.float32], exposure: float) -> NDArray[np.float
 def write_sky_latlong(folder: Path) -> Sample:
     """Write ``sky_latlong.exr``; return its path and description."""
     description = (
-        f"envmap.scenes.sky_scene as a {LATLONG_WIDTH}x{LATLONG_WIDTH // 2} lat-long (centre +Z, "
+        f"envmap.data.scenes.sky_scene as a {LATLONG_WIDTH}x{LATLONG_WIDTH // 2} lat-long (centre +Z, "
         f"u=0.25 is +X, top row +Y); each texel the mean of {SKY_LATLONG_SUPERSAMPLE}x"
         f"{SKY_LATLONG_SUPERSAMPLE} stratified points; linear RGB, half float"
     )
@@ -149,8 +149,8 @@ def write_sky_latlong(folder: Path) -> Sample:
 def write_sky_mirrorball(folder: Path) -> Sample:
     """Write ``sky_mirrorball.exr``; return its path and description."""
     description = (
-        f"envmap.scenes.sky_scene in a perfect mirror sphere, ray-traced by "
-        f"envmap.raytrace.render_mirror_sphere ({MIRRORBALL_SIZE}x{MIRRORBALL_SIZE}, "
+        f"envmap.data.scenes.sky_scene in a perfect mirror sphere, ray-traced by "
+        f"envmap.testing.raytrace.render_mirror_sphere ({MIRRORBALL_SIZE}x{MIRRORBALL_SIZE}, "
         f"{MIRRORBALL_SUPERSAMPLE}x{MIRRORBALL_SUPERSAMPLE} rays per pixel; orthographic camera "
         f"on +Z looking at -Z, image right +X, up +Y); RGBA half float, alpha = ray coverage, "
         f"colour premultiplied, 0 outside the disk"
@@ -188,7 +188,7 @@ def write_sky_hcross(folder: Path, latlong_path: Path) -> Sample:
 def write_orientation_latlong(folder: Path) -> Sample:
     """Write ``orientation_latlong.png``; return its path and description."""
     description = (
-        f"envmap.scenes.orientation_pattern as a {LATLONG_WIDTH}x{LATLONG_WIDTH // 2} lat-long "
+        f"envmap.data.scenes.orientation_pattern as a {LATLONG_WIDTH}x{LATLONG_WIDTH // 2} lat-long "
         f"(direction colours, 15-degree graticule, axis labels +X..-Z), each texel the mean of "
         f"{ORIENTATION_SUPERSAMPLE}x{ORIENTATION_SUPERSAMPLE} stratified points; values linear, "
         f"stored 8-bit sRGB"

@@ -15,7 +15,7 @@ import numpy as np
 import pytest
 
 import envmap
-from envmap import groundtruth as gt
+from envmap.testing import groundtruth as gt
 
 SAMPLES = Path(__file__).resolve().parent.parent / "samples"
 
@@ -207,7 +207,7 @@ def test_round_trips_do_not_move_a_sun(index, quality):
 @pytest.mark.parametrize("target", ["latlong", "vstrip"])
 def test_solid_angle_weighting_matches_the_reference(target):
     """``best`` weighs samples and taps by solid angle as the NumPy reference does."""
-    from tests import reference
+    from envmap.testing import reference
 
     rng = np.random.default_rng(3)
     image = rng.uniform(0.1, 2.0, size=(24, 48, 3)).astype(np.float32)

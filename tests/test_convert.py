@@ -10,7 +10,7 @@ import pytest
 import envmap
 from envmap.kernels import resample as kernels
 
-from . import reference
+from envmap.testing import reference
 
 LAYOUTS = ("latlong", "mirrorball", "angular", "faces", "hcross", "vcross", "hstrip", "vstrip")
 
@@ -176,7 +176,7 @@ def test_sampling_across_the_poles_continues_on_the_opposite_meridian():
 
 
 def test_resample_kernel_matches_its_python_source_on_a_small_case():
-    from envmap.mipmap import build_pyramid
+    from envmap.sampling.mipmap import build_pyramid
 
     env = _direction_map("hcross", 8)
     pyramid = build_pyramid(env.projection, env.image)

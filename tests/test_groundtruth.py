@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 import envmap
-from envmap import groundtruth as gt
+from envmap.testing import groundtruth as gt
 
 # A size per projection at which the tests stay quick.
 SMALL = {"latlong": 64, "faces": 16, "hcross": 16, "mirrorball": 32, "angular": 64}

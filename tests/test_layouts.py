@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 import envmap
-from envmap.layouts import GRID_SHAPES, cells_of
+from envmap.projections.layouts import GRID_SHAPES, cells_of
 from envmap.projections import get_projection
 
 CUBE_LAYOUTS = ("faces", "hcross", "vcross", "hstrip", "vstrip")

@@ -8,11 +8,11 @@ import numpy as np
 import pytest
 
 import envmap
-import envmap.plan
+import envmap.sampling.plan
 from envmap.conventions import FILTER_CODES
 from envmap.kernels.resample import resample
-from envmap.mipmap import single_level
-from envmap.supersample import resample_supersampled
+from envmap.sampling.mipmap import single_level
+from envmap.sampling.supersample import resample_supersampled
 
 LAYOUTS = ("latlong", "mirrorball", "angular", "hcross", "vcross", "hstrip", "vstrip")
 
@@ -54,7 +54,7 @@ def test_plan_and_gather_equal_the_one_pass_kernel(source, target):
 
 @pytest.mark.parametrize("source, target", list(itertools.product(LAYOUTS, LAYOUTS)))
 def test_supersampled_stages_equal_the_one_pass_kernel(source, target):
-    # envmap.supersample: the same k x k samples (fixed and adaptive k), the
+    # envmap.sampling.supersample: the same k x k samples (fixed and adaptive k), the
     # disk rim rule, alpha and fill, through plan entries
     rng = np.random.default_rng(11)
     shape = envmap.get_projection(source).image_shape(16 if source != "latlong" else 32)
@@ -93,7 +93,7 @@ def test_samples_on_cube_edges_are_read_from_their_own_face(supersample):
 
 def test_more_samples_per_texel_than_a_batch_holds():
     # k^2 = 40000 > BATCH_SAMPLES: one texel a batch, with scratch to match
-    from envmap.supersample import BATCH_SAMPLES
+    from envmap.sampling.supersample import BATCH_SAMPLES
 
     assert 200**2 > BATCH_SAMPLES
     rng = np.random.default_rng(1)
@@ -144,29 +144,29 @@ def test_conversion_kernel_names_the_kernel_each_path_runs():
 def test_banded_plans_equal_cached_plans(monkeypatch):
     dirs, _ = envmap.texel_directions("latlong", 128)
     env = envmap.EnvironmentMap.from_array(dirs, "latlong")
-    envmap.plan.clear_plans()
+    envmap.sampling.plan.clear_plans()
     cached = envmap.convert(env, "hcross", size=32, quality="fast")
-    monkeypatch.setattr(envmap.plan, "PLAN_CACHE_BYTES", 1024)
+    monkeypatch.setattr(envmap.sampling.plan, "PLAN_CACHE_BYTES", 1024)
     monkeypatch.setattr("envmap.convert.BAND_TEXELS", 100, raising=False)
     banded = envmap.convert(env, "hcross", size=32, quality="fast")
     np.testing.assert_array_equal(banded.pixels, cached.pixels)
 
 
 def test_plans_are_reused_and_bounded():
-    envmap.plan.clear_plans()
+    envmap.sampling.plan.clear_plans()
     env = envmap.EnvironmentMap.from_array(np.ones((16, 32, 3)), "latlong")
     envmap.convert(env, "hcross", size=8, quality="fast")
     envmap.convert(env, "hcross", size=8, quality="fast")
-    assert len(envmap.plan._CACHE) == 1
+    assert len(envmap.sampling.plan._CACHE) == 1
     envmap.convert(env, "hcross", size=8, quality="fast", rotate=(10, 0, 0))
-    assert len(envmap.plan._CACHE) == 2
-    assert sum(p.nbytes for p in envmap.plan._CACHE.values()) <= envmap.plan.PLAN_CACHE_BYTES
+    assert len(envmap.sampling.plan._CACHE) == 2
+    assert sum(p.nbytes for p in envmap.sampling.plan._CACHE.values()) <= envmap.sampling.plan.PLAN_CACHE_BYTES
 
 
 def test_small_work_runs_on_one_thread_and_restores_the_count():
     import numba
 
-    from envmap._jit import PARALLEL_MIN_NS, threads_for
+    from envmap.kernels.jit import PARALLEL_MIN_NS, threads_for
 
     before = numba.get_num_threads()
     with threads_for(PARALLEL_MIN_NS - 1):
@@ -184,10 +184,10 @@ def test_one_thread_and_all_threads_give_the_same_conversion(monkeypatch):
     """Small conversions run serially: the result must not depend on it."""
     dirs, _ = envmap.texel_directions("latlong", 256)
     env = envmap.EnvironmentMap.from_array(dirs, "latlong")
-    envmap.plan.clear_plans()
+    envmap.sampling.plan.clear_plans()
     serial = envmap.convert(env, "hcross", size=64, quality="fast")
-    monkeypatch.setattr("envmap._jit.PARALLEL_MIN_NS", 0)
-    envmap.plan.clear_plans()
+    monkeypatch.setattr("envmap.kernels.jit.PARALLEL_MIN_NS", 0)
+    envmap.sampling.plan.clear_plans()
     parallel = envmap.convert(env, "hcross", size=64, quality="fast")
     np.testing.assert_array_equal(serial.pixels, parallel.pixels)
 
@@ -197,9 +197,9 @@ def _address(array):
 
 
 def test_output_memory_is_reused_only_once_nothing_refers_to_it():
-    import envmap.buffers
+    import envmap.sampling.buffers
 
-    envmap.buffers.clear_buffers()
+    envmap.sampling.buffers.clear_buffers()
     rng = np.random.default_rng(3)
     first = envmap.EnvironmentMap.from_array(rng.uniform(size=(64, 128, 3)), "latlong")
     second = envmap.EnvironmentMap.from_array(rng.uniform(size=(64, 128, 3)), "latlong")

@@ -12,7 +12,7 @@ import envmap
 from envmap.kernels import geometry
 from envmap.projections import get_projection
 
-from . import reference
+from envmap.testing import reference
 from .strategies import unit_directions, unit_interval
 
 SPHERICAL = ("latlong", "mirrorball", "angular")

@@ -23,7 +23,7 @@ from envmap.render.analysis import surface_rays
 from envmap.render.camera import Camera
 from envmap.render.mesh import Mesh
 from envmap.render.renderer import resolve_camera
-from envmap.render.shapes import icosphere, torus_knot
+from envmap.data.shapes import icosphere, torus_knot
 
 
 def test_atan2_is_within_two_ulp_of_math_atan2():

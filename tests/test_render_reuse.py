@@ -18,7 +18,7 @@ import envmap.render as R
 from envmap.render.mesh import Mesh
 from envmap.render.raster import Scratch, prepare
 from envmap.render.renderer import _POOLS, _scratch_for, resolve_camera
-from envmap.render.shapes import grid_patch, torus_knot
+from envmap.data.shapes import grid_patch, torus_knot
 
 SKY = Path(__file__).resolve().parent.parent / "samples" / "sky_latlong.exr"
 

@@ -1,5 +1,5 @@
-"""Tests for the analytic scenes (envmap.scenes), the mirror-sphere ray tracer
-(envmap.raytrace) and the shipped samples (samples/make_samples.py)."""
+"""Tests for the analytic scenes (envmap.data.scenes), the mirror-sphere ray tracer
+(envmap.testing.raytrace) and the shipped samples (samples/make_samples.py)."""
 
 from __future__ import annotations
 
@@ -12,14 +12,14 @@ from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 
 import envmap
-from envmap.raytrace import (
+from envmap.testing.raytrace import (
     VIEW_DIRECTION,
     intersect_unit_sphere,
     reflect,
     render_mirror_sphere,
     trace_orthographic_rays,
 )
-from envmap.scenes import (
+from envmap.data.scenes import (
     AXIS_LABELS,
     LABEL_CELL,
     LABEL_MARGIN,

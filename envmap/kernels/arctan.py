@@ -22,7 +22,7 @@ import math
 
 import numpy as np
 
-from .._jit import jit
+from .jit import jit
 
 PIO2 = math.pi / 2.0
 PIO4 = math.pi / 4.0

@@ -19,7 +19,7 @@ from __future__ import annotations
 
 import math
 
-from .._jit import jit
+from .jit import jit
 from .arctan import atan2
 
 PI = math.pi

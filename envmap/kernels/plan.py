@@ -1,7 +1,7 @@
 """Two-stage conversion: compute where each destination texel samples, then gather.
 
 Stage one does all the projection maths, in chunks of rows (orchestrated by
-``envmap.plan.compute_plan_rows``): :func:`plan_directions` finds each
+``envmap.sampling.plan.compute_plan_rows``): :func:`plan_directions` finds each
 destination texel's direction in the source frame, then :func:`plan_taps`
 (or, on a lat-long source, :func:`plan_taps_from_angles` after a vectorised
 arctangent) turns it into a plan entry.  Stage two only filters:
@@ -29,7 +29,7 @@ import math
 
 import numpy as np
 
-from .._jit import jit, jit_blend, jit_parallel, jit_parallel_blend, prange
+from .jit import jit, jit_blend, jit_parallel, jit_parallel_blend, prange
 from .geometry import (FACE_EDGE_INSIDE, cube_face_direction, cube_face_uv, image_point,
                        latlong_uv_of_angles, texel_direction)
 from .resample import disk_rim_point, sample_cell, sample_weighted
@@ -400,7 +400,7 @@ def gather_leftovers(src, src_kind, src_basis, src_origin, src_axis_cell, src_gr
 
     ``leftovers`` (K,) int64 holds the band-relative flat indices
     ``b * Wd + c`` of the texels whose tap code is negative (see
-    ``envmap.plan.SamplingPlan``), so this pass costs nothing where the gather
+    ``envmap.sampling.plan.SamplingPlan``), so this pass costs nothing where the gather
     could read every sample directly.
     """
     width = out.shape[1]

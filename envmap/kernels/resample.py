@@ -18,7 +18,7 @@ from __future__ import annotations
 
 import math
 
-from .._jit import jit, jit_parallel, prange
+from .jit import jit, jit_parallel, prange
 from .footprint import texel_solid_angle
 from .geometry import cube_face_direction, cube_face_uv, image_point, normalize as normalize_direction, texel_direction
 

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import math
 
-from .._jit import jit, jit_parallel, prange
+from .jit import jit, jit_parallel, prange
 
 
 @jit

@@ -5,7 +5,7 @@ sample from its destination point to a direction, to a source point, to a
 blend, one after another: about 100 ns a sample, most of it the latency of
 the divisions, square roots and arc tangents in that chain.  Here the same
 samples go through the stages of a sampling plan instead, a batch of texels
-at a time (``envmap.supersample`` drives them):
+at a time (``envmap.sampling.supersample`` drives them):
 
 1. :func:`sample_counts_of_points`: each texel's k (``supersample``, or the
    rule of :func:`envmap.kernels.resample.adaptive_count`, from the source
@@ -13,7 +13,7 @@ at a time (``envmap.supersample`` drives them):
 2. :func:`subsample_directions`: the source-frame directions of the k x k
    samples of a batch of texels that share k, at the very points the
    one-pass kernel uses (``c + (sx + 0.5) / k``), with the disk rim rule;
-3. plan entries of those directions (``envmap.plan.plan_entries``, NumPy's
+3. plan entries of those directions (``envmap.sampling.plan.plan_entries``, NumPy's
    vectorised arc tangents for lat-long sources);
 4. :func:`average_subsamples`: each texel's mean of its samples,
    read straight from the source where the four taps lie inside it, through
@@ -28,7 +28,7 @@ from __future__ import annotations
 
 import math
 
-from .._jit import jit
+from .jit import jit
 from .footprint import texel_solid_angle
 from .geometry import PI, cube_face_direction, image_point, latlong_uv_of_angles, texel_direction
 from .plan import FRACTION_SCALE, NO_DIRECTION, decode_general

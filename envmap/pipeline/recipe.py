@@ -52,7 +52,7 @@ from pathlib import Path
 from typing import Any
 
 from envmap.environment import FACE_TOKEN
-from envmap.presets import PRESETS
+from envmap.projections.presets import PRESETS
 from envmap.projections import LAYOUT_NAMES
 
 from .errors import RecipeError

@@ -394,7 +394,7 @@ def _check_collisions(plan: list[Job], outdir: str) -> None:
     size and kept as a placeholder where it follows the input.
     """
     from envmap.environment import FACE_TOKEN
-    from envmap.presets import PRESETS
+    from envmap.projections.presets import PRESETS
 
     owners: dict[str, str] = {}
     inputs = {os.path.normcase(path): job.item.path for job in plan for path in job.item.files}

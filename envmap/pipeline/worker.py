@@ -272,6 +272,6 @@ def _make_output(job: Job, env, output: OutputSpec, settings: dict[str, Any],
 def _file_names(name: str, output: OutputSpec) -> tuple[str, ...]:
     if output.layout != "faces":
         return (name,)
-    from envmap.presets import PRESETS
+    from envmap.projections.presets import PRESETS
 
     return tuple(name.replace(FACE_TOKEN, face) for face in PRESETS[output.preset].face_names)

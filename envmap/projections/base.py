@@ -7,7 +7,7 @@ from abc import ABC, abstractmethod
 import numpy as np
 
 from ..errors import LayoutError
-from ..layouts import EMPTY_TABLES, CubeTables
+from .layouts import EMPTY_TABLES, CubeTables
 
 __all__ = ["Projection"]
 

@@ -1,6 +1,6 @@
 """Cube layouts (crosses, strips, six faces) and single cube faces.
 
-A cube layout is one image made of six face cells (``envmap.layouts``); a
+A cube layout is one image made of six face cells (``envmap.projections.layouts``); a
 ``faces`` environment is held as a (6, N, N, C) array, which is laid out in
 memory exactly like a ``vstrip`` image of shape (6N, N, C).
 
@@ -14,7 +14,7 @@ import numpy as np
 
 from ..conventions import CUBE
 from ..errors import LayoutError
-from ..layouts import GRID_SHAPES, CubeTables, cube_tables
+from .layouts import GRID_SHAPES, CubeTables, cube_tables
 from .base import Projection
 
 __all__ = ["CubeLayout", "cube_texel_solid_angles"]

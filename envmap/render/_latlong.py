@@ -18,7 +18,7 @@ from __future__ import annotations
 
 import math
 
-from .._jit import jit
+from ..kernels.jit import jit
 from ..kernels.arctan import INV_PI, INV_TWO_PI, atan2
 
 __all__ = ["atan2", "latlong_points"]

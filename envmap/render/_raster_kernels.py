@@ -50,7 +50,7 @@ from __future__ import annotations
 
 import math
 
-from .._jit import jit, jit_parallel, prange
+from ..kernels.jit import jit, jit_parallel, prange
 
 SUBPIXEL = 256
 """Fixed-point steps per sample (8 bits of sub-sample precision)."""

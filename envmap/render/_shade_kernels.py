@@ -43,7 +43,7 @@ import math
 
 import numpy as np
 
-from .._jit import jit, jit_parallel, prange
+from ..kernels.jit import jit, jit_parallel, prange
 from ..kernels.geometry import normalize
 from ..kernels.resample import sample_direction, sample_point
 from ._latlong import latlong_points

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import math
 
-from .._jit import jit, jit_parallel, prange
+from ..kernels.jit import jit, jit_parallel, prange
 
 
 @jit

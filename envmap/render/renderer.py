@@ -314,7 +314,7 @@ def sphere_map_inputs(env: EnvironmentMap, mesh: Mesh, camera: Camera, spp: int,
     ball : (S, S, C) float32
     """
     from ..convert import convert, natural_size
-    from ..spheremap import sphere_map_uv
+    from ..projections.spheremap import sphere_map_uv
 
     eye_normals = mesh.normals @ camera.world_to_eye.T                     # (V, 3)
     st, valid = sphere_map_uv(eye_normals)                                 # (V, 2)
@@ -540,7 +540,7 @@ def _scratch_for(mesh: Mesh) -> Iterator[Scratch]:
 def _draw_with(scratch: Scratch, mesh: Mesh, env: EnvironmentMap, unit: Camera, world: Camera,
                options: ShadingOptions, ball_size: int | None, start: float) -> RenderResult:
     from ..conventions import FILTER_CODES
-    from ..layouts import EMPTY_TABLES
+    from ..projections.layouts import EMPTY_TABLES
     from ._shade_kernels import REFLECT, SPHEREMAP, render_bands
 
     k = options.k

@@ -24,7 +24,7 @@ from functools import lru_cache
 
 import numpy as np
 
-from .conventions import AXES
+from ..conventions import AXES
 from .presets import get_preset
 
 __all__ = ["Cell", "CUBE_LAYOUTS", "CROSS_CELLS", "cells_of", "CubeTables", "cube_tables"]

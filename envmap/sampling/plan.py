@@ -17,8 +17,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .conventions import LATLONG
-from .projections import Projection
+from ..conventions import LATLONG
+from ..projections import Projection
 
 __all__ = ["SamplingPlan", "plan_for", "plan_is_cacheable", "clear_plans", "PLAN_CACHE_BYTES",
            "BAND_TEXELS"]
@@ -99,7 +99,7 @@ def compute_plan_rows(source: Projection, source_shape, target: Projection, targ
     times faster than a scalar one (the formulas are those of
     ``envmap.kernels.geometry.latlong_uv``).
     """
-    from .kernels import plan as kernels
+    from ..kernels import plan as kernels
 
     height, width = target_shape[:2]
     src_tables = source.tables(source_shape[:2])
@@ -151,7 +151,7 @@ def plan_entries(source: Projection, source_shape, src_tables, xyz: np.ndarray,
     source the two arctangents per direction are NumPy's (vectorised), then
     ``plan_taps_from_angles``; elsewhere ``plan_taps``.
     """
-    from .kernels import plan as kernels
+    from ..kernels import plan as kernels
 
     if source.kind == LATLONG:
         lon, lat = latlong_angles(xyz, angles)
@@ -189,7 +189,7 @@ def _plan_threads(texels: int) -> int:
     """Threads for planning: as many as the compiled kernels may use, one for small plans."""
     import numba
 
-    from ._jit import NS_PER_PLANNED_TEXEL, PARALLEL_MIN_NS
+    from ..kernels.jit import NS_PER_PLANNED_TEXEL, PARALLEL_MIN_NS
 
     return numba.get_num_threads() if texels * NS_PER_PLANNED_TEXEL >= PARALLEL_MIN_NS else 1
 

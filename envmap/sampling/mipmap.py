@@ -14,7 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .projections import Projection
+from ..projections import Projection
 
 __all__ = ["Pyramid", "build_pyramid", "single_level"]
 
@@ -92,8 +92,8 @@ def build_pyramid(projection: Projection, image: np.ndarray,
     -------
     Pyramid
     """
-    from ._jit import threads_for
-    from .kernels.resample import downsample
+    from ..kernels.jit import threads_for
+    from ..kernels.resample import downsample
 
     shape = image.shape[:2]
     if weights is None:

@@ -55,7 +55,7 @@ from typing import Iterable
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from .projections import get_projection
+from ..projections import get_projection
 
 __all__ = [
     "Lobe",

@@ -17,8 +17,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .conventions import AXES, FACE_NAMES
-from .errors import LayoutError
+from ..conventions import AXES, FACE_NAMES
+from ..errors import LayoutError
 
 __all__ = ["Preset", "PRESETS", "get_preset"]
 

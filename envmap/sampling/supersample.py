@@ -18,7 +18,7 @@ from typing import Callable, Sequence
 import numpy as np
 
 from .plan import LATLONG, latlong_angles, plan_entries
-from .projections import Projection
+from ..projections import Projection
 
 __all__ = ["resample_supersampled", "BATCH_SAMPLES"]
 
@@ -66,7 +66,7 @@ def resample_supersampled(image: np.ndarray, source: Projection, target: Project
         with ``filter_code=1``, ``use_mip=False`` and the same ``metric``, up
         to the plan's 2^-16 texel steps of sample positions.
     """
-    from .kernels import supersample as kernels
+    from ..kernels import supersample as kernels
 
     height, width = shape
     channels = image.shape[2]
@@ -135,7 +135,7 @@ def resample_supersampled(image: np.ndarray, source: Projection, target: Project
 
 def _latlong_terms(target, height, width, supersample, adaptive) -> dict:
     """k -> (sub-column, sub-row) sine/cosine tables of a lat-long target, for every k used."""
-    from .kernels.supersample import latlong_subsample_terms
+    from ..kernels.supersample import latlong_subsample_terms
 
     counts = [1, supersample] if supersample > 0 else range(1, int(adaptive[2]) + 1)
     terms = {}
@@ -152,7 +152,7 @@ def _latlong_terms(target, height, width, supersample, adaptive) -> dict:
 
 def _solid_angle_roots(source, tables, shape, metric) -> np.ndarray:
     """The tap weights of metric samples (``solid_angle_roots``); a dummy without ``metric``."""
-    from .kernels.supersample import solid_angle_roots
+    from ..kernels.supersample import solid_angle_roots
 
     if not metric:
         return np.zeros((1, 1))
