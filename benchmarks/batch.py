@@ -37,9 +37,8 @@ import time
 from pathlib import Path
 from typing import Any
 
-import numpy as np
-
 import _common as common
+import numpy as np
 
 RECIPE = """\
 [defaults]

@@ -34,11 +34,10 @@ import argparse
 import math
 import sys
 
+import _common as common
 import numba
 import numpy as np
 from numba import njit, prange
-
-import _common as common
 
 # canonical faces (SPEC §2, OpenEXR): rows F, R, U for +X -X +Y -Y +Z -Z
 BASIS = np.array([

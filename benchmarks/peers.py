@@ -30,11 +30,11 @@ import gc
 import os
 import sys
 import time
-from typing import Any, Callable
-
-import numpy as np
+from collections.abc import Callable
+from typing import Any
 
 import _common as common
+import numpy as np
 
 # py360convert's face keys and the GL faces they hold (FEATURES §2.8, SPEC §2:
 # GL faces match py360convert's e2c).  envmap's faces are stored +X -X +Y -Y +Z -Z.

@@ -24,9 +24,8 @@ import os
 import sys
 import time
 
-import numpy as np
-
 import _common as common
+import numpy as np
 
 FIXED_WIDTH = 8192
 IMAGE = common.REPO / "docs" / "images" / "scaling.png"

@@ -40,9 +40,8 @@ import time
 from pathlib import Path
 from typing import Any
 
-import numpy as np
-
 import _common as common
+import numpy as np
 
 CACHE = common.RESULTS / "cache"
 IMAGE = common.REPO / "docs" / "images" / "tradeoff.png"

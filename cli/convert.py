@@ -124,8 +124,8 @@ PROGRESS_MIN_TEXELS = 4_000_000
 def _announce_first_compile(env, to_layout, size, quality, filter_name, supersample,
                             rotate) -> None:
     """Say why the very first conversion of its kind after installing takes longer."""
-    from envmap.kernels.jit import cache_is_warm
     from envmap.convert import conversion_kernel
+    from envmap.kernels.jit import cache_is_warm
 
     kernel = conversion_kernel(env, to_layout, size, filter_name, quality=quality,
                                supersample=supersample, rotate=rotate)

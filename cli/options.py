@@ -22,8 +22,8 @@ import click
 from envmap.conventions import FILTER_CODES
 from envmap.environment import FACE_TOKEN
 from envmap.errors import EnvmapError
-from envmap.projections.presets import PRESETS
 from envmap.projections import LAYOUT_NAMES
+from envmap.projections.presets import PRESETS
 
 __all__ = [
     "PROG",
@@ -78,7 +78,7 @@ class CliError(click.ClickException):
 
     exit_code = 2
 
-    def show(self, file=None) -> None:  # noqa: D102 - click's signature
+    def show(self, file=None) -> None:
         click.echo(f"{PROG}: error: {self.format_message()}", err=True)
 
 

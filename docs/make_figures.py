@@ -42,13 +42,13 @@ import matplotlib
 
 matplotlib.use("Agg")
 
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-from PIL import Image  # noqa: E402
-from numpy.typing import NDArray  # noqa: E402
+import matplotlib.pyplot as plt
+import numpy as np
+from numpy.typing import NDArray
+from PIL import Image
 
-import envmap  # noqa: E402
-from envmap.io import linear_to_srgb, write_image  # noqa: E402
+import envmap
+from envmap.io import linear_to_srgb, write_image
 
 DOCS_DIR = Path(__file__).resolve().parent
 """The folder holding this script (``docs/``)."""
@@ -257,13 +257,13 @@ def check_claims(pattern: envmap.EnvironmentMap) -> None:
     m = 32
     exr = envmap.convert(pattern, "faces", size=m, filter="nearest").pixels
     glf = envmap.convert(pattern, "faces", size=m, filter="nearest", preset="gl").pixels
-    turned = lambda face: face[::-1, ::-1]  # noqa: E731  (a 180-degree turn)
+    turned = lambda face: face[::-1, ::-1]
     assert np.array_equal(glf[0], exr[1]) and np.array_equal(glf[1], exr[0])
     assert np.array_equal(glf[2], turned(exr[2])) and np.array_equal(glf[3], turned(exr[3]))
     assert np.array_equal(glf[4], exr[4]) and np.array_equal(glf[5], exr[5])
     hcross = envmap.convert(pattern, "hcross", size=m, filter="nearest").pixels
     vcross = envmap.convert(pattern, "vcross", size=m, filter="nearest").pixels
-    cell = lambda image, row, col: image[row * m:(row + 1) * m, col * m:(col + 1) * m]  # noqa: E731
+    cell = lambda image, row, col: image[row * m:(row + 1) * m, col * m:(col + 1) * m]
     hcross_cells = {(0, 1): turned(exr[2]), (1, 0): exr[0], (1, 1): exr[4], (1, 2): exr[1],
                     (1, 3): exr[5], (2, 1): turned(exr[3])}
     for (row, col), face in hcross_cells.items():

@@ -36,21 +36,20 @@ from __future__ import annotations
 import argparse
 import io
 import json
-import math
 from pathlib import Path
 
 import matplotlib
 
 matplotlib.use("Agg")
 
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-from PIL import Image  # noqa: E402
+import matplotlib.pyplot as plt
+import numpy as np
+from PIL import Image
 
-import envmap  # noqa: E402
-import envmap.render as R  # noqa: E402
-from envmap.io import linear_to_srgb  # noqa: E402
-from envmap.data.shapes import grid_patch, icosphere  # noqa: E402
+import envmap
+import envmap.render as R
+from envmap.data.shapes import grid_patch, icosphere
+from envmap.io import linear_to_srgb
 
 ROOT = Path(__file__).resolve().parent.parent
 SAMPLES = ROOT / "samples"

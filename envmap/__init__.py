@@ -15,10 +15,10 @@ from importlib.metadata import PackageNotFoundError, version
 from .convert import QUALITY_LEVELS, convert, natural_size, sample
 from .environment import EnvironmentMap, detect_layout, read
 from .errors import EnvmapError, EnvmapWarning, ImageIOError, LayoutError, OutputExistsError
-from .projections.presets import PRESETS
 from .projections import LAYOUT_NAMES, get_projection
-from .rotation import rotation_matrix
+from .projections.presets import PRESETS
 from .projections.spheremap import sphere_map_uv, sphere_map_uv_reflect
+from .rotation import rotation_matrix
 
 try:
     __version__ = version("envmap")

@@ -2,21 +2,22 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable, Sequence
 from dataclasses import replace
-from typing import Callable, Literal, Sequence
+from typing import Literal
 
 import numpy as np
 
 from .conventions import CUBE, FILTER_CODES, LATLONG
 from .environment import EnvironmentMap
-from .sampling.buffers import output_buffer
 from .errors import EnvmapError, LayoutError
+from .projections import LAYOUT_NAMES, get_projection
+from .projections.presets import get_preset
+from .rotation import RotationLike, as_rotation
+from .sampling.buffers import output_buffer
 from .sampling.mipmap import build_pyramid, single_level
 from .sampling.plan import BAND_TEXELS, compute_plan_rows, plan_for, plan_is_cacheable
-from .projections.presets import get_preset
 from .sampling.supersample import resample_supersampled
-from .projections import LAYOUT_NAMES, get_projection
-from .rotation import RotationLike, as_rotation
 
 __all__ = ["convert", "sample", "natural_size", "QUALITY_LEVELS", "FilterName", "QualityName"]
 

@@ -10,8 +10,8 @@ from typing import Any
 import numpy as np
 
 from .errors import ImageIOError, LayoutError
-from .projections.presets import get_preset
 from .projections import LAYOUT_NAMES, Projection, get_projection
+from .projections.presets import get_preset
 
 __all__ = ["EnvironmentMap", "read", "detect_layout", "FACE_TOKEN"]
 
@@ -101,7 +101,7 @@ class EnvironmentMap:
         channel_names: tuple[str, ...] | None = None,
         alpha_channel: int | None = None,
         metadata: dict[str, Any] | None = None,
-    ) -> "EnvironmentMap":
+    ) -> EnvironmentMap:
         """Wrap an array as an environment map, checking its shape.
 
         Parameters
@@ -217,13 +217,13 @@ class EnvironmentMap:
 
     # --- conversion and output -----------------------------------------------
 
-    def convert(self, to: str, **options: Any) -> "EnvironmentMap":
+    def convert(self, to: str, **options: Any) -> EnvironmentMap:
         """Shorthand for :func:`envmap.convert` (same options)."""
         from .convert import convert
 
         return convert(self, to, **options)
 
-    def with_pixels(self, pixels: np.ndarray, layout: str, preset: str) -> "EnvironmentMap":
+    def with_pixels(self, pixels: np.ndarray, layout: str, preset: str) -> EnvironmentMap:
         """A copy carrying this map's channels and metadata with new pixels."""
         return replace(self, pixels=pixels, layout=layout, preset=preset, source=None,
                        file_dtype=None, face_subset=None)

@@ -8,11 +8,12 @@ yaw moves what was at +Z (the lat-long centre) towards +X.
 
 from __future__ import annotations
 
-from typing import Sequence, Union
+from collections.abc import Sequence
+from typing import Union
 
 import numpy as np
 
-from .errors import EnvmapError
+from .errors import RotationError
 
 __all__ = ["rotation_matrix", "as_rotation", "RotationLike"]
 
@@ -52,7 +53,3 @@ def as_rotation(rotate: RotationLike) -> np.ndarray:
     if not np.allclose(array @ array.T, np.eye(3), atol=1e-6) or np.linalg.det(array) < 0:
         raise RotationError("`rotate` matrix must be a proper rotation (orthonormal, det +1)")
     return array
-
-
-class RotationError(EnvmapError, ValueError):
-    """A rotation was given in a form envmap does not accept."""

@@ -46,8 +46,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 import envmap
-from envmap.testing.raytrace import render_mirror_sphere
 from envmap.data.scenes import orientation_pattern, sky_scene
+from envmap.testing.raytrace import render_mirror_sphere
 
 SAMPLES_DIR = Path(__file__).resolve().parent
 """Default output folder: the folder holding this script."""

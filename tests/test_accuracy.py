@@ -36,14 +36,14 @@ DRIFT_TOLERANCE_TEXELS = 0.05
 # --- sources ------------------------------------------------------------------------
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def _analytic(layout: str) -> envmap.EnvironmentMap:
     """The analytic scene as texel means (a coarse quadrature: only the input matters here)."""
     texels = gt.exact_texels(layout, ANALYTIC_SIZES[layout], spacing_deg=0.5)
     return envmap.EnvironmentMap.from_array(texels.astype(np.float32), layout)
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def _sample(name: str) -> envmap.EnvironmentMap:
     if name == "sky_mirrorball":
         return envmap.read(SAMPLES / "sky_mirrorball.exr", layout="mirrorball")
@@ -136,7 +136,7 @@ def _angle(a: np.ndarray, b: np.ndarray) -> float:
     return float(np.arctan2(np.linalg.norm(np.cross(a, b)), np.dot(a, b)))
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def _sun_map(index: int) -> envmap.EnvironmentMap:
     sun = gt.SCENE.suns[index]
     scene = gt.AnalyticEnvironment(suns=(sun,))

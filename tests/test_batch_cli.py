@@ -19,15 +19,20 @@ from pathlib import Path
 import numpy as np
 import pytest
 from click.testing import CliRunner
+from envmap_cli.main import cli
 
 import envmap
 import envmap.io
 from envmap import pipeline
 from envmap.pipeline import hash_file, load_manifest
-from envmap_cli.main import cli
 
-from .test_pipeline import (SAMPLES, hidden_temporaries, visible_files, write_latlong,
-                            write_square_without_layout)
+from .test_pipeline import (
+    SAMPLES,
+    hidden_temporaries,
+    visible_files,
+    write_latlong,
+    write_square_without_layout,
+)
 
 ENVMAP = [sys.executable, "-c", "from envmap_cli.main import cli; cli(prog_name='envmap')"]
 """The command line in a fresh interpreter (as the installed ``envmap`` script runs it)."""

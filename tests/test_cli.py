@@ -16,11 +16,11 @@ import click
 import numpy as np
 import pytest
 from click.testing import CliRunner
+from envmap_cli.main import cli
+from envmap_cli.options import parse_rotation
 
 import envmap
 import envmap.io
-from envmap_cli.main import cli
-from envmap_cli.options import parse_rotation
 
 SIZE = 32
 """Lat-long width of the test inputs (face edge 8): small, so the suite stays fast."""
@@ -443,7 +443,6 @@ def test_installed_executable_converts(tmp_path):
 
 def test_convert_only_some_faces(tmp_path):
     from click.testing import CliRunner
-
     from envmap_cli.main import cli
 
     dirs, _ = envmap.texel_directions("latlong", 64)
@@ -462,7 +461,6 @@ def test_convert_only_some_faces(tmp_path):
 
 def test_convert_writes_a_tone_mapped_preview_and_warns_about_clipping(tmp_path):
     from click.testing import CliRunner
-
     from envmap_cli.main import cli
 
     image = np.full((32, 64, 3), 0.2, np.float32)
@@ -484,7 +482,6 @@ def test_convert_writes_a_tone_mapped_preview_and_warns_about_clipping(tmp_path)
 
 def test_info_on_a_folder_reports_every_file_and_flags_the_bad_ones(tmp_path):
     from click.testing import CliRunner
-
     from envmap_cli.main import cli
 
     dirs, _ = envmap.texel_directions("latlong", 32)

@@ -9,7 +9,6 @@ import pytest
 
 import envmap
 from envmap.kernels import resample as kernels
-
 from envmap.testing import reference
 
 LAYOUTS = ("latlong", "mirrorball", "angular", "faces", "hcross", "vcross", "hstrip", "vstrip")

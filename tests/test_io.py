@@ -16,17 +16,17 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
+import envmap.io._atomic as atomic_module
+import envmap.io._write as write_module
 from envmap.errors import EnvmapWarning, ImageIOError, OutputExistsError
 from envmap.io import (
     SUPPORTED_EXTENSIONS,
+    linear_to_srgb,
     read_image,
+    srgb_to_linear,
     write_image,
     write_images,
-    linear_to_srgb,
-    srgb_to_linear,
 )
-import envmap.io._atomic as atomic_module
-import envmap.io._write as write_module
 from envmap.io._exr_attributes import mark_envmap
 
 HALF_EPSILON = 2.0**-11

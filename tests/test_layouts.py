@@ -8,8 +8,8 @@ import numpy as np
 import pytest
 
 import envmap
-from envmap.projections.layouts import GRID_SHAPES, cells_of
 from envmap.projections import get_projection
+from envmap.projections.layouts import GRID_SHAPES, cells_of
 
 CUBE_LAYOUTS = ("faces", "hcross", "vcross", "hstrip", "vstrip")
 PRESETS = ("openexr", "gl")

@@ -15,8 +15,17 @@ import pytest
 import envmap
 import envmap.io
 from envmap import pipeline
-from envmap.pipeline import (BatchInterrupted, ManifestError, PipelineError, Recipe, RecipeError,
-                             expand_inputs, hash_file, load_manifest, load_recipe)
+from envmap.pipeline import (
+    BatchInterrupted,
+    ManifestError,
+    PipelineError,
+    Recipe,
+    RecipeError,
+    expand_inputs,
+    hash_file,
+    load_manifest,
+    load_recipe,
+)
 from envmap.pipeline.hashing import hash_files
 from envmap.pipeline.naming import TemplateError, input_stem, render_name, safe_target
 from envmap.pipeline.runner import TEMPORARY_FILE

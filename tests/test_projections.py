@@ -11,8 +11,8 @@ from hypothesis import example, given, settings
 import envmap
 from envmap.kernels import geometry
 from envmap.projections import get_projection
-
 from envmap.testing import reference
+
 from .strategies import unit_directions, unit_interval
 
 SPHERICAL = ("latlong", "mirrorball", "angular")

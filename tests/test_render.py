@@ -21,14 +21,14 @@ from click.testing import CliRunner
 
 import envmap
 import envmap.render as R
+from envmap.data.shapes import bumpy_sphere, grid_patch, icosphere, torus_knot
 from envmap.errors import EnvmapError, EnvmapWarning
 from envmap.render import raster
 from envmap.render.analysis import build_grid, surface_rays
-from envmap.render.camera import Camera, CameraError, orbit_direction
+from envmap.render.camera import Camera, orbit_direction
 from envmap.render.mesh import Mesh, MeshError, load_mesh, smooth_normals
 from envmap.render.output import animation_path, frame_paths
 from envmap.render.renderer import RenderError, resolve_camera
-from envmap.data.shapes import bumpy_sphere, grid_patch, icosphere, torus_knot
 from envmap.render.tonemap import KNEE, display, roll_off
 
 SAMPLES = Path(__file__).resolve().parent.parent / "samples"

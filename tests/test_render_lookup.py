@@ -18,12 +18,12 @@ import pytest
 
 import envmap
 import envmap.render as R
+from envmap.data.shapes import icosphere, torus_knot
 from envmap.render._latlong import atan2, latlong_points
 from envmap.render.analysis import surface_rays
 from envmap.render.camera import Camera
 from envmap.render.mesh import Mesh
 from envmap.render.renderer import resolve_camera
-from envmap.data.shapes import icosphere, torus_knot
 
 
 def test_atan2_is_within_two_ulp_of_math_atan2():

@@ -15,10 +15,10 @@ import numpy as np
 
 import envmap
 import envmap.render as R
+from envmap.data.shapes import grid_patch, torus_knot
 from envmap.render.mesh import Mesh
 from envmap.render.raster import Scratch, prepare
 from envmap.render.renderer import _POOLS, _scratch_for, resolve_camera
-from envmap.data.shapes import grid_patch, torus_knot
 
 SKY = Path(__file__).resolve().parent.parent / "samples" / "sky_latlong.exr"
 

@@ -12,13 +12,6 @@ from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 
 import envmap
-from envmap.testing.raytrace import (
-    VIEW_DIRECTION,
-    intersect_unit_sphere,
-    reflect,
-    render_mirror_sphere,
-    trace_orthographic_rays,
-)
 from envmap.data.scenes import (
     AXIS_LABELS,
     LABEL_CELL,
@@ -28,6 +21,13 @@ from envmap.data.scenes import (
     orientation_pattern,
     sky_scene,
     text_bitmap,
+)
+from envmap.testing.raytrace import (
+    VIEW_DIRECTION,
+    intersect_unit_sphere,
+    reflect,
+    render_mirror_sphere,
+    trace_orthographic_rays,
 )
 
 INK_THRESHOLD = 0.05

@@ -23,8 +23,8 @@ Public names
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass
-from typing import Mapping
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray

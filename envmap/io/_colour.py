@@ -18,7 +18,7 @@ and management - Part 2-1: Default RGB colour space - sRGB.
 
 from __future__ import annotations
 
-from functools import lru_cache
+from functools import cache
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -119,7 +119,7 @@ def linear_to_srgb(x: ArrayLike) -> NDArray[np.float32]:
     return encoded.astype(np.float32)
 
 
-@lru_cache(maxsize=None)
+@cache
 def _decoding_table(dtype: str, srgb: bool) -> NDArray[np.float32]:
     """Return the float32 value of every integer code of `dtype`, read-only.
 

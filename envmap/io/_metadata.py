@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import os
 from collections.abc import Iterable, Mapping
+
 import OpenImageIO as oiio
 
 from envmap.errors import ImageIOError

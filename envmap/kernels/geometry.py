@@ -19,8 +19,8 @@ from __future__ import annotations
 
 import math
 
-from .jit import jit
 from .arctan import atan2
+from .jit import jit
 
 PI = math.pi
 TWO_PI = 2.0 * math.pi

@@ -29,9 +29,15 @@ import math
 
 import numpy as np
 
+from .geometry import (
+    FACE_EDGE_INSIDE,
+    cube_face_direction,
+    cube_face_uv,
+    image_point,
+    latlong_uv_of_angles,
+    texel_direction,
+)
 from .jit import jit, jit_blend, jit_parallel, jit_parallel_blend, prange
-from .geometry import (FACE_EDGE_INSIDE, cube_face_direction, cube_face_uv, image_point,
-                       latlong_uv_of_angles, texel_direction)
 from .resample import disk_rim_point, sample_cell, sample_weighted
 
 NO_DIRECTION = -1

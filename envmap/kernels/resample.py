@@ -18,9 +18,10 @@ from __future__ import annotations
 
 import math
 
-from .jit import jit, jit_parallel, prange
 from .footprint import texel_solid_angle
-from .geometry import cube_face_direction, cube_face_uv, image_point, normalize as normalize_direction, texel_direction
+from .geometry import cube_face_direction, cube_face_uv, image_point, texel_direction
+from .geometry import normalize as normalize_direction
+from .jit import jit, jit_parallel, prange
 
 
 @jit

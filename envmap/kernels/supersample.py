@@ -28,12 +28,18 @@ from __future__ import annotations
 
 import math
 
-from .jit import jit
 from .footprint import texel_solid_angle
 from .geometry import PI, cube_face_direction, image_point, latlong_uv_of_angles, texel_direction
+from .jit import jit
 from .plan import FRACTION_SCALE, NO_DIRECTION, decode_general
-from .resample import (add_four_taps, disk_rim_point, finish_texel, sample_bilinear_metric,
-                       sample_weighted, texel_cell)
+from .resample import (
+    add_four_taps,
+    disk_rim_point,
+    finish_texel,
+    sample_bilinear_metric,
+    sample_weighted,
+    texel_cell,
+)
 
 
 @jit

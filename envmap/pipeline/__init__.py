@@ -22,7 +22,7 @@ Importing this package imports neither numba nor dask.
 
 from __future__ import annotations
 
-from .errors import ManifestError, PipelineError, RecipeError
+from .errors import ManifestError, PipelineError, RecipeError, TemplateError
 from .hashing import hash_file
 from .inputs import InputItem, expand_inputs
 from .manifest import InputRecord, Manifest, OutputRecord, load_manifest

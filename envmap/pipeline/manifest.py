@@ -209,7 +209,7 @@ class InputRecord:
         return data
 
     @classmethod
-    def from_dict(cls, data: dict[str, Any]) -> "InputRecord":
+    def from_dict(cls, data: dict[str, Any]) -> InputRecord:
         """Rebuild a record from :meth:`to_dict` output (unknown keys are ignored)."""
         known = {f.name for f in fields(cls)}
         output_known = {f.name for f in fields(OutputRecord)}
@@ -297,7 +297,7 @@ class Manifest:
         }
 
     @classmethod
-    def from_dict(cls, data: Any, path: Path | None = None) -> "Manifest":
+    def from_dict(cls, data: Any, path: Path | None = None) -> Manifest:
         """Rebuild a manifest from its JSON structure, checking its format and version."""
         where = str(path) if path is not None else "manifest"
         if not isinstance(data, dict) or data.get("format") != MANIFEST_FORMAT:

@@ -32,6 +32,7 @@ from dataclasses import dataclass
 from pathlib import Path, PurePosixPath, PureWindowsPath
 
 from envmap.environment import FACE_TOKEN
+from envmap.errors import TemplateError
 
 __all__ = [
     "NAME_TOKENS",
@@ -51,10 +52,6 @@ DEFAULT_NAME = "{stem}_{layout}.{ext}"
 """Name of an output when neither the output nor the recipe's defaults give one."""
 
 _FORMATTER = string.Formatter()
-
-
-class TemplateError(ValueError):
-    """A template or a rendered name is not acceptable; the message says why."""
 
 
 @dataclass(frozen=True)

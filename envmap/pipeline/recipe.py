@@ -52,8 +52,8 @@ from pathlib import Path
 from typing import Any
 
 from envmap.environment import FACE_TOKEN
-from envmap.projections.presets import PRESETS
 from envmap.projections import LAYOUT_NAMES
+from envmap.projections.presets import PRESETS
 
 from .errors import RecipeError
 from .naming import DEFAULT_NAME, TemplateError, check_template, render_name
@@ -189,7 +189,7 @@ class Recipe:
     # --- construction ---------------------------------------------------------
 
     @classmethod
-    def from_toml(cls, text: str, source: str | None = None) -> "Recipe":
+    def from_toml(cls, text: str, source: str | None = None) -> Recipe:
         """Parse TOML text (``source`` names it in messages)."""
         try:
             data = tomllib.loads(text)
@@ -203,19 +203,19 @@ class Recipe:
         return cls.from_dict(data, source=source, _lines=_KeyLines(text))
 
     @classmethod
-    def from_file(cls, path: str | os.PathLike[str]) -> "Recipe":
+    def from_file(cls, path: str | os.PathLike[str]) -> Recipe:
         """Read a TOML recipe file."""
         return load_recipe(path)
 
     @classmethod
     def from_dict(cls, data: Mapping[str, Any], source: str | None = None, *,
-                  _lines: "_KeyLines | None" = None) -> "Recipe":
+                  _lines: _KeyLines | None = None) -> Recipe:
         """Build a recipe from the structure the TOML holds (a dict of tables)."""
         checker = _Checker(source, _lines or _KeyLines(""))
         return checker.recipe(data)
 
     @classmethod
-    def single(cls, layout: str, **options: Any) -> "Recipe":
+    def single(cls, layout: str, **options: Any) -> Recipe:
         """A one-output recipe: ``Recipe.single("hcross", size=512, format="png")``.
 
         ``from``/``from_preset`` (as ``from_layout``, ``from_preset``) and
@@ -246,14 +246,14 @@ class Recipe:
         return InputOptions(**merged)
 
     def with_input_options(self, from_layout: str | None = None,
-                           from_preset: str | None = None) -> "Recipe":
+                           from_preset: str | None = None) -> Recipe:
         """A copy whose last rule sets ``from``/``from_preset`` for every input."""
         if from_layout is None and from_preset is None:
             return self
         rule = InputRule("*", from_layout=from_layout, from_preset=from_preset)
         return replace(self, inputs=self.inputs + (rule,))
 
-    def with_default_name(self, name: str) -> "Recipe":
+    def with_default_name(self, name: str) -> Recipe:
         """A copy in which outputs that use the default name use ``name`` instead."""
         outputs = []
         for number, output in enumerate(self.outputs, 1):

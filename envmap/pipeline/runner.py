@@ -34,9 +34,11 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from envmap.errors import BatchInterrupted
+
 from .errors import ManifestError, PipelineError
 from .inputs import InputItem, expand_inputs
-from .manifest import (DEFAULT_MANIFEST_NAME, InputRecord, Manifest, load_manifest, utc_now)
+from .manifest import DEFAULT_MANIFEST_NAME, InputRecord, Manifest, load_manifest, utc_now
 from .naming import TemplateError, input_stem, render_name
 from .recipe import Recipe, load_recipe
 from .worker import Job, configure_threads, process
@@ -174,17 +176,6 @@ class BatchResult:
         if self.interrupted:
             text += f"; interrupted with {self.total - len(self.records)} inputs left"
         return text
-
-
-class BatchInterrupted(KeyboardInterrupt):
-    """The batch was interrupted (Ctrl-C, SIGTERM); ``result`` says what was done.
-
-    The manifest was saved first, so a rerun goes on from there.
-    """
-
-    def __init__(self, result: BatchResult) -> None:
-        super().__init__("batch interrupted")
-        self.result = result
 
 
 # --- the entry point --------------------------------------------------------------

@@ -8,11 +8,11 @@
 from __future__ import annotations
 
 from ..errors import LayoutError
-from .layouts import CUBE_LAYOUTS
 from .base import Projection
 from .cube import CubeLayout, cube_texel_solid_angles
 from .disk import Angular, MirrorBall
 from .latlong import LatLong
+from .layouts import CUBE_LAYOUTS
 
 __all__ = [
     "Projection",

@@ -14,8 +14,8 @@ import numpy as np
 
 from ..conventions import CUBE
 from ..errors import LayoutError
-from .layouts import GRID_SHAPES, CubeTables, cube_tables
 from .base import Projection
+from .layouts import GRID_SHAPES, CubeTables, cube_tables
 
 __all__ = ["CubeLayout", "cube_texel_solid_angles"]
 

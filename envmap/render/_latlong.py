@@ -18,8 +18,8 @@ from __future__ import annotations
 
 import math
 
-from ..kernels.jit import jit
 from ..kernels.arctan import INV_PI, INV_TWO_PI, atan2
+from ..kernels.jit import jit
 
 __all__ = ["atan2", "latlong_points"]
 

@@ -43,8 +43,8 @@ import math
 
 import numpy as np
 
-from ..kernels.jit import jit, jit_parallel, prange
 from ..kernels.geometry import normalize
+from ..kernels.jit import jit, jit_parallel, prange
 from ..kernels.resample import sample_direction, sample_point
 from ._latlong import latlong_points
 from ._raster_kernels import raster_band

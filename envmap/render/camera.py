@@ -30,13 +30,13 @@ Public names
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass, replace
-from typing import Sequence
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from ..errors import EnvmapError
+from ..errors import CameraError
 
 __all__ = ["Camera", "CameraError", "orbit_direction", "DEFAULT_FOV", "DEFAULT_ORBIT",
            "FRAMING_MARGIN"]
@@ -49,10 +49,6 @@ DEFAULT_ORBIT = (30.0, 20.0)
 
 FRAMING_MARGIN = 1.25
 """The automatic camera fits the mesh's bounding sphere enlarged by this factor."""
-
-
-class CameraError(EnvmapError, ValueError):
-    """A camera cannot be built from the values given."""
 
 
 def _vector(value: ArrayLike, name: str) -> NDArray[np.float64]:
@@ -122,7 +118,7 @@ class Camera:
         size: tuple[int, int] = (512, 512),
         fov: float | None = None,
         ortho: float | None = None,
-    ) -> "Camera":
+    ) -> Camera:
         """A camera at ``eye`` looking at ``target``.
 
         Parameters
@@ -163,7 +159,7 @@ class Camera:
         size: tuple[int, int] = (512, 512),
         fov: float | None = None,
         ortho: float | None = None,
-    ) -> "Camera":
+    ) -> Camera:
         """A camera at ``distance`` from ``target`` in the direction of :func:`orbit_direction`.
 
         The up hint is the direction of increasing elevation, so the view
@@ -194,7 +190,7 @@ class Camera:
         size: tuple[int, int] = (512, 512),
         fov: float | None = None,
         ortho: float | None = None,
-    ) -> "Camera":
+    ) -> Camera:
         """An orbiting camera that fits a bounding sphere in the image.
 
         Parameters
@@ -228,7 +224,7 @@ class Camera:
         return cls.orbit(centre, azimuth, elevation, distance, size=size, fov=fov, ortho=ortho)
 
     @classmethod
-    def _from_forward(cls, eye, forward, up_hint, size, fov, ortho) -> "Camera":
+    def _from_forward(cls, eye, forward, up_hint, size, fov, ortho) -> Camera:
         width, height = _size(size)
         if fov is not None and ortho is not None:
             raise CameraError("give either a field of view (fov) or an orthographic height "
@@ -282,12 +278,12 @@ class Camera:
         """
         return np.stack([self.right, self.up, -self.forward])
 
-    def with_size(self, size: tuple[int, int]) -> "Camera":
+    def with_size(self, size: tuple[int, int]) -> Camera:
         """The same view at another image size (width, height)."""
         width, height = _size(size)
         return replace(self, width=width, height=height)
 
-    def rotated(self, angle: float, centre: ArrayLike, axis: ArrayLike = (0.0, 1.0, 0.0)) -> "Camera":
+    def rotated(self, angle: float, centre: ArrayLike, axis: ArrayLike = (0.0, 1.0, 0.0)) -> Camera:
         """The camera turned by ``angle`` degrees about a line (right-hand rule).
 
         Used for turntables: the eye orbits ``centre`` about ``axis`` and the

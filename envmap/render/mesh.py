@@ -46,7 +46,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from ..errors import EnvmapError, EnvmapWarning
+from ..errors import EnvmapWarning, MeshError
 
 __all__ = ["Mesh", "MeshError", "load_mesh", "as_mesh", "smooth_normals", "MESH_EXTENSIONS"]
 
@@ -60,10 +60,6 @@ DEGENERATE_AREA = 1e-24
 
 PRECISION_WARNING = 1e-9
 """Warn when the mesh's size is below this fraction of its distance from the origin."""
-
-
-class MeshError(EnvmapError, ValueError):
-    """A mesh file is missing or unreadable, or mesh arrays are malformed."""
 
 
 @dataclass(frozen=True, eq=False)
@@ -114,7 +110,7 @@ class Mesh:
         normals: ArrayLike | None = None,
         *,
         source: str | None = None,
-    ) -> "Mesh":
+    ) -> Mesh:
         """Clean arrays into a :class:`Mesh` (see the module notes).
 
         Parameters

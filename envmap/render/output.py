@@ -39,8 +39,15 @@ from numpy.typing import NDArray
 
 from ..errors import ImageIOError
 from .mesh import as_mesh
-from .renderer import (RenderError, RenderResult, as_environment, check_options,
-                       checked_environment, draw, resolve_camera)
+from .renderer import (
+    RenderError,
+    RenderResult,
+    as_environment,
+    check_options,
+    checked_environment,
+    draw,
+    resolve_camera,
+)
 from .tonemap import display
 
 __all__ = ["render_file", "render_turntable", "write_result", "frame_paths", "animation_path",

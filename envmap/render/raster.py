@@ -153,8 +153,15 @@ def prepare(mesh: Mesh, camera: Camera, k: int = 1, *, backfaces: str = "shade",
         result then shares them (and is only valid until the scratch's next
         use). By default they are new arrays.
     """
-    from ._raster_kernels import (FAN_SLOTS, MAX_POLYGON, clip_triangles, count_bins, fill_bins,
-                                  project_vertices, setup_triangles)
+    from ._raster_kernels import (
+        FAN_SLOTS,
+        MAX_POLYGON,
+        clip_triangles,
+        count_bins,
+        fill_bins,
+        project_vertices,
+        setup_triangles,
+    )
 
     if backfaces not in BACKFACE_MODES:
         raise CameraError(f"`backfaces` must be one of {', '.join(BACKFACE_MODES)}; "

@@ -26,15 +26,16 @@ import os
 import threading
 import time
 import weakref
+from collections.abc import Iterator, Sequence
 from contextlib import contextmanager
 from dataclasses import dataclass, field
-from typing import Any, Iterator, Literal, Sequence
+from typing import Any, Literal
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from ..environment import EnvironmentMap, detect_layout
-from ..errors import EnvmapError
+from ..errors import RenderError
 from .camera import DEFAULT_ORBIT, Camera, CameraError
 from .mesh import Mesh, as_mesh
 from .raster import BACKFACE_MODES, Scratch, prepare, unit_camera
@@ -58,10 +59,6 @@ MAX_BALL_SIZE = 4096
 """Largest mirror ball made for ``spheremap`` mode."""
 
 Mode = Literal["reflect", "spheremap"]
-
-
-class RenderError(EnvmapError, ValueError):
-    """Render options that do not fit together or are out of range."""
 
 
 @dataclass(frozen=True, eq=False)
@@ -481,7 +478,7 @@ def check_options(*, mode: str = "reflect", filter: str = "bilinear", backfaces:
                           tuple(tint.tolist()), fresnel)
 
 
-_CHECKED: "weakref.WeakKeyDictionary[EnvironmentMap, bool]" = weakref.WeakKeyDictionary()
+_CHECKED: weakref.WeakKeyDictionary[EnvironmentMap, bool] = weakref.WeakKeyDictionary()
 """Maps already found finite (maps are immutable), so turntables check once."""
 
 
@@ -511,7 +508,7 @@ def draw(mesh: Mesh, env: EnvironmentMap, unit: Camera, world: Camera, options: 
         return _draw_with(scratch, mesh, env, unit, world, options, ball_size, start)
 
 
-_POOLS: "weakref.WeakKeyDictionary[Mesh, list[Scratch]]" = weakref.WeakKeyDictionary()
+_POOLS: weakref.WeakKeyDictionary[Mesh, list[Scratch]] = weakref.WeakKeyDictionary()
 """Work buffers of recent renders, per mesh (see :class:`envmap.render.raster.Scratch`)."""
 _POOLS_LOCK = threading.Lock()
 POOL_SIZE = 2

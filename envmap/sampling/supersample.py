@@ -12,13 +12,13 @@ times the size of the output.
 from __future__ import annotations
 
 import threading
+from collections.abc import Callable, Sequence
 from concurrent.futures import ThreadPoolExecutor
-from typing import Callable, Sequence
 
 import numpy as np
 
-from .plan import LATLONG, latlong_angles, plan_entries
 from ..projections import Projection
+from .plan import LATLONG, latlong_angles, plan_entries
 
 __all__ = ["resample_supersampled", "BATCH_SAMPLES"]
 

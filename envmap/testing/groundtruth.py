@@ -49,8 +49,8 @@ SPEC §3 (solid angles, energy) and §4 (how accuracy is measured).
 from __future__ import annotations
 
 import math
+from collections.abc import Iterable
 from dataclasses import dataclass, replace
-from typing import Iterable
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -275,7 +275,7 @@ class AnalyticEnvironment:
     suns: tuple[Lobe, ...] = ()
     checker: Checker | None = None
 
-    def only(self, *parts: str) -> "AnalyticEnvironment":
+    def only(self, *parts: str) -> AnalyticEnvironment:
         """The same environment with every part not named in `parts` removed.
 
         Raises
