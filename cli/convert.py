@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import contextlib
 import logging
+import math
 import sys
 import time
 from pathlib import Path
@@ -29,16 +30,11 @@ def describe(env) -> str:
     return text
 
 
-def _output_paths(out_path: str, to_layout: str, preset: str,
-                  faces: list[str] | None = None) -> list[Path]:
-    """The files a conversion will write: one, or one per face for a ``{face}`` pattern."""
-    from envmap.environment import FACE_TOKEN
-    from envmap.projections.presets import PRESETS
-
-    if to_layout != "faces":
-        return [Path(out_path)]
-    names = [name for name in PRESETS[preset].face_names if faces is None or name in faces]
-    return [Path(out_path.replace(FACE_TOKEN, name)) for name in names]
+def _check_exposure(ctx, param, value: float) -> float:
+    """Callback: a finite exposure in stops."""
+    if not math.isfinite(value):
+        raise click.BadParameter(f"expected a finite number of stops; got {value}")
+    return value
 
 
 def _parse_faces(ctx, param, value):
@@ -73,17 +69,6 @@ def _check_arguments(ctx, in_path, out_path, to_layout, from_layout, size) -> st
             f"the size of a lat-long is its width and must be even; got {size}",
             ctx=ctx, param_hint="'--size'")
     return from_layout
-
-
-def _check_extension(path: Path) -> None:
-    """Refuse an output whose extension names no format envmap writes."""
-    from envmap.io import SUPPORTED_EXTENSIONS
-
-    if path.suffix.lower() not in SUPPORTED_EXTENSIONS:
-        found = f"extension {path.suffix!r}" if path.suffix else "no extension"
-        raise options.CliError(
-            f"{path}: cannot write image: unsupported file type ({found}); expected one of "
-            f"{', '.join(SUPPORTED_EXTENSIONS)}")
 
 
 _LDR_EXTENSIONS = (".png", ".jpg", ".jpeg")
@@ -168,12 +153,14 @@ def _progress_bar(ctx, env, to_layout, size, preset):
 @click.option("--preview", "preview_path", default=None, metavar="PREVIEW.png",
               help="Also write a tone-mapped 8-bit sRGB preview of the result.")
 @click.option("--exposure", type=float, default=0.0, show_default=True, metavar="EV",
-              help="Exposure of --preview, in stops.")
+              callback=_check_exposure, help="Exposure of --preview, in stops.")
+@click.option("--drop-alpha", is_flag=True, default=False,
+              help="Leave the alpha channel out (for .hdr and .jpg, which store none).")
 @options.overwrite_opt
 @click.pass_context
 def convert(ctx, in_path, out_path, to_layout, from_layout, from_preset, size, quality,
             filter_name, supersample, nan_policy, rotate, preset, dtype, compression, linear,
-            linear_input, faces, preview_path, exposure, overwrite):
+            linear_input, faces, preview_path, exposure, drop_alpha, overwrite):
     """Convert the environment map IN to the layout --to and write it to OUT.
 
     The format of OUT follows its extension (.exr, .hdr, .png, .jpg, .tif).
@@ -199,25 +186,30 @@ def convert(ctx, in_path, out_path, to_layout, from_layout, from_preset, size, q
             raise click.BadParameter(
                 f"--faces selects faces of --to faces; got --to {to_layout}",
                 ctx=ctx, param_hint="'--faces'")
-        known = PRESETS[preset].face_names
+        known = PRESETS[preset or "openexr"].face_names
         unknown = [name for name in faces if name not in known]
         if unknown:
             raise click.BadParameter(
                 f"unknown face {unknown[0]!r}; expected some of {','.join(known)}",
                 ctx=ctx, param_hint="'--faces'")
-    targets = _output_paths(out_path, to_layout, preset, faces)
-    _check_extension(targets[0])
-    if preview_path is not None:
-        _check_extension(Path(preview_path))
-        targets = targets + [Path(preview_path)]
-    options.check_output_targets(targets, overwrite)
-
     import envmap
+    from envmap.io.write_map import check_output
 
+    also = () if preview_path is None else (preview_path,)
+    check = dict(dtype=dtype, compression=compression, overwrite=overwrite, faces=faces,
+                 also=also)
+    check_output(out_path, to_layout, preset or "openexr", None, **check)  # before reading
     start = time.perf_counter()
     env = envmap.read(in_path, layout=from_layout, preset=from_preset,
                       linear=True if linear_input else None)
     log.debug("read %s: %r", in_path, env)
+    if preset is None:
+        preset = env.preset if env.layout in envmap.projections.CUBE_LAYOUTS else "openexr"
+    dropped = env.alpha_channel is not None and drop_alpha
+    check_output(out_path, to_layout, preset, env.channels - dropped,
+                 alpha=env.alpha_channel is not None and not dropped, **check)
+    envmap.check_convert(env, to_layout, size=size, filter=filter_name, rotate=rotate,
+                         preset=preset, quality=quality, supersample=supersample, nan=nan_policy)
     _announce_first_compile(env, to_layout, size, quality, filter_name, supersample, rotate)
     with _progress_bar(ctx, env, to_layout, size, preset) as report:
         out = envmap.convert(env, to_layout, size=size, filter=filter_name, rotate=rotate,
@@ -225,7 +217,7 @@ def convert(ctx, in_path, out_path, to_layout, from_layout, from_preset, size, q
                              nan=nan_policy, progress=report, faces=faces)
     log.debug("converted in %.2f s: %r", time.perf_counter() - start, out)
     out.write(out_path, overwrite=overwrite, dtype=dtype, compression=compression,
-              linear=True if linear else None)
+              linear=True if linear else None, drop_alpha=drop_alpha)
     _warn_if_clipped(out, out_path, linear)
     if preview_path is not None:
         _write_preview(out, preview_path, exposure, overwrite)

@@ -19,11 +19,13 @@ from pathlib import Path
 
 import click
 
-from envmap.conventions import FILTER_CODES
-from envmap.environment import FACE_TOKEN
+from envmap.conventions import FACE_TOKEN
 from envmap.errors import EnvmapError
+from envmap.io import FILE_FORMATS
+from envmap.limits import MAX_SUPERSAMPLE
 from envmap.projections import LAYOUT_NAMES
 from envmap.projections.presets import PRESETS
+from envmap.sampling.quality import FILTERS, NAN_POLICIES, QUALITY_LEVELS, choice_help
 
 __all__ = [
     "PROG",
@@ -66,8 +68,27 @@ _HELP_REQUESTS: tuple[type[BaseException], ...] = tuple(
 )
 """click (>= 8.2) raises this usage error to print help for a bare ``envmap``."""
 
-WRITE_DTYPES = ("half", "float", "uint8", "uint16")
+WRITE_DTYPES: tuple[str, ...] = tuple(dict.fromkeys(
+    dtype for file_format in FILE_FORMATS.values() for dtype in file_format.dtypes))
 """Sample types ``--dtype`` accepts (the output format decides which apply)."""
+
+DEFAULT_QUALITY = "balanced"
+"""The quality level every user gets unless they ask for another."""
+
+
+def _format_defaults() -> str:
+    """'half for .exr, uint8 for .png, ...', from the format registry."""
+    return ", ".join(f"{file_format.default_dtype} for {extension}"
+                     for extension, file_format in FILE_FORMATS.items())
+
+
+def _compressions() -> str:
+    """'.exr: zip, none, ...; .tif: ...', from the format registry."""
+    seen: dict[str, str] = {}
+    for extension, file_format in FILE_FORMATS.items():
+        if file_format.compressions and file_format.name not in seen:
+            seen[file_format.name] = f"{extension}: {', '.join(file_format.compressions)}"
+    return "; ".join(seen.values())
 
 
 # --- errors ------------------------------------------------------------------
@@ -185,7 +206,7 @@ _presets = click.Choice(tuple(PRESETS))
 
 to_opt = click.option(
     "--to", "to_layout", type=_layouts, required=True,
-    help="Output layout.",
+    help="Output layout (" + ", ".join(LAYOUT_NAMES) + ").",
 )
 from_opt = click.option(
     "--from", "from_layout", type=_layouts, default=None,
@@ -197,8 +218,9 @@ from_preset_opt = click.option(
     help="Face convention of input faces and strips. Default: recorded in the file, else openexr.",
 )
 preset_opt = click.option(
-    "--preset", type=_presets, default="openexr", show_default=True,
-    help="Face convention of output faces and strips.",
+    "--preset", type=_presets, default=None,
+    help="Face convention of output faces and strips. Default: the input's, for cube "
+         "inputs, else openexr.",
 )
 size_opt = click.option(
     "--size", type=click.IntRange(min=1), default=None,
@@ -206,25 +228,22 @@ size_opt = click.option(
          "edge. Default: keep the input's resolution.",
 )
 quality_opt = click.option(
-    "--quality", type=click.Choice(("fast", "balanced", "best")), default="balanced",
+    "--quality", type=click.Choice(tuple(QUALITY_LEVELS)), default=DEFAULT_QUALITY,
     show_default=True,
-    help="Speed-accuracy trade: fast = one bilinear tap per texel; balanced = 2x2 to 4x4 "
-         "bilinear samples per texel weighted by solid angle, mip levels when shrinking; "
-         "best = the same with 4x4 to 8x8 samples.",
+    help="Speed-accuracy trade. " + choice_help(QUALITY_LEVELS) + ".",
 )
 filter_opt = click.option(
-    "--filter", "filter_name", type=click.Choice(tuple(FILTER_CODES)), default=None,
-    help="Sampling filter (overrides --quality).",
+    "--filter", "filter_name", type=click.Choice(tuple(FILTERS)), default=None,
+    help="Sampling filter, overriding --quality's. " + choice_help(FILTERS) + ".",
 )
 supersample_opt = click.option(
-    "--supersample", type=click.IntRange(min=1), default=None, metavar="K",
-    help="Average KxK samples per output texel (overrides --quality).",
+    "--supersample", type=click.IntRange(min=1, max=MAX_SUPERSAMPLE), default=None, metavar="K",
+    help=f"Average KxK samples per output texel, K <= {MAX_SUPERSAMPLE} (overrides --quality).",
 )
 nan_opt = click.option(
-    "--nan", "nan_policy", type=click.Choice(("error", "zero", "keep")), default="error",
+    "--nan", "nan_policy", type=click.Choice(tuple(NAN_POLICIES)), default=next(iter(NAN_POLICIES)),
     show_default=True,
-    help="NaN/Inf input the conversion reads: refuse (reporting count and first place), "
-         "replace with 0, or keep.",
+    help="NaN/Inf input the conversion reads. " + choice_help(NAN_POLICIES) + ".",
 )
 linear_input_opt = click.option(
     "--linear-input", is_flag=True, default=False,
@@ -237,11 +256,11 @@ rotate_opt = click.option(
 )
 dtype_opt = click.option(
     "--dtype", type=click.Choice(WRITE_DTYPES), default=None,
-    help="Output sample type. Default: half for EXR, uint8 for PNG/JPEG, uint16 for TIFF.",
+    help="Output sample type. Default: " + _format_defaults() + ".",
 )
 compression_opt = click.option(
     "--compression", default=None, metavar="NAME",
-    help="Output compression (EXR: zip, piz, dwaa, none...; TIFF: zip, lzw...).",
+    help="Output compression, the format's first by default (" + _compressions() + ").",
 )
 linear_opt = click.option(
     "--linear", is_flag=True, default=False,

@@ -12,8 +12,10 @@ from __future__ import annotations
 
 from importlib.metadata import PackageNotFoundError, version
 
-from .convert import QUALITY_LEVELS, convert, natural_size, sample
-from .environment import EnvironmentMap, detect_layout, read
+from .convert import QUALITY_LEVELS, check_convert, convert, natural_size, sample
+from .environment import EnvironmentMap
+from .io.read_map import detect_layout, read
+from .io.write_map import write
 from .errors import EnvmapError, EnvmapWarning, ImageIOError, LayoutError, OutputExistsError
 from .projections import LAYOUT_NAMES, get_projection
 from .projections.presets import PRESETS
@@ -28,7 +30,9 @@ except PackageNotFoundError:  # running from a source tree that is not installed
 __all__ = [
     "EnvironmentMap",
     "read",
+    "write",
     "convert",
+    "check_convert",
     "sample",
     "natural_size",
     "QUALITY_LEVELS",

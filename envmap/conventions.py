@@ -12,6 +12,9 @@ __all__ = [
     "AXES",
     "AXIS_NAMES",
     "FACE_NAMES",
+    "FACE_TOKEN",
+    "LAYOUT_ATTRIBUTE",
+    "PRESET_ATTRIBUTE",
     "LATLONG",
     "MIRRORBALL",
     "ANGULAR",
@@ -38,6 +41,14 @@ AXIS_NAMES: tuple[str, ...] = ("+X", "-X", "+Y", "-Y", "+Z", "-Z")
 
 FACE_NAMES: tuple[str, ...] = ("px", "nx", "py", "ny", "pz", "nz")
 """Default file-name tokens of the six faces, in face order."""
+
+FACE_TOKEN = "{face}"
+"""The token a ``faces`` file-name pattern must contain."""
+
+LAYOUT_ATTRIBUTE = "envmap:layout"
+"""Metadata key under which envmap records the layout of files it writes."""
+PRESET_ATTRIBUTE = "envmap:preset"
+"""Metadata key under which envmap records the face preset of files it writes."""
 
 # Projection codes shared by the Python objects and the numba kernels.
 LATLONG = 0

@@ -2,71 +2,36 @@
 
 from __future__ import annotations
 
+import functools
+import warnings
 from collections.abc import Callable, Sequence
 from dataclasses import replace
-from typing import Literal
+from typing import TYPE_CHECKING, Any, Literal, NamedTuple
 
 import numpy as np
 
 from .conventions import CUBE, FILTER_CODES, LATLONG
-from .environment import EnvironmentMap
-from .errors import EnvmapError, LayoutError
-from .projections import LAYOUT_NAMES, get_projection
-from .projections.presets import get_preset
+from .errors import ArgumentError, EnvmapError, LayoutError
+from .limits import check_memory, check_supersample
+from .projections import LAYOUT_NAMES, get_layout, get_projection
+from .projections.presets import PresetName, get_preset
+from .projections.registry import LayoutName
 from .rotation import RotationLike, as_rotation
+
 from .sampling.buffers import output_buffer
+from .sampling.quality import (ADAPTIVE_DEFAULT, FILTERS, NAN_POLICIES, QUALITY_LEVELS, FilterName,
+                               NanPolicyName, QualityLevel, QualityName, get_quality)
 from .sampling.mipmap import build_pyramid, single_level
 from .sampling.plan import BAND_TEXELS, compute_plan_rows, plan_for, plan_is_cacheable
 from .sampling.supersample import resample_supersampled
 
-__all__ = ["convert", "sample", "natural_size", "QUALITY_LEVELS", "FilterName", "QualityName"]
+if TYPE_CHECKING:
+    from .environment import EnvironmentMap
 
-FilterName = Literal["nearest", "bilinear", "bicubic"]
-QualityName = Literal["fast", "balanced", "best"]
-NanPolicy = Literal["error", "zero", "keep"]
+__all__ = ["convert", "check_convert", "sample", "natural_size", "QUALITY_LEVELS", "FilterName",
+           "QualityName"]
+
 BILINEAR = FILTER_CODES["bilinear"]
-
-QUALITY_LEVELS: dict[str, dict[str, object]] = {
-    "fast": {"filter": "bilinear", "supersample": 1, "prefilter": False, "lod_bias": 0.0},
-    "balanced": {"filter": "bilinear", "supersample": "adaptive", "adaptive": (1.5, 2, 4),
-                 "prefilter": True, "lod_bias": 0.0, "weights": "solid_angle"},
-    "best": {"filter": "bilinear", "supersample": "adaptive", "adaptive": (2.0, 4, 8),
-             "prefilter": True, "lod_bias": 0.0, "weights": "solid_angle"},
-}
-"""What each ``quality`` means.
-
-* ``fast``: one bilinear tap per texel; aliases when the output is smaller.
-* ``balanced``: about 1.5 bilinear samples per source texel and axis under each
-  output texel (2 x 2 to 4 x 4 stratified), with mip levels beyond that; the
-  default.
-* ``best``: about two samples per source texel and axis (4 x 4 to 8 x 8), with
-  mips beyond: texel means, hence the flux, are integrated.
-
-Both weigh by solid angle (``"weights": "solid_angle"``): each sample by the
-output's solid angle at it, each bilinear tap by tent x the square root of its
-own solid angle over the sample's.  A plain tent passes a source texel's flux
-on centred (1/6) grad ln(solid angle) texel away from the texel, towards its
-larger neighbours, and round trips walk (a sun 10 degrees from the zenith moved
-0.125 texel in ten lat-long <-> cube trips); the square root takes half that
-shift away, which keeps the walk under 0.05 texel and, at ``best``, the flux
-of 16-texel faces (their edges, where the solid angle has a kink, count most)
-within 0.1 % (docs/accuracy.md, "Drift over round trips").  The price is a bias of interpolated values towards the larger
-texels, a twelfth of the gradient of ln(solid angle) per texel: median 0.02
-texel on 8-texel faces (0.006 with equal weights), 0.001 on 128-texel ones,
-up to 0.07 texel on the rows next to a lat-long pole.
-
-``adaptive`` is (samples per source texel and axis, fewest, most per axis).
-``filter=`` and ``supersample=`` override a level's choice.  The measurements
-behind these choices are in docs/accuracy.md.  Bicubic (``filter="bicubic"``)
-is sharper when magnifying but its clamp trades energy near highlights, so no
-level uses it by default.  Between cube layouts of one face size, without a
-rotation, every level and filter copies texels (SPEC: layouts are
-rearrangements), unless ``supersample=`` asks for samples.
-"""
-
-ADAPTIVE_DEFAULT = (2.0, 2, 8)
-"""(density, fewest, most) of ``supersample="adaptive"`` when the quality
-level names none."""
 
 PROGRESS_BANDS = 20
 """Bands of rows a conversion is split into when progress is reported."""
@@ -75,10 +40,6 @@ MIP_THRESHOLD = 1.5
 """Build a pyramid only when output texels are this many times larger (in
 solid angle, on average) than source texels: below it no sample needs one."""
 
-_WIDTH_PER_SIZE = {"latlong": 1.0, "mirrorball": 2.0, "angular": 1.0, "faces": 4.0,
-                   "hcross": 4.0, "vcross": 4.0, "hstrip": 4.0, "vstrip": 4.0}
-"""Lat-long width equivalent to one unit of each layout's ``size``."""
-
 
 def natural_size(source: EnvironmentMap, to: str) -> int:
     """The output ``size`` that keeps the source's resolution.
@@ -86,24 +47,51 @@ def natural_size(source: EnvironmentMap, to: str) -> int:
     Sizes are matched through the equivalent lat-long width W: a cube face
     of W/4, a mirror ball of W/2 and an angular map of W.
     """
-    width = source.size * _WIDTH_PER_SIZE[source.layout]
-    size = max(1, int(round(width / _WIDTH_PER_SIZE[to])))
+    width = source.size * get_layout(source.layout).width_per_size
+    size = max(1, int(round(width / get_layout(to).width_per_size)))
     return size + (size % 2) if to == "latlong" else size
 
 
+_POSITIONAL_SINCE_0_1 = ("size", "filter", "rotate", "preset")
+"""Options of :func:`convert` that 0.1 also took by position (deprecated)."""
+
+
+def _keyword_options(function):
+    """Let 0.1's positional options of ``convert`` through, with a DeprecationWarning."""
+
+    @functools.wraps(function)
+    def wrapper(env, to, *args, **options):
+        if args:
+            if len(args) > len(_POSITIONAL_SINCE_0_1):
+                raise ArgumentError(f"convert takes 2 positional arguments (env, to); got "
+                                    f"{2 + len(args)}")
+            names = _POSITIONAL_SINCE_0_1[:len(args)]
+            warnings.warn(f"pass {', '.join(names)} to envmap.convert by keyword "
+                          f"({names[0]}=...); positional options go in 0.3",
+                          DeprecationWarning, stacklevel=2)
+            for name, value in zip(names, args):
+                if name in options:
+                    raise ArgumentError(f"convert got {name!r} twice")
+                options[name] = value
+        return function(env, to, **options)
+
+    return wrapper
+
+
+@_keyword_options
 def convert(
     env: EnvironmentMap,
-    to: str,
+    to: LayoutName | str,
+    *,
     size: int | None = None,
     filter: FilterName | None = None,
     rotate: RotationLike = None,
-    preset: str = "openexr",
-    *,
+    preset: PresetName | str | None = None,
     quality: QualityName = "balanced",
     supersample: int | Literal["adaptive"] | None = None,
     prefilter: bool | None = None,
     lod_bias: float | None = None,
-    nan: NanPolicy = "error",
+    nan: NanPolicyName = "error",
     fill: float = 0.0,
     progress: Callable[[int, int], None] | None = None,
     faces: Sequence[str] | None = None,
@@ -130,8 +118,9 @@ def convert(
     rotate : (yaw, pitch, roll) degrees or (3, 3) matrix, optional
         Rotation of the environment applied in the same pass:
         ``out(d) = in(R^T d)``.
-    preset : str
-        Face convention of the output's faces and strips (``openexr``, ``gl``).
+    preset : str, optional
+        Face convention of the output's faces and strips (``openexr``, ``gl``);
+        by default the source's when it is a cube layout, else ``openexr``.
     quality : {"fast", "balanced", "best"}
         Speed-accuracy trade (see :data:`QUALITY_LEVELS`).
     supersample : int or "adaptive", optional
@@ -165,45 +154,24 @@ def convert(
     EnvironmentMap
         float32 pixels, same channels and metadata as ``env``.
     """
-    if to not in LAYOUT_NAMES:
-        raise LayoutError(f"unknown layout {to!r}; expected one of {', '.join(LAYOUT_NAMES)}")
-    if quality not in QUALITY_LEVELS:
-        raise EnvmapError(
-            f"unknown quality {quality!r}; expected one of {', '.join(QUALITY_LEVELS)}")
-    level = QUALITY_LEVELS[quality]
-    chosen_sampling = supersample is not None and supersample != 1
-    filter, supersample, prefilter = _level_choices(level, filter, supersample, prefilter)
-    lod_bias = level["lod_bias"] if lod_bias is None else lod_bias
-    adaptive = np.asarray(level.get("adaptive", ADAPTIVE_DEFAULT), dtype=np.float64)
-    if filter not in FILTER_CODES:
-        raise EnvmapError(
-            f"unknown filter {filter!r}; expected one of {', '.join(FILTER_CODES)}")
-    get_preset(preset)
-    if size is None:
-        size = natural_size(env, to)
-    if int(size) != size or size < 1:
-        raise EnvmapError(f"`size` must be a positive integer; got {size!r}")
-    if to == "latlong" and size % 2:
-        raise EnvmapError(f"`size` of a lat-long is its width and must be even; got {size}")
-    if supersample == "adaptive":
-        supersample = 0
-    elif (isinstance(supersample, str) or int(supersample) != supersample
-          or supersample < 1):
-        raise EnvmapError(
-            f"`supersample` must be a positive integer or 'adaptive'; got {supersample!r}")
-    supersample = int(supersample)
-    rotation = as_rotation(rotate)
-
-    if nan not in ("error", "zero", "keep"):
-        raise EnvmapError(f"unknown nan policy {nan!r}; expected one of error, zero, keep")
-    target = get_projection(to, preset)
-    metric = level.get("weights") == "solid_angle"
+    chosen = _resolve(env, to, size=size, filter=filter, rotate=rotate, preset=preset,
+                      quality=quality, supersample=supersample, prefilter=prefilter,
+                      lod_bias=lod_bias, nan=nan)
+    level, filter, supersample, prefilter, lod_bias, adaptive, preset, size, rotation, target = (
+        chosen.level, chosen.filter, chosen.supersample, chosen.prefilter, chosen.lod_bias,
+        chosen.adaptive, chosen.preset, chosen.size, chosen.rotation, chosen.target)
+    chosen_sampling = chosen.chosen_sampling
+    metric = level.solid_angle_weights
     if not chosen_sampling and _copies_texels(env, target, int(size), rotation):
-        # the same cube texels in another layout or preset: each output texel
-        # is the source texel with its centre's direction, copied, at every
-        # quality (a filter would only blur it)
+        # the same texels, or the same cube texels in another layout or preset:
+        # each output texel is the source texel with its centre's direction,
+        # copied, at every quality (a filter would only blur it)
         filter, supersample, prefilter, metric = "nearest", 1, False, False
-    settings = dict(target=target, size=int(size), rotation=rotation,
+        # a disk's rim texels hold coverage a nearest tap would not: copy the image
+        same_image = target.kind != CUBE
+    else:
+        same_image = False
+    settings = dict(same_image=same_image, target=target, size=int(size), rotation=rotation,
                     filter_code=FILTER_CODES[filter], supersample=supersample,
                     prefilter=bool(prefilter), lod_bias=float(lod_bias), adaptive=adaptive,
                     metric=metric, fill=float(fill),
@@ -213,7 +181,7 @@ def convert(
         # a NaN or Inf was read (or a sum overflowed): find out which, on the whole source
         count, place = _non_finite_values(env)
         if count and nan == "error":
-            raise EnvmapError(
+            raise ArgumentError(
                 f"{env.source or 'environment'}: expected finite values; found {count} NaN/Inf "
                 f"(first at {place}); use --nan zero|keep (nan=...) to convert anyway"
             )
@@ -224,13 +192,118 @@ def convert(
     return _result(env, out, to, preset, int(size), settings["subset"])
 
 
-def _resample_image(env, image, *, target, size, rotation, filter_code, supersample, prefilter,
-                    lod_bias, adaptive, metric, fill, subset, progress):
+class _Choices(NamedTuple):
+    """A conversion's settings once a quality level's defaults are filled in and checked."""
+
+    level: QualityLevel
+    chosen_sampling: bool
+    filter: str
+    supersample: int
+    prefilter: bool
+    lod_bias: float
+    adaptive: np.ndarray
+    preset: str
+    size: int
+    rotation: np.ndarray
+    target: Any
+
+
+def _resolve(env: EnvironmentMap, to: str, *, size, filter, rotate, preset, quality, supersample,
+             prefilter, lod_bias, nan) -> _Choices:
+    """Check a conversion's options and fill in the quality level's, before any work."""
+    if to not in LAYOUT_NAMES:
+        raise LayoutError(f"unknown layout {to!r}; expected one of {', '.join(LAYOUT_NAMES)}")
+    level = get_quality(quality)
+    chosen_sampling = supersample is not None and supersample != 1
+    filter, supersample, prefilter = _level_choices(level, filter, supersample, prefilter)
+    lod_bias = level.lod_bias if lod_bias is None else lod_bias
+    adaptive = np.asarray(level.adaptive, dtype=np.float64)
+    if filter not in FILTERS:
+        raise ArgumentError(
+            f"unknown filter {filter!r}; expected one of {', '.join(FILTERS)}")
+    if preset is None:
+        # keep the source's face convention (an in-place resize must not change it)
+        preset = env.preset if get_layout(env.layout).is_cube else "openexr"
+    get_preset(preset)
+    if size is None:
+        size = natural_size(env, to)
+    if int(size) != size or size < 1:
+        raise ArgumentError(f"`size` must be a positive integer; got {size!r}")
+    if to == "latlong" and size % 2:
+        raise ArgumentError(f"`size` of a lat-long is its width and must be even; got {size}")
+    if supersample == "adaptive":
+        supersample = 0
+    elif (isinstance(supersample, str) or int(supersample) != supersample
+          or supersample < 1):
+        raise ArgumentError(
+            f"`supersample` must be a positive integer or 'adaptive'; got {supersample!r}")
+    supersample = int(supersample)
+    rotation = as_rotation(rotate)
+
+    if nan not in NAN_POLICIES:
+        raise ArgumentError(
+            f"unknown nan policy {nan!r}; expected one of {', '.join(NAN_POLICIES)}")
+    target = get_projection(to, preset)
+    _check_resources(env, target, to, int(size), supersample)
+    return _Choices(level, chosen_sampling, filter, supersample, bool(prefilter), float(lod_bias),
+                    adaptive, preset, int(size), rotation, target)
+
+
+def check_convert(
+    env: EnvironmentMap,
+    to: LayoutName | str,
+    *,
+    size: int | None = None,
+    filter: FilterName | None = None,
+    rotate: RotationLike = None,
+    preset: PresetName | str | None = None,
+    quality: QualityName = "balanced",
+    supersample: int | Literal["adaptive"] | None = None,
+    nan: NanPolicyName = "error",
+) -> None:
+    """Check what :func:`convert` would check, without converting.
+
+    Options, sizes, and the memory and samples the conversion would need are
+    checked from the sizes alone, so a command or a pipeline can refuse bad
+    work before it starts (or shows progress).
+
+    Raises
+    ------
+    ArgumentError, LayoutError, RotationError
+        For options out of their domain.
+    ResourceError
+        When the output would not fit in the memory available.
+    """
+    _resolve(env, to, size=size, filter=filter, rotate=rotate, preset=preset, quality=quality,
+             supersample=supersample, prefilter=None, lod_bias=None, nan=nan)
+
+
+def _check_resources(env: EnvironmentMap, target, to: str, size: int, supersample: int) -> None:
+    """Refuse, before anything is allocated, a conversion beyond memory or sample bounds.
+
+    The output (float32) and a sampling plan of 8 bytes a texel, or a
+    pyramid a third the size of the source, are what a conversion allocates.
+    """
+    height, width = target.image_shape(size)
+    texels = height * width
+    needed = texels * env.channels * 4 + max(texels * 8, env.pixels.nbytes // 3)
+    check_memory(needed, f"a {width}x{height} {to} with {env.channels} channels")
+    check_supersample(supersample, texels)
+
+
+def _resample_image(env, image, *, same_image, target, size, rotation, filter_code, supersample,
+                    prefilter, lod_bias, adaptive, metric, fill, subset, progress):
     """Resample ``image`` (``env``'s pixels, or a cleaned copy) into ``target``.
 
     Returns the (H, W, C) float32 output and whether it is all finite (False
-    as soon as a NaN or Inf was read; see :func:`_convert_by_plan`).
+    as soon as a NaN or Inf was read; see :func:`_convert_by_plan`).  With
+    ``same_image`` (the same spherical layout and size, no rotation) the
+    output is a copy of ``image``.
     """
+    if same_image:
+        if progress is not None:
+            progress(image.shape[0], image.shape[0])
+        return image.copy(), _all_finite(image)
     from .kernels.jit import NS_PER_GATHER, NS_PER_SAMPLE, threads_for
     from .kernels.resample import resample
 
@@ -289,22 +362,27 @@ def _resample_image(env, image, *, target, size, rotation, filter_code, supersam
 
 
 def _copies_texels(env: EnvironmentMap, target, size: int, rotation: np.ndarray) -> bool:
-    """Whether a conversion only rearranges cube texels (SPEC: layouts are never resampled).
+    """Whether a conversion only copies or rearranges texels (layouts are never resampled).
 
-    Cube to cube with the same face size and no rotation: every output texel
-    centre's direction is a source texel centre's, where every filter reads
-    the texel itself.  ``convert`` then copies texels at any quality and with
-    any filter, unless the caller asked for supersampling.
+    Cube to cube with the same face size, or a spherical layout to itself at
+    the same size, without a rotation: every output texel centre's direction
+    is a source texel centre's, where every filter reads the texel itself.
+    ``convert`` then copies texels at any quality and with any filter, unless
+    the caller asked for supersampling.
     """
-    return (env.projection.kind == CUBE and target.kind == CUBE and size == env.size
-            and np.array_equal(rotation, np.eye(3)))
+    if not np.array_equal(rotation, np.eye(3)) or size != env.size:
+        return False
+    source = env.projection
+    if source.kind == CUBE:
+        return bool(target.kind == CUBE)
+    return bool(target.kind == source.kind)
 
 
-def _level_choices(level, filter, supersample, prefilter):
+def _level_choices(level: QualityLevel, filter, supersample, prefilter):
     """A quality level's filter, supersample and prefilter, where the caller named none."""
-    return (level["filter"] if filter is None else filter,
-            level["supersample"] if supersample is None else supersample,
-            level["prefilter"] if prefilter is None else prefilter)
+    return (level.filter if filter is None else filter,
+            level.supersample if supersample is None else supersample,
+            level.prefilter if prefilter is None else prefilter)
 
 
 def _path(source, source_shape, target, target_shape, supersample, prefilter, metric,
@@ -361,7 +439,7 @@ def conversion_kernel(env: EnvironmentMap, to: str, size: int | None = None,
     if not chosen_sampling and _copies_texels(env, target, size, rotation):
         return gather_general
     path = _path(env.projection, env.image.shape, target, target.image_shape(size), count,
-                 bool(prefilter), level.get("weights") == "solid_angle", FILTER_CODES[filter])
+                 bool(prefilter), level.solid_angle_weights, FILTER_CODES[filter])
     if path == "plan":
         return gather_direct if filter == "bilinear" else gather_general
     return average_subsamples if path == "staged" else resample
@@ -381,16 +459,16 @@ def _face_subset(faces, to, preset) -> list[int] | None:
     if faces is None:
         return None
     if to != "faces":
-        raise EnvmapError(f"`faces` selects faces of the 'faces' layout; got to={to!r}")
+        raise ArgumentError(f"`faces` selects faces of the 'faces' layout; got to={to!r}")
     names = get_preset(preset).face_names
     chosen = []
     for name in faces:
         if name not in names:
-            raise EnvmapError(
+            raise ArgumentError(
                 f"unknown face {name!r}; expected some of {', '.join(names)}")
         chosen.append(names.index(name))
     if not chosen:
-        raise EnvmapError("`faces` names no face; expected some of " + ", ".join(names))
+        raise ArgumentError("`faces` names no face; expected some of " + ", ".join(names))
     return sorted(set(chosen))
 
 
@@ -543,12 +621,12 @@ def sample(env: EnvironmentMap, dirs: np.ndarray, filter: FilterName = "bilinear
     """
     from .kernels.resample import sample_directions
 
-    if filter not in FILTER_CODES:
-        raise EnvmapError(
-            f"unknown filter {filter!r}; expected one of {', '.join(FILTER_CODES)}")
+    if filter not in FILTERS:
+        raise ArgumentError(
+            f"unknown filter {filter!r}; expected one of {', '.join(FILTERS)}")
     dirs = np.asarray(dirs, dtype=np.float64)
     if dirs.shape[-1:] != (3,):
-        raise EnvmapError(f"`dirs` must have shape (..., 3); got {dirs.shape}")
+        raise ArgumentError(f"`dirs` must have shape (..., 3); got {dirs.shape}")
     flat = np.ascontiguousarray(dirs.reshape(-1, 3))
     image = env.image
     tables = env.projection.tables(image.shape[:2])

@@ -7,12 +7,11 @@
 
 from __future__ import annotations
 
-from ..errors import LayoutError
 from .base import Projection
 from .cube import CubeLayout, cube_texel_solid_angles
 from .disk import Angular, MirrorBall
 from .latlong import LatLong
-from .layouts import CUBE_LAYOUTS
+from .registry import CUBE_LAYOUTS, LAYOUT_NAMES, LAYOUTS, Layout, LayoutName, get_layout
 
 __all__ = [
     "Projection",
@@ -21,14 +20,18 @@ __all__ = [
     "Angular",
     "CubeLayout",
     "LAYOUT_NAMES",
+    "LAYOUTS",
+    "CUBE_LAYOUTS",
+    "Layout",
+    "LayoutName",
+    "get_layout",
     "get_projection",
     "cube_texel_solid_angles",
 ]
 
-LAYOUT_NAMES: tuple[str, ...] = ("latlong", "mirrorball", "angular") + CUBE_LAYOUTS
-"""Every layout name envmap reads and writes."""
-
-_SPHERICAL = {"latlong": LatLong, "mirrorball": MirrorBall, "angular": Angular}
+_SPHERICAL: dict[str, type[Projection]] = {
+    "latlong": LatLong, "mirrorball": MirrorBall, "angular": Angular}
+"""The projection class of each spherical projection kind of the layout registry."""
 
 
 def get_projection(name: str, preset: str = "openexr") -> Projection:
@@ -39,8 +42,7 @@ def get_projection(name: str, preset: str = "openexr") -> Projection:
     LayoutError
         For an unknown name; the message lists the known ones.
     """
-    if name in _SPHERICAL:
-        return _SPHERICAL[name]()
-    if name in CUBE_LAYOUTS:
+    layout = get_layout(name)
+    if layout.is_cube:
         return CubeLayout(name, preset)
-    raise LayoutError(f"unknown layout {name!r}; expected one of {', '.join(LAYOUT_NAMES)}")
+    return _SPHERICAL[layout.projection]()

@@ -26,20 +26,14 @@ import numpy as np
 
 from ..conventions import AXES
 from .presets import get_preset
+from .registry import CUBE_LAYOUTS, LAYOUTS
 
 __all__ = ["Cell", "CUBE_LAYOUTS", "CROSS_CELLS", "cells_of", "CubeTables", "cube_tables"]
 
-CUBE_LAYOUTS: tuple[str, ...] = ("faces", "hcross", "vcross", "hstrip", "vstrip")
-"""Names of the layouts made of cube faces."""
-
 GRID_SHAPES: dict[str, tuple[int, int]] = {
-    "faces": (6, 1),
-    "vstrip": (6, 1),
-    "hstrip": (1, 6),
-    "hcross": (3, 4),
-    "vcross": (4, 3),
+    name: layout.grid for name, layout in LAYOUTS.items() if layout.grid is not None
 }
-"""(rows, columns) of face-sized cells of each cube layout."""
+"""(rows, columns) of face-sized cells of each cube layout (from the layout registry)."""
 
 PX, NX, PY, NY, PZ, NZ = range(6)
 

@@ -14,6 +14,7 @@ seamlessness and by its front face showing the lat-long centre.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Literal
 
 import numpy as np
 
@@ -61,6 +62,9 @@ class Preset:
                 table[face, slot] = int(np.flatnonzero((axes == world).all(axis=1))[0])
         return table
 
+
+PresetName = Literal["openexr", "gl"]
+"""Type of a preset name (the keys of :data:`PRESETS`)."""
 
 PRESETS: dict[str, Preset] = {
     preset.name: preset

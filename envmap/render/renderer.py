@@ -34,7 +34,8 @@ from typing import Any, Literal
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from ..environment import EnvironmentMap, detect_layout
+from ..environment import EnvironmentMap
+from ..io.read_map import detect_layout
 from ..errors import RenderError
 from .camera import DEFAULT_ORBIT, Camera, CameraError
 from .mesh import Mesh, as_mesh
@@ -114,7 +115,7 @@ def as_environment(env: Any, layout: str | None = None) -> EnvironmentMap:
             raise RenderError(f"`layout` {layout!r} contradicts the map's layout {env.layout!r}")
         return env
     if isinstance(env, (str, os.PathLike)):
-        from ..environment import read
+        from ..io.read_map import read
 
         return read(env, layout=layout)
     array = np.asarray(env)
