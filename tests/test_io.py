@@ -2,8 +2,10 @@
 
 from __future__ import annotations
 
+import errno
 import os
 import re
+import signal
 import subprocess
 import sys
 import warnings
@@ -233,9 +235,61 @@ def test_two_dimensional_pixels_write_one_channel(tmp_path):
 
 
 def test_integer_write_clips_to_unit_range(tmp_path):
-    write_image(tmp_path / "clip.png", np.array([[[-1.0, 0.5, 7.0]]], np.float32), linear=True)
+    with pytest.warns(EnvmapWarning, match="clipped"):
+        write_image(tmp_path / "clip.png", np.array([[[-1.0, 0.5, 7.0]]], np.float32),
+                    linear=True)
     codes, _ = _oiio_raw(tmp_path / "clip.png")
     np.testing.assert_array_equal(codes, [[[0, 128, 255]]])
+
+
+@pytest.mark.parametrize(("name", "dtype"), [("sky.png", None), ("sky.png", "uint16"),
+                                             ("sky.jpg", None), ("sky.tif", None),
+                                             ("sky.tif", "uint8")])
+def test_integer_write_warns_once_with_the_clipped_counts(tmp_path, name, dtype):
+    pixels = np.array([[[-0.5, 0.5, 2.0], [-1e-3, 3.0, 40.0], [0.0, 1.0, 0.25]]], np.float32)
+    with pytest.warns(EnvmapWarning) as record:
+        write_image(tmp_path / name, pixels, dtype=dtype)
+    assert len(record) == 1
+    message = str(record[0].message)
+    assert message.startswith(f"{tmp_path / name}: 2 values below 0 were clipped to 0 and "
+                              "3 values above 1 were clipped to 1: ")
+    assert "stores display values in [0, 1]" in message
+    assert record[0].filename == __file__  # points at the caller
+
+
+def test_integer_write_counts_clipped_alpha_and_nan(tmp_path):
+    pixels = np.array([[[0.5, np.nan, 0.5, 1.0], [0.5, 0.5, 0.5, 1.5]]], np.float32)
+    with pytest.warns(EnvmapWarning) as record:
+        write_image(tmp_path / "sky.png", pixels)
+    assert len(record) == 1
+    assert "1 values above 1 were clipped to 1 and 1 NaN values were stored as 0" in \
+        str(record[0].message)
+    codes, _ = _oiio_raw(tmp_path / "sky.png")
+    assert codes[0, 0, 1] == 0
+
+
+@pytest.mark.parametrize("name", ["sky.png", "sky.jpg", "sky.tif"])
+def test_integer_write_within_unit_range_does_not_warn(tmp_path, name):
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        write_image(tmp_path / name, np.linspace(0, 1, 12, dtype=np.float32).reshape(2, 2, 3))
+
+
+@pytest.mark.parametrize(("name", "dtype"), [("sky.exr", "float"), ("sky.hdr", None),
+                                             ("sky.tif", "float")])
+def test_float_write_keeps_values_outside_unit_range_without_warning(tmp_path, name, dtype):
+    pixels = np.array([[[-0.5, 0.5, 20.0]]], np.float32)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        write_image(tmp_path / name, pixels, dtype=dtype)
+
+
+def test_clip_warning_as_error_writes_nothing(tmp_path):
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", EnvmapWarning)
+        with pytest.raises(EnvmapWarning, match="clipped"):
+            write_image(tmp_path / "sky.png", np.full((1, 1, 3), 2.0, np.float32))
+    assert _listing(tmp_path) == []
 
 
 # --- linear flag ----------------------------------------------------------------------
@@ -515,6 +569,14 @@ def test_reading_a_directory_names_it(tmp_path):
         read_image(tmp_path / "folder.exr")
 
 
+def test_reading_a_directory_without_extension_says_it_is_a_directory(tmp_path):
+    (tmp_path / "maps").mkdir()
+    with pytest.raises(ImageIOError) as excinfo:
+        read_image(tmp_path / "maps")
+    assert _single_line_error(excinfo) == (f"{tmp_path / 'maps'}: cannot read image: expected a "
+                                           "file, found a directory")
+
+
 def test_reading_an_unsupported_extension_lists_the_supported_ones(tmp_path):
     (tmp_path / "sky.bmp").write_bytes(b"BM")
     expected = r"sky\.bmp: cannot read image: .*'\.bmp'.*\.exr, \.hdr"
@@ -627,7 +689,8 @@ def test_writing_into_a_missing_directory_names_it(tmp_path):
 def test_writing_over_an_existing_file_needs_overwrite(tmp_path):
     target = tmp_path / "out.png"
     target.write_bytes(b"precious")
-    expected = r"out\.png: output exists; pass --overwrite \(overwrite=True\) to replace it"
+    expected = (r"out\.png: output exists; pass overwrite=True, or --overwrite on the command "
+                r"line, to replace it")
     with pytest.raises(OutputExistsError, match=expected):
         write_image(target, np.ones((2, 4, 3), np.float32))
     assert target.read_bytes() == b"precious"
@@ -646,6 +709,21 @@ def test_writing_onto_a_directory_is_refused_even_with_overwrite(tmp_path):
     (tmp_path / "out.exr").mkdir()
     with pytest.raises(ImageIOError, match=r"out\.exr: .*found a directory"):
         write_image(tmp_path / "out.exr", np.ones((2, 4, 3), np.float32), overwrite=True)
+
+
+def test_writing_onto_a_directory_without_extension_says_it_is_a_directory(tmp_path):
+    (tmp_path / "out").mkdir()
+    with pytest.raises(ImageIOError) as excinfo:
+        write_image(tmp_path / "out", np.ones((2, 4, 3), np.float32))
+    assert _single_line_error(excinfo) == (f"{tmp_path / 'out'}: cannot write image: expected a "
+                                           "file path, found a directory")
+
+
+def test_writing_into_a_file_as_directory_says_what_it_found(tmp_path):
+    (tmp_path / "f").write_bytes(b"")
+    with pytest.raises(ImageIOError, match=r"expected an output directory '.*f', found a file"):
+        write_image(tmp_path / "f" / "sky.exr", np.ones((2, 4, 3), np.float32))
+    assert _listing(tmp_path) == ["f"]
 
 
 # --- atomicity ------------------------------------------------------------------------
@@ -782,6 +860,186 @@ def test_write_images_refuses_the_same_target_twice(tmp_path):
     with pytest.raises(ImageIOError, match=r"a\.exr: .*same file is given twice"):
         write_images(items)
     assert _listing(tmp_path) == []
+
+
+@pytest.mark.parametrize("raised", [KeyboardInterrupt, SystemExit])
+def test_an_interrupted_write_leaves_no_file(tmp_path, monkeypatch, raised):
+    real_write = write_module.write_raw
+
+    def write_then_interrupt(path, *args):
+        real_write(path, *args)
+        assert any(name.startswith(".sky_") for name in os.listdir(tmp_path))  # staged
+        raise raised()
+
+    monkeypatch.setattr(write_module, "write_raw", write_then_interrupt)
+    faces = {tmp_path / name: pixels for name, pixels in _faces().items()}
+    with pytest.raises(raised):
+        write_images(faces)
+    assert _listing(tmp_path) == []
+
+
+def test_a_signal_during_the_renames_comes_after_all_of_them(tmp_path, monkeypatch):
+    """Ctrl-C between two renames of a cube's faces: all six land, then the interrupt."""
+    faces = {tmp_path / name: pixels for name, pixels in _faces().items()}
+    real_replace = os.replace
+    renames: list = []
+
+    def replace_and_signal(source, target):
+        renames.append(target)
+        real_replace(source, target)
+        if len(renames) == 2:
+            signal.raise_signal(signal.SIGINT)
+
+    monkeypatch.setattr(atomic_module.os, "replace", replace_and_signal)
+    previous = signal.signal(signal.SIGINT, signal.default_int_handler)
+    try:
+        with pytest.raises(KeyboardInterrupt):
+            write_images(faces)
+    finally:
+        signal.signal(signal.SIGINT, previous)
+    assert len(renames) == 6
+    assert _listing(tmp_path) == sorted(path.name for path in faces)
+    assert signal.getsignal(signal.SIGINT) is previous
+
+
+def test_signal_handlers_are_restored_after_a_write(tmp_path):
+    before = [signal.getsignal(signum) for signum in (signal.SIGINT, signal.SIGTERM)]
+    write_image(tmp_path / "sky.exr", np.ones((2, 2, 3), np.float32))
+    assert [signal.getsignal(signum) for signum in (signal.SIGINT, signal.SIGTERM)] == before
+
+
+# --- full disks -------------------------------------------------------------------------
+
+
+def _statvfs_with_free_blocks(free_blocks: int):
+    real = os.statvfs
+
+    def statvfs(path):
+        stats = real(path)
+        return os.statvfs_result((stats.f_bsize, stats.f_frsize, stats.f_blocks, free_blocks,
+                                  free_blocks, stats.f_files, stats.f_ffree, stats.f_favail,
+                                  stats.f_flag, stats.f_namemax))
+
+    return statvfs
+
+
+def _assert_disk_full(excinfo, target: Path) -> None:
+    message = _single_line_error(excinfo)
+    assert message.startswith(f"{target}: cannot write image: disk full: ")
+    assert f"no space left on the device holding '{target.parent}'" in message
+    assert excinfo.value.errno == errno.ENOSPC
+
+
+@pytest.mark.parametrize("name", ["sky.exr", "sky.png", "sky.tif", "sky.hdr"])
+def test_a_write_that_fails_on_a_full_device_says_disk_full(tmp_path, monkeypatch, name):
+    """OpenImageIO's writers report a full disk as a failed write (PNG only in has_error)."""
+    image_output_create = oiio.ImageOutput.create
+
+    class FailingOutput:
+        """An ImageOutput whose pixels do not all reach the disk, as on ENOSPC."""
+
+        def __init__(self, real):
+            self.real = real
+            self.has_error = False
+
+        def open(self, path, spec):
+            return self.real.open(path, spec)
+
+        def write_image(self, pixels):
+            self.real.write_image(pixels)
+            self.has_error = True  # PNG: True is returned, the error only recorded
+            return name != "sky.exr"  # others: False
+
+        def geterror(self):
+            return "Write error at position 4096, could only write 0/128 bytes"
+
+        def close(self):
+            return self.real.close()
+
+    monkeypatch.setattr(oiio.ImageOutput, "create",
+                        lambda fmt: FailingOutput(image_output_create(fmt)))
+    monkeypatch.setattr(atomic_module.os, "statvfs", _statvfs_with_free_blocks(0))
+    with pytest.raises(ImageIOError) as excinfo:
+        write_image(tmp_path / name, np.ones((4, 4, 3), np.float32))
+    _assert_disk_full(excinfo, tmp_path / name)
+    assert "could only write" in str(excinfo.value)
+    assert _listing(tmp_path) == []
+
+
+def test_a_failed_write_with_room_left_is_not_called_disk_full(tmp_path, monkeypatch):
+    image_output_create = oiio.ImageOutput.create
+
+    class FailingOutput:
+        def __init__(self, real):
+            self.real = real
+            self.has_error = True
+
+        def open(self, path, spec):
+            return self.real.open(path, spec)
+
+        def write_image(self, pixels):
+            return True
+
+        def geterror(self):
+            return "some decoder trouble"
+
+        def close(self):
+            return self.real.close()
+
+    monkeypatch.setattr(oiio.ImageOutput, "create",
+                        lambda fmt: FailingOutput(image_output_create(fmt)))
+    with pytest.raises(ImageIOError, match=r"cannot write the pixels \(OpenImageIO: some") as info:
+        write_image(tmp_path / "sky.png", np.ones((4, 4, 3), np.float32))
+    assert "disk full" not in str(info.value)
+    assert _listing(tmp_path) == []
+
+
+@pytest.mark.parametrize("call", ["open", "replace"])
+def test_enospc_from_the_system_says_disk_full(tmp_path, monkeypatch, call):
+    def no_space(*args, **kwargs):
+        raise OSError(errno.ENOSPC, "No space left on device")
+
+    monkeypatch.setattr(atomic_module.os, call, no_space)
+    with pytest.raises(ImageIOError) as excinfo:
+        write_image(tmp_path / "sky.exr", np.ones((4, 4, 3), np.float32))
+    _assert_disk_full(excinfo, tmp_path / "sky.exr")
+    monkeypatch.undo()
+    assert _listing(tmp_path) == []
+
+
+def test_a_jpeg_is_refused_before_writing_when_it_may_not_fit(tmp_path, monkeypatch):
+    """libjpeg ends the process on a full disk, so the room is checked first."""
+    monkeypatch.setattr(atomic_module.os, "statvfs", _statvfs_with_free_blocks(8))
+    with pytest.raises(ImageIOError) as excinfo:
+        write_image(tmp_path / "sky.jpg", np.ones((4, 4, 3), np.float32))
+    _assert_disk_full(excinfo, tmp_path / "sky.jpg")
+    monkeypatch.undo()
+    assert _listing(tmp_path) == []
+
+
+@pytest.fixture
+def tiny_filesystem(tmp_path):
+    """A 1 MiB tmpfs, where root may mount one; else the test is skipped."""
+    mount = tmp_path / "tiny"
+    mount.mkdir()
+    done = subprocess.run(["mount", "-t", "tmpfs", "-o", "size=1m", "tmpfs", str(mount)],
+                          capture_output=True, text=True, check=False)
+    if done.returncode != 0:
+        pytest.skip(f"cannot mount a small tmpfs here: {done.stderr.strip()}")
+    try:
+        yield mount
+    finally:
+        subprocess.run(["umount", str(mount)], check=False)
+
+
+@pytest.mark.parametrize("name", ["sky.exr", "sky.png", "sky.tif", "sky.hdr", "sky.jpg"])
+def test_a_really_full_disk_says_disk_full_and_leaves_nothing(tiny_filesystem, name):
+    pixels = _rng(3).random((512, 1024, 3), dtype=np.float32)
+    with pytest.raises(ImageIOError) as excinfo:
+        write_image(tiny_filesystem / name, pixels, dtype="float" if name == "sky.exr" else None,
+                    compression="none" if name in ("sky.exr", "sky.tif") else None)
+    _assert_disk_full(excinfo, tiny_filesystem / name)
+    assert _listing(tiny_filesystem) == []
 
 
 # --- float16 range --------------------------------------------------------------------

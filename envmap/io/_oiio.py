@@ -17,12 +17,14 @@ import OpenImageIO as oiio
 from numpy.typing import NDArray
 
 from envmap.errors import ImageIOError
+from envmap.io._atomic import disk_full, disk_full_error, free_bytes
 from envmap.io._colour import MAX_CODE
 
 __all__ = ["RawImage", "read_raw", "write_raw"]
 
 UNASSOCIATED_ALPHA = "oiio:UnassociatedAlpha"
 """OpenImageIO hint and flag: alpha is straight (not premultiplied) in the file."""
+
 
 @dataclass(frozen=True)
 class RawImage:
@@ -125,6 +127,53 @@ def read_raw(path: str | os.PathLike[str], label: str) -> RawImage:
         image_input.close()
 
 
+JPEG_HEADROOM = 1 << 20
+"""Bytes allowed beyond twice the pixel data when checking room for a JPEG (header, metadata)."""
+
+
+def _check_room_for_jpeg(path: str | os.PathLike[str], pixels: NDArray[np.generic],
+                         target: str | os.PathLike[str]) -> None:
+    """Refuse a JPEG that might not fit: libjpeg ends the whole process on a full disk.
+
+    A JPEG of 8-bit pixels is never more than about 1.3 times their size
+    (noise at OpenImageIO's quality); twice that, plus room for metadata, is
+    required to be free before the file is started.
+    """
+    directory = os.path.dirname(os.path.abspath(path))
+    free = free_bytes(directory)
+    needed = 2 * pixels.nbytes + JPEG_HEADROOM
+    if free is not None and free < needed:
+        raise disk_full_error(target, directory, f" ({free} bytes free; a JPEG of this size "
+                              f"may need up to {needed})")
+
+
+def _failed_write(path: str | os.PathLike[str], target: str | os.PathLike[str], problem: str,
+                  *messages: str) -> ImageIOError:
+    """The error for a failed write step: "disk full" when the device has no space left."""
+    directory = os.path.dirname(os.path.abspath(path))
+    if disk_full(directory):
+        return disk_full_error(target, directory, _oiio_detail(*messages))
+    return _write_error(target, problem, *messages)
+
+
+BENIGN_CLOSE_MESSAGES = frozenset({"failed TIFFWriteCustomDirectory() of the Exif data"})
+"""Messages OpenImageIO leaves when closing every file of a format, complete ones included."""
+
+
+def _real_trouble(message: str, path: str | os.PathLike[str]) -> bool:
+    """Whether a message left by ``close`` means the file is incomplete.
+
+    OpenImageIO's TIFF writer reports a failed Exif directory on every file
+    it closes; that alone is no failure, unless the device is full.
+    """
+    lines = [line.strip() for line in message.splitlines() if line.strip()]
+    if not lines:
+        return False
+    if any(line not in BENIGN_CLOSE_MESSAGES for line in lines):
+        return True
+    return disk_full(os.path.dirname(os.path.abspath(path)))
+
+
 def write_raw(
     path: str | os.PathLike[str],
     file_format: str,
@@ -133,6 +182,11 @@ def write_raw(
     target: str | os.PathLike[str],
 ) -> None:
     """Write `pixels` to `path` in `file_format`, whatever its extension.
+
+    OpenImageIO's plug-ins do not all report a failed write the same way:
+    some return False, others (PNG) return True and only leave a message
+    (``has_error``). Both count as failures here, so a truncated file is
+    never taken for a complete one.
 
     Parameters
     ----------
@@ -151,18 +205,24 @@ def write_raw(
     Raises
     ------
     ImageIOError
-        OpenImageIO could not create, open, write or finish the file.
+        OpenImageIO could not create, open, write or finish the file; when
+        the device is full, the message says "disk full" and the error's
+        ``errno`` is ``ENOSPC``.
     """
+    if file_format == "jpeg":
+        _check_room_for_jpeg(path, pixels, target)
     image_output = oiio.ImageOutput.create(file_format)
     if image_output is None:
         raise _write_error(target, f"OpenImageIO has no {file_format!r} writer", oiio.geterror())
     try:
         if not image_output.open(os.fspath(path), spec):
-            raise _write_error(target, "cannot create the file", image_output.geterror())
-        if not image_output.write_image(pixels):
-            raise _write_error(target, "cannot write the pixels", image_output.geterror())
-        if not image_output.close():
-            raise _write_error(target, "cannot finish the file", image_output.geterror())
+            raise _failed_write(path, target, "cannot create the file", image_output.geterror())
+        if not image_output.write_image(pixels) or image_output.has_error:
+            raise _failed_write(path, target, "cannot write the pixels", image_output.geterror())
+        closed = image_output.close()
+        message = image_output.geterror() if image_output.has_error else ""
+        if not closed or _real_trouble(message, path):
+            raise _failed_write(path, target, "cannot finish the file", message)
     finally:
         image_output.close()
         # A traceback keeps this frame alive; drop the output object now so

@@ -145,6 +145,8 @@ def read_image(path: str | os.PathLike[str], *, linear: bool | None = None) -> I
     ((1024, 2048, 3), 'latlong')
     """
     path = Path(path)
+    if path.is_dir():  # before the extension: a folder has none, and is no image
+        raise ImageIOError(f"{path}: cannot read image: expected a file, found a directory")
     file_format = format_for_path(path, "read")
     _check_is_file(path)
     raw = read_raw(path, file_format.label)

@@ -56,6 +56,18 @@ class _WriteOptions:
 
 
 @dataclass(frozen=True)
+class _Clipped:
+    """How many values an 8- or 16-bit file could not hold: below 0, above 1, NaN."""
+
+    below: int = 0
+    above: int = 0
+    nan: int = 0
+
+    def __bool__(self) -> bool:
+        return bool(self.below or self.above or self.nan)
+
+
+@dataclass(frozen=True)
 class _EncodedImage:
     """One file ready to be written: its target, format, spec and pixels."""
 
@@ -64,6 +76,7 @@ class _EncodedImage:
     spec: oiio.ImageSpec
     pixels: NDArray[np.generic]
     clamped_count: int
+    clipped: _Clipped
 
 
 def _choice(target: Path, what: str, given: str | None, allowed: Sequence[str], label: str) -> str:
@@ -162,16 +175,32 @@ def _clamp_to_half(values: NDArray[np.float32]) -> tuple[NDArray[np.float32], in
     return values, count
 
 
+def _count_clipped(values: NDArray[np.float32]) -> _Clipped:
+    """Count the values outside [0, 1] (and the NaNs) that integer codes cannot hold."""
+    return _Clipped(below=int(np.count_nonzero(values < 0.0)),
+                    above=int(np.count_nonzero(values > 1.0)),
+                    nan=int(np.count_nonzero(np.isnan(values))))
+
+
 def _stored_values(
     values: NDArray[np.float32], dtype: str, alpha_channel: int | None, srgb: bool
-) -> tuple[NDArray[np.generic], int]:
-    """Convert linear associated pixels to what the file stores; count half clamps."""
+) -> tuple[NDArray[np.generic], int, _Clipped]:
+    """Convert linear associated pixels to what the file stores; count clamps and clips.
+
+    Integer codes hold [0, 1] only: values outside are clipped, and NaNs,
+    which no code stands for, are stored as 0.
+    """
     if dtype in MAX_CODE:
         straight = values if alpha_channel is None else dissociate_alpha(values, alpha_channel)
-        return encode_codes(straight, dtype, srgb=srgb, alpha_channel=alpha_channel), 0
+        clipped = _count_clipped(straight)
+        if clipped.nan:
+            straight = np.where(np.isnan(straight), np.float32(0.0), straight)
+        codes = encode_codes(straight, dtype, srgb=srgb, alpha_channel=alpha_channel)
+        return codes, 0, clipped
     if dtype == "half":
-        return _clamp_to_half(values)
-    return values, 0
+        clamped, count = _clamp_to_half(values)
+        return clamped, count, _Clipped()
+    return values, 0, _Clipped()
 
 
 def _image_spec(
@@ -195,6 +224,8 @@ def _image_spec(
 
 def _encode(target: Path, pixels: ArrayLike, options: _WriteOptions) -> _EncodedImage:
     """Validate one image against its target's format and encode it in memory."""
+    if target.is_dir():
+        raise ImageIOError(f"{target}: cannot write image: expected a file path, found a directory")
     file_format = format_for_path(target, "write")
     dtype = _choice(target, "dtype", options.dtype, file_format.dtypes, file_format.label)
     compression = _compression(target, file_format, options.compression)
@@ -202,19 +233,37 @@ def _encode(target: Path, pixels: ArrayLike, options: _WriteOptions) -> _Encoded
     values = _pixel_array(target, pixels, file_format)
     names = _channel_names(target, options.channel_names, values.shape[2])
     alpha_channel = _alpha_index(target, options.alpha_channel, names)
-    stored, clamped_count = _stored_values(values, dtype, alpha_channel, srgb=not options.linear)
+    stored, clamped_count, clipped = _stored_values(values, dtype, alpha_channel,
+                                                    srgb=not options.linear)
     spec = _image_spec(stored, dtype, names, alpha_channel, compression)
     add_metadata(spec, options.metadata or {}, target)
     if envmap_kind is not None and file_format.name == "openexr":
         mark_envmap(spec, envmap_kind)
-    return _EncodedImage(target, file_format, spec, stored, clamped_count)
+    return _EncodedImage(target, file_format, spec, stored, clamped_count, clipped)
 
 
-def _warn_about_clamping(images: Sequence[_EncodedImage]) -> None:
-    """Emit one EnvmapWarning per file whose values were clamped to the float16 range.
+def _clip_message(image: _EncodedImage) -> str:
+    """The warning for an 8- or 16-bit file that could not hold every value."""
+    clipped = image.clipped
+    parts = []
+    if clipped.below:
+        parts.append(f"{clipped.below} values below 0 were clipped to 0")
+    if clipped.above:
+        parts.append(f"{clipped.above} values above 1 were clipped to 1")
+    if clipped.nan:
+        parts.append(f"{clipped.nan} NaN values were stored as 0")
+    dtype = str(image.spec.format)
+    return (f"{image.target}: {' and '.join(parts)}: {image.file_format.label} {dtype} stores "
+            "display values in [0, 1]; write a float format (.exr, .hdr, float .tif) to keep "
+            "them")
 
-    Called directly by the public functions, so that the warning points at
-    their caller.
+
+def _warn_about_lost_values(images: Sequence[_EncodedImage]) -> None:
+    """Emit one EnvmapWarning per file whose values were clamped or clipped.
+
+    Half floats clamp beyond +-65504; 8- and 16-bit codes clip outside
+    [0, 1]. Called directly by the public functions, so that the warning
+    points at their caller.
     """
     for image in images:
         if image.clamped_count:
@@ -224,6 +273,8 @@ def _warn_about_clamping(images: Sequence[_EncodedImage]) -> None:
                 EnvmapWarning,
                 stacklevel=3,
             )
+        if image.clipped:
+            warnings.warn(_clip_message(image), EnvmapWarning, stacklevel=3)
 
 
 def _prepare(items: ImageItems, options: _WriteOptions, overwrite: bool) -> list[_EncodedImage]:
@@ -295,8 +346,8 @@ def write_image(
     linear : bool, optional
         For integer files only: True stores the values without the sRGB
         curve. None (default) and False encode colour channels with the
-        exact sRGB curve. Either way values are clipped to [0, 1] and
-        rounded half to even; alpha is never encoded. Float files (OpenEXR,
+        exact sRGB curve. Either way values are clipped to [0, 1] (with a
+        warning) and rounded half to even; alpha is never encoded. Float files (OpenEXR,
         Radiance HDR, float TIFF) always store linear values.
     overwrite : bool, default False
         Replace `path` if it exists.
@@ -306,12 +357,15 @@ def write_image(
     EnvmapWarning
         Half-float output (OpenEXR "half") cannot hold finite values beyond
         +-65504: they are clamped to +-65504, and one warning says how many
-        were. The warning comes before anything is written.
+        were. 8- and 16-bit output (PNG, JPEG, integer TIFF) stores display
+        values in [0, 1]: values below 0 or above 1 are clipped and NaNs
+        stored as 0, and one warning says how many of each. Warnings come
+        before anything is written.
 
     Raises
     ------
     ImageIOError
-        The extension is not supported; `dtype`, `compression`,
+        `path` is a directory; the extension is not supported; `dtype`, `compression`,
         `envmap_attribute`, `channel_names`, `alpha_channel`, the metadata or
         the pixels' shape do not fit the format; the output directory does
         not exist; or OpenImageIO fails to write. The message names the file.
@@ -328,7 +382,7 @@ def write_image(
         channel_names, alpha_channel, metadata, dtype, compression, envmap_attribute, linear
     )
     images = _prepare({path: pixels}, options, overwrite)
-    _warn_about_clamping(images)
+    _warn_about_lost_values(images)
     _commit(images)
 
 
@@ -365,7 +419,8 @@ def write_images(
     Warns
     -----
     EnvmapWarning
-        One per file whose half-float values were clamped to +-65504.
+        One per file whose half-float values were clamped to +-65504, or
+        whose 8- or 16-bit codes clipped values outside [0, 1].
 
     Raises
     ------
@@ -384,5 +439,5 @@ def write_images(
         channel_names, alpha_channel, metadata, dtype, compression, envmap_attribute, linear
     )
     images = _prepare(items, options, overwrite)
-    _warn_about_clamping(images)
+    _warn_about_lost_values(images)
     _commit(images)
