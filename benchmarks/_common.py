@@ -234,7 +234,7 @@ def scene(dirs: np.ndarray) -> np.ndarray:
 def latlong_scene(width: int, rows_per_chunk: int = 256) -> np.ndarray:
     """(width/2, width, 3) float32 lat-long of :func:`scene`, built in row chunks.
 
-    Directions follow SPEC §2 directly (texel centres, ``lon = pi (1 - 2u)``,
+    Directions follow docs/conventions.md §3 directly (texel centres, ``lon = pi (1 - 2u)``,
     ``lat = pi (1/2 - v)``), so a 16384-wide input needs no full-size
     direction array.
     """

@@ -36,7 +36,7 @@ from typing import Any
 import _common as common
 import numpy as np
 
-# py360convert's face keys and the GL faces they hold (FEATURES §2.8, SPEC §2:
+# py360convert's face keys and the GL faces they hold (FEATURES §2.8, docs/conventions.md §4:
 # GL faces match py360convert's e2c).  envmap's faces are stored +X -X +Y -Y +Z -Z.
 PY360_FACES = {"F": 4, "R": 0, "B": 5, "L": 1, "U": 2, "D": 3}
 ROTS = {"roll": 0.0, "pitch": 0.0, "yaw": 0.0}

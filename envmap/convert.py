@@ -1,4 +1,4 @@
-"""Conversion between any two layouts, in one generic sampling pass (SPEC §3)."""
+"""Conversion between any two layouts, in one generic sampling pass (DESIGN.md, "One conversion step")."""
 
 from __future__ import annotations
 

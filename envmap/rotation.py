@@ -1,4 +1,4 @@
-"""Rotations of the environment (SPEC §3).
+"""Rotations of the environment (docs/conventions.md §8).
 
 Rotating an environment by R moves what was seen along d to ``R d``, so the
 rotated map is ``out(d) = in(R^T d)``.  ``yaw, pitch, roll`` in degrees mean

@@ -26,7 +26,7 @@ def angle_between(a, b):
     return np.arctan2(np.linalg.norm(np.cross(a, b), axis=-1), np.sum(a * b, axis=-1))
 
 
-# --- known answers (SPEC §2) ------------------------------------------------
+# --- known answers (docs/conventions.md §3) ------------------------------------------------
 
 @pytest.mark.parametrize(
     "direction, uv",
@@ -257,7 +257,7 @@ def test_openexr_vstrip_matches_the_spec_face_table():
 
 
 def test_gl_faces_follow_the_gl_table_through_the_mirror():
-    """A GL face labelled L at (s, t) holds envmap's direction M d_gl (SPEC §2)."""
+    """A GL face labelled L at (s, t) holds envmap's direction M d_gl (docs/conventions.md §3)."""
     n = 8
     dirs, _ = envmap.texel_directions("faces", n, preset="gl")
     d_gl = dirs.reshape(-1, 3).astype(np.float64) @ reference.GL_MIRROR.T

@@ -53,7 +53,7 @@ def random_directions(count: int, seed: int) -> np.ndarray:
 
 
 def direction_at(azimuth_deg: float, elevation_deg: float) -> np.ndarray:
-    """SPEC direction for longitude ``atan2(x, z)`` and latitude, in degrees."""
+    """envmap direction for longitude ``atan2(x, z)`` and latitude, in degrees."""
     lon, lat = np.radians(azimuth_deg), np.radians(elevation_deg)
     return np.array([np.sin(lon) * np.cos(lat), np.sin(lat), np.cos(lon) * np.cos(lat)])
 
@@ -449,7 +449,7 @@ def test_reflect_flips_the_normal_component():
 
 
 def test_tracer_agrees_with_the_closed_form_mirror_ball():
-    # The closed form from the SPEC, written here only to cross-check the tracer.
+    # The closed form from docs/conventions.md, written here only to cross-check the tracer.
     x, y = random_disk_points(2_000, seed=11)
     n_z = np.sqrt(1.0 - x * x - y * y)
     closed_form = np.stack([2 * n_z * x, 2 * n_z * y, 2 * n_z * n_z - 1], axis=-1)
@@ -491,7 +491,7 @@ SAMPLE_NAMES = [
 def latlong_sub_texel_mean(
     scene, rows: np.ndarray, cols: np.ndarray, shape: tuple[int, int], k: int
 ) -> np.ndarray:
-    """Mean of `scene` over k x k stratified points of chosen texels, from the SPEC formula."""
+    """Mean of `scene` over k x k stratified points of chosen texels, from the formula of docs/conventions.md."""
     height, width = shape
     offsets = (np.arange(k) + 0.5) / k
     u = (cols[:, None, None] + offsets[None, None, :]) / width                # (N, 1, k)

@@ -1,7 +1,7 @@
 """Analytic environments: radiance as a pure function of direction.
 
 Each scene is a vectorised NumPy function that takes unit directions in the
-SPEC frame (right-handed, +Y up, the lat-long centre is +Z) and returns linear
+envmap frame (right-handed, +Y up, the lat-long centre is +Z) and returns linear
 RGB radiance. Because a scene is known exactly in every direction, it is the
 ground truth that projections, conversions and filters are scored against, and
 the source of the files in ``samples/``.
@@ -76,7 +76,7 @@ def _vec32(values: tuple[float, float, float]) -> NDArray[np.float32]:
 
 
 def _direction_from_angles(azimuth_deg: float, elevation_deg: float) -> tuple[float, float, float]:
-    """Unit direction for an azimuth (SPEC longitude) and an elevation, in degrees.
+    """Unit direction for an azimuth (envmap longitude) and an elevation, in degrees.
 
     Azimuth 0 is +Z and azimuth 90 is +X (``lon = atan2(x, z)``); elevation 90
     is +Y.
@@ -117,7 +117,7 @@ class Sun:
     Attributes
     ----------
     azimuth_deg : float
-        SPEC longitude of the centre, ``atan2(x, z)`` in degrees: 0 is +Z
+        envmap longitude of the centre, ``atan2(x, z)`` in degrees: 0 is +Z
         (the lat-long centre), 90 is +X, -90 is -X, +-180 is -Z.
     elevation_deg : float
         Angle above the horizon, in degrees.
@@ -211,7 +211,7 @@ GROUND_HAZE_SCALE = 0.06
 """Scale, in ``sin(depression)``, of the fade of the ground into :data:`GROUND_HAZE`."""
 
 ROAD_AZIMUTH_DEG = 125.0
-"""Azimuth (SPEC longitude, degrees) of the road, which starts below the viewer and runs one way."""
+"""Azimuth (envmap longitude, degrees) of the road, which starts below the viewer and runs one way."""
 
 ROAD_HALF_WIDTH = 0.12
 """Half-width of the road, in viewer heights."""
@@ -248,7 +248,7 @@ def sky_scene(dirs: ArrayLike) -> NDArray[np.float32]:
     Parameters
     ----------
     dirs : (..., 3) array_like of float
-        Directions in the SPEC frame. They are normalised here; a zero vector
+        Directions in the envmap frame. They are normalised here; a zero vector
         is treated as a point on the horizon.
 
     Returns
@@ -574,7 +574,7 @@ def orientation_pattern(dirs: ArrayLike) -> NDArray[np.float32]:
     Parameters
     ----------
     dirs : (..., 3) array_like of float
-        Directions in the SPEC frame. They are normalised here; a zero vector
+        Directions in the envmap frame. They are normalised here; a zero vector
         gives the base colour 0.5.
 
     Returns

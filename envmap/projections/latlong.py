@@ -1,4 +1,4 @@
-"""Lat-long (equirectangular) maps, 2:1 (SPEC §2).
+"""Lat-long (equirectangular) maps, 2:1 (docs/conventions.md §3).
 
 ::
 

@@ -3,7 +3,7 @@
 A preset says how a program orients and names the six faces of a cube map.
 It is a table, in the program's own frame, of each face's axis F, image right
 R and image up U, plus the matrix that takes the program's frame to envmap's
-(right-handed, +Y up; SPEC §1).  A new preset is one more entry in
+(right-handed, +Y up; docs/conventions.md §1).  A new preset is one more entry in
 :data:`PRESETS`.
 
 Presets only concern cube faces: a lat-long, mirror ball or angular map is the

@@ -1,4 +1,4 @@
-"""Sphere-map texture coordinates from eye-space normals (SPEC §2).
+"""Sphere-map texture coordinates from eye-space normals (docs/conventions.md §3).
 
 ``sphere_map_uv(n) = ((1 + n_x) / 2, (1 + n_y) / 2)`` is the rule of the
 original sphere-mapping method.  It is exact for an orthographic view along

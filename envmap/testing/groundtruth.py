@@ -1,4 +1,4 @@
-"""Analytic ground truth for scoring conversions and filters (SPEC §4).
+"""Analytic ground truth for scoring conversions and filters (docs/accuracy.md).
 
 An :class:`AnalyticEnvironment` is radiance as an exact function of
 direction, built so that every texel's true value can be computed to any
@@ -43,7 +43,7 @@ Public names
 
 References
 ----------
-SPEC §3 (solid angles, energy) and §4 (how accuracy is measured).
+docs/conventions.md (solid angles, energy) and docs/accuracy.md (how accuracy is measured).
 """
 
 from __future__ import annotations
@@ -134,7 +134,7 @@ def _unit(vector: Iterable[float]) -> tuple[float, float, float]:
 
 
 def _from_angles(azimuth_deg: float, elevation_deg: float) -> tuple[float, float, float]:
-    """Unit direction at an azimuth (SPEC longitude, 0 = +Z, 90 = +X) and elevation, degrees."""
+    """Unit direction at an azimuth (envmap longitude, 0 = +Z, 90 = +X) and elevation, degrees."""
     lon, lat = math.radians(azimuth_deg), math.radians(elevation_deg)
     return (math.sin(lon) * math.cos(lat), math.sin(lat), math.cos(lon) * math.cos(lat))
 
@@ -197,7 +197,7 @@ class Checker:
     """A sharp, zero-mean checker in longitude and latitude.
 
     ``amplitude * cos(lat)^fade * tanh(sharpness * sin(cells * lon) * sin(cells * lat))``,
-    with the SPEC's ``lon = atan2(x, z)`` and ``lat = atan2(y, hypot(x, z))``.
+    with docs/conventions.md §3: ``lon = atan2(x, z)`` and ``lat = atan2(y, hypot(x, z))``.
     Shifting the longitude by ``pi / cells`` flips its sign, so it integrates
     to exactly zero over the sphere.
 

@@ -5,7 +5,7 @@ code and no closed-form formula with ``envmap.projections``: it shoots camera
 rays, intersects them with a sphere by solving the quadratic, and reflects
 them about the surface normal. Tests compare the projection code with it.
 
-Geometry (SPEC frame, +Y up)::
+Geometry (envmap frame, +Y up)::
 
               +Y (image up)
                |

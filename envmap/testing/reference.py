@@ -1,4 +1,4 @@
-"""Slow, obvious NumPy versions of envmap's kernels, written from SPEC §2-3.
+"""Slow, obvious NumPy versions of envmap's kernels, written from docs/conventions.md §3-8.
 
 Nothing here imports envmap's kernels or projection code: these are the
 independent references the compiled kernels are checked against.
@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import numpy as np
 
-# Canonical (OpenEXR) faces, copied from the SPEC's table: (F, R, U) per face,
+# Canonical (OpenEXR) faces, copied from the table of docs/conventions.md §4: (F, R, U) per face,
 # in face order +X -X +Y -Y +Z -Z.
 CANONICAL_FACES = np.array(
     [
