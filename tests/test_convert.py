@@ -10,6 +10,7 @@ import pytest
 import envmap
 from envmap.kernels import resample as kernels
 from envmap.testing import reference
+from envmap.testing.raytrace import render_mirror_sphere
 
 LAYOUTS = ("latlong", "mirrorball", "angular", "faces", "hcross", "vcross", "hstrip", "vstrip")
 
@@ -112,7 +113,7 @@ def test_mirrorball_conversion_matches_a_ray_traced_mirror_sphere():
     the float32 noise (1e-3 rad is ~ 1/6 of a 1024-wide lat-long texel).
     """
     size = 64
-    traced, coverage = reference.raytrace_mirror_ball(lambda d: d, size, supersample=1)
+    traced, coverage = render_mirror_sphere(lambda d: d, size, supersample=1)
     env = _direction_map("latlong", 1024)
     ball = envmap.convert(env, "mirrorball", size=size, filter="bilinear", quality="fast")
     p = (np.arange(size) + 0.5) / size * 2 - 1
@@ -121,11 +122,11 @@ def test_mirrorball_conversion_matches_a_ray_traced_mirror_sphere():
     got = ball.pixels[inner].astype(np.float64) * 2 - 1
     got /= np.linalg.norm(got, axis=-1, keepdims=True)
     assert np.all(coverage[inner] == 1)
-    assert _angle(got, traced[inner]).max() < 1e-3
+    assert _angle(got, traced[inner].astype(np.float64)).max() < 1e-3
     # texel centres on the disk are exactly where the centre rays hit ...
     assert np.array_equal(ball.directions()[1], coverage > 0)
     # ... and texels holding part of the sphere are where any ray can hit
-    _, fine_coverage = reference.raytrace_mirror_ball(lambda d: d, size, supersample=16)
+    _, fine_coverage = render_mirror_sphere(lambda d: d, size, supersample=16)
     touched = ball.valid_mask()
     assert np.all(touched[fine_coverage > 0])
     assert not np.any(touched & (fine_coverage == 0) & (radius > 1 + 1.5 * 2 / size))
@@ -139,9 +140,9 @@ def test_something_on_the_right_appears_on_the_right_of_the_ball():
     ball = envmap.convert(env, "mirrorball", size=64)
     cols = np.nonzero(ball.pixels[..., 0] > 0.5)[1]
     assert cols.size and cols.min() > 32
-    traced, _ = reference.raytrace_mirror_ball(
-        lambda d: (d @ (np.array([1.0, 0.2, 0.3]) / np.linalg.norm([1, 0.2, 0.3])) > 0.99)[..., None]
-        .astype(float), 64)
+    axis = np.array([1.0, 0.2, 0.3]) / np.linalg.norm([1, 0.2, 0.3])
+    traced, _ = render_mirror_sphere(
+        lambda d: np.repeat((d @ axis > 0.99)[:, None], 3, axis=1).astype(float), 64)
     overlap = ((ball.pixels[..., 0] > 0.5) & (traced[..., 0] > 0.5)).sum()
     assert overlap >= 0.7 * (traced[..., 0] > 0.5).sum()
 

@@ -55,7 +55,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from ..projections import get_projection
+from . import reference
 
 __all__ = [
     "Lobe",
@@ -433,15 +433,17 @@ def solid_angle_density(
             safe = np.where(rho > 0, rho, 1.0)
             density = np.where(rho > 0, np.pi * np.sin(np.pi * rho) / safe, np.pi * np.pi)
         return np.where(inside, density * 4.0 / (width * height), 0.0)
-    projection = get_projection(layout, preset)
-    size = projection.size_of(shape)
-    grid = projection.tables(shape).grid                               # (rows, cols) cell or -1
-    cell_row = np.clip((row // size).astype(np.intp), 0, grid.shape[0] - 1)
-    cell_col = np.clip((col // size).astype(np.intp), 0, grid.shape[1] - 1)
+    (rows, cols), cells = reference.layout_cells(layout, preset)
+    size = width // cols
+    occupied = np.zeros((rows, cols), dtype=bool)
+    for cell_at_row, cell_at_col, _ in cells:
+        occupied[cell_at_row, cell_at_col] = True
+    cell_row = np.clip((row // size).astype(np.intp), 0, rows - 1)
+    cell_col = np.clip((col // size).astype(np.intp), 0, cols - 1)
     a = 2.0 * (col / size - cell_col) - 1.0
     b = 2.0 * (row / size - cell_row) - 1.0
     density = 4.0 / (size * size) / (1.0 + a * a + b * b) ** 1.5
-    return np.where(grid[cell_row, cell_col] >= 0, density, 0.0)
+    return np.where(occupied[cell_row, cell_col], density, 0.0)
 
 
 def texel_extent_deg(layout: str, size: int) -> float:
@@ -492,7 +494,8 @@ def exact_texels(
     Each texel gets ``k x k`` points in its own image coordinates
     (:func:`quadrature_offsets`: by default two Gauss-Legendre points per
     axis in each of ``k/2 x k/2`` equal cells, error O(h^4)).  The scene is
-    evaluated at each point's direction (``Projection.to_direction``) and
+    evaluated at each point's direction (``envmap.testing.reference.layout_direction``, written
+    from docs/conventions.md apart from the projections it scores) and
     weighted by the solid-angle density there (:func:`solid_angle_density`,
     the projection's Jacobian); the texel's value is the weighted mean.
     Points off a disk carry no weight, so a rim texel holds the mean over
@@ -597,8 +600,7 @@ def _texel_means(
     rule: str = "gauss", rows: slice | None = None,
 ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     """(H, W, 3) texel means of `scene` and (H, W) solid angles, k x k points per texel."""
-    projection = get_projection(layout, preset)
-    height, width = projection.image_shape(size)
+    height, width = reference.layout_shape(layout, size)
     offsets = quadrature_offsets(k, rule)                              # (k,) within a texel
     k = offsets.size
     sub_cols = (np.arange(width)[:, None] + offsets).ravel()           # (W k,)
@@ -612,7 +614,8 @@ def _texel_means(
         sub_rows = (np.arange(first, last)[:, None] + offsets).ravel()  # (n k,)
         points = np.stack(np.broadcast_arrays(sub_cols[None, :], sub_rows[:, None]), axis=-1)
         density = solid_angle_density(layout, points, (height, width), preset)  # (n k, W k)
-        dirs, valid = projection.to_direction(points / (width, height), (height, width))
+        dirs, valid = reference.layout_direction(layout, points / (width, height),
+                                                 (height, width), preset)
         density = np.where(valid, density, 0.0)
         lit = density > 0
         if lit.all():

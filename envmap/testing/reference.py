@@ -1,4 +1,6 @@
-"""Slow, obvious NumPy versions of envmap's kernels, written from docs/conventions.md §3-8.
+"""Slow, obvious NumPy versions of envmap's projections and filters, from docs/conventions.md.
+
+The mirror-sphere ray tracer is :mod:`envmap.testing.raytrace`.
 
 Nothing here imports envmap's kernels or projection code: these are the
 independent references the compiled kernels are checked against.
@@ -137,35 +139,6 @@ def bilinear_latlong(image, u, v):
             + ty * ((1 - tx) * padded[y0 + 1, x0] + tx * padded[y0 + 1, x1]))
 
 
-def raytrace_mirror_ball(scene, size, supersample=1):
-    """Image of a unit mirror sphere seen by an orthographic camera on +Z.
-
-    Rays start at (x, y, 10) and travel along -Z; each hit reflects about the
-    sphere's normal and looks the scene up in the reflected direction.
-    Returns the mean over k x k sub-rays and the fraction that hit.
-    """
-    k = supersample
-    offsets = (np.arange(k) + 0.5) / k
-    cols = (np.arange(size)[:, None] + offsets[None, :]).reshape(-1) / size
-    x = 2 * cols - 1
-    y = 1 - 2 * cols
-    X, Y = np.meshgrid(x, y)
-    origin = np.stack([X, Y, np.full_like(X, 10.0)], -1)
-    ray = np.array([0.0, 0.0, -1.0])
-    # |o + t r|^2 = 1  ->  t^2 + 2 (o.r) t + |o|^2 - 1 = 0
-    b = origin @ ray
-    c = np.sum(origin * origin, -1) - 1
-    disc = b * b - c
-    hit = disc >= 0
-    t = -b - np.sqrt(np.where(hit, disc, 0))
-    normal = origin + t[..., None] * ray
-    reflected = ray - 2 * (normal @ ray)[..., None] * normal
-    colour = np.where(hit[..., None], scene(reflected), 0.0)
-    colour = colour.reshape(size, k, size, k, -1).mean(axis=(1, 3))
-    coverage = hit.reshape(size, k, size, k).mean(axis=(1, 3))
-    return colour, coverage
-
-
 # --- solid-angle-weighted supersampling (quality "balanced" and "best") ---------------
 
 
@@ -237,3 +210,83 @@ def supersample_latlong_by_solid_angle(image, directions, density, shape, k):
     values = (share[..., None] * values).reshape(height, k, width, k, -1).sum(axis=(1, 3))
     weights = (share * weights).reshape(height, k, width, k).sum(axis=(1, 3))
     return values / weights[..., None]
+
+
+# --- every layout, from the tables of docs/conventions.md §4-6 -------------------------
+# Written from the document, not from envmap.projections: the ground truth maps its
+# points to directions through these, so it is independent of the code it scores.
+
+_AXIS = {"+X": 0, "-X": 1, "+Y": 2, "-Y": 3, "+Z": 4, "-Z": 5}
+
+
+def _cells(rows):
+    """[(row, col, F, R, U)] with axis names -> (row, col, (3, 3) F R U)."""
+    return [(r, c, np.array([AXES[_AXIS[f]], AXES[_AXIS[right]], AXES[_AXIS[up]]]))
+            for r, c, f, right, up in rows]
+
+
+# (row, column) of each cell, then F, R, U: the tables of docs/conventions.md §5.
+CROSS_TABLES = {
+    "hcross": ((3, 4), _cells([(0, 1, "+Y", "-X", "-Z"), (1, 0, "+X", "+Z", "+Y"),
+                               (1, 1, "+Z", "-X", "+Y"), (1, 2, "-X", "-Z", "+Y"),
+                               (1, 3, "-Z", "+X", "+Y"), (2, 1, "-Y", "-X", "+Z")])),
+    "vcross": ((4, 3), _cells([(0, 1, "+Y", "-X", "-Z"), (1, 0, "+X", "+Z", "+Y"),
+                               (1, 1, "+Z", "-X", "+Y"), (1, 2, "-X", "-Z", "+Y"),
+                               (2, 1, "-Y", "-X", "+Z"), (3, 1, "-Z", "-X", "-Y")])),
+}
+
+# Image edge per unit of ``size`` (height, width), docs/conventions.md §6.
+SHAPE_PER_SIZE = {"latlong": (0.5, 1), "mirrorball": (1, 1), "angular": (1, 1),
+                  "faces": (6, 1), "vstrip": (6, 1), "hstrip": (1, 6),
+                  "hcross": (3, 4), "vcross": (4, 3)}
+
+
+def preset_faces(preset):
+    """(6, 3, 3) F, R, U of the faces px nx py ny pz nz of a preset, in envmap's frame."""
+    if preset == "openexr":
+        return CANONICAL_FACES
+    if preset == "gl":
+        return gl_faces_in_envmap_frame()
+    raise ValueError(f"no reference table for preset {preset!r}")
+
+
+def layout_shape(layout, size):
+    """(height, width) of a layout at a size."""
+    per_height, per_width = SHAPE_PER_SIZE[layout]
+    return int(per_height * size), int(per_width * size)
+
+
+def layout_cells(layout, preset="openexr"):
+    """((rows, cols), [(row, col, (3, 3) F R U)]) of a cube layout."""
+    if layout in CROSS_TABLES:
+        return CROSS_TABLES[layout]
+    faces = preset_faces(preset)
+    if layout == "hstrip":
+        return (1, 6), [(0, k, faces[k]) for k in range(6)]
+    return (6, 1), [(k, 0, faces[k]) for k in range(6)]
+
+
+def layout_direction(layout, uv, shape, preset="openexr"):
+    """Directions at image points ``uv`` (..., 2) in [0, 1] of any layout, and validity."""
+    uv = np.asarray(uv, float)
+    u, v = uv[..., 0], uv[..., 1]
+    if layout == "latlong":
+        return latlong_direction(u, v), np.ones(u.shape, bool)
+    if layout == "mirrorball":
+        return mirrorball_direction(u, v)
+    if layout == "angular":
+        return angular_direction(u, v)
+    (rows, cols), cells = layout_cells(layout, preset)
+    x, y = u * cols, v * rows
+    cell_col = np.clip(np.floor(x).astype(int), 0, cols - 1)
+    cell_row = np.clip(np.floor(y).astype(int), 0, rows - 1)
+    dirs = np.zeros(u.shape + (3,))
+    valid = np.zeros(u.shape, bool)
+    for row, col, (f, r, up) in cells:
+        here = (cell_row == row) & (cell_col == col)
+        a = 2 * (x[here] - col) - 1
+        b = 2 * (y[here] - row) - 1
+        d = f + a[:, None] * r - b[:, None] * up
+        dirs[here] = d / np.linalg.norm(d, axis=-1, keepdims=True)
+        valid[here] = True
+    return dirs, valid
