@@ -20,7 +20,9 @@ log = logging.getLogger("envmap_cli")
 
 def describe(env) -> str:
     """Short description of a map for messages: ``latlong 1024x512``, ``hcross, face 256``."""
-    if env.layout in ("latlong", "mirrorball", "angular"):
+    from envmap.projections import CUBE_LAYOUTS
+
+    if env.layout not in CUBE_LAYOUTS:
         height, width = env.pixels.shape[:2]
         text = f"{env.layout} {width}x{height}"
     else:

@@ -12,9 +12,6 @@ from . import options
 
 __all__ = ["info", "describe_file"]
 
-_SPHERICAL = ("latlong", "mirrorball", "angular")
-
-
 def _finite_or_none(values) -> list[float | None]:
     return [float(v) if math.isfinite(v) else None for v in values]
 
@@ -40,7 +37,7 @@ def describe_file(path: str, layout: str | None, preset: str | None) -> dict[str
     return {
         "file": path,
         "layout": env.layout,
-        "preset": None if env.layout in _SPHERICAL else env.preset,
+        "preset": env.preset if env.layout in envmap.projections.CUBE_LAYOUTS else None,
         "size": int(env.size),
         "width": int(width),
         "height": int(height),

@@ -11,13 +11,16 @@ the first time a conversion needs them.
 from __future__ import annotations
 
 from importlib.metadata import PackageNotFoundError, version
+from typing import Any
 
 from .convert import QUALITY_LEVELS, check_convert, convert, natural_size, sample
 from .environment import EnvironmentMap
 from .io.read_map import detect_layout, read
 from .io.write_map import write
 from .errors import EnvmapError, EnvmapWarning, ImageIOError, LayoutError, OutputExistsError
-from .projections import LAYOUT_NAMES, get_projection
+from .projections import LAYOUT_NAMES, LAYOUTS, LayoutName, get_projection
+from .projections.presets import PresetName
+from .sampling.quality import FILTERS, NAN_POLICIES, FilterName, NanPolicyName, QualityName
 from .projections.presets import PRESETS
 from .projections.spheremap import sphere_map_uv, sphere_map_uv_reflect
 from .rotation import rotation_matrix
@@ -43,8 +46,16 @@ __all__ = [
     "rotation_matrix",
     "sphere_map_uv",
     "sphere_map_uv_reflect",
-    "render",
+    "render_mesh",
     "LAYOUT_NAMES",
+    "LAYOUTS",
+    "FILTERS",
+    "NAN_POLICIES",
+    "LayoutName",
+    "PresetName",
+    "QualityName",
+    "FilterName",
+    "NanPolicyName",
     "PRESETS",
     "EnvmapError",
     "EnvmapWarning",
@@ -55,12 +66,35 @@ __all__ = [
 
 
 def __getattr__(name: str):
-    """``envmap.render`` (the renderer, callable) and ``envmap.pipeline``, imported on use."""
+    """``envmap.render`` (the renderer package) and ``envmap.pipeline``, imported on use."""
     if name in ("render", "pipeline"):
         import importlib
 
         return importlib.import_module(f".{name}", __name__)
     raise AttributeError(f"module 'envmap' has no attribute {name!r}")
+
+
+def render_mesh(mesh: Any, env: Any, **options: Any) -> Any:
+    """Render a mesh as a mirror under an environment map (see :func:`envmap.render.render`).
+
+    Parameters
+    ----------
+    mesh : str, Path or Mesh
+        A mesh file (OBJ, PLY, STL, OFF, glTF/GLB) or a loaded mesh.
+    env : str, Path, EnvironmentMap or (H, W, C) array
+        The environment.
+    **options
+        As :func:`envmap.render.render` takes them (camera, resolution,
+        supersample, mode, background...).
+
+    Returns
+    -------
+    RenderResult
+        The image and the per-pixel buffers.
+    """
+    from .render.renderer import render
+
+    return render(mesh, env, **options)
 
 
 def texel_directions(layout: str, size: int, preset: str = "openexr"):

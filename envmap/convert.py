@@ -287,7 +287,7 @@ def _check_resources(env: EnvironmentMap, target, to: str, size: int, supersampl
     height, width = target.image_shape(size)
     texels = height * width
     needed = texels * env.channels * 4 + max(texels * 8, env.pixels.nbytes // 3)
-    check_memory(needed, f"a {width}x{height} {to} with {env.channels} channels")
+    check_memory(needed, f"a {to} of size {size} ({width}x{height}, {env.channels} channels)")
     check_supersample(supersample, texels)
 
 

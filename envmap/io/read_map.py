@@ -8,7 +8,7 @@ import numpy as np
 
 from ..conventions import FACE_TOKEN, LAYOUT_ATTRIBUTE, PRESET_ATTRIBUTE
 from ..environment import EnvironmentMap
-from ..errors import LayoutError
+from ..errors import ImageIOError, LayoutError
 from ..projections import LAYOUT_NAMES, get_projection
 from ..projections.presets import get_preset
 from ..projections.registry import aspect_summary, layout_for_aspect
@@ -77,6 +77,8 @@ def read(
         The image does not fit the layout, or its layout cannot be told.
     """
     path_text = str(path)
+    if Path(path_text).is_dir():
+        raise ImageIOError(f"{path_text}: cannot read image: expected a file, found a directory")
     if layout is not None and layout not in LAYOUT_NAMES:
         get_projection(layout)
     if FACE_TOKEN in path_text and layout not in (None, "faces"):
