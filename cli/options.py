@@ -63,7 +63,7 @@ PROG = "envmap"
 
 log = logging.getLogger("envmap_cli")
 
-_HELP_REQUESTS: tuple[type[BaseException], ...] = tuple(
+_HELP_REQUESTS: tuple[type[Exception], ...] = tuple(
     filter(None, [getattr(click.exceptions, "NoArgsIsHelpError", None)])
 )
 """click (>= 8.2) raises this usage error to print help for a bare ``envmap``."""
@@ -103,6 +103,10 @@ class CliError(click.ClickException):
         click.echo(f"{PROG}: error: {self.format_message()}", err=True)
 
 
+_PASS_THROUGH: tuple[type[Exception], ...] = (CliError, *_HELP_REQUESTS)
+"""Exceptions the error boundary lets through unchanged."""
+
+
 def _one_line(text: str) -> str:
     return " ".join(text.split())
 
@@ -131,7 +135,7 @@ def error_boundary() -> Iterator[None]:
         warnings.simplefilter("always")
         try:
             yield
-        except (CliError, *_HELP_REQUESTS):
+        except _PASS_THROUGH:
             raise
         except EnvmapError as error:
             raise CliError(_one_line(str(error))) from error
@@ -161,7 +165,7 @@ def parse_rotation(ctx, param, value: str | None) -> tuple[float, float, float] 
             f"expected three finite angles in degrees as YAW,PITCH,ROLL (e.g. 90,0,0); "
             f"got {value!r}"
         )
-    return angles  # type: ignore[return-value]
+    return angles[0], angles[1], angles[2]
 
 
 def check_output_targets(paths: list[Path], overwrite: bool) -> None:

@@ -15,15 +15,14 @@ from typing import Any
 
 from .convert import QUALITY_LEVELS, check_convert, convert, natural_size, sample
 from .environment import EnvironmentMap
+from .errors import EnvmapError, EnvmapWarning, ImageIOError, LayoutError, OutputExistsError
 from .io.read_map import detect_layout, read
 from .io.write_map import write
-from .errors import EnvmapError, EnvmapWarning, ImageIOError, LayoutError, OutputExistsError
 from .projections import LAYOUT_NAMES, LAYOUTS, LayoutName, get_projection
-from .projections.presets import PresetName
-from .sampling.quality import FILTERS, NAN_POLICIES, FilterName, NanPolicyName, QualityName
-from .projections.presets import PRESETS
+from .projections.presets import PRESETS, PresetName
 from .projections.spheremap import sphere_map_uv, sphere_map_uv_reflect
 from .rotation import rotation_matrix
+from .sampling.quality import FILTERS, NAN_POLICIES, FilterName, NanPolicyName, QualityName
 
 try:
     __version__ = version("envmap")

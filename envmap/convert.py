@@ -17,12 +17,19 @@ from .projections import LAYOUT_NAMES, get_layout, get_projection
 from .projections.presets import PresetName, get_preset
 from .projections.registry import LayoutName
 from .rotation import RotationLike, as_rotation
-
 from .sampling.buffers import output_buffer
-from .sampling.quality import (ADAPTIVE_DEFAULT, FILTERS, NAN_POLICIES, QUALITY_LEVELS, FilterName,
-                               NanPolicyName, QualityLevel, QualityName, get_quality)
 from .sampling.mipmap import build_pyramid, single_level
 from .sampling.plan import BAND_TEXELS, compute_plan_rows, plan_for, plan_is_cacheable
+from .sampling.quality import (
+    FILTERS,
+    NAN_POLICIES,
+    QUALITY_LEVELS,
+    FilterName,
+    NanPolicyName,
+    QualityLevel,
+    QualityName,
+    get_quality,
+)
 from .sampling.supersample import resample_supersampled
 
 if TYPE_CHECKING:
@@ -157,23 +164,20 @@ def convert(
     chosen = _resolve(env, to, size=size, filter=filter, rotate=rotate, preset=preset,
                       quality=quality, supersample=supersample, prefilter=prefilter,
                       lod_bias=lod_bias, nan=nan)
-    level, filter, supersample, prefilter, lod_bias, adaptive, preset, size, rotation, target = (
-        chosen.level, chosen.filter, chosen.supersample, chosen.prefilter, chosen.lod_bias,
-        chosen.adaptive, chosen.preset, chosen.size, chosen.rotation, chosen.target)
-    chosen_sampling = chosen.chosen_sampling
-    metric = level.solid_angle_weights
-    if not chosen_sampling and _copies_texels(env, target, int(size), rotation):
+    filter_name, samples, use_prefilter = chosen.filter, chosen.supersample, chosen.prefilter
+    target, preset, rotation = chosen.target, chosen.preset, chosen.rotation
+    metric = chosen.level.solid_angle_weights
+    same_image = False
+    if not chosen.chosen_sampling and _copies_texels(env, target, chosen.size, rotation):
         # the same texels, or the same cube texels in another layout or preset:
         # each output texel is the source texel with its centre's direction,
         # copied, at every quality (a filter would only blur it)
-        filter, supersample, prefilter, metric = "nearest", 1, False, False
+        filter_name, samples, use_prefilter, metric = "nearest", 1, False, False
         # a disk's rim texels hold coverage a nearest tap would not: copy the image
         same_image = target.kind != CUBE
-    else:
-        same_image = False
-    settings = dict(same_image=same_image, target=target, size=int(size), rotation=rotation,
-                    filter_code=FILTER_CODES[filter], supersample=supersample,
-                    prefilter=bool(prefilter), lod_bias=float(lod_bias), adaptive=adaptive,
+    settings = dict(same_image=same_image, target=target, size=chosen.size, rotation=rotation,
+                    filter_code=FILTER_CODES[filter_name], supersample=samples,
+                    prefilter=use_prefilter, lod_bias=chosen.lod_bias, adaptive=chosen.adaptive,
                     metric=metric, fill=float(fill),
                     subset=_face_subset(faces, to, preset), progress=progress)
     out, finite = _resample_image(env, env.image, **settings)
@@ -189,7 +193,7 @@ def convert(
             # again from the cleaned source (its progress is not reported twice)
             clean = np.where(np.isfinite(env.image), env.image, np.float32(0))
             out, _ = _resample_image(env, clean, **{**settings, "progress": None})
-    return _result(env, out, to, preset, int(size), settings["subset"])
+    return _result(env, out, to, preset, chosen.size, settings["subset"])
 
 
 class _Choices(NamedTuple):

@@ -9,7 +9,6 @@ yaw moves what was at +Z (the lat-long centre) towards +X.
 from __future__ import annotations
 
 from collections.abc import Sequence
-from typing import Union
 
 import numpy as np
 
@@ -17,7 +16,7 @@ from .errors import RotationError
 
 __all__ = ["rotation_matrix", "as_rotation", "RotationLike"]
 
-RotationLike = Union[None, Sequence[float], np.ndarray]
+RotationLike = Sequence[float] | np.ndarray | None
 """``None``, (yaw, pitch, roll) in degrees, or a (3, 3) rotation matrix."""
 
 

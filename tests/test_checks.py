@@ -133,7 +133,7 @@ def test_check_output_refuses_what_a_write_would_refuse(tmp_path):
 
     with pytest.raises(ImageIOError, match="sample type float; expected one of uint8"):
         check_output(tmp_path / "a.jpg", "latlong", "openexr", 3, dtype="float")
-    with pytest.raises(ImageIOError, match="compression zip; .*no choice"):
+    with pytest.raises(ImageIOError, match=r"compression zip; .*no choice"):
         check_output(tmp_path / "a.hdr", "latlong", "openexr", 3, compression="zip")
     with pytest.raises(ImageIOError, match=r"\{face\}"):
         check_output(tmp_path / "a.exr", "faces", "openexr", 3)

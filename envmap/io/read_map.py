@@ -12,7 +12,7 @@ from ..errors import ImageIOError, LayoutError
 from ..projections import LAYOUT_NAMES, get_projection
 from ..projections.presets import get_preset
 from ..projections.registry import aspect_summary, layout_for_aspect
-from ._read import read_image
+from ._read import ImageData, read_image
 
 __all__ = ["read", "detect_layout"]
 
@@ -123,7 +123,7 @@ def _read_faces(pattern: str, preset: str | None, linear: bool | None) -> Enviro
         )
     names = get_preset(preset or "openexr").face_names
     faces = []
-    first = None
+    first: ImageData | None = None
     dtypes: dict[str, None] = {}
     for name in names:
         face_path = pattern.replace(FACE_TOKEN, name)
@@ -141,6 +141,7 @@ def _read_faces(pattern: str, preset: str | None, linear: bool | None) -> Enviro
             )
         faces.append(data.pixels)
         dtypes[data.source_dtype] = None
+    assert first is not None  # a preset names six faces
     if preset is None:
         recorded = first.metadata.get(PRESET_ATTRIBUTE)
         preset = recorded if recorded in _known_presets() else "openexr"

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Literal
 
 from ..conventions import FACE_TOKEN, LAYOUT_ATTRIBUTE, PRESET_ATTRIBUTE
 from ..errors import ImageIOError
@@ -65,23 +65,23 @@ env: EnvironmentMap,
         keep = [k for k in range(len(names)) if k != alpha_channel]
         pixels, names, alpha_channel = pixels[..., keep], tuple(names[k] for k in keep), None
     metadata = {**env.metadata, LAYOUT_ATTRIBUTE: env.layout, PRESET_ATTRIBUTE: env.preset}
-    common = dict(channel_names=names, alpha_channel=alpha_channel,
-                  metadata=metadata, dtype=dtype, compression=compression, linear=linear)
-    paths = output_paths(path_text, env.layout, env.preset)
+    output_paths(path_text, env.layout, env.preset)      # refuses a misplaced {face} token
     if env.layout == "faces":
-        names = get_preset(env.preset).face_names
+        face_names = get_preset(env.preset).face_names
         chosen = range(6) if env.face_subset is None else env.face_subset
-        paths = [Path(path_text.replace(FACE_TOKEN, names[k])) for k in chosen]
+        paths = [Path(path_text.replace(FACE_TOKEN, face_names[k])) for k in chosen]
         write_images([(path, pixels[k]) for path, k in zip(paths, chosen)],
-                     overwrite=overwrite, **common)
+                     channel_names=names, alpha_channel=alpha_channel, metadata=metadata,
+                     dtype=dtype, compression=compression, linear=linear, overwrite=overwrite)
         return paths
-    attribute = None
+    attribute: Literal["latlong", "cube"] | None = None
     if env.layout == "latlong":
         attribute = "latlong"
     elif env.layout == "vstrip" and env.preset == "openexr":
         attribute = "cube"
-    write_image(Path(path_text), pixels, envmap_attribute=attribute, overwrite=overwrite,
-                **common)
+    write_image(Path(path_text), pixels, channel_names=names, alpha_channel=alpha_channel,
+                metadata=metadata, dtype=dtype, compression=compression, linear=linear,
+                envmap_attribute=attribute, overwrite=overwrite)
     return [Path(path_text)]
 
 

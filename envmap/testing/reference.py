@@ -124,7 +124,7 @@ def bilinear_latlong(image, u, v):
     The image is padded by one texel on every side: columns wrap, and the
     rows beyond each pole are the edge rows rolled by half the width.
     """
-    h, w, c = image.shape
+    h, w, _ = image.shape
     top = np.roll(image[:1], w // 2, axis=1)
     bottom = np.roll(image[-1:], w // 2, axis=1)
     padded = np.concatenate([top, image, bottom], axis=0)
