@@ -12,7 +12,10 @@ result, dropped the old one, and the memory is reused instead of remapped.
 
 A buffer is reused only when this module holds the sole reference to it
 (any result, view or slice of it the caller still holds keeps it out of
-reach), so a result a caller keeps is never overwritten.
+reach), so a result a caller keeps is never overwritten.  That test reads
+CPython's reference count: NumPy collapses every view's ``base`` to the array
+that owns the memory, so no weak reference or buffer export can tell whether a
+view survives.  On other Python implementations nothing is reused.
 """
 
 from __future__ import annotations
@@ -36,6 +39,8 @@ _LOCK = threading.Lock()
 # references to a kept buffer while only this module holds it: the
 # dictionary's, the local name's, and getrefcount's own argument
 _UNUSED_REFERENCES = 3
+_COUNTS_REFERENCES = sys.implementation.name == "cpython"
+"""Whether ``sys.getrefcount`` counts every reference (CPython's reference counting)."""
 
 
 def output_buffer(shape: tuple[int, ...], dtype=np.float32) -> np.ndarray:
@@ -54,7 +59,7 @@ def output_buffer(shape: tuple[int, ...], dtype=np.float32) -> np.ndarray:
     shape = tuple(int(n) for n in shape)
     dtype = np.dtype(dtype)
     nbytes = int(np.prod(shape)) * dtype.itemsize
-    if nbytes > KEPT_BYTES:
+    if nbytes > KEPT_BYTES or not _COUNTS_REFERENCES:
         return np.empty(shape, dtype)
     key = (shape, dtype.str)
     with _LOCK:
