@@ -1,16 +1,16 @@
 """Speed of the preview renderer (``envmap.render``).
 
-    python benchmarks/render.py [--quick] [--wait-quiet S]
+    python benchmarks/render.py [--quick] [--warm-only] [--wait-quiet S]
 
 The scene of the issue's targets: a (2, 3) torus knot of 100 000 triangles
-(:func:`envmap.render.shapes.torus_knot`, 1000 rings of 50 vertices, file-style
+(:func:`envmap.data.shapes.torus_knot`, 1000 rings of 50 vertices, file-style
 normals), the sample sky ``samples/sky_latlong.exr`` (1024 x 512 lat-long),
 the automatic camera (the mesh framed from azimuth 30, elevation 20, fov 40),
 ``reflect`` mode, the environment as background.
 
 Rows:
 
-* ``512x512 spp 4`` (target <= 0.07 s warm) and ``1024x1024 spp 16``
+* ``512x512 supersample 2`` (target <= 0.07 s warm) and ``1024x1024 supersample 4``
   (target <= 2 s): warm median and minimum of several renders
   (``envmap.render.render`` on a loaded mesh and map), and the process CPU
   time of the median run (all threads). The targets are judged on the
@@ -21,15 +21,18 @@ Rows:
   are shaded), in ``spheremap`` mode, and with one thread;
 * the first call in a fresh process, with numba's cache cold (an empty
   ``NUMBA_CACHE_DIR``: every kernel compiles) and warm (the same directory
-  after a first run), for ``import envmap.render`` plus one 512 spp 4 render;
-* a 36-frame turntable of the 512 spp 4 scene written as PNG frames plus the
+  after a first run), for ``import envmap.render`` plus one 512 supersample 2 render;
+* a 36-frame turntable of the 512 supersample 2 scene written as PNG frames plus the
   animated GIF (``render_turntable``): seconds per frame;
-* where the time of a 512 spp 4 frame goes, with two threads and with one
+* where the time of a 512 supersample 2 frame goes, with two threads and with one
   (:func:`stage_breakdown`): each stage timed on its own or as the difference
   of two renders that differ by it (minima over repeats).
 
 Writes ``benchmarks/results/render.json`` (``render-quick.json`` with
-``--quick``: fewer repeats, no 1024 spp 16 row).
+``--quick``: fewer repeats, no 1024 supersample 4 row). ``--warm-only``
+times only the warm rows (no fresh processes, turntable or stages) and
+writes nothing: the quick check for comparing two versions side by side
+(``PYTHONPATH=TREE python benchmarks/render.py --quick --warm-only``).
 """
 
 from __future__ import annotations
@@ -43,7 +46,7 @@ from pathlib import Path
 
 import _common as common
 
-TARGETS = {"512x512 spp 4": 0.07, "1024x1024 spp 16": 2.0}
+TARGETS = {"512x512 supersample 2": 0.07, "1024x1024 supersample 4": 2.0}
 """The issue's warm-time targets, in seconds."""
 
 SKY = common.REPO / "samples" / "sky_latlong.exr"
@@ -58,10 +61,10 @@ imported = time.perf_counter() - start
 mesh = R.Mesh.from_arrays(*torus_knot(segments=1000, sides=50))
 env = envmap.read(sys.argv[1])
 tick = time.perf_counter()
-R.render(mesh, env, size=(512, 512), spp=4)
+R.render(mesh, env, resolution=(512, 512), supersample=2)
 first = time.perf_counter() - tick
 tick = time.perf_counter()
-R.render(mesh, env, size=(512, 512), spp=4)
+R.render(mesh, env, resolution=(512, 512), supersample=2)
 second = time.perf_counter() - tick
 print(json.dumps({"import_s": imported, "first_render_s": first, "second_render_s": second}))
 """
@@ -75,7 +78,7 @@ def knot_mesh():
 
 
 def stage_breakdown(mesh, env, repeats: int) -> dict:
-    """Seconds of each stage of the 512 x 512 spp 4 frame (minima over ``repeats``).
+    """Seconds of each stage of the 512 x 512 supersample 2 frame (minima over ``repeats``).
 
     * ``front``: option checks, mesh and map checks, the camera;
     * ``raster setup``: projection, triangle setup, clipping, binning
@@ -102,13 +105,13 @@ def stage_breakdown(mesh, env, repeats: int) -> dict:
     def best(function) -> float:
         return common.timed(function, repeats=repeats)["min_s"]
 
-    size, spp = (512, 512), 4
-    options = renderer.check_options(spp=spp)
-    transparent = renderer.check_options(spp=spp, background="transparent")
-    unit, world, _ = renderer.resolve_camera(mesh, size=size)
-    front = best(lambda: (renderer.check_options(spp=spp), renderer.as_mesh(mesh),
+    resolution, k = (512, 512), 2
+    options = renderer.check_options(supersample=k)
+    transparent = renderer.check_options(supersample=k, background="transparent")
+    unit, world, _ = renderer.resolve_camera(mesh, resolution=resolution)
+    front = best(lambda: (renderer.check_options(supersample=k), renderer.as_mesh(mesh),
                           renderer.checked_environment(renderer.as_environment(env)),
-                          renderer.resolve_camera(mesh, size=size)))
+                          renderer.resolve_camera(mesh, resolution=resolution)))
     scratch = raster.Scratch()
     setup_s = best(lambda: raster.prepare(mesh, unit, 2, scratch=scratch))
     setup = raster.prepare(mesh, unit, 2)
@@ -125,8 +128,8 @@ def stage_breakdown(mesh, env, repeats: int) -> dict:
     clear_s = best(lambda: (depth.fill(-np.inf), ids.fill(-1)))
     draw_transparent = best(lambda: renderer.draw(mesh, env, unit, world, transparent))
     draw_env = best(lambda: renderer.draw(mesh, env, unit, world, options))
-    full = best(lambda: R.render(mesh, env, size=size, spp=spp))
-    result = R.render(mesh, env, size=size, spp=spp)
+    full = best(lambda: R.render(mesh, env, resolution=resolution, supersample=k))
+    result = R.render(mesh, env, resolution=resolution, supersample=k)
     with tempfile.TemporaryDirectory(prefix="envmap-stages-") as folder:
         png = Path(folder) / "frame.png"
         png_s = best(lambda: write_result(result, png, overwrite=True))
@@ -152,6 +155,8 @@ def first_call(cache_dir: str) -> dict:
 def main(argv: list[str] | None = None) -> dict:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="fewer repeats, no 1024 row")
+    parser.add_argument("--warm-only", action="store_true",
+                        help="only the warm rows; write no results file")
     parser.add_argument("--wait-quiet", type=float, default=300.0, metavar="S",
                         help="wait up to S seconds for idle CPUs first (default 300)")
     args = parser.parse_args(argv)
@@ -161,9 +166,10 @@ def main(argv: list[str] | None = None) -> dict:
     load_before = os.getloadavg()
 
     # first calls in fresh processes, before this process compiles anything
-    with tempfile.TemporaryDirectory(prefix="envmap-numba-") as cache_dir:
-        cold = first_call(cache_dir)
-        warm_cache = first_call(cache_dir)
+    if not args.warm_only:
+        with tempfile.TemporaryDirectory(prefix="envmap-numba-") as cache_dir:
+            cold = first_call(cache_dir)
+            warm_cache = first_call(cache_dir)
 
     import numba
 
@@ -174,20 +180,22 @@ def main(argv: list[str] | None = None) -> dict:
     mesh = knot_mesh()
     env = envmap.read(SKY)
     threads = numba.get_num_threads()
-    cases = [("512x512 spp 4", dict(size=(512, 512), spp=4))]
+    cases = [("512x512 supersample 2", dict(resolution=(512, 512), supersample=2))]
     if not args.quick:
-        cases.append(("1024x1024 spp 16", dict(size=(1024, 1024), spp=16)))
+        cases.append(("1024x1024 supersample 4", dict(resolution=(1024, 1024), supersample=4)))
     cases += [
-        ("512x512 spp 4, transparent", dict(size=(512, 512), spp=4, background="transparent")),
-        ("512x512 spp 4, spheremap", dict(size=(512, 512), spp=4, mode="spheremap")),
-        ("512x512 spp 1", dict(size=(512, 512), spp=1)),
+        ("512x512 supersample 2, transparent",
+         dict(resolution=(512, 512), supersample=2, background="transparent")),
+        ("512x512 supersample 2, spheremap",
+         dict(resolution=(512, 512), supersample=2, mode="spheremap")),
+        ("512x512 supersample 1", dict(resolution=(512, 512), supersample=1)),
     ]
     rows = {}
     for name, options in cases:
-        big = options["size"][0] > 512
+        big = options["resolution"][0] > 512
         # other people's work starting mid-run takes a core: wait again before each case
         case_quiet = common.wait_for_quiet(min(args.wait_quiet, 120.0))
-        timing = common.timed(lambda: R.render(mesh, env, **options),
+        timing = common.timed(lambda options=options: R.render(mesh, env, **options),
                               repeats=3 if big else repeats)
         timing["busy_before"] = case_quiet["busy_before"]
         result = R.render(mesh, env, **options)
@@ -196,14 +204,22 @@ def main(argv: list[str] | None = None) -> dict:
         rows[name] = timing
         print(f"{name}: {timing['median_s']:.4f} s", flush=True)
     numba.set_num_threads(1)
-    rows["512x512 spp 4, 1 thread"] = common.timed(
-        lambda: R.render(mesh, env, size=(512, 512), spp=4), repeats=max(3, repeats // 3))
+    rows["512x512 supersample 2, 1 thread"] = common.timed(
+        lambda: R.render(mesh, env, resolution=(512, 512), supersample=2), repeats=max(3, repeats // 3))
     numba.set_num_threads(threads)
+    if args.warm_only:
+        print()
+        print(f"{envmap.__file__}; {threads} threads")
+        print(common.format_table(
+            ["case", "median s", "min s", "cpu s"],
+            [[name, f"{t['median_s']:.4f}", f"{t['min_s']:.4f}", f"{t['cpu_median_s']:.4f}"]
+             for name, t in rows.items()]))
+        return {"warm": rows}
 
     with tempfile.TemporaryDirectory(prefix="envmap-turntable-") as folder:
         start = time.perf_counter()
         report = render_turntable(mesh, env, Path(folder) / "knot_{frame}.png", 36,
-                                  size=(512, 512), spp=4)
+                                  resolution=(512, 512), supersample=2)
         turntable_s = time.perf_counter() - start
     turntable = {"frames": 36, "total_s": turntable_s, "per_frame_s": turntable_s / 36,
                  "render_and_write_per_frame_s": report["seconds_per_frame"]}
@@ -234,12 +250,12 @@ def main(argv: list[str] | None = None) -> dict:
          ["numba cache warm", f"{warm_cache['import_s']:.2f}",
           f"{warm_cache['first_render_s']:.2f}", f"{warm_cache['second_render_s']:.3f}"]]))
     print()
-    print(f"turntable, 36 frames of 512x512 spp 4 with PNG frames and a GIF: "
+    print(f"turntable, 36 frames of 512x512 supersample 2 with PNG frames and a GIF: "
           f"{turntable['per_frame_s']:.3f} s per frame ({turntable_s:.1f} s in all)")
     print()
     names = list(next(iter(stages.values())))
     print(common.format_table(
-        ["512x512 spp 4 stage, ms (min)"] + list(stages),
+        ["512x512 supersample 2 stage, ms (min)"] + list(stages),
         [[name] + [f"{stages[key][name] * 1e3:.1f}" for key in stages] for name in names]))
 
     payload = {"quiet": quiet, "loadavg_before": load_before, "loadavg_after": os.getloadavg(),

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import logging
 import math
+import signal
 import sys
 import time
 from pathlib import Path
@@ -11,6 +12,14 @@ from pathlib import Path
 import click
 
 from envmap.conventions import FILTER_CODES
+from envmap.errors import ArgumentError
+from envmap.render.options import (
+    BACKFACE_MODES,
+    DEFAULT_RESOLUTION,
+    MAX_SUPERSAMPLE,
+    MODES,
+    parse_resolution,
+)
 
 from . import options
 
@@ -19,7 +28,9 @@ __all__ = ["render"]
 log = logging.getLogger("envmap_cli")
 
 MESH_TYPES = (".obj", ".ply", ".stl", ".off", ".glb", ".gltf")
-"""Mesh extensions (kept here so ``--help`` does not import the renderer)."""
+"""Mesh extensions (kept here so ``--help`` does not import the renderer's modules with numpy
+arrays and trimesh behind them)."""
+
 
 
 # --- callbacks ----------------------------------------------------------------------
@@ -62,28 +73,36 @@ def _orbit(ctx, param, value):
     return numbers
 
 
-def _image_size(ctx, param, value):
+def _deprecated(old: str, new: str) -> None:
+    """One line on stderr: ``envmap: warning: OLD is deprecated ...; use NEW``."""
+    click.echo(f"{options.PROG}: warning: {old} is deprecated and will be removed in the next "
+               f"release; use {new}", err=True)
+
+
+def _resolution(ctx, param, value):
     """Callback: ``WxH`` (or one number for a square) -> (width, height)."""
-    text = value.lower().replace("×", "x")
-    parts = text.split("x") if "x" in text else [text, text]
+    if value is None:
+        return None
     try:
-        width, height = (int(part) for part in parts)
-    except ValueError:
-        width = height = 0
-    if len(parts) != 2 or width < 1 or height < 1:
-        raise click.BadParameter(f"expected WIDTHxHEIGHT in pixels (e.g. 512x512); got {value!r}")
-    return width, height
+        return parse_resolution(value)
+    except ArgumentError as error:
+        raise click.BadParameter(str(error)) from None
 
 
 def _spp(ctx, param, value):
-    """Callback: a perfect square (1, 4, 9, 16...)."""
+    """Callback of the deprecated ``--spp N``: a perfect square k^2 -> k."""
+    if value is None:
+        return None
     root = math.isqrt(value) if value >= 1 else 0
     if value < 1 or root * root != value:
         lower = max(1, root) ** 2
         raise click.BadParameter(
             f"samples per pixel must be a perfect square k^2 (a k x k grid), such as {lower} "
             f"or {(root + 1) ** 2}; got {value}")
-    return value
+    if root > MAX_SUPERSAMPLE:
+        raise click.BadParameter(f"must be at most {MAX_SUPERSAMPLE ** 2} (--supersample "
+                                 f"{MAX_SUPERSAMPLE}); got {value}")
+    return root
 
 
 def _background(ctx, param, value):
@@ -136,8 +155,7 @@ def _check_mesh_path(mesh_path: str) -> None:
 
 def _output_targets(out_path: str, turntable: int | None, background: str) -> list[Path]:
     """The files the command will write, checked for format and alpha support."""
-    from envmap.io._formats import format_for_path
-    from envmap.render.output import animation_path, frame_paths
+    from envmap.render.output import animation_path, check_output, frame_paths
 
     if turntable is None:
         from envmap.render.output import FRAME_TOKEN
@@ -148,10 +166,7 @@ def _output_targets(out_path: str, turntable: int | None, background: str) -> li
         targets = [Path(out_path)]
     else:
         targets = frame_paths(out_path, turntable)
-    file_format = format_for_path(targets[0], "write")
-    if background == "transparent" and 4 not in file_format.channel_counts:
-        raise options.CliError(f"{out_path}: {file_format.label} has no alpha channel for "
-                               "--background transparent; write .png or .exr")
+    check_output(targets[0], transparent=background == "transparent")
     if turntable is not None:
         targets.append(animation_path(out_path))
     return targets
@@ -168,8 +183,10 @@ def _output_targets(out_path: str, turntable: int | None, background: str) -> li
                    "preview. With --turntable, a name with a {frame} token (or ###).")
 @options.from_opt
 @options.from_preset_opt
-@click.option("--size", "image_size", default="512x512", show_default=True, metavar="WxH",
-              callback=_image_size, help="Image size in pixels.")
+@click.option("--resolution", default=None, metavar="WxH", callback=_resolution,
+              help="Image size in pixels.  [default: 512x512]")
+@click.option("--size", "old_size", default=None, metavar="WxH", callback=_resolution,
+              help="Deprecated name of --resolution.")
 @click.option("--eye", callback=_vector, metavar="X,Y,Z", help="Camera position.")
 @click.option("--target", callback=_vector, metavar="X,Y,Z",
               help="Point the camera looks at (with --eye), or orbits (with --orbit).")
@@ -184,9 +201,12 @@ def _output_targets(out_path: str, turntable: int | None, background: str) -> li
 @click.option("--ortho", type=click.FloatRange(min=0, min_open=True), default=None,
               metavar="HALF_HEIGHT",
               help="Orthographic camera showing HALF_HEIGHT world units above the centre.")
-@click.option("--spp", type=int, default=1, show_default=True, callback=_spp, metavar="N",
-              help="Samples per pixel, a perfect square k^2 on a k x k grid, box-filtered.")
-@click.option("--mode", type=click.Choice(("reflect", "spheremap")), default="reflect",
+@click.option("--supersample", type=click.IntRange(min=1, max=MAX_SUPERSAMPLE), default=None,
+              metavar="K", help="Average KxK samples per pixel on a regular grid, box-filtered."
+                                "  [default: 1]")
+@click.option("--spp", type=int, default=None, callback=_spp, metavar="N",
+              help="Deprecated: samples per pixel, a perfect square k^2; use --supersample K.")
+@click.option("--mode", type=click.Choice(MODES), default="reflect",
               show_default=True,
               help="reflect: per-pixel reflection vector in the map's own layout; "
                    "spheremap: per-vertex (1+n)/2 coordinates in a mirror ball.")
@@ -198,7 +218,7 @@ def _output_targets(out_path: str, turntable: int | None, background: str) -> li
               help="Schlick Fresnel with reflectance F0 at normal incidence.")
 @click.option("--exposure", type=float, default=0.0, show_default=True, metavar="EV",
               help="Exposure of .png/.jpg previews, in stops.")
-@click.option("--backfaces", type=click.Choice(("shade", "cull")), default="shade",
+@click.option("--backfaces", type=click.Choice(BACKFACE_MODES), default="shade",
               show_default=True,
               help="Triangles seen from behind: the inside of the mirror, or skipped.")
 @click.option("--filter", "filter_name", type=click.Choice(tuple(FILTER_CODES)),
@@ -207,9 +227,9 @@ def _output_targets(out_path: str, turntable: int | None, background: str) -> li
               help="Render FRAMES views turning about +Y, and an animated GIF.")
 @options.overwrite_opt
 @click.pass_context
-def render(ctx, mesh_path, env_path, out_path, from_layout, from_preset, image_size, eye,
-           target, up, orbit, fov, ortho, spp, mode, background, tint, fresnel, exposure,
-           backfaces, filter_name, turntable, overwrite):
+def render(ctx, mesh_path, env_path, out_path, from_layout, from_preset, resolution, old_size,
+           eye, target, up, orbit, fov, ortho, supersample, spp, mode, background, tint,
+           fresnel, exposure, backfaces, filter_name, turntable, overwrite):
     """Render MESH (OBJ, PLY, STL, OFF, glTF/GLB) as a perfect mirror under the
     environment map ENV and write the image OUT.
 
@@ -221,9 +241,41 @@ def render(ctx, mesh_path, env_path, out_path, from_layout, from_preset, image_s
     \b
     Examples:
       envmap render samples/torus_knot.ply samples/sky_latlong.exr -o preview.png
-      envmap render bunny.obj probe.exr --from mirrorball -o bunny.exr --spp 16
+      envmap render bunny.obj probe.exr --from mirrorball -o bunny.exr --supersample 4
       envmap render knot.glb sky.exr -o turn_{frame}.png --turntable 36 --orbit 0,15
     """
+    if spp is not None:
+        if supersample is not None:
+            raise click.UsageError("give --supersample K or the deprecated --spp N (N = K^2), "
+                                   "not both", ctx=ctx)
+        _deprecated("--spp N", f"--supersample {spp} (K x K samples per pixel, N = K^2)")
+        supersample = spp
+    if old_size is not None:
+        if resolution is not None:
+            raise click.UsageError("give --resolution WxH or the deprecated --size WxH, not both",
+                                   ctx=ctx)
+        _deprecated("--size", f"--resolution {old_size[0]}x{old_size[1]}")
+        resolution = old_size
+    resolution = DEFAULT_RESOLUTION if resolution is None else resolution
+    supersample = 1 if supersample is None else supersample
+    try:
+        _render(ctx, mesh_path, env_path, out_path, from_layout, from_preset, resolution, eye,
+                target, up, orbit, fov, ortho, supersample, mode, background, tint, fresnel,
+                exposure, backfaces, filter_name, turntable, overwrite)
+    except KeyboardInterrupt as error:
+        # Ctrl-C (or a SIGTERM the command group raises as an interrupt): one line and
+        # 128 + the signal's number; on the way out the atomic writers have removed their
+        # temporary files, so no output is left half written
+        status = 128 + int(getattr(error, "signum", signal.SIGINT))
+        name = signal.Signals(status - 128).name
+        click.echo(f"{options.PROG}: interrupted ({name})", err=True)
+        ctx.exit(status)
+
+
+def _render(ctx, mesh_path, env_path, out_path, from_layout, from_preset, resolution, eye,
+            target, up, orbit, fov, ortho, supersample, mode, background, tint, fresnel,
+            exposure, backfaces, filter_name, turntable, overwrite) -> None:
+    """The command's work, with its options resolved (see :func:`render`)."""
     _check_camera_options(ctx, eye, target, up, orbit, fov, ortho)
     _check_mesh_path(mesh_path)
     targets = _output_targets(out_path, turntable, background)
@@ -233,8 +285,8 @@ def render(ctx, mesh_path, env_path, out_path, from_layout, from_preset, image_s
 
     start = time.perf_counter()
     common = dict(layout=from_layout, exposure=exposure, overwrite=overwrite,
-                  size=image_size, eye=eye, target=target, up=up, orbit=orbit, fov=fov,
-                  ortho=ortho, spp=spp, mode=mode, background=background,
+                  resolution=resolution, eye=eye, target=target, up=up, orbit=orbit, fov=fov,
+                  ortho=ortho, supersample=supersample, mode=mode, background=background,
                   tint=(1.0, 1.0, 1.0) if tint is None else tint, fresnel=fresnel,
                   backfaces=backfaces, filter=filter_name)
     env_source = env_path
@@ -245,15 +297,17 @@ def render(ctx, mesh_path, env_path, out_path, from_layout, from_preset, image_s
         common["layout"] = None
     if turntable is None:
         result = render_file(mesh_path, env_source, out_path, **common)
-        log.info("%s under %s -> %s (%dx%d, %s, %d spp) in %.2f s", mesh_path, env_path,
-                 out_path, image_size[0], image_size[1], mode, spp, time.perf_counter() - start)
+        log.info("%s under %s -> %s (%dx%d, %s, supersample %d) in %.2f s", mesh_path,
+                 env_path, out_path, resolution[0], resolution[1], mode, supersample,
+                 time.perf_counter() - start)
         log.debug("camera: %r", result.camera)
         return
     verbosity = (ctx.obj or {}).get("verbosity", 0)
     with click.progressbar(length=turntable, label="rendering", file=sys.stderr, show_pos=True,
                            show_eta=True, hidden=verbosity < 0) as bar:
         report = render_turntable(mesh_path, env_source, out_path, turntable,
-                                  progress=bar.update, **common)
+                                  progress=lambda done, total: bar.update(done - bar.pos),
+                                  **common)
     log.info("%s under %s -> %d frames %s ... %s and %s in %.2f s (%.3f s per frame)",
              mesh_path, env_path, turntable, report["frames"][0], report["frames"][-1],
              report["gif"], time.perf_counter() - start, report["seconds_per_frame"])

@@ -11,7 +11,7 @@ Figures
     Each sample mesh under every sample environment (``sky_latlong.exr``,
     ``sky_mirrorball.exr`` read as a mirror ball, ``sky_hcross.png``,
     ``orientation_latlong.png``), in ``reflect`` and ``spheremap`` modes:
-    the automatic camera, 240 x 240, spp 4.
+    the automatic camera, 240 x 240, supersample 2.
 ``render_spheremap_error.png``
     ``spheremap`` against ``reflect`` as the field of view grows: median and
     95th-percentile direction error, and PSNR.
@@ -121,13 +121,13 @@ def figure_previews(mesh_name: str, environments: list, out: Path) -> Path:
     fig, axes = plt.subplots(2, columns, figsize=(columns * 2.5, 2 * 2.9), dpi=DPI)
     for col, (name, env) in enumerate(environments):
         for row, mode in enumerate(R.MODES):
-            result = R.render(mesh, env, size=(TILE, TILE), spp=4, mode=mode)
+            result = R.render(mesh, env, resolution=(TILE, TILE), supersample=2, mode=mode)
             ax = axes[row, col]
             ax.imshow(shown(result.image), interpolation="nearest")
             ax.set_xticks([])
             ax.set_yticks([])
             ax.set_title(f"{name}\n{mode}", fontsize=7.5)
-    fig.suptitle(f"{mesh_name}: automatic camera, {TILE}x{TILE}, spp 4", fontsize=9)
+    fig.suptitle(f"{mesh_name}: automatic camera, {TILE}x{TILE}, supersample 2", fontsize=9)
     fig.tight_layout()
     return save(fig, out)
 
@@ -148,7 +148,7 @@ def traced_sphere(n: int):
 
 
 def measure_sphere(sphere, directions, sky, n: int = 256) -> dict:
-    camera = dict(size=(n, n), eye=(0, 0, 5), target=(0, 0, 0), ortho=1.0)
+    camera = dict(resolution=(n, n), eye=(0, 0, 5), target=(0, 0, 0), ortho=1.0)
     traced, radius = traced_sphere(n)
     interior = radius < 1 - 2.5 / n
     rendered = R.render(sphere, directions, **camera)
@@ -171,8 +171,8 @@ def measure_planar(sky) -> dict:
     mirror = R.Mesh.from_arrays(*grid_patch(4, 4, size=3.0))
     eye, target, up = np.array([0.4, 0.7, 2.2]), np.array([-0.1, 0.2, 0.0]), np.array([0, 1, 0.3])
     flip = np.array([1.0, 1.0, -1.0])
-    seen = R.render(mirror, sky, size=(256, 192), eye=eye, target=target, up=up, fov=55)
-    mirrored = R.render(mirror, sky, size=(256, 192), eye=eye * flip, target=target * flip,
+    seen = R.render(mirror, sky, resolution=(256, 192), eye=eye, target=target, up=up, fov=55)
+    mirrored = R.render(mirror, sky, resolution=(256, 192), eye=eye * flip, target=target * flip,
                         up=up * flip, fov=55, backfaces="cull")
     on = seen.coverage == 1
     construction = mirrored.image[:, ::-1]
@@ -185,7 +185,7 @@ def measure_spheremap(meshes: dict, directions, sky, n: int = 256) -> list[dict]
     for mesh_name, mesh in meshes.items():
         for fov in FIELDS_OF_VIEW:
             view = dict(ortho=1.25) if fov is None else dict(fov=fov)
-            camera = dict(size=(n, n), orbit=(0, 0), spp=4, **view)
+            camera = dict(resolution=(n, n), orbit=(0, 0), supersample=2, **view)
             reflect = R.render(mesh, directions, **camera)
             spheremap = R.render(mesh, directions, mode="spheremap", **camera)
             big = R.render(mesh, directions, mode="spheremap", ball_size=1024, **camera)
@@ -236,11 +236,11 @@ def measure_self_reflection(meshes: dict, sky, out: Path) -> tuple[list[dict], P
     rows = []
     fig, axes = plt.subplots(1, len(meshes), figsize=(3.2 * len(meshes), 3.4), dpi=DPI)
     for ax, (name, mesh) in zip(axes, meshes.items()):
-        found = R.self_reflection_mask(mesh, size=(512, 512))
+        found = R.self_reflection_mask(mesh, resolution=(512, 512))
         rows.append({"mesh": name, "covered_pixels": int(found.covered.sum()),
                      "self_reflecting_pixels": int(found.mask.sum()),
                      "fraction": found.fraction})
-        image = shown(R.render(mesh, sky, size=(512, 512)).image)
+        image = shown(R.render(mesh, sky, resolution=(512, 512)).image)
         image[found.mask] = 0.35 * image[found.mask] + 0.65 * np.array([1.0, 0.0, 0.0])
         ax.imshow(image)
         ax.set_xticks([])

@@ -74,14 +74,14 @@ def square_mirror(rows=4, cols=4, size=2.0):
 
 def ortho_sphere_camera(n):
     """An orthographic camera on +Z looking at the unit sphere, framing it exactly."""
-    return dict(size=(n, n), eye=(0.0, 0.0, 5.0), target=(0.0, 0.0, 0.0), ortho=1.0)
+    return dict(resolution=(n, n), eye=(0.0, 0.0, 5.0), target=(0.0, 0.0, 0.0), ortho=1.0)
 
 
 # --- cameras -----------------------------------------------------------------------
 
 
 def test_image_right_is_forward_cross_up_and_row_zero_is_the_top():
-    camera = Camera.look_at((0, 0, 5), (0, 0, 0), (0, 1, 0), size=(64, 48), fov=40)
+    camera = Camera.look_at((0, 0, 5), (0, 0, 0), (0, 1, 0), resolution=(64, 48), fov=40)
     np.testing.assert_allclose(camera.right, np.cross(camera.forward, [0, 1, 0]))
     np.testing.assert_allclose(camera.right, [1, 0, 0], atol=1e-15)
     (x, y), _ = camera.project([1.0, 0.0, 0.0])
@@ -91,7 +91,7 @@ def test_image_right_is_forward_cross_up_and_row_zero_is_the_top():
 
 
 def test_fov_is_vertical():
-    camera = Camera.look_at((0, 0, 0), (0, 0, -1), size=(200, 100), fov=60)
+    camera = Camera.look_at((0, 0, 0), (0, 0, -1), resolution=(200, 100), fov=60)
     top = [0.0, math.tan(math.radians(30)), -1.0]          # on the upper edge of the view
     side = [math.tan(math.radians(30)), 0.0, -1.0]          # 30 degrees right: inside, not at the edge
     (x, y), _ = camera.project(top)
@@ -101,7 +101,7 @@ def test_fov_is_vertical():
 
 
 def test_camera_rays_go_through_pixel_centres():
-    camera = Camera.look_at((1, 2, 3), (0, 0, 0), size=(33, 17), fov=50)
+    camera = Camera.look_at((1, 2, 3), (0, 0, 0), resolution=(33, 17), fov=50)
     origins, directions = camera.rays(np.array([0.5, 16.5]), np.array([0.5, 8.5]))
     points = origins + 7.0 * directions
     xy, _ = camera.project(points)
@@ -120,7 +120,7 @@ def test_orbit_azimuth_turns_from_plus_z_towards_plus_x():
 def test_automatic_camera_frames_the_mesh(sphere):
     # a sphere far from the origin: the camera looks at it and it fills the view
     moved = Mesh.from_arrays(sphere.vertices * 3 + [10, -4, 7], sphere.faces)
-    result = R.render(moved, np.ones((8, 16, 3), np.float32), size=(64, 64),
+    result = R.render(moved, np.ones((8, 16, 3), np.float32), resolution=(64, 64),
                       background=(0, 0, 0))
     rows, cols = np.nonzero(result.coverage)
     assert rows.min() > 0 and cols.min() > 0 and rows.max() < 63 and cols.max() < 63
@@ -144,9 +144,9 @@ def test_contradictory_camera_options_are_refused(sphere, kwargs, message):
 def test_the_package_is_callable_and_render_mesh_is_render(sky):
     grey = np.full((8, 16, 3), 0.25, np.float32)
     mesh = (icosphere(1)[0], icosphere(1)[1])
-    called = envmap.render(mesh, grey, size=(16, 16))
+    called = envmap.render(mesh, grey, resolution=(16, 16))
     assert R.render is R.render_mesh and callable(R)
-    np.testing.assert_array_equal(called.image, R.render_mesh(mesh, grey, size=(16, 16)).image)
+    np.testing.assert_array_equal(called.image, R.render_mesh(mesh, grey, resolution=(16, 16)).image)
 
 
 # --- meshes ------------------------------------------------------------------------
@@ -189,7 +189,7 @@ def test_file_normals_are_used(tmp_path, suffix):
 
 @pytest.mark.parametrize("suffix", [".stl", ".obj"])
 def test_missing_normals_are_computed_smooth(tmp_path, suffix):
-    vertices, faces, exact = icosphere(3)
+    vertices, faces, _ = icosphere(3)
     path = _export((vertices, faces, None), tmp_path / f"ball{suffix}", normals=False)
     mesh = load_mesh(path)  # STL stores a triangle soup: vertices are merged for smoothing
     assert not mesh.normals_from_file
@@ -270,7 +270,7 @@ def test_non_manifold_mesh_renders(direction_env):
     faces = np.array([[0, 1, 2], [1, 0, 3], [0, 1, 4], [5, 6, 7], [5, 8, 9]])
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", EnvmapWarning)  # the fins cannot agree on a winding
-        result = R.render((vertices, faces), direction_env, size=(48, 48), orbit=(10, 30))
+        result = R.render((vertices, faces), direction_env, resolution=(48, 48), orbit=(10, 30))
     assert result.coverage.sum() > 20
     assert np.all(np.isfinite(result.image))
 
@@ -287,8 +287,8 @@ def test_inconsistent_winding_is_repaired_before_computing_normals(direction_env
 @pytest.mark.parametrize("scale, offset", [(1e150, 3e150), (1e-150, -2e-150), (1e-3, 5.0)])
 def test_huge_and_tiny_coordinates_render_like_unit_ones(direction_env, scale, offset):
     vertices, faces, normals = icosphere(3)
-    unit = R.render((vertices, faces, normals), direction_env, size=(40, 40))
-    moved = R.render((vertices * scale + offset, faces, normals), direction_env, size=(40, 40))
+    unit = R.render((vertices, faces, normals), direction_env, resolution=(40, 40))
+    moved = R.render((vertices * scale + offset, faces, normals), direction_env, resolution=(40, 40))
     np.testing.assert_allclose(moved.image, unit.image, atol=1e-5)
     np.testing.assert_allclose(moved.coverage, unit.coverage, atol=1e-6)
 
@@ -346,10 +346,10 @@ def reference_counts(setup):
 def test_kernel_coverage_matches_the_python_fill_rule(case):
     if case == "oblique":
         mesh = Mesh.from_arrays(*grid_patch(5, 6, jitter=0.3, seed=3))
-        camera = Camera.look_at((0.3, -0.4, 1.3), (0, 0, 0), size=(40, 30), fov=45)
+        camera = Camera.look_at((0.3, -0.4, 1.3), (0, 0, 0), resolution=(40, 30), fov=45)
     else:  # every vertex and many edges pass exactly through sample centres
         mesh = Mesh.from_arrays(*grid_patch(6, 6, jitter=0.0, seed=4))
-        camera = Camera.look_at((-1 / 24, 1 / 24, 5), (-1 / 24, 1 / 24, 0), size=(24, 24),
+        camera = Camera.look_at((-1 / 24, 1 / 24, 5), (-1 / 24, 1 / 24, 0), resolution=(24, 24),
                                 ortho=1.0)
     setup = raster.prepare(mesh, raster.unit_camera(mesh, camera), 1)
     reference = reference_counts(setup)
@@ -378,10 +378,9 @@ def test_adjacent_triangles_leave_no_cracks_and_no_double_coverage(seed):
     assert area.min() > 0                                # no folds: the patch is a tiling
     mesh = Mesh.from_arrays(vertices, faces, normals)
     eye = rng.uniform([-0.6, -0.6, 0.8], [0.6, 0.6, 1.6])
-    camera = Camera.look_at(eye, rng.uniform(-0.1, 0.1, 3), size=(71, 53), fov=55)
-    for spp in (1, 9):
-        counts = R.coverage_counts(mesh, camera, spp=spp)
-        k = math.isqrt(spp)
+    camera = Camera.look_at(eye, rng.uniform(-0.1, 0.1, 3), resolution=(71, 53), fov=55)
+    for k in (1, 3):
+        counts = R.coverage_counts(mesh, camera, supersample=k)
         corners = np.array([[-0.5, -0.5, 0], [0.5, -0.5, 0], [0.5, 0.5, 0], [-0.5, 0.5, 0]])
         quad, _ = camera.project(corners, scale=k)
         turn = quad[1] - quad[0], quad[2] - quad[1]
@@ -399,7 +398,7 @@ def test_adjacent_triangles_leave_no_cracks_and_no_double_coverage(seed):
 def test_vertices_and_edges_exactly_on_sample_centres():
     # an orthographic view that puts every vertex (and every diagonal) on sample centres
     mesh = Mesh.from_arrays(*grid_patch(8, 8, size=1.0, jitter=0.0, seed=5))
-    camera = Camera.look_at((-1 / 16, 1 / 16, 5), (-1 / 16, 1 / 16, 0), size=(16, 16), ortho=1.0)
+    camera = Camera.look_at((-1 / 16, 1 / 16, 5), (-1 / 16, 1 / 16, 0), resolution=(16, 16), ortho=1.0)
     counts = R.coverage_counts(mesh, camera)
     expected = np.zeros((16, 16), np.int32)
     expected[4:12, 4:12] = 1      # the left and top edges are in, the right and bottom out
@@ -412,7 +411,7 @@ def test_a_fan_around_a_vertex_on_a_sample_centre_covers_it_once():
     vertices = np.vstack([[0, 0, 0], ring])
     faces = np.array([[0, 1 + i, 1 + (i + 1) % 12] for i in range(12)])
     mesh = Mesh.from_arrays(vertices, faces, np.tile([0, 0, 1.0], (13, 1)))
-    camera = Camera.look_at((0, 0, 3), (0, 0, 0), size=(9, 9), ortho=1.2)  # centre on (4.5, 4.5)
+    camera = Camera.look_at((0, 0, 3), (0, 0, 0), resolution=(9, 9), ortho=1.2)  # centre on (4.5, 4.5)
     counts = R.coverage_counts(mesh, camera)
     assert counts[4, 4] == 1 and counts.max() == 1
 
@@ -422,7 +421,7 @@ def test_depth_order_does_not_depend_on_drawing_order():
     far = grid_patch(1, 1, size=2.0)
     vertices = np.vstack([near[0] + [0.2, 0.1, 0.5], far[0]])
     faces = np.vstack([near[1], far[1] + 4])
-    camera = Camera.look_at((0, 0, 4), (0, 0, 0), size=(40, 40), fov=40)
+    camera = Camera.look_at((0, 0, 4), (0, 0, 0), resolution=(40, 40), fov=40)
     for order in (np.arange(4), np.array([3, 2, 1, 0])):
         mesh = Mesh.from_arrays(vertices, faces[order], np.tile([0, 0, 1.0], (8, 1)))
         ids, depth = R.visibility(mesh, camera)
@@ -442,7 +441,7 @@ def test_intersecting_triangles_split_where_their_planes_cross():
     a = np.array([[-2, -2, -1], [2, -2, 1], [0, 3, 0]], float)
     b = np.array([[-2, -2, 1], [2, -2, -1], [0, 3, 0]], float)
     mesh = Mesh.from_arrays(np.vstack([a, b]), np.array([[0, 1, 2], [3, 4, 5]]))
-    camera = Camera.look_at((0.1, 0.2, 5), (0, 0, 0), size=(50, 50), fov=30)
+    camera = Camera.look_at((0.1, 0.2, 5), (0, 0, 0), resolution=(50, 50), fov=30)
     ids, _ = R.visibility(mesh, camera)
     origins, directions = camera.rays(*np.meshgrid(np.arange(50) + 0.5, np.arange(50) + 0.5))
     # plane a: z = x/2 ... rays meet it at t_a; plane b: z = -x/2 at t_b
@@ -462,7 +461,7 @@ def test_visibility_matches_an_independent_ray_cast():
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", EnvmapWarning)
         mesh = Mesh.from_arrays(vertices, faces)
-    camera = Camera.look_at((0.5, 0.8, 4.5), (0, 0, 0), size=(48, 40), fov=50)
+    camera = Camera.look_at((0.5, 0.8, 4.5), (0, 0, 0), resolution=(48, 40), fov=50)
     ids, depth = R.visibility(mesh, camera)
     origins, directions = camera.rays(*np.meshgrid(np.arange(48) + 0.5, np.arange(40) + 0.5))
     best = np.full(ids.shape, np.inf)
@@ -495,7 +494,7 @@ def test_a_ground_plane_through_the_near_plane_is_clipped_at_the_horizon():
     vertices = np.array([[-big, -1, -big], [big, -1, -big], [big, -1, big], [-big, -1, big]])
     faces = np.array([[0, 2, 1], [0, 3, 2]])
     mesh = Mesh.from_arrays(vertices, faces, np.tile([0, 1.0, 0], (4, 1)))
-    camera = Camera.look_at((0, 0, 0), (0, 0, -1), size=(64, 48), fov=60)
+    camera = Camera.look_at((0, 0, 0), (0, 0, -1), resolution=(64, 48), fov=60)
     counts = R.coverage_counts(mesh, camera)
     assert counts.max() == 1
     focal = camera.focal()
@@ -511,7 +510,7 @@ def test_a_ground_plane_through_the_near_plane_is_clipped_at_the_horizon():
 def test_triangles_behind_the_eye_draw_nothing():
     vertices = np.array([[-1, -1, 1], [1, -1, 1], [0, 1, 2]], float)
     mesh = Mesh.from_arrays(vertices, np.array([[0, 1, 2]]))
-    camera = Camera.look_at((0, 0, 0), (0, 0, -1), size=(32, 32), fov=90)
+    camera = Camera.look_at((0, 0, 0), (0, 0, -1), resolution=(32, 32), fov=90)
     assert R.coverage_counts(mesh, camera).sum() == 0
     # and one that passes through the eye plane shows only its front part
     crossing = np.array([[-1, -1, -2], [1, -1, -2], [0, -1, 3]], float)
@@ -538,7 +537,7 @@ def test_a_camera_inside_a_box_sees_every_sample_exactly_once():
         warnings.simplefilter("ignore", EnvmapWarning)
         mesh = Mesh.from_arrays(corners * 3.0, faces)
     for eye, target in [((0.2, 0.1, 0.3), (1, 0.3, -2)), ((2.9, 2.9, 2.9), (0, 0, 0))]:
-        camera = Camera.look_at(eye, target, size=(37, 29), fov=120)
+        camera = Camera.look_at(eye, target, resolution=(37, 29), fov=120)
         counts = R.coverage_counts(mesh, camera)
         np.testing.assert_array_equal(counts, 1)
 
@@ -547,8 +546,8 @@ def test_guard_band_clipping_keeps_a_huge_triangle_watertight():
     vertices = np.array([[-1e4, -1e4, -5], [1e4, -1e4, -5], [0, 1e4, -5], [3e4, 2e4, -5]])
     faces = np.array([[0, 1, 2], [1, 3, 2]])
     mesh = Mesh.from_arrays(vertices, faces, np.tile([0, 0, 1.0], (4, 1)))
-    camera = Camera.look_at((0.3, 0.2, 0), (0.31, 0.2, -1), size=(40, 30), fov=70)
-    counts = R.coverage_counts(mesh, camera, spp=4)
+    camera = Camera.look_at((0.3, 0.2, 0), (0.31, 0.2, -1), resolution=(40, 30), fov=70)
+    counts = R.coverage_counts(mesh, camera, supersample=2)
     assert counts.max() == 1 and counts.sum() > 0.5 * counts.size
 
 
@@ -579,7 +578,7 @@ def traced_mirror_sphere(n):
 def test_reflect_mode_reproduces_the_mirror_ball_except_at_the_silhouette(sphere, direction_env,
                                                                           sky):
     n = 96
-    traced, hit, radius = traced_mirror_sphere(n)
+    traced, _hit, radius = traced_mirror_sphere(n)
     interior = radius < 1 - 2.5 / n
     result = R.render(sphere, direction_env, **ortho_sphere_camera(n))
     error = angle_deg(decode(result.image), traced)
@@ -602,7 +601,7 @@ def test_normals_are_interpolated_perspective_correctly(direction_env):
     normals = np.array([[0.0, 0.3, 1.0], [0.8, 0.0, 0.6], [-0.5, 0.8, 0.3]])
     normals /= np.linalg.norm(normals, axis=1, keepdims=True)
     mesh = Mesh.from_arrays(corners, np.array([[0, 1, 2]]), normals)
-    camera = Camera.look_at((0.3, 0.1, 1.2), (0.0, 0.0, -2.0), size=(96, 72), fov=90)
+    camera = Camera.look_at((0.3, 0.1, 1.2), (0.0, 0.0, -2.0), resolution=(96, 72), fov=90)
     result = R.render(mesh, direction_env, camera=camera)
     full = result.coverage == 1
     origins, directions = camera.rays(*np.meshgrid(np.arange(96) + 0.5, np.arange(72) + 0.5))
@@ -622,7 +621,7 @@ def test_normals_are_interpolated_perspective_correctly(direction_env):
     error = angle_deg(decode(result.image), expected)[full]
     assert full.sum() > 800 and np.percentile(error, 99) < 0.05
     # screen-space (affine) interpolation would be visibly wrong here
-    xy, depth = camera.project(corners)
+    xy, _depth = camera.project(corners)
     screen = np.stack(np.meshgrid(np.arange(96) + 0.5, np.arange(72) + 0.5), -1)
     m = np.array([[xy[1, 0] - xy[0, 0], xy[2, 0] - xy[0, 0]],
                   [xy[1, 1] - xy[0, 1], xy[2, 1] - xy[0, 1]]])
@@ -634,27 +633,27 @@ def test_normals_are_interpolated_perspective_correctly(direction_env):
     assert np.median(angle_deg(wrong, expected)[full]) > 1.0
 
 
-def test_spp_is_a_box_filter_of_a_regular_subpixel_grid(sphere, sky):
+def test_supersample_is_a_box_filter_of_a_regular_subpixel_grid(sphere, sky):
     camera = dict(eye=(0.5, 0.4, 3.0), target=(0, 0, 0), fov=50)
-    fine = R.render(sphere, sky, size=(48, 36), spp=1, **camera).image
-    coarse = R.render(sphere, sky, size=(16, 12), spp=9, **camera).image
+    fine = R.render(sphere, sky, resolution=(48, 36), supersample=1, **camera).image
+    coarse = R.render(sphere, sky, resolution=(16, 12), supersample=3, **camera).image
     pooled = fine.reshape(12, 3, 16, 3, 3).mean(axis=(1, 3))
     np.testing.assert_allclose(coarse, pooled, rtol=2e-5, atol=1e-6)
 
 
 def test_spp_must_be_a_perfect_square(sphere, sky):
-    with pytest.raises(RenderError, match="perfect square"):
-        R.render(sphere, sky, size=(8, 8), spp=2)
+    with pytest.raises(RenderError, match="perfect square"), pytest.warns(DeprecationWarning):
+        R.render(sphere, sky, resolution=(8, 8), spp=2)
 
 
 def test_a_flat_mirror_shows_the_view_from_the_mirrored_eye(sky):
     mirror = square_mirror(size=3.0)                  # plane z = 0, facing +Z
     eye, target, up = np.array([0.4, 0.7, 2.2]), np.array([-0.1, 0.2, 0.0]), np.array([0, 1, 0.3])
     flip = np.array([1.0, 1.0, -1.0])                 # the mirror's reflection
-    size = (64, 48)
-    seen = R.render(mirror, sky, size=size, eye=eye, target=target, up=up, fov=55)
+    resolution = (64, 48)
+    seen = R.render(mirror, sky, resolution=resolution, eye=eye, target=target, up=up, fov=55)
     # from the mirrored eye the mirror faces away (culled): only the environment shows
-    mirrored = R.render(mirror, sky, size=size, eye=eye * flip, target=target * flip,
+    mirrored = R.render(mirror, sky, resolution=resolution, eye=eye * flip, target=target * flip,
                         up=up * flip, fov=55, backfaces="cull")
     assert mirrored.coverage.sum() == 0
     # the mirrored camera's image is left-right reversed (reflection flips handedness)
@@ -669,8 +668,8 @@ def test_a_flat_mirror_shows_the_view_from_the_mirrored_eye(sky):
 def test_spheremap_error_grows_with_the_field_of_view(sphere, direction_env):
     errors = []
     for view in (dict(ortho=1.3), dict(fov=10), dict(fov=30), dict(fov=60)):
-        reflect = R.render(sphere, direction_env, size=(64, 64), orbit=(0, 0), **view)
-        spheremap = R.render(sphere, direction_env, size=(64, 64), orbit=(0, 0),
+        reflect = R.render(sphere, direction_env, resolution=(64, 64), orbit=(0, 0), **view)
+        spheremap = R.render(sphere, direction_env, resolution=(64, 64), orbit=(0, 0),
                              mode="spheremap", **view)
         covered = reflect.coverage == 1
         errors.append(np.median(angle_deg(decode(reflect.image), decode(spheremap.image))[covered]))
@@ -680,14 +679,14 @@ def test_spheremap_error_grows_with_the_field_of_view(sphere, direction_env):
 
 
 def test_spheremap_uses_a_ball_only_as_large_as_the_view_needs(sphere, sky):
-    small = R.render(sphere, sky, size=(32, 32), orbit=(0, 0, 20), mode="spheremap")
-    large = R.render(sphere, sky, size=(128, 128), orbit=(0, 0, 3), mode="spheremap")
+    small = R.render(sphere, sky, resolution=(32, 32), orbit=(0, 0, 20), mode="spheremap")
+    large = R.render(sphere, sky, resolution=(128, 128), orbit=(0, 0, 3), mode="spheremap")
     assert small.ball_size < 16 * 2 and large.ball_size > 64 and large.ball_size <= 128
 
 
 def test_kernel_shading_matches_the_numpy_reconstruction(direction_env):
     knot = Mesh.from_arrays(*torus_knot(segments=96, sides=12))
-    unit, world, _ = resolve_camera(knot, size=(48, 40), orbit=(25, 35), fov=45)
+    unit, world, _ = resolve_camera(knot, resolution=(48, 40), orbit=(25, 35), fov=45)
     result = R.render(knot, direction_env, camera=world)
     ids, _ = R.visibility(knot, world)
     rows, cols, _, reflected, _ = surface_rays(knot, unit, ids)
@@ -700,7 +699,7 @@ def test_kernel_shading_matches_the_numpy_reconstruction(direction_env):
 
 
 def test_transparent_background_gives_premultiplied_alpha(sphere, sky):
-    camera = dict(size=(40, 40), eye=(0, 0, 4), target=(0, 0, 0), fov=40, spp=4)
+    camera = dict(resolution=(40, 40), eye=(0, 0, 4), target=(0, 0, 0), fov=40, supersample=2)
     result = R.render(sphere, sky, background="transparent", **camera)
     assert result.has_alpha and result.image.shape == (40, 40, 4)
     np.testing.assert_array_equal(result.image[..., 3], result.coverage)
@@ -729,7 +728,7 @@ def test_colour_background_tint_and_fresnel(sphere, sky):
 
 def test_back_faces_are_the_inside_of_the_mirror_or_skipped(sky):
     mirror = square_mirror(size=2.0)
-    camera = dict(size=(32, 32), eye=(0.2, 0.1, -3.0), target=(0, 0, 0), fov=40)
+    camera = dict(resolution=(32, 32), eye=(0.2, 0.1, -3.0), target=(0, 0, 0), fov=40)
     shaded = R.render(mirror, sky, **camera)
     culled = R.render(mirror, sky, backfaces="cull", **camera)
     assert shaded.coverage.mean() > 0.2 and culled.coverage.sum() == 0
@@ -740,7 +739,7 @@ def test_back_faces_are_the_inside_of_the_mirror_or_skipped(sky):
 
 
 def test_every_layout_renders_the_same_mirror(sphere, sky):
-    camera = dict(size=(40, 40), orbit=(20, 10), fov=35)
+    camera = dict(resolution=(40, 40), orbit=(20, 10), fov=35)
     reference = R.render(sphere, sky, **camera).image
     for layout in ("hcross", "vstrip", "angular"):
         other = envmap.convert(sky, layout, quality="fast")
@@ -752,14 +751,14 @@ def test_environment_with_nan_is_refused(sphere):
     bad = np.ones((16, 32, 3), np.float32)
     bad[3, 4, 1] = np.nan
     with pytest.raises(RenderError, match="NaN"):
-        R.render(sphere, bad, size=(8, 8))
+        R.render(sphere, bad, resolution=(8, 8))
 
 
 def test_environments_from_arrays_and_paths(sphere):
     grey = np.full((16, 32, 3), 0.5, np.float32)
-    result = R.render(sphere, grey, size=(12, 12))
+    result = R.render(sphere, grey, resolution=(12, 12))
     np.testing.assert_allclose(result.image, 0.5, rtol=1e-6)
-    ball = R.render(sphere, SAMPLES / "sky_mirrorball.exr", layout="mirrorball", size=(12, 12))
+    ball = R.render(sphere, SAMPLES / "sky_mirrorball.exr", layout="mirrorball", resolution=(12, 12))
     assert np.all(np.isfinite(ball.image)) and ball.image.mean() > 0
 
 
@@ -801,7 +800,7 @@ def test_grid_ray_caster_matches_brute_force():
 
 
 def test_self_reflections_are_found_in_concave_parts_only(sphere):
-    convex = R.self_reflection_mask(sphere, size=(48, 48), orbit=(10, 20))
+    convex = R.self_reflection_mask(sphere, resolution=(48, 48), orbit=(10, 20))
     assert convex.mask.sum() == 0 and convex.covered.sum() > 500
     # an open box seen from above: its walls reflect each other
     corners = np.array([[x, y, z] for x in (-1, 1) for y in (-1, 1) for z in (-1, 1)], float)
@@ -810,7 +809,7 @@ def test_self_reflections_are_found_in_concave_parts_only(sphere):
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", EnvmapWarning)
         box = Mesh.from_arrays(corners, faces)
-    inside = R.self_reflection_mask(box, size=(48, 48), eye=(0.3, 4, 0.2), target=(0, 0, 0))
+    inside = R.self_reflection_mask(box, resolution=(48, 48), eye=(0.3, 4, 0.2), target=(0, 0, 0))
     assert 0.2 < inside.fraction < 1.0
 
 
@@ -856,15 +855,15 @@ def test_cli_writes_a_preview_and_a_linear_exr(runner, tmp_path):
     knot = str(SAMPLES / "torus_knot.ply")
     sky_path = str(SAMPLES / "sky_latlong.exr")
     png = tmp_path / "preview.png"
-    result = runner.invoke(_cli(), ["render", knot, sky_path, "-o", str(png), "--size", "48x32"])
+    result = runner.invoke(_cli(), ["render", knot, sky_path, "-o", str(png), "--resolution", "48x32"])
     assert result.exit_code == 0, result.stderr
     data = envmap.io.read_image(png)
     assert data.pixels.shape == (32, 48, 3) and data.source_dtype == "uint8"
     exr = tmp_path / "preview.exr"
-    result = runner.invoke(_cli(), ["render", knot, sky_path, "-o", str(exr), "--size", "48x32",
-                                    "--spp", "4", "--fresnel", "0.5"])
+    result = runner.invoke(_cli(), ["render", knot, sky_path, "-o", str(exr), "--resolution", "48x32",
+                                    "--supersample", "2", "--fresnel", "0.5"])
     assert result.exit_code == 0, result.stderr
-    expected = R.render(knot, sky_path, size=(48, 32), spp=4, fresnel=0.5).image
+    expected = R.render(knot, sky_path, resolution=(48, 32), supersample=2, fresnel=0.5).image
     np.testing.assert_allclose(envmap.io.read_image(exr).pixels, expected, rtol=1e-3,
                                atol=1e-4)   # half floats
 
@@ -899,7 +898,7 @@ def test_cli_turntable_writes_frames_and_an_animation(runner, tmp_path):
     pattern = tmp_path / "turn_{frame}.png"
     result = runner.invoke(_cli(), ["render", str(SAMPLES / "sphere_detail.obj"),
                                     str(SAMPLES / "sky_mirrorball.exr"), "--from", "mirrorball",
-                                    "-o", str(pattern), "--turntable", "4", "--size", "24x24",
+                                    "-o", str(pattern), "--turntable", "4", "--resolution", "24x24",
                                     "--mode", "spheremap"])
     assert result.exit_code == 0, result.stderr
     frames = sorted(tmp_path.glob("turn_*.png"))
@@ -917,4 +916,169 @@ def test_cli_help_does_not_import_numba():
             "assert 'trimesh' not in sys.modules, 'trimesh imported'\n")
     done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
     assert done.returncode == 0, done.stderr
-    assert "--turntable" in done.stdout and "perfect square" in done.stdout
+    assert "--turntable" in done.stdout and "--supersample" in done.stdout
+    assert "--resolution" in done.stdout
+
+
+# --- transparent files, names, limits, signals, encodings ------------------------------
+
+
+@pytest.mark.parametrize("suffix", [".exr", ".tif"])
+def test_cli_transparent_background_writes_alpha(runner, tmp_path, suffix):
+    out = tmp_path / f"clear{suffix}"
+    result = runner.invoke(_cli(), ["render", str(SAMPLES / "sphere_detail.obj"),
+                                    str(SAMPLES / "sky_latlong.exr"), "-o", str(out),
+                                    "--resolution", "24x16", "--background", "transparent"])
+    assert result.exit_code == 0, result.stderr
+    data = envmap.io.read_image(out)
+    assert data.pixels.shape == (16, 24, 4)
+    alpha = data.pixels[..., 3]
+    assert alpha.min() == 0 and alpha.max() > 0.99      # background clear, the mesh opaque
+
+
+def test_deprecated_spp_and_size_give_the_same_image(sphere, sky):
+    camera = dict(eye=(0.5, 0.4, 3.0), target=(0, 0, 0), fov=50)
+    new = R.render(sphere, sky, resolution=(20, 12), supersample=2, **camera)
+    assert new.supersample == 2
+    with pytest.warns(DeprecationWarning) as caught:
+        old = R.render(sphere, sky, size=(20, 12), spp=4, **camera)
+    assert sorted(str(w.message).split()[0] for w in caught) == ["`size`", "`spp`"]
+    assert all(w.filename == __file__ for w in caught)          # pointing at the caller
+    np.testing.assert_array_equal(old.image, new.image)
+    with pytest.warns(DeprecationWarning, match="supersample"):
+        assert new.spp == 4
+    with pytest.raises(RenderError, match="not both"):
+        R.render(sphere, sky, supersample=2, spp=4)
+    with pytest.warns(DeprecationWarning, match="resolution"):
+        camera = Camera.look_at((0, 0, 5), (0, 0, 0), size=(30, 20))
+    assert camera.resolution == (30, 20)
+    with pytest.warns(DeprecationWarning):
+        counts = R.coverage_counts(sphere, camera, spp=9)
+    np.testing.assert_array_equal(counts, R.coverage_counts(sphere, camera, supersample=3))
+
+
+@pytest.mark.parametrize("spp", [2, 8, 15])
+def test_deprecated_spp_refuses_non_squares(sphere, sky, spp):
+    with pytest.raises(RenderError, match="perfect square"), pytest.warns(DeprecationWarning):
+        R.render(sphere, sky, resolution=(8, 8), spp=spp)
+
+
+def test_cli_deprecated_spp_and_size_print_one_notice_each(runner, tmp_path):
+    args = ["render", str(SAMPLES / "sphere_detail.obj"), str(SAMPLES / "sky_latlong.exr")]
+    old, new = tmp_path / "old.exr", tmp_path / "new.exr"
+    result = runner.invoke(_cli(), args + ["-o", str(old), "--size", "20x12", "--spp", "9"])
+    assert result.exit_code == 0, result.stderr
+    notices = [line for line in result.stderr.splitlines() if "is deprecated" in line]
+    assert len(notices) == 2
+    assert any("--supersample 3" in line for line in notices)
+    assert any("--resolution 20x12" in line for line in notices)
+    result = runner.invoke(_cli(), args + ["-o", str(new), "--resolution", "20x12",
+                                           "--supersample", "3"])
+    assert result.exit_code == 0 and "is deprecated" not in result.stderr
+    np.testing.assert_array_equal(envmap.io.read_image(old).pixels,
+                                  envmap.io.read_image(new).pixels)
+    result = runner.invoke(_cli(), args + ["-o", str(tmp_path / "x.exr"), "--spp", "8"])
+    assert result.exit_code == 2 and "perfect square" in result.stderr
+
+
+def test_turntable_progress_reports_done_and_total(sphere, sky, tmp_path):
+    calls = []
+    R.render_turntable(sphere, sky, tmp_path / "t_{frame}.exr", 3, gif=False,
+                       resolution=(8, 8), progress=lambda done, total: calls.append((done, total)))
+    assert calls == [(1, 3), (2, 3), (3, 3)]
+
+
+def test_supersample_is_bounded(sphere, sky):
+    from envmap.errors import ArgumentError
+
+    with pytest.raises(ArgumentError, match="at most 16"):
+        R.render(sphere, sky, resolution=(8, 8), supersample=17)
+    for bad in (0, 2.5, True, "4"):
+        with pytest.raises(ArgumentError, match="supersample"):
+            R.render(sphere, sky, resolution=(8, 8), supersample=bad)
+
+
+@pytest.mark.parametrize("option", [["--supersample", "17"], ["--spp", "289"]])
+def test_cli_bounds_supersampling_at_parse_time(runner, tmp_path, option):
+    out = tmp_path / "big.png"
+    result = runner.invoke(_cli(), ["render", str(SAMPLES / "sphere_detail.obj"),
+                                    str(SAMPLES / "sky_latlong.exr"), "-o", str(out)] + option)
+    assert result.exit_code == 2
+    assert len(result.stderr.strip().splitlines()) == 1 and "Traceback" not in result.stderr
+    assert not list(tmp_path.iterdir())
+
+
+def test_memory_is_estimated_before_anything_is_allocated(sphere, sky, monkeypatch):
+    from envmap import limits
+    from envmap.errors import ResourceError
+    from envmap.render.options import render_memory
+
+    # the estimate counts the image, its coverage and the workers' band buffers
+    small = render_memory((512, 512), 2, channels=3, workers=2)
+    assert 512 * 512 * 4 * 4 < small < 64 * 2**20
+    assert render_memory((1024, 512), 2, channels=3, workers=2) > 1.9 * small * 0.9
+    monkeypatch.setattr(limits, "available_memory", lambda: 256 * 2**20)
+    with pytest.raises(ResourceError) as caught:
+        R.render(sphere, sky, resolution=(8000, 6000), supersample=2)
+    message = str(caught.value)
+    assert "8000x6000" in message and "256.0 MiB is available" in message and "needs" in message
+    R.render(sphere, sky, resolution=(64, 48), supersample=2)            # small: fine
+
+
+def test_cli_refuses_a_render_beyond_memory_in_one_line(runner, tmp_path):
+    out = tmp_path / "huge.png"
+    result = runner.invoke(_cli(), ["render", str(SAMPLES / "sphere_detail.obj"),
+                                    str(SAMPLES / "sky_latlong.exr"), "-o", str(out),
+                                    "--resolution", "100000x100000"])
+    assert result.exit_code == 2, result.stderr
+    lines = result.stderr.strip().splitlines()
+    assert len(lines) == 1 and "100000x100000" in lines[0] and "available" in lines[0]
+    assert not list(tmp_path.iterdir())
+
+
+def test_a_latin1_comment_does_not_need_charset_normalizer(tmp_path, monkeypatch):
+    monkeypatch.setitem(sys.modules, "charset_normalizer", None)    # as if not installed
+    obj = tmp_path / "tri.obj"
+    obj.write_bytes("# caf\xe9 mesh, \xa9 someone\nv 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n"
+                    .encode("latin-1"))
+    mesh = load_mesh(obj)
+    assert len(mesh.faces) == 1 and mesh.vertices.shape == (3, 3)
+    ply = tmp_path / "tri.ply"
+    ply.write_bytes(("ply\nformat ascii 1.0\ncomment caf\xe9\nelement vertex 3\n"
+                     "property float x\nproperty float y\nproperty float z\nelement face 1\n"
+                     "property list uchar int vertex_indices\nend_header\n"
+                     "0 0 0\n1 0 0\n0 1 0\n3 0 1 2\n").encode("latin-1"))
+    assert len(load_mesh(ply).faces) == 1
+
+
+_INTERRUPTED_RUN = """
+import sys
+from envmap_cli.main import cli
+print("ready", flush=True)
+cli(sys.argv[1:], prog_name="envmap")
+"""
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("delay", [0.05, 0.2, 0.4, 0.7, 1.0])
+def test_ctrl_c_during_start_up_ends_the_command(tmp_path, delay):
+    import signal
+    import time
+
+    out = tmp_path / "frame.png"
+    child = subprocess.Popen(
+        [sys.executable, "-c", _INTERRUPTED_RUN, "render", str(SAMPLES / "torus_knot.ply"),
+         str(SAMPLES / "sky_latlong.exr"), "-o", str(out), "--resolution", "256x256"],
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    assert child.stdout.readline().strip() == "ready"   # the command is starting
+    time.sleep(delay)
+    sent = time.perf_counter()
+    child.send_signal(signal.SIGINT)
+    _, stderr = child.communicate(timeout=60)
+    if child.returncode == 0:
+        pytest.skip("the render finished before the signal")
+    assert child.returncode == 130, stderr
+    assert time.perf_counter() - sent < 10.0, "the signal was held too long"
+    assert "Traceback" not in stderr and len(stderr.strip().splitlines()) == 1, stderr
+    assert "interrupted" in stderr
+    assert not list(tmp_path.iterdir())                  # no partial or temporary file

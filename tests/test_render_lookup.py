@@ -118,7 +118,7 @@ def varied_map(alpha):
 def test_background_over_the_seam_and_a_pole_matches_the_reference(alpha):
     env = varied_map(alpha)
     # looking at -Z (the seam) and up past the north pole
-    camera = Camera.look_at((0.0, 0.0, 2.5), (0.0, 2.5, 0.0), (0.0, 1.0, 0.0), size=(192, 160),
+    camera = Camera.look_at((0.0, 0.0, 2.5), (0.0, 2.5, 0.0), (0.0, 1.0, 0.0), resolution=(192, 160),
                             fov=110)
     sphere = Mesh.from_arrays(*icosphere(3))
     result = R.render(sphere, env, camera=camera)
@@ -137,7 +137,7 @@ def test_background_over_the_seam_and_a_pole_matches_the_reference(alpha):
 def test_mirror_lookups_match_the_reference(alpha):
     env = varied_map(alpha)
     knot = Mesh.from_arrays(*torus_knot(segments=120, sides=16))
-    unit, world, _ = resolve_camera(knot, size=(64, 56), orbit=(160, 30), fov=45)
+    unit, world, _ = resolve_camera(knot, resolution=(64, 56), orbit=(160, 30), fov=45)
     result = R.render(knot, env, camera=world)
     ids, _ = R.visibility(knot, world)
     rows, cols, _, reflected, _ = surface_rays(knot, unit, ids)

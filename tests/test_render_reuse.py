@@ -26,9 +26,9 @@ SKY = Path(__file__).resolve().parent.parent / "samples" / "sky_latlong.exr"
 def test_renders_reusing_buffers_match_fresh_ones():
     sky = envmap.read(SKY)
     knot = Mesh.from_arrays(*torus_knot(segments=80, sides=12))
-    views = [dict(orbit=(30, 20), size=(48, 40), spp=4),
-             dict(orbit=(200, -10), size=(64, 24), spp=1, background="transparent"),
-             dict(orbit=(90, 60), size=(40, 40), spp=9, fresnel=0.1, mode="spheremap")]
+    views = [dict(orbit=(30, 20), resolution=(48, 40), supersample=2),
+             dict(orbit=(200, -10), resolution=(64, 24), supersample=1, background="transparent"),
+             dict(orbit=(90, 60), resolution=(40, 40), supersample=3, fresnel=0.1, mode="spheremap")]
     first = [R.render(knot, sky, **view) for view in views]
     assert _POOLS.get(knot)                                   # kept with the mesh
     again = [R.render(knot, sky, **view) for view in reversed(views)][::-1]
@@ -39,7 +39,7 @@ def test_renders_reusing_buffers_match_fresh_ones():
         np.testing.assert_array_equal(a.coverage, fresh.coverage)
     # the results own their memory
     image = first[0].image.copy()
-    R.render(knot, sky, orbit=(30, 20), size=(48, 40), spp=4, tint=(0, 0, 0))
+    R.render(knot, sky, orbit=(30, 20), resolution=(48, 40), supersample=2, tint=(0, 0, 0))
     np.testing.assert_array_equal(first[0].image, image)
 
 
@@ -47,11 +47,11 @@ def test_a_smaller_mesh_after_a_larger_view_and_clipping():
     # a plane through the near plane needs clipping (extra raster triangles)
     sky = envmap.read(SKY)
     ground = Mesh.from_arrays(*grid_patch(6, 6, size=40.0))
-    camera = dict(eye=(0.0, 0.5, 3.0), target=(0.0, 0.0, -5.0), size=(40, 30), fov=70)
-    wide = R.render(ground, sky, spp=4, **camera)
-    narrow = R.render(ground, sky, spp=1, **camera)
+    camera = dict(eye=(0.0, 0.5, 3.0), target=(0.0, 0.0, -5.0), resolution=(40, 30), fov=70)
+    wide = R.render(ground, sky, supersample=2, **camera)
+    narrow = R.render(ground, sky, supersample=1, **camera)
     assert wide.clipped > 0 and narrow.clipped > 0
-    fresh = R.render(Mesh.from_arrays(ground.vertices, ground.faces, ground.normals), sky, spp=1,
+    fresh = R.render(Mesh.from_arrays(ground.vertices, ground.faces, ground.normals), sky, supersample=1,
                      **camera)
     np.testing.assert_array_equal(narrow.image, fresh.image)
 
@@ -72,7 +72,7 @@ def test_scratch_buffers_are_reused_only_when_they_fit():
     assert scratch.take("x", (5, 3)).base is not a.base              # larger: new
     assert scratch.take("x", (5, 3), np.int32).dtype == np.int32     # other dtype: new
     knot = Mesh.from_arrays(*torus_knot(segments=40, sides=8))
-    unit, _, _ = resolve_camera(knot, size=(32, 32))
+    unit, _, _ = resolve_camera(knot, resolution=(32, 32))
     shared = prepare(knot, unit, 2, scratch=scratch)
     own = prepare(knot, unit, 2)
     for name in ("tri_fixed", "tri_q", "tri_src", "tri_box"):

@@ -37,13 +37,15 @@ from __future__ import annotations
 
 import sys
 import types
+from typing import Any
 
 from .analysis import self_reflection_mask
 from .camera import Camera, CameraError
 from .mesh import MESH_EXTENSIONS, Mesh, MeshError, load_mesh
+from .options import MAX_SUPERSAMPLE, MODES
 from .output import FRAME_TOKEN, render_file, render_turntable
 from .raster import coverage_counts, visibility
-from .renderer import MODES, RenderError, RenderResult, render
+from .renderer import RenderError, RenderResult, render
 from .tonemap import display
 
 render_mesh = render
@@ -53,7 +55,7 @@ render_mesh = render
 class _CallablePackage(types.ModuleType):
     """This package's module type: calling the package calls :func:`render`."""
 
-    def __call__(self, *args, **kwargs) -> RenderResult:
+    def __call__(self, *args: Any, **kwargs: Any) -> RenderResult:
         return render(*args, **kwargs)
 
 
@@ -78,14 +80,5 @@ __all__ = [
     "self_reflection_mask",
     "display",
     "MODES",
+    "MAX_SUPERSAMPLE",
 ]
-
-
-class _CallablePackage(types.ModuleType):
-    """Lets ``envmap.render(mesh, env, ...)`` call :func:`render` directly."""
-
-    def __call__(self, *args, **kwargs):
-        return render(*args, **kwargs)
-
-
-sys.modules[__name__].__class__ = _CallablePackage

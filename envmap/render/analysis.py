@@ -23,6 +23,7 @@ from numpy.typing import NDArray
 
 from .camera import Camera
 from .mesh import Mesh, as_mesh
+from .options import resolve_aliases
 
 __all__ = ["SelfReflection", "self_reflection_mask", "build_grid", "Grid", "surface_rays",
            "SELF_HIT_EPSILON"]
@@ -171,8 +172,9 @@ def self_reflection_mask(mesh: Any, *, backfaces: str = "shade", **camera: Any) 
     mesh : Mesh, path, trimesh.Trimesh or (vertices, faces[, normals])
     backfaces : {"shade", "cull"}
     **camera
-        ``size``, ``camera``, ``eye``, ``target``, ``up``, ``orbit``, ``fov``,
-        ``ortho``, as for :func:`envmap.render.render`.
+        ``resolution``, ``camera``, ``eye``, ``target``, ``up``, ``orbit``,
+        ``fov``, ``ortho``, as for :func:`envmap.render.render` (``size`` is a
+        deprecated name of ``resolution``).
 
     Returns
     -------
@@ -184,6 +186,8 @@ def self_reflection_mask(mesh: Any, *, backfaces: str = "shade", **camera: Any) 
     from .renderer import resolve_camera
 
     mesh = as_mesh(mesh)
+    if "size" in camera:
+        camera = resolve_aliases(camera)
     unit, world, _ = resolve_camera(mesh, **camera)
     setup = prepare(mesh, unit, 1, backfaces=backfaces)
     depth = np.full((setup.height, setup.width), -np.inf)

@@ -30,13 +30,15 @@ Public names
 from __future__ import annotations
 
 import math
+import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass, replace
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from ..errors import CameraError
+from ..errors import ArgumentError, CameraError
+from .options import DEFAULT_RESOLUTION, check_resolution
 
 __all__ = ["Camera", "CameraError", "orbit_direction", "DEFAULT_FOV", "DEFAULT_ORBIT",
            "FRAMING_MARGIN"]
@@ -115,9 +117,10 @@ class Camera:
         target: ArrayLike,
         up: ArrayLike = (0.0, 1.0, 0.0),
         *,
-        size: tuple[int, int] = (512, 512),
+        resolution: tuple[int, int] | None = None,
         fov: float | None = None,
         ortho: float | None = None,
+        size: tuple[int, int] | None = None,
     ) -> Camera:
         """A camera at ``eye`` looking at ``target``.
 
@@ -127,13 +130,15 @@ class Camera:
             Eye position and the point at the image centre.
         up : (3,) array_like
             Up hint; it must not be parallel to ``target - eye``.
-        size : (width, height)
-            Image size in pixels.
+        resolution : (width, height)
+            Image size in pixels (default 512 x 512).
         fov : float, optional
             Vertical field of view in degrees (default :data:`DEFAULT_FOV`).
         ortho : float, optional
             Make the camera orthographic, showing ``ortho`` world units above
             the image centre. Mutually exclusive with ``fov``.
+        size : (width, height), optional
+            Deprecated name of ``resolution``.
 
         Raises
         ------
@@ -146,7 +151,8 @@ class Camera:
         if np.array_equal(eye, target):
             raise CameraError(f"`eye` and `target` must differ; both are {eye.tolist()}")
         forward = _unit(target - eye, "target - eye")
-        return cls._from_forward(eye, forward, _vector(up, "up"), size, fov, ortho)
+        return cls._from_forward(eye, forward, _vector(up, "up"), _resolution(resolution, size),
+                                 fov, ortho)
 
     @classmethod
     def orbit(
@@ -156,16 +162,19 @@ class Camera:
         elevation: float,
         distance: float,
         *,
-        size: tuple[int, int] = (512, 512),
+        resolution: tuple[int, int] | None = None,
         fov: float | None = None,
         ortho: float | None = None,
+        size: tuple[int, int] | None = None,
     ) -> Camera:
         """A camera at ``distance`` from ``target`` in the direction of :func:`orbit_direction`.
 
         The up hint is the direction of increasing elevation, so the view
         stays upright with +Y up and is defined straight above or below the
-        target too.
+        target too. ``resolution``, ``fov``, ``ortho`` and the deprecated
+        ``size`` are as for :meth:`look_at`.
         """
+        resolution = _resolution(resolution, size)
         target = _vector(target, "target")
         distance = float(distance)
         if not (math.isfinite(distance) and distance > 0.0):
@@ -176,7 +185,8 @@ class Camera:
         az, el = math.radians(azimuth), math.radians(elevation)
         up_hint = np.array([-math.sin(el) * math.sin(az), math.cos(el),
                             -math.sin(el) * math.cos(az)])
-        return cls._from_forward(target + distance * outward, -outward, up_hint, size, fov, ortho)
+        return cls._from_forward(target + distance * outward, -outward, up_hint, resolution, fov,
+                                 ortho)
 
     @classmethod
     def frame(
@@ -187,9 +197,10 @@ class Camera:
         azimuth: float = DEFAULT_ORBIT[0],
         elevation: float = DEFAULT_ORBIT[1],
         distance: float | None = None,
-        size: tuple[int, int] = (512, 512),
+        resolution: tuple[int, int] | None = None,
         fov: float | None = None,
         ortho: float | None = None,
+        size: tuple[int, int] | None = None,
     ) -> Camera:
         """An orbiting camera that fits a bounding sphere in the image.
 
@@ -206,14 +217,15 @@ class Camera:
             camera the sphere enlarged by :data:`FRAMING_MARGIN` just fits
             the narrower of the two fields of view; for an orthographic
             camera the eye is placed three radii away.
-        size, fov, ortho
+        resolution, fov, ortho, size
             As for :meth:`look_at`. With ``ortho=None`` and ``fov=None`` the
             camera is perspective with :data:`DEFAULT_FOV`.
         """
         radius = float(radius)
         if not (math.isfinite(radius) and radius > 0.0):
             raise CameraError(f"framing radius must be a positive number; got {radius!r}")
-        width, height = _size(size)
+        resolution = _resolution(resolution, size)
+        width, height = resolution
         if distance is None:
             if ortho is not None:
                 distance = 3.0 * radius
@@ -221,11 +233,12 @@ class Camera:
                 half_v = math.radians(_fov(fov)) / 2.0
                 half_h = math.atan(math.tan(half_v) * width / height)
                 distance = FRAMING_MARGIN * radius / math.sin(min(half_v, half_h))
-        return cls.orbit(centre, azimuth, elevation, distance, size=size, fov=fov, ortho=ortho)
+        return cls.orbit(centre, azimuth, elevation, distance, resolution=resolution, fov=fov,
+                         ortho=ortho)
 
     @classmethod
-    def _from_forward(cls, eye, forward, up_hint, size, fov, ortho) -> Camera:
-        width, height = _size(size)
+    def _from_forward(cls, eye, forward, up_hint, resolution, fov, ortho) -> Camera:
+        width, height = check_resolution(resolution)
         if fov is not None and ortho is not None:
             raise CameraError("give either a field of view (fov) or an orthographic height "
                               "(ortho), not both")
@@ -254,9 +267,16 @@ class Camera:
         return self.ortho is None
 
     @property
-    def size(self) -> tuple[int, int]:
+    def resolution(self) -> tuple[int, int]:
         """(width, height) in pixels."""
         return self.width, self.height
+
+    @property
+    def size(self) -> tuple[int, int]:
+        """Deprecated name of :attr:`resolution`."""
+        warnings.warn("`Camera.size` is deprecated; use `Camera.resolution`", DeprecationWarning,
+                      stacklevel=2)
+        return self.resolution
 
     def focal(self, scale: int = 1) -> float:
         """Pixels per unit of image-plane coordinate, for an image ``scale`` times larger.
@@ -265,8 +285,8 @@ class Camera:
         ``(H scale / 2) / ortho`` for an orthographic one.
         """
         half = 0.5 * self.height * scale
-        if self.perspective:
-            return half / math.tan(math.radians(self.fov) / 2.0)
+        if self.ortho is None:
+            return half / math.tan(math.radians(float(self.fov or DEFAULT_FOV)) / 2.0)
         return half / self.ortho
 
     @property
@@ -278,10 +298,16 @@ class Camera:
         """
         return np.stack([self.right, self.up, -self.forward])
 
-    def with_size(self, size: tuple[int, int]) -> Camera:
-        """The same view at another image size (width, height)."""
-        width, height = _size(size)
+    def with_resolution(self, resolution: tuple[int, int]) -> Camera:
+        """The same view at another image resolution (width, height)."""
+        width, height = check_resolution(resolution)
         return replace(self, width=width, height=height)
+
+    def with_size(self, size: tuple[int, int]) -> Camera:
+        """Deprecated name of :meth:`with_resolution`."""
+        warnings.warn("`Camera.with_size` is deprecated; use `Camera.with_resolution`",
+                      DeprecationWarning, stacklevel=2)
+        return self.with_resolution(size)
 
     def rotated(self, angle: float, centre: ArrayLike, axis: ArrayLike = (0.0, 1.0, 0.0)) -> Camera:
         """The camera turned by ``angle`` degrees about a line (right-hand rule).
@@ -369,14 +395,20 @@ def _fov(fov: float | None) -> float:
     return fov
 
 
-def _size(size: Sequence[int]) -> tuple[int, int]:
+def _resolution(resolution: Sequence[int] | None, size: Sequence[int] | None) -> tuple[int, int]:
+    """The checked (width, height) of ``resolution`` or the deprecated ``size`` (with a warning)."""
+    if size is not None:
+        if resolution is not None:
+            raise CameraError("give `resolution` or the deprecated `size`, not both")
+        warnings.warn("`size` is deprecated and will be removed in the next release; use "
+                      "`resolution=(width, height)`", DeprecationWarning, stacklevel=3)
+        resolution = size
+    if resolution is None:
+        return DEFAULT_RESOLUTION
     try:
-        width, height = (int(v) for v in size)
-    except (TypeError, ValueError):
-        raise CameraError(f"`size` must be (width, height) in pixels; got {size!r}") from None
-    if width < 1 or height < 1 or (width, height) != tuple(size):
-        raise CameraError(f"`size` must be two positive integers (width, height); got {size!r}")
-    return width, height
+        return check_resolution(resolution)
+    except ArgumentError as error:
+        raise CameraError(str(error)) from None
 
 
 def _axis_rotation(axis: NDArray[np.float64], angle: float) -> NDArray[np.float64]:

@@ -34,13 +34,20 @@ Public names
 
 from __future__ import annotations
 
+import contextlib
+import io
 import logging
 import math
 import os
+import signal
+import sys
+import threading
 import warnings
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from functools import cached_property
 from pathlib import Path
+from types import FrameType
 from typing import Any
 
 import numpy as np
@@ -351,7 +358,7 @@ def _consistent_winding(vertices, faces, name) -> NDArray[np.int64]:
     clashes = int((counts > 1).sum())
     if not clashes:
         return faces
-    import trimesh
+    trimesh = _import_trimesh()
     from trimesh.repair import fix_winding
 
     fixed = trimesh.Trimesh(vertices=np.zeros((int(index.max()) + 1, 3)), faces=merged,
@@ -405,12 +412,11 @@ def load_mesh(path: str | os.PathLike[str]) -> Mesh:
         found = f"extension {path.suffix!r}" if path.suffix else "no extension"
         raise MeshError(f"{name}: unsupported mesh type ({found}); expected one of "
                         f"{', '.join(MESH_EXTENSIONS)}")
-    import trimesh
-
+    trimesh = _import_trimesh()
     try:
-        with warnings.catch_warnings():
+        with warnings.catch_warnings(), _signals_redelivered():
             warnings.simplefilter("ignore")
-            loaded = trimesh.load(str(path), process=False)
+            loaded = _load_file(trimesh, path)
     except Exception as error:  # trimesh raises many types for malformed files
         message = " ".join(str(error).split()) or type(error).__name__
         raise MeshError(f"{name}: cannot read mesh: {message}") from error
@@ -431,6 +437,138 @@ def load_mesh(path: str | os.PathLike[str]) -> Mesh:
     if len(faces) == 0:
         raise MeshError(f"{name}: the file holds no triangles")
     return Mesh.from_arrays(vertices, faces, normals, source=name)
+
+
+TEXT_MESH_EXTENSIONS = (".obj", ".off")
+"""Mesh formats that are text throughout (ASCII STL and PLY headers are text too)."""
+
+STL_HEADER = 84
+"""Bytes before the triangles of a binary STL (80 free bytes and a uint32 count)."""
+STL_TRIANGLE = 50
+"""Bytes per triangle of a binary STL."""
+
+
+def _as_utf8(data: bytes) -> bytes:
+    """``data`` if it is UTF-8, else the same text read as Latin-1 and encoded in UTF-8.
+
+    Mesh formats are ASCII except for comments and names, so a byte that is
+    not UTF-8 can only be in those; Latin-1 (where every byte is a character)
+    keeps the file readable without guessing its encoding.
+    """
+    try:
+        data.decode("utf-8")
+    except UnicodeDecodeError:
+        return data.decode("latin-1").encode("utf-8")
+    return data
+
+
+def _binary_stl(data: bytes) -> bool:
+    """Whether ``data`` has the exact length of the binary STL its header announces."""
+    if len(data) < STL_HEADER:
+        return False
+    count = int.from_bytes(data[80:STL_HEADER], "little")
+    return len(data) == STL_HEADER + STL_TRIANGLE * count
+
+
+def _utf8_bytes(suffix: str, data: bytes) -> bytes | None:
+    """The file's bytes with its text parts in UTF-8, or None for a format left as it is.
+
+    trimesh decodes text as UTF-8 and, when that fails, guesses the encoding
+    with the optional module ``charset_normalizer``; handing it UTF-8 keeps
+    loading independent of that module.
+    """
+    if suffix in TEXT_MESH_EXTENSIONS or (suffix == ".stl" and not _binary_stl(data)):
+        return _as_utf8(data)
+    if suffix == ".ply":
+        end = data.find(b"end_header")
+        line_end = data.find(b"\n", end) if end >= 0 else -1
+        if line_end >= 0:
+            return _as_utf8(data[:line_end + 1]) + data[line_end + 1:]
+    return None
+
+
+def _load_file(trimesh: Any, path: Path) -> Any:
+    """``trimesh.load`` of a mesh file without processing, text parts given as UTF-8."""
+    suffix = path.suffix.lower()
+    if suffix in (".gltf", ".glb"):
+        return trimesh.load(str(path), process=False)
+    from trimesh.resolvers import FilePathResolver
+
+    data = _utf8_bytes(suffix, path.read_bytes())
+    if data is None:
+        return trimesh.load(str(path), process=False)
+    return trimesh.load(io.BytesIO(data), file_type=suffix[1:], process=False,
+                        resolver=FilePathResolver(str(path)))
+
+
+def _import_trimesh() -> Any:
+    """``import trimesh``, interruptible.
+
+    trimesh guards its optional imports with ``except BaseException``, so a
+    KeyboardInterrupt raised while it imports is swallowed: the import goes
+    on and leaves placeholders that fail later (with a TypeError). Here the
+    signal is delivered again once the import returns, and a module
+    imported half is dropped from ``sys.modules``, so that the next import
+    starts afresh.
+    """
+    try:
+        with _signals_redelivered() as received:
+            import trimesh
+    except BaseException:
+        if received:
+            for name in [name for name in sys.modules
+                         if name == "trimesh" or name.startswith("trimesh.")]:
+                del sys.modules[name]
+        raise
+    return trimesh
+
+
+REDELIVERED_SIGNALS = ("SIGINT", "SIGTERM")
+"""Signals :func:`_signals_redelivered` watches, where the platform has them."""
+
+
+@contextlib.contextmanager
+def _signals_redelivered() -> Iterator[list[tuple[int, FrameType | None]]]:
+    """Make SIGINT and SIGTERM reach their Python handlers through code that swallows them.
+
+    Inside the block a signal goes to its handler at once, as usual; if the
+    handler's exception (KeyboardInterrupt, SystemExit) does not come out of
+    the block (third-party code catching ``BaseException`` swallowed it, or
+    turned it into another error), the handler is called again when the
+    block ends. Only Python handlers are wrapped (Python's default for
+    SIGINT is one: it raises KeyboardInterrupt); ignored or default-action
+    signals are left alone, and so is everything outside the main thread,
+    which cannot set handlers. The block gets the list of signals received
+    (number and frame).
+    """
+    received: list[tuple[int, FrameType | None]] = []
+    if threading.current_thread() is not threading.main_thread():
+        yield received
+        return
+    previous: dict[int, Callable[[int, FrameType | None], Any]] = {}
+
+    def deliver(signum: int, frame: FrameType | None) -> None:
+        received.append((signum, frame))
+        previous[signum](signum, frame)
+
+    for name in REDELIVERED_SIGNALS:
+        signum = getattr(signal, name, None)
+        handler = None if signum is None else signal.getsignal(signum)
+        if signum is not None and callable(handler):
+            previous[signum] = handler
+            signal.signal(signum, deliver)
+    delivered = False
+    try:
+        yield received
+    except (KeyboardInterrupt, SystemExit):
+        delivered = True                    # the handler's exception came through
+        raise
+    finally:
+        for signum, handler in previous.items():
+            signal.signal(signum, handler)
+        if received and not delivered:
+            signum, frame = received[0]
+            previous[signum](signum, frame)
 
 
 def _stored_normals(geometry: Any) -> NDArray[np.float64] | None:

@@ -39,11 +39,14 @@ from numpy.typing import NDArray
 
 from ..errors import ImageIOError
 from .mesh import as_mesh
+from .options import DEFAULT_RESOLUTION, check_resolution, resolve_aliases
 from .renderer import (
     RenderError,
     RenderResult,
+    ShadingOptions,
     as_environment,
     check_options,
+    check_render_memory,
     checked_environment,
     draw,
     resolve_camera,
@@ -51,7 +54,17 @@ from .renderer import (
 from .tonemap import display
 
 __all__ = ["render_file", "render_turntable", "write_result", "frame_paths", "animation_path",
-           "FRAME_TOKEN", "DISPLAY_EXTENSIONS", "GIF_FPS", "TRANSPARENT_MATTE"]
+           "stores_alpha", "check_output", "FRAME_TOKEN", "DISPLAY_EXTENSIONS", "GIF_FPS",
+           "TRANSPARENT_MATTE", "CAMERA_OPTIONS", "OUTPUT_COPIES"]
+
+Progress = Callable[[int, int], None]
+"""The project's progress protocol: ``progress(done, total)``, units done so far and in all."""
+
+CAMERA_OPTIONS = ("resolution", "camera", "eye", "target", "up", "orbit", "fov", "ortho")
+"""Options of :func:`envmap.render.render` that place the camera (the rest shade)."""
+
+OUTPUT_COPIES = 2
+"""Image-sized float32 copies made when writing a file (display transform, encoding)."""
 
 log = logging.getLogger("envmap")
 
@@ -70,14 +83,43 @@ TRANSPARENT_MATTE = 0.18
 _HASHES = re.compile(r"#+")
 
 
-def _check_target(path: Path, overwrite: bool, transparent: bool) -> None:
-    from ..io._atomic import check_targets
+def stores_alpha(path: str | os.PathLike[str]) -> bool:
+    """Whether the format of ``path`` (by its extension) can hold RGBA.
+
+    A format's ``channel_counts`` of None means any number of channels
+    (OpenEXR, TIFF).
+
+    Raises
+    ------
+    ImageIOError
+        When no format writes files of that extension.
+    """
     from ..io._formats import format_for_path
 
-    file_format = format_for_path(path, "write")
-    if transparent and 4 not in file_format.channel_counts:
-        raise ImageIOError(f"{path}: {file_format.label} has no alpha channel for a transparent "
+    counts = format_for_path(Path(path), "write").channel_counts
+    return counts is None or 4 in counts
+
+
+def check_output(path: str | os.PathLike[str], *, transparent: bool) -> None:
+    """Refuse an output that cannot hold the render: a transparent image needs alpha.
+
+    Raises
+    ------
+    ImageIOError
+        When the format has no alpha channel (JPEG, HDR) or is unknown.
+    """
+    from ..io._formats import format_for_path
+
+    if transparent and not stores_alpha(path):
+        label = format_for_path(Path(path), "write").label
+        raise ImageIOError(f"{path}: {label} has no alpha channel for a transparent "
                            "background; write PNG, EXR or TIFF, or pick another background")
+
+
+def _check_target(path: Path, overwrite: bool, transparent: bool) -> None:
+    from ..io._atomic import check_targets
+
+    check_output(path, transparent=transparent)
     check_targets([path], overwrite=overwrite)
 
 
@@ -108,8 +150,8 @@ def _description(result: RenderResult) -> str:
     view = f"fov {camera.fov:g}" if camera.perspective else f"ortho {camera.ortho:g}"
     eye = ",".join(f"{v:.6g}" for v in camera.eye)
     fwd = ",".join(f"{v:.6g}" for v in camera.forward)
-    return (f"envmap render: {result.mode} mode, {result.spp} spp, {view}, eye {eye}, "
-            f"forward {fwd}")
+    return (f"envmap render: {result.mode} mode, supersample {result.supersample}, {view}, "
+            f"eye {eye}, forward {fwd}")
 
 
 def render_file(mesh_path: Any, env_path: Any, out_path: str | os.PathLike[str], *,
@@ -130,13 +172,29 @@ def render_file(mesh_path: Any, env_path: Any, out_path: str | os.PathLike[str],
     overwrite : bool
         Replace an existing output.
     **options
-        Everything else :func:`envmap.render.render` takes.
+        Everything else :func:`envmap.render.render` takes (``spp`` and
+        ``size`` as deprecated names of ``supersample`` and ``resolution``).
+
+    Returns
+    -------
+    RenderResult
+
+    Raises
+    ------
+    ResourceError
+        When the render and its output would not fit in memory (before any
+        work).
+    EnvmapError
+        (subclasses) as for :func:`envmap.render.render`, and for an output
+        that cannot be written.
     """
     from .renderer import render
 
+    options = resolve_aliases(options)
     out = Path(out_path)
-    transparent = options.get("background", "env") == "transparent"
-    _check_target(out, overwrite, transparent)
+    shading = _shading(options)
+    _check_target(out, overwrite, shading.transparent)
+    _check_memory(options, shading)
     result = render(mesh_path, env_path, layout=layout, **options)
     write_result(result, out, exposure=exposure, overwrite=overwrite)
     return result
@@ -166,6 +224,8 @@ def frame_paths(pattern: str | os.PathLike[str], frames: int) -> list[Path]:
         width = max(3, len(str(frames - 1)))
         return [Path(text.replace(FRAME_TOKEN, f"{i:0{width}d}")) for i in range(frames)]
     match = _HASHES.search(text)
+    if match is None:                       # pragma: no cover - counted above
+        raise RenderError(f"{text}: no frame-number token")
     width = max(len(match.group(0)), len(str(frames - 1)))
     return [Path(text[:match.start()] + f"{i:0{width}d}" + text[match.end():])
             for i in range(frames)]
@@ -184,10 +244,26 @@ def animation_path(pattern: str | os.PathLike[str]) -> Path:
     return path.with_name(stem + ".gif")
 
 
+def _shading(options: dict[str, Any]) -> ShadingOptions:
+    """The checked shading options among ``options`` (camera options and ``ball_size`` aside)."""
+    return check_options(**{key: value for key, value in options.items()
+                            if key not in CAMERA_OPTIONS and key != "ball_size"})
+
+
+def _check_memory(options: dict[str, Any], shading: ShadingOptions) -> None:
+    """Refuse, before any work, a render whose image and output copies would not fit."""
+    if options.get("camera") is None:
+        resolution = options.get("resolution")
+        resolution = check_resolution(DEFAULT_RESOLUTION if resolution is None else resolution)
+    else:
+        resolution = options["camera"].resolution
+    check_render_memory(resolution, shading, output_copies=OUTPUT_COPIES)
+
+
 def render_turntable(mesh_path: Any, env_path: Any, pattern: str | os.PathLike[str],
                      frames: int, *, layout: str | None = None, exposure: float = 0.0,
                      overwrite: bool = False, gif: bool = True,
-                     progress: Callable[[int], None] | None = None,
+                     progress: Progress | None = None,
                      ball_size: int | None = None, **options: Any) -> dict[str, Any]:
     """Render a turntable: ``frames`` views turning about +Y, one file each, plus a GIF.
 
@@ -202,24 +278,33 @@ def render_turntable(mesh_path: Any, env_path: Any, pattern: str | os.PathLike[s
     gif : bool
         Also write the animated preview (:func:`animation_path`).
     progress : callable, optional
-        Called with 1 after each frame (e.g. a click progress bar's ``update``).
+        ``progress(done, total)`` after each frame: frames written so far,
+        and ``frames``.
     ball_size : int, optional
         Mirror-ball size for ``spheremap`` mode.
     **options
-        Camera and shading options of :func:`envmap.render.render`.
+        Camera and shading options of :func:`envmap.render.render` (``spp``
+        and ``size`` as deprecated names of ``supersample`` and
+        ``resolution``).
 
     Returns
     -------
     dict
         ``frames`` (list of Path), ``gif`` (Path or None), ``seconds_per_frame``,
         ``first`` (the first frame's :class:`RenderResult`).
+
+    Raises
+    ------
+    ResourceError
+        When a frame and its output would not fit in memory (before any work).
     """
     if isinstance(frames, bool) or int(frames) != frames or frames < 1:
         raise RenderError(f"`frames` must be a positive integer; got {frames!r}")
     frames = int(frames)
-    camera_keys = ("size", "camera", "eye", "target", "up", "orbit", "fov", "ortho")
-    camera_options = {key: options.pop(key) for key in camera_keys if key in options}
-    shading = check_options(**options)
+    options = resolve_aliases(options)
+    shading = _shading(options)
+    camera_options = {key: options[key] for key in CAMERA_OPTIONS if key in options}
+    _check_memory(options, shading)
     paths = frame_paths(pattern, frames)
     gif_path = animation_path(pattern) if gif else None
     from ..io._atomic import check_targets
@@ -251,7 +336,7 @@ def render_turntable(mesh_path: Any, env_path: Any, pattern: str | os.PathLike[s
         if first is None:
             first = result
         if progress is not None:
-            progress(1)
+            progress(i + 1, frames)
     seconds = (time.perf_counter() - start) / frames
     if gif_path is not None:
         write_gif(gif_path, shown, overwrite=overwrite)

@@ -27,12 +27,10 @@ from numpy.typing import NDArray
 
 from .camera import Camera, CameraError
 from .mesh import Mesh
+from .options import BACKFACE_MODES, BAND_PIXEL_ROWS, check_supersample, resolve_aliases
 
 __all__ = ["RasterSetup", "Scratch", "prepare", "unit_camera", "view_array", "visibility",
            "coverage_counts", "BACKFACE_MODES", "NEAR_PLANE", "GUARD_BAND"]
-
-BACKFACE_MODES = ("shade", "cull")
-"""How triangles seen from behind are drawn (see the module notes)."""
 
 NEAR_PLANE = 1e-6
 """Distance of the near clip plane from the eye, in the unit frame (mesh radius 1)."""
@@ -147,7 +145,7 @@ def prepare(mesh: Mesh, camera: Camera, k: int = 1, *, backfaces: str = "shade",
         Samples per pixel along each axis.
     backfaces : {"shade", "cull"}
     band_rows : int, optional
-        Sample rows per band; by default ``8 k``.
+        Sample rows per band; by default ``BAND_PIXEL_ROWS k`` (8 k).
     scratch : Scratch, optional
         Where to take the per-vertex and per-triangle buffers from; the
         result then shares them (and is only valid until the scratch's next
@@ -199,7 +197,7 @@ def prepare(mesh: Mesh, camera: Camera, k: int = 1, *, backfaces: str = "shade",
         clip_triangles(todo, faces, clip, view, limits, width, height, count, poly_a, poly_b,
                        tri_fixed, tri_q, tri_src, tri_box)
 
-    band_rows = int(band_rows or 8 * k)
+    band_rows = int(band_rows or BAND_PIXEL_ROWS * k)
     bands = -(-height // band_rows)
     offsets = np.zeros(bands + 1, np.int64)
     count_bins(tri_box, band_rows, offsets)
@@ -220,7 +218,17 @@ def _draw(mesh: Mesh, unit: Camera, k: int, backfaces: str, count_only: bool):
     return setup, depth, ids
 
 
-def visibility(mesh: Mesh, camera: Camera, spp: int = 1, *, backfaces: str = "shade"):
+def _grid(supersample: int | None, spp: int | None) -> int:
+    """k from ``supersample`` or the deprecated ``spp`` = k^2 (with a warning)."""
+    if spp is not None:
+        supersample = resolve_aliases({"spp": spp, "supersample": supersample},
+                                      stacklevel=4)["supersample"]
+    return check_supersample(1 if supersample is None else supersample)
+
+
+def visibility(mesh: Mesh, camera: Camera, supersample: int | None = None, *,
+               backfaces: str = "shade", spp: int | None = None
+               ) -> tuple[NDArray[np.int32], NDArray[np.float64]]:
     """The triangle seen at every sample, and its depth.
 
     Parameters
@@ -228,10 +236,12 @@ def visibility(mesh: Mesh, camera: Camera, spp: int = 1, *, backfaces: str = "sh
     mesh : Mesh
     camera : Camera
         In world coordinates.
-    spp : int
-        Samples per pixel, k^2: the sample grid is (H k, W k), as in
+    supersample : int, optional
+        k (default 1): the sample grid is (H k, W k), as in
         :func:`envmap.render.render`.
     backfaces : {"shade", "cull"}
+    spp : int, optional
+        Deprecated: k^2 rather than k.
 
     Returns
     -------
@@ -244,9 +254,7 @@ def visibility(mesh: Mesh, camera: Camera, spp: int = 1, *, backfaces: str = "sh
         whose keys are interpolated between vertices snapped to 1/256 of a
         sample.
     """
-    from .renderer import spp_grid
-
-    k = spp_grid(spp)
+    k = _grid(supersample, spp)
     unit = unit_camera(mesh, camera)
     _, _, ids = _draw(mesh, unit, k, backfaces, count_only=False)
     rows, cols = np.nonzero(ids >= 0)
@@ -261,16 +269,28 @@ def visibility(mesh: Mesh, camera: Camera, spp: int = 1, *, backfaces: str = "sh
     return ids, depth
 
 
-def coverage_counts(mesh: Mesh, camera: Camera, spp: int = 1, *,
-                    backfaces: str = "shade") -> NDArray[np.int32]:
+def coverage_counts(mesh: Mesh, camera: Camera, supersample: int | None = None, *,
+                    backfaces: str = "shade", spp: int | None = None) -> NDArray[np.int32]:
     """How many raster triangles cover every sample, without depth testing.
 
     With the top-left fill rule, a surface without overlaps gives exactly 1
-    inside its outline and 0 outside. ``spp`` = k^2 as in :func:`visibility`;
-    returns an (H k, W k) int32 array.
-    """
-    from .renderer import spp_grid
+    inside its outline and 0 outside.
 
-    _, _, counts = _draw(mesh, unit_camera(mesh, camera), spp_grid(spp), backfaces,
-                         count_only=True)
+    Parameters
+    ----------
+    mesh : Mesh
+    camera : Camera
+        In world coordinates.
+    supersample : int, optional
+        k (default 1), as in :func:`visibility`.
+    backfaces : {"shade", "cull"}
+    spp : int, optional
+        Deprecated: k^2 rather than k.
+
+    Returns
+    -------
+    (H k, W k) int32
+    """
+    k = _grid(supersample, spp)
+    _, _, counts = _draw(mesh, unit_camera(mesh, camera), k, backfaces, count_only=True)
     return counts

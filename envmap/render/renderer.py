@@ -25,39 +25,49 @@ import math
 import os
 import threading
 import time
+import warnings
 import weakref
 from collections.abc import Iterator, Sequence
 from contextlib import contextmanager
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any, Literal
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from ..environment import EnvironmentMap
-from ..io.read_map import detect_layout
 from ..errors import RenderError
+from ..io.read_map import detect_layout
 from .camera import DEFAULT_ORBIT, Camera, CameraError
 from .mesh import Mesh, as_mesh
-from .raster import BACKFACE_MODES, Scratch, prepare, unit_camera
+from .options import (
+    BACKFACE_MODES,
+    BACKGROUND_COLOUR,
+    BACKGROUND_ENV,
+    BACKGROUND_TRANSPARENT,
+    BACKGROUNDS,
+    DEFAULT_RESOLUTION,
+    MAX_BALL_SIZE,
+    MODES,
+    check_memory,
+    check_resolution,
+    check_supersample,
+    resolve_aliases,
+    spp_grid,
+)
+from .raster import Scratch, prepare, unit_camera
 
 __all__ = ["render", "draw", "check_options", "checked_environment", "ShadingOptions",
            "RenderResult", "RenderError", "resolve_camera", "as_environment", "parse_background",
-           "spp_grid", "MODES", "BACKGROUNDS", "sphere_map_inputs", "ball_size_for_view"]
-
-MODES = ("reflect", "spheremap")
-"""Shading modes."""
-
-BACKGROUNDS = ("env", "transparent")
-"""Named backgrounds; any R,G,B colour is accepted too."""
+           "spp_grid", "MODES", "BACKGROUNDS", "sphere_map_inputs", "ball_size_for_view",
+           "check_render_memory"]
 
 ACC_PAD = 16
 """Rows of float32 per worker in the shading kernel's accumulator (>= 64 bytes apart)."""
 
 MIN_BALL_SIZE = 16
-"""Smallest mirror ball made for ``spheremap`` mode."""
-MAX_BALL_SIZE = 4096
-"""Largest mirror ball made for ``spheremap`` mode."""
+"""Smallest mirror ball made for ``spheremap`` mode (the largest is ``MAX_BALL_SIZE``)."""
 
 Mode = Literal["reflect", "spheremap"]
 
@@ -77,8 +87,8 @@ class RenderResult:
         The camera used, in world coordinates.
     mode : str
         ``reflect`` or ``spheremap``.
-    spp : int
-        Samples per pixel (k^2).
+    supersample : int
+        k: the image was sampled on a k x k grid per pixel.
     ball_size : int or None
         Edge of the mirror ball made for ``spheremap`` mode.
     timings : dict
@@ -91,7 +101,7 @@ class RenderResult:
     coverage: NDArray[np.float32]
     camera: Camera
     mode: str
-    spp: int
+    supersample: int
     ball_size: int | None = None
     timings: dict[str, float] = field(default_factory=dict)
     clipped: int = 0
@@ -100,6 +110,13 @@ class RenderResult:
     def has_alpha(self) -> bool:
         """Whether :attr:`image` carries an alpha channel."""
         return self.image.shape[2] == 4
+
+    @property
+    def spp(self) -> int:
+        """Deprecated: samples per pixel, ``supersample ** 2``."""
+        warnings.warn("`RenderResult.spp` is deprecated; use `supersample` (k, with k x k "
+                      "samples per pixel)", DeprecationWarning, stacklevel=2)
+        return self.supersample * self.supersample
 
 
 # --- inputs ---------------------------------------------------------------------
@@ -117,7 +134,7 @@ def as_environment(env: Any, layout: str | None = None) -> EnvironmentMap:
     if isinstance(env, (str, os.PathLike)):
         from ..io.read_map import read
 
-        return read(env, layout=layout)
+        return read(Path(os.fspath(env)), layout=layout)
     array = np.asarray(env)
     if array.ndim not in (2, 3, 4):
         raise RenderError(f"`env` must be an EnvironmentMap, a path or an image array; "
@@ -127,31 +144,26 @@ def as_environment(env: Any, layout: str | None = None) -> EnvironmentMap:
     return EnvironmentMap.from_array(array, layout)
 
 
-def spp_grid(spp: int) -> int:
-    """k for ``spp = k^2`` samples per pixel.
+def parse_background(background: Any) -> tuple[int, NDArray[np.float64]]:
+    """(kernel code, (3,) colour) of ``"env"``, ``"transparent"`` or an R,G,B colour.
+
+    Parameters
+    ----------
+    background : str or (3,) array_like
+        ``"env"``, ``"transparent"``, ``"R,G,B"`` or three numbers.
+
+    Returns
+    -------
+    code : int
+        :data:`BACKGROUND_ENV`, :data:`BACKGROUND_TRANSPARENT` or :data:`BACKGROUND_COLOUR`.
+    colour : (3,) float64
+        The linear colour (zeros unless ``code`` is :data:`BACKGROUND_COLOUR`).
 
     Raises
     ------
     RenderError
-        Unless ``spp`` is a positive perfect square.
+        For anything else.
     """
-    try:
-        whole = not isinstance(spp, bool) and int(spp) == spp and spp >= 1
-    except (TypeError, ValueError):
-        whole = False
-    if not whole:
-        raise RenderError(f"`spp` must be a positive perfect square (1, 4, 9, 16...); got {spp!r}")
-    k = math.isqrt(int(spp))
-    if k * k != spp:
-        raise RenderError(f"`spp` must be a perfect square k^2 (sampled on a k x k grid), such "
-                          f"as {k * k} or {(k + 1) ** 2}; got {spp}")
-    return k
-
-
-def parse_background(background: Any) -> tuple[int, NDArray[np.float64]]:
-    """(kernel code, (3,) colour) of ``"env"``, ``"transparent"`` or an R,G,B colour."""
-    from ._shade_kernels import BACKGROUND_COLOUR, BACKGROUND_ENV, BACKGROUND_TRANSPARENT
-
     if isinstance(background, str):
         if background == "env":
             return BACKGROUND_ENV, np.zeros(3)
@@ -201,7 +213,7 @@ def _channels(env: EnvironmentMap) -> tuple[NDArray[np.int64], int]:
 def resolve_camera(
     mesh: Mesh,
     *,
-    size: Sequence[int] = (512, 512),
+    resolution: Sequence[int] | None = None,
     camera: Camera | None = None,
     eye: ArrayLike | None = None,
     target: ArrayLike | None = None,
@@ -209,6 +221,7 @@ def resolve_camera(
     orbit: Sequence[float] | None = None,
     fov: float | None = None,
     ortho: float | None = None,
+    size: Sequence[int] | None = None,
 ) -> tuple[Camera, Camera, NDArray[np.float64]]:
     """The camera in the mesh's unit frame, the same camera in world coordinates,
     and the point it turns about in a turntable (unit frame).
@@ -220,8 +233,29 @@ def resolve_camera(
 
     The turntable centre is ``target`` when given, else the centre of the
     mesh's bounds (also for a ready ``camera``).
+
+    Parameters
+    ----------
+    mesh : Mesh
+    resolution : (width, height), optional
+        Image size in pixels (default 512 x 512; ignored with ``camera``).
+    camera, eye, target, up, orbit, fov, ortho
+        As for :func:`render`.
+    size : (width, height), optional
+        Deprecated name of ``resolution``.
+
+    Returns
+    -------
+    unit : Camera
+        In the mesh's unit frame.
+    world : Camera
+        In world coordinates.
+    centre : (3,) float64
+        The turntable centre, in the unit frame.
     """
-    size = tuple(size)
+    if size is not None:
+        resolution = resolve_aliases({"size": size, "resolution": resolution})["resolution"]
+    resolution = check_resolution(DEFAULT_RESOLUTION if resolution is None else resolution)
     if camera is not None:
         if any(v is not None for v in (eye, target, up, orbit, fov, ortho)):
             raise RenderError("`camera` already fixes the view; do not also give eye, target, "
@@ -233,8 +267,8 @@ def resolve_camera(
     if eye is not None:
         if target is None:
             raise RenderError("an eye position needs a target to look at (target=X,Y,Z)")
-        world = Camera.look_at(eye, target, (0.0, 1.0, 0.0) if up is None else up, size=size,
-                               fov=fov, ortho=ortho)
+        world = Camera.look_at(eye, target, (0.0, 1.0, 0.0) if up is None else up,
+                               resolution=resolution, fov=fov, ortho=ortho)
         return unit_camera(mesh, world), world, mesh.to_unit(target)
     if up is not None:
         raise RenderError("`up` is only used with an eye position (eye, target, up)")
@@ -259,11 +293,13 @@ def resolve_camera(
         radius = 1.0
     else:
         radius = float(np.max(np.linalg.norm(mesh.unit_vertices[mesh.used] - centre, axis=1)))
-    unit_ortho = None if ortho is None else float(ortho) / mesh.world_scale
-    if ortho is not None and not (math.isfinite(unit_ortho) and unit_ortho > 0):
-        raise CameraError(f"`ortho` must be a positive number; got {ortho!r}")
+    unit_ortho = None
+    if ortho is not None:
+        unit_ortho = float(ortho) / mesh.world_scale
+        if not (math.isfinite(unit_ortho) and unit_ortho > 0):
+            raise CameraError(f"`ortho` must be a positive number; got {ortho!r}")
     unit = Camera.frame(centre, max(radius, 1e-12), azimuth=azimuth, elevation=elevation,
-                        distance=distance, size=size, fov=fov, ortho=unit_ortho)
+                        distance=distance, resolution=resolution, fov=fov, ortho=unit_ortho)
     world = Camera(mesh.from_unit(unit.eye), unit.forward, unit.right, unit.up, unit.width,
                    unit.height, unit.fov, None if unit.ortho is None else unit.ortho * mesh.world_scale)
     return unit, world, centre
@@ -272,17 +308,22 @@ def resolve_camera(
 # --- spheremap --------------------------------------------------------------------
 
 
-def ball_size_for_view(camera: Camera, spp: int) -> int:
+def ball_size_for_view(camera: Camera, supersample: int) -> int:
     """Mirror-ball edge that matches the mesh's size in the image, in samples.
 
     In ``spheremap`` mode the ball's texels map to the screen about one to
     one over a sphere filling the mesh's bounding sphere, so the ball is
-    made as large as that sphere's image (on the k x k sample grid), within
-    [:data:`MIN_BALL_SIZE`, :data:`MAX_BALL_SIZE`]. ``camera`` is in the unit
-    frame, where the bounding sphere has radius 1 about the origin.
+    made as large as that sphere's image (on the k x k sample grid, k =
+    ``supersample``), within [:data:`MIN_BALL_SIZE`, :data:`MAX_BALL_SIZE`].
+    ``camera`` is in the unit frame, where the bounding sphere has radius 1
+    about the origin.
+
+    Returns
+    -------
+    int
     """
-    focal = camera.focal(spp)
-    largest = max(camera.width, camera.height) * spp
+    focal = camera.focal(supersample)
+    largest = max(camera.width, camera.height) * supersample
     if camera.perspective:
         distance = float(np.linalg.norm(camera.eye))
         if distance <= 1.0:
@@ -295,8 +336,9 @@ def ball_size_for_view(camera: Camera, spp: int) -> int:
     return int(min(max(math.ceil(diameter), MIN_BALL_SIZE), MAX_BALL_SIZE))
 
 
-def sphere_map_inputs(env: EnvironmentMap, mesh: Mesh, camera: Camera, spp: int,
-                      ball_size: int | None = None):
+def sphere_map_inputs(env: EnvironmentMap, mesh: Mesh, camera: Camera, supersample: int,
+                      ball_size: int | None = None
+                      ) -> tuple[NDArray[np.float64], NDArray[np.float32]]:
     """Per-vertex sphere-map coordinates and the view's mirror ball.
 
     The coordinates are the ``(1 + n) / 2`` rule (:func:`envmap.sphere_map_uv`)
@@ -317,7 +359,7 @@ def sphere_map_inputs(env: EnvironmentMap, mesh: Mesh, camera: Camera, spp: int,
     eye_normals = mesh.normals @ camera.world_to_eye.T                     # (V, 3)
     st, valid = sphere_map_uv(eye_normals)                                 # (V, 2)
     st = np.where(valid[:, None], st, 0.5)
-    size = ball_size or ball_size_for_view(camera, spp)
+    size = ball_size or ball_size_for_view(camera, supersample)
     # prefilter (mip levels) only when the ball has fewer texels than the map can fill;
     # otherwise one bilinear tap per texel loses nothing and is some 20 times faster
     minifies = size < natural_size(env, "mirrorball")
@@ -340,7 +382,7 @@ def render(
     env: Any,
     *,
     layout: str | None = None,
-    size: Sequence[int] = (512, 512),
+    resolution: Sequence[int] | None = None,
     camera: Camera | None = None,
     eye: ArrayLike | None = None,
     target: ArrayLike | None = None,
@@ -348,7 +390,7 @@ def render(
     orbit: Sequence[float] | None = None,
     fov: float | None = None,
     ortho: float | None = None,
-    spp: int = 1,
+    supersample: int | None = None,
     mode: Mode = "reflect",
     background: Any = "env",
     tint: ArrayLike = (1.0, 1.0, 1.0),
@@ -356,6 +398,8 @@ def render(
     backfaces: str = "shade",
     filter: str = "bilinear",
     ball_size: int | None = None,
+    spp: int | None = None,
+    size: Sequence[int] | None = None,
 ) -> RenderResult:
     """Render a mesh as a perfect mirror under an environment map.
 
@@ -368,8 +412,8 @@ def render(
         aspect ratio tells it.
     layout : str, optional
         Layout of ``env`` when it is a path or an array (``--from``).
-    size : (width, height)
-        Image size in pixels.
+    resolution : (width, height), optional
+        Image size in pixels (default 512 x 512).
     camera : Camera, optional
         A ready camera (world coordinates). Otherwise:
     eye, target, up : (3,) array_like, optional
@@ -383,10 +427,10 @@ def render(
         Vertical field of view in degrees (default 40).
     ortho : float, optional
         Orthographic camera showing ``ortho`` world units above the centre.
-    spp : int
-        Samples per pixel, a perfect square k^2: a regular k x k grid at the
-        centres of the pixel's sub-squares, averaged (box filter). 1 samples
-        the pixel centre.
+    supersample : int, optional
+        k, from 1 (the default) to 16: each pixel is sampled on a regular
+        k x k grid at the centres of its sub-squares, and the samples are
+        averaged (box filter). 1 samples the pixel centre.
     mode : {"reflect", "spheremap"}
         ``reflect``: per-sample reflection ``r = d - 2 (d . n) n`` looked up in
         the environment's own layout. ``spheremap``: per-vertex ``(1 + n) / 2``
@@ -405,24 +449,80 @@ def render(
         Environment filter.
     ball_size : int, optional
         Override the mirror-ball size of ``spheremap`` mode.
+    spp : int, optional
+        Deprecated: samples per pixel, a perfect square k^2; use
+        ``supersample=k``.
+    size : (width, height), optional
+        Deprecated name of ``resolution``.
 
     Returns
     -------
     RenderResult
+        ``image`` (H, W, 3) or (H, W, 4) float32 and ``coverage`` (H, W)
+        float32, for ``resolution`` = (W, H).
 
     Raises
     ------
     EnvmapError
         (subclasses) for unreadable files, bad options or an environment
         holding NaN or infinite values.
+    ResourceError
+        When the render would need more memory than is available (checked
+        before anything is allocated).
     """
-    options = check_options(mode=mode, filter=filter, backfaces=backfaces, spp=spp,
-                            background=background, tint=tint, fresnel=fresnel)
+    if spp is not None or size is not None:
+        given = {"spp": spp, "size": size, "supersample": supersample, "resolution": resolution}
+        aliases = resolve_aliases({k: v for k, v in given.items() if v is not None})
+        supersample, resolution = aliases.get("supersample"), aliases.get("resolution")
+    options = check_options(mode=mode, filter=filter, backfaces=backfaces,
+                            supersample=supersample, background=background, tint=tint,
+                            fresnel=fresnel)
+    if camera is None:
+        resolution = check_resolution(DEFAULT_RESOLUTION if resolution is None else resolution)
+        check_render_memory(resolution, options)
     mesh = as_mesh(mesh)
     env = checked_environment(as_environment(env, layout))
-    unit, world, _ = resolve_camera(mesh, size=size, camera=camera, eye=eye, target=target,
-                                    up=up, orbit=orbit, fov=fov, ortho=ortho)
+    unit, world, _ = resolve_camera(mesh, resolution=resolution, camera=camera, eye=eye,
+                                    target=target, up=up, orbit=orbit, fov=fov, ortho=ortho)
+    check_render_memory(unit.resolution, options, mesh=mesh, env=env)
     return draw(mesh, env, unit, world, options, ball_size=ball_size)
+
+
+def check_render_memory(resolution: Sequence[int], options: ShadingOptions, *,
+                        mesh: Mesh | None = None, env: EnvironmentMap | None = None,
+                        output_copies: int = 0) -> int:
+    """Refuse a render that would not fit in memory, before anything is allocated.
+
+    Parameters
+    ----------
+    resolution : (width, height)
+        Image size in pixels.
+    options : ShadingOptions
+        The render's checked options (supersampling, background, mode).
+    mesh : Mesh, optional
+        Counts the per-vertex and per-triangle buffers when given.
+    env : EnvironmentMap, optional
+        Its channel count sizes the mirror ball of ``spheremap`` mode.
+    output_copies : int
+        Image-sized copies made after the render (writing a file).
+
+    Returns
+    -------
+    int
+        Bytes needed (see :func:`envmap.render.options.render_memory`).
+
+    Raises
+    ------
+    ResourceError
+        Naming the resolution, the memory needed and the memory available.
+    """
+    channels = 4 if options.transparent else 3
+    if env is not None:
+        channels = max(channels, env.channels)
+    return check_memory(resolution, options.supersample, channels=channels,
+                        triangles=0 if mesh is None else len(mesh.faces),
+                        vertices=0 if mesh is None else len(mesh.vertices),
+                        spheremap=options.mode == "spheremap", output_copies=output_copies)
 
 
 @dataclass(frozen=True)
@@ -432,7 +532,7 @@ class ShadingOptions:
     mode: str
     filter: str
     backfaces: str
-    k: int
+    supersample: int
     background_code: int
     background_colour: tuple[float, float, float]
     tint: tuple[float, float, float]
@@ -441,22 +541,32 @@ class ShadingOptions:
     @property
     def transparent(self) -> bool:
         """Whether the image gets an alpha channel."""
-        from ._shade_kernels import BACKGROUND_TRANSPARENT
-
         return self.background_code == BACKGROUND_TRANSPARENT
 
 
 def check_options(*, mode: str = "reflect", filter: str = "bilinear", backfaces: str = "shade",
-                  spp: int = 1, background: Any = "env", tint: ArrayLike = (1.0, 1.0, 1.0),
-                  fresnel: float | None = None) -> ShadingOptions:
-    """Validate the shading options of :func:`render`.
+                  supersample: int | None = None, background: Any = "env",
+                  tint: ArrayLike = (1.0, 1.0, 1.0), fresnel: float | None = None,
+                  spp: int | None = None) -> ShadingOptions:
+    """Validate the shading options of :func:`render` (see its parameters).
+
+    ``spp`` is the deprecated form of ``supersample`` (k^2 rather than k).
+
+    Returns
+    -------
+    ShadingOptions
 
     Raises
     ------
     RenderError
         Naming the option and what it accepts.
+    ArgumentError
+        For ``supersample`` outside 1..16.
     """
     from ..conventions import FILTER_CODES
+
+    if spp is not None:
+        supersample = resolve_aliases({"spp": spp, "supersample": supersample})["supersample"]
 
     if mode not in MODES:
         raise RenderError(f"`mode` must be one of {', '.join(MODES)}; got {mode!r}")
@@ -465,7 +575,7 @@ def check_options(*, mode: str = "reflect", filter: str = "bilinear", backfaces:
     if backfaces not in BACKFACE_MODES:
         raise RenderError(f"`backfaces` must be one of {', '.join(BACKFACE_MODES)}; "
                           f"got {backfaces!r}")
-    k = spp_grid(spp)
+    k = check_supersample(1 if supersample is None else supersample)
     code, colour = parse_background(background)
     tint = _colour(tint, "tint")
     if fresnel is not None:
@@ -541,7 +651,7 @@ def _draw_with(scratch: Scratch, mesh: Mesh, env: EnvironmentMap, unit: Camera, 
     from ..projections.layouts import EMPTY_TABLES
     from ._shade_kernels import REFLECT, SPHEREMAP, render_bands
 
-    k = options.k
+    k = options.supersample
     channel_map, alpha_index = _channels(env)
     image = env.image
     setup = prepare(mesh, unit, k, backfaces=options.backfaces, scratch=scratch)
@@ -588,5 +698,5 @@ def _draw_with(scratch: Scratch, mesh: Mesh, env: EnvironmentMap, unit: Camera, 
                  options.background_code, params, pixels, coverage)
     timings["shade"] = time.perf_counter() - tick
     timings["total"] = time.perf_counter() - start
-    return RenderResult(pixels, coverage, world, options.mode, k * k, ball_edge, timings,
+    return RenderResult(pixels, coverage, world, options.mode, k, ball_edge, timings,
                         setup.clipped)
