@@ -32,8 +32,9 @@ def test_the_library_entry_points_are_reachable_from_the_package():
     import sys
 
     code = ("import sys, envmap; assert 'numba' not in sys.modules; "
-            "r = envmap.render('samples/torus_knot.ply', 'samples/sky_latlong.exr', "
-            "size=(32, 32), spp=1); assert r.image.shape == (32, 32, 3); "
+            "r = envmap.render_mesh('samples/torus_knot.ply', 'samples/sky_latlong.exr', "
+            "resolution=(32, 32), supersample=1); assert r.image.shape == (32, 32, 3); "
+            "assert callable(envmap.render.render); "
             "assert callable(envmap.pipeline.run)")
     done = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True,
                           text=True, timeout=300)
