@@ -2,11 +2,8 @@
 
 from __future__ import annotations
 
-import contextlib
 import logging
-import signal
 import sys
-import threading
 
 import click
 
@@ -31,8 +28,11 @@ _KEY_FLAGS = {"size": "--size", "format": "--format", "dtype": "--dtype", "name"
 EXIT_FAILED = 1
 """Exit status when some inputs failed (the others were done)."""
 
+INTERRUPT_REPORTED = "envmap.interrupt_reported"
+"""``ctx.meta`` key: the command has said what an interruption kept (the group adds nothing)."""
+
 EXIT_INTERRUPTED = 130
-"""Exit status when the batch was interrupted (SIGINT, SIGTERM)."""
+"""Exit status when the batch was interrupted by SIGINT (SIGTERM: 143, 128 + the signal)."""
 
 
 def _flag(ctx: click.Context, name: str) -> str:
@@ -164,23 +164,6 @@ class _ProgressDisplay:
             self.bar = None
 
 
-@contextlib.contextmanager
-def _sigterm_interrupts():
-    """Treat SIGTERM like Ctrl-C, so a killed batch saves its manifest and cleans up."""
-    if threading.current_thread() is not threading.main_thread():
-        yield
-        return
-
-    def interrupt(signum, frame):
-        raise KeyboardInterrupt
-
-    previous = signal.signal(signal.SIGTERM, interrupt)
-    try:
-        yield
-    finally:
-        signal.signal(signal.SIGTERM, previous)
-
-
 def _print_plan(result) -> None:
     """What a dry run found, on stdout."""
     for record in result.records:
@@ -198,7 +181,7 @@ def _print_plan(result) -> None:
 @click.command(short_help="Convert many maps by a recipe, resumably, locally or on Dask.")
 @click.argument("inputs", metavar="INPUTS...", nargs=-1, required=True)
 @click.option("-o", "--outdir", required=True, metavar="OUTDIR",
-              type=click.Path(file_okay=False), help="Folder for the outputs (created).")
+              help="Folder for the outputs (created).")
 @click.option("--recipe", "recipe_path", metavar="RECIPE.toml",
               type=click.Path(dir_okay=False),
               help="TOML recipe: several outputs per input (see docs/batch.md).")
@@ -244,7 +227,8 @@ def batch(ctx, inputs, outdir, recipe_path, to_layout, from_layout, from_preset,
     so an interrupted batch is resumed by running it again.  OUTDIR/manifest.json
     records every input's hash, settings, outputs, timings and errors.
     A failing input is reported and the batch goes on.  Exit status: 0, 1 if
-    an input failed, 2 for a usage error, 130 when interrupted.
+    an input failed, 2 for a usage error, 130 when interrupted (143 by
+    SIGTERM).
 
     \b
     Examples:
@@ -265,16 +249,17 @@ def batch(ctx, inputs, outdir, recipe_path, to_layout, from_layout, from_preset,
     display = _ProgressDisplay(enabled=verbosity >= 0 and not dry_run and sys.stderr.isatty(),
                                verbosity=verbosity)
     try:
-        with _sigterm_interrupts():
-            result = pipeline.run(recipe, list(inputs), outdir, jobs=1 if jobs is None else jobs,
-                                  scheduler=scheduler, force=force, dry_run=dry_run,
-                                  manifest=manifest_path, progress=display, threads=threads)
+        result = pipeline.run(recipe, list(inputs), outdir, jobs=1 if jobs is None else jobs,
+                              scheduler=scheduler, force=force, dry_run=dry_run,
+                              manifest=manifest_path, progress=display, threads=threads)
     except pipeline.BatchInterrupted as interrupted:
+        # The command group's signal handling sets the exit status (130 for
+        # SIGINT, 143 for SIGTERM); say here what was kept, once.
         display.close()
-        result = interrupted.result
         log.warning("interrupted; finished work is kept and recorded, rerun to go on")
-        log.info("%s", result.summary())
-        ctx.exit(EXIT_INTERRUPTED)
+        log.info("%s", interrupted.result.summary())
+        ctx.meta[INTERRUPT_REPORTED] = True
+        raise
     finally:
         display.close()
     if dry_run:

@@ -7,6 +7,7 @@ is complete and right, then rerun it and check that it completes the rest.
 
 from __future__ import annotations
 
+import errno
 import inspect
 import json
 import os
@@ -23,6 +24,7 @@ from envmap_cli.main import cli
 
 import envmap
 import envmap.io
+import envmap.pipeline.runner as runner_module
 from envmap import pipeline
 from envmap.pipeline import hash_file, load_manifest
 
@@ -115,6 +117,121 @@ def test_missing_inputs_exit_2(runner, tmp_path):
                                  "--to", "hcross"])
     assert result.exit_code == 2
     assert result.stderr.strip() == f"envmap: error: {tmp_path / 'nope'}: no such file or folder"
+
+
+def _one_error_line(result) -> str:
+    lines = result.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("envmap: error: "), result.stderr
+    assert "Traceback" not in result.stderr
+    return lines[0]
+
+
+def _tree(root: Path) -> list[str]:
+    return sorted(str(path.relative_to(root)) for path in root.rglob("*"))
+
+
+def test_outdir_inside_a_file_is_one_line_and_creates_nothing(runner, folder, tmp_path):
+    (tmp_path / "f").write_text("a file")
+    before = _tree(tmp_path)
+    result = runner.invoke(cli, ["batch", str(folder / "one.exr"), "-o", str(tmp_path / "f/sub"),
+                                 "--to", "hcross"])
+    assert result.exit_code == 2
+    assert _one_error_line(result) == (f"envmap: error: {tmp_path / 'f/sub'}: cannot create "
+                                       f"OUTDIR: expected a folder at '{tmp_path / 'f'}', found a "
+                                       "file")
+    assert _tree(tmp_path) == before
+
+
+def test_outdir_that_is_a_file_is_one_line(runner, folder, tmp_path):
+    (tmp_path / "f").write_text("a file")
+    result = runner.invoke(cli, ["batch", str(folder / "one.exr"), "-o", str(tmp_path / "f"),
+                                 "--to", "hcross"])
+    assert result.exit_code == 2
+    assert _one_error_line(result) == (f"envmap: error: {tmp_path / 'f'}: OUTDIR must be a "
+                                       "folder; found a file")
+
+
+def test_outdir_in_a_read_only_folder_is_one_line_and_creates_nothing(runner, folder, tmp_path,
+                                                                      monkeypatch):
+    """os.access says what the system would; root passes it, so it is asked here."""
+    readonly = tmp_path / "ro"
+    readonly.mkdir()
+    real_access = os.access
+    monkeypatch.setattr(runner_module.os, "access", lambda path, mode: (
+        False if Path(path) == readonly else real_access(path, mode)))
+    before = _tree(tmp_path)
+    result = runner.invoke(cli, ["batch", str(folder / "one.exr"), "-o",
+                                 str(readonly / "batch/deeper"), "--to", "hcross"])
+    assert result.exit_code == 2
+    assert _one_error_line(result) == (
+        f"envmap: error: {readonly / 'batch/deeper'}: cannot create OUTDIR: expected a folder "
+        f"this user can write in at '{readonly}', found a read-only folder")
+    assert _tree(tmp_path) == before
+
+
+def test_a_read_only_outdir_is_one_line(runner, folder, tmp_path, monkeypatch):
+    out = tmp_path / "out"
+    out.mkdir()
+    real_access = os.access
+    monkeypatch.setattr(runner_module.os, "access", lambda path, mode: (
+        False if Path(path) == out else real_access(path, mode)))
+    result = runner.invoke(cli, ["batch", str(folder / "one.exr"), "-o", str(out), "--to",
+                                 "hcross"])
+    assert result.exit_code == 2
+    assert _one_error_line(result) == (
+        f"envmap: error: {out}: OUTDIR is not writable: expected a folder this user can write "
+        "in, found a read-only folder")
+    assert _tree(out) == []
+
+
+@pytest.mark.parametrize("code, found", [(errno.EACCES, "a read-only folder"),
+                                         (errno.EROFS, "a read-only file system")])
+def test_a_mkdir_refused_by_the_system_is_one_line_and_creates_nothing(runner, folder, tmp_path,
+                                                                       monkeypatch, code, found):
+    """What the checks cannot see (ACLs, a read-only mount): mkdir's own refusal."""
+    real_mkdir = os.mkdir
+    made: list = []
+
+    def mkdir(path, *args, **kwargs):
+        if made:
+            raise OSError(code, os.strerror(code), str(path))
+        made.append(path)
+        return real_mkdir(path, *args, **kwargs)
+
+    monkeypatch.setattr(os, "mkdir", mkdir)
+    before = _tree(tmp_path)
+    result = runner.invoke(cli, ["batch", str(folder / "one.exr"), "-o", str(tmp_path / "a/b"),
+                                 "--to", "hcross"])
+    assert result.exit_code == 2
+    assert _one_error_line(result) == (
+        f"envmap: error: {tmp_path / 'a/b'}: cannot create OUTDIR: expected a folder this user "
+        f"can write in at '{tmp_path / 'a'}', found {found}")
+    assert _tree(tmp_path) == before
+
+
+@pytest.mark.skipif(not hasattr(os, "geteuid") or os.geteuid() == 0,
+                    reason="root writes into read-only folders; the mocked tests above cover it")
+def test_outdir_in_a_really_read_only_folder(folder, tmp_path):
+    readonly = tmp_path / "ro"
+    readonly.mkdir()
+    readonly.chmod(0o555)
+    try:
+        done = subprocess.run([*ENVMAP, "batch", str(folder / "one.exr"), "-o",
+                               str(readonly / "batch"), "--to", "hcross"],
+                              capture_output=True, text=True, timeout=120)
+        assert done.returncode == 2
+        lines = done.stderr.strip().splitlines()
+        assert len(lines) == 1 and "found a read-only folder" in lines[0], done.stderr
+        assert list(readonly.iterdir()) == []
+    finally:
+        readonly.chmod(0o755)
+
+
+def test_a_batch_that_stops_before_its_work_leaves_no_new_folder(runner, tmp_path):
+    result = runner.invoke(cli, ["batch", str(tmp_path / "nope"), "-o", str(tmp_path / "new/out"),
+                                 "--to", "hcross"])
+    assert result.exit_code == 2
+    assert not (tmp_path / "new").exists()
 
 
 def test_failed_inputs_are_reported_and_exit_1(runner, folder, tmp_path):
@@ -321,7 +438,7 @@ def test_interrupt_cleans_up_saves_the_manifest_and_a_rerun_goes_on(kill_setup, 
     _wait_for_work(process, out)
     children = _descendants(process)
     process.send_signal(sent)
-    assert process.wait(timeout=120) == 130, (tmp_path / "log").read_text()
+    assert process.wait(timeout=120) == 128 + sent, (tmp_path / "log").read_text()  # 130, 143
     _wait_for_descendants(children)
     assert "interrupted" in (tmp_path / "log").read_text()
     assert not hidden_temporaries(out)

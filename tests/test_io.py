@@ -617,6 +617,45 @@ def test_reading_a_truncated_file_fails(tmp_path, name, dtype):
     _single_line_error(excinfo)
 
 
+def test_a_damaged_png_leaves_no_libpng_lines_on_stderr(tmp_path):
+    """libpng prints its errors itself; only envmap's one-line error may reach the user."""
+    path = tmp_path / "sky.png"
+    write_image(path, _rng(2).random((16, 32, 3), dtype=np.float32))
+    path.write_bytes(path.read_bytes()[:64])
+    code = ("import sys\nfrom envmap.io import read_image\n"
+            f"try:\n    read_image({str(path)!r})\n"
+            "except OSError as error:\n    print(error)\n")
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                          timeout=60, check=False)
+    assert done.returncode == 0
+    assert done.stderr == ""
+    assert done.stdout.startswith(f"{path}: cannot read image: ")
+    assert len(done.stdout.strip().splitlines()) == 1
+
+
+def test_other_stderr_output_during_a_read_is_passed_on(capfd, tmp_path):
+    import envmap.io._oiio as oiio_module
+
+    with oiio_module._native_stderr_captured() as native:
+        os.write(2, b"libpng warning: noise\nsomething else\n")
+    assert native == ["libpng warning: noise"]
+    assert capfd.readouterr().err == "something else\n"
+
+
+def test_an_image_too_large_for_memory_is_refused_before_reading(tmp_path, monkeypatch):
+    import envmap.limits
+    from envmap.errors import ResourceError
+
+    path = tmp_path / "sky.exr"
+    write_image(path, np.ones((64, 128, 3), np.float32))
+    monkeypatch.setattr(envmap.limits, "available_memory", lambda: 100_000)
+    with pytest.raises(ResourceError) as excinfo:
+        read_image(path)
+    message = _single_line_error(excinfo)
+    assert message.startswith(f"{path}: cannot read image: a 128x64 image with 3 channels "
+                              "needs ")
+
+
 def test_image_io_error_is_an_os_error():
     assert issubclass(ImageIOError, OSError)
 

@@ -9,7 +9,12 @@ none is printed when the interpreter exits.
 
 from __future__ import annotations
 
+import contextlib
 import os
+import sys
+import tempfile
+import threading
+from collections.abc import Iterator
 from dataclasses import dataclass
 
 import numpy as np
@@ -85,7 +90,87 @@ def _open_input(path: str | os.PathLike[str], label: str) -> oiio.ImageInput:
     return image_input
 
 
+NATIVE_PREFIXES = ("libpng ",)
+"""Lines the decoders' C libraries print on stderr themselves (libpng's errors and warnings)."""
+
+
+@contextlib.contextmanager
+def _native_stderr_captured() -> Iterator[list[str]]:
+    """Collect what C libraries write to file descriptor 2 during the block.
+
+    libpng prints its errors straight to stderr besides reporting them to
+    OpenImageIO, which would put a second line beside envmap's one-line
+    message.  Its lines are collected for the caller (to add to an error
+    message, or drop); anything else written meanwhile is passed on to the
+    real stderr afterwards.  Only in the main thread, where envmap's readers
+    run (other threads may be writing to stderr at the same time).
+    """
+    lines: list[str] = []
+    if threading.current_thread() is not threading.main_thread():
+        yield lines
+        return
+    try:
+        saved = os.dup(2)
+    except OSError:  # pragma: no cover - no stderr at all
+        yield lines
+        return
+    with tempfile.TemporaryFile() as capture:
+        with contextlib.suppress(Exception):
+            sys.stderr.flush()
+        os.dup2(capture.fileno(), 2)
+        try:
+            yield lines
+        finally:
+            os.dup2(saved, 2)
+            os.close(saved)
+            capture.seek(0)
+            text = capture.read().decode("utf-8", errors="replace")
+            others = []
+            for line in text.splitlines():
+                (lines if line.startswith(NATIVE_PREFIXES) else others).append(line)
+            if others:
+                with contextlib.suppress(OSError):
+                    os.write(2, ("\n".join(others) + "\n").encode())
+
+
+def _check_memory(path: str | os.PathLike[str], spec: oiio.ImageSpec) -> None:
+    """Refuse, before allocating, an image too large for this machine's memory.
+
+    Reading takes the file's pixels as float32 and one converted copy.
+    OpenImageIO already refuses headers that claim far more than their file
+    could hold; this also covers large images that are really there.
+    """
+    from envmap.errors import ResourceError
+    from envmap.limits import check_memory
+
+    width, height, channels = int(spec.width), int(spec.height), int(spec.nchannels)
+    try:
+        check_memory(2 * 4 * width * height * channels,
+                     f"a {width}x{height} image with {channels} channels")
+    except ResourceError as error:
+        raise ResourceError(f"{os.fspath(path)}: cannot read image: {error}") from None
+
+
 def read_raw(path: str | os.PathLike[str], label: str) -> RawImage:
+    """Read the first subimage of `path` at full resolution, with its stderr noise captured.
+
+    See :func:`_read_raw`.
+    """
+    native: list[str] = []
+    try:
+        with _native_stderr_captured() as native:
+            return _read_raw(path, label)
+    except ImageIOError as error:
+        message = str(error)
+        # libpng's lines mostly repeat what OpenImageIO reported; add the others.
+        news = [line for line in native
+                if line.split(":", 1)[-1].strip() not in message]
+        if news:
+            raise ImageIOError(f"{message}; {_one_line(chr(10).join(news))}") from None
+        raise
+
+
+def _read_raw(path: str | os.PathLike[str], label: str) -> RawImage:
     """Read the first subimage of `path` at full resolution.
 
     Parameters
@@ -105,10 +190,13 @@ def read_raw(path: str | os.PathLike[str], label: str) -> RawImage:
     ImageIOError
         The file cannot be opened, or its pixels cannot all be read
         (truncated or corrupt data).
+    ResourceError
+        The image would not fit in memory.
     """
     image_input = _open_input(path, label)
     try:
         spec = image_input.spec()
+        _check_memory(path, spec)
         source_dtype = str(spec.format)
         read_type = source_dtype if source_dtype in MAX_CODE else "float"
         pixels = image_input.read_image(0, 0, 0, spec.nchannels, read_type)

@@ -254,18 +254,17 @@ def run(
                                 or threads < 1):
         raise PipelineError(f"`threads` must be a positive integer; got {threads!r}")
     out = Path(outdir)
-    if out.exists() and not out.is_dir():
-        raise PipelineError(f"{out}: OUTDIR must be a folder; found a file")
     manifest_path = Path(manifest) if manifest is not None else out / DEFAULT_MANIFEST_NAME
-    if not dry_run:
-        out.mkdir(parents=True, exist_ok=True)
+    _check_folder(out, "OUTDIR", writable=not dry_run)
+    _check_folder(manifest_path.parent, "the manifest's folder", writable=not dry_run)
     outdir_abs = os.path.normpath(os.path.abspath(out))
 
     with contextlib.ExitStack() as stack:
         if not dry_run:
+            stack.enter_context(_created_folder(out, "OUTDIR"))
             stack.enter_context(_locked(out))
             if manifest_path.parent.resolve() != out.resolve():
-                manifest_path.parent.mkdir(parents=True, exist_ok=True)
+                stack.enter_context(_created_folder(manifest_path.parent, "the manifest's folder"))
                 stack.enter_context(_locked(manifest_path.parent))
         book = _previous_manifest(manifest_path, outdir_abs, force)
         if not dry_run:
@@ -412,6 +411,85 @@ def _check_collisions(plan: list[Job], outdir: str) -> None:
                         f"{owners[target]} and {item.path} would both write {each!r}; put "
                         "{dir} in the name (to mirror the input folders) or rename one input")
                 owners[target] = item.path
+
+
+def _first_existing(folder: Path) -> Path:
+    """`folder` itself if it exists, else its nearest ancestor that does."""
+    for candidate in (folder, *folder.parents, *folder.absolute().parents):
+        if candidate.exists():
+            return candidate
+    return Path(folder.absolute().anchor)  # pragma: no cover - the root always exists
+
+
+def _writable(folder: Path) -> bool:
+    """Whether this process may create files in `folder` (as the system answers)."""
+    return os.access(folder, os.W_OK | os.X_OK)
+
+
+def _check_folder(folder: Path, what: str, *, writable: bool) -> None:
+    """Refuse, before anything is created, a folder that cannot be made or written in.
+
+    ``what`` names the folder in messages (``OUTDIR``).  Every message names
+    the path, what was expected and what was found.
+    """
+    existing = _first_existing(folder)
+    shown = "." if str(existing) == "" else str(existing)
+    if not existing.is_dir():
+        if existing == folder:
+            raise PipelineError(f"{folder}: {what} must be a folder; found a file")
+        raise PipelineError(f"{folder}: cannot create {what}: expected a folder at '{shown}', "
+                            "found a file")
+    if writable and not _writable(existing):
+        if existing == folder:
+            raise PipelineError(f"{folder}: {what} is not writable: expected a folder this user "
+                                "can write in, found a read-only folder")
+        raise PipelineError(f"{folder}: cannot create {what}: expected a folder this user can "
+                            f"write in at '{shown}', found a read-only folder")
+
+
+@contextlib.contextmanager
+def _created_folder(folder: Path, what: str) -> Iterator[None]:
+    """Create `folder` and its missing parents; on failure, remove what was created.
+
+    A failure (a read-only or full file system the checks could not see)
+    becomes one :class:`PipelineError` line, and leaves no folder behind.
+    """
+    missing = []
+    for candidate in (folder, *folder.parents):
+        if candidate.exists() or candidate == Path(candidate.anchor or "."):
+            break
+        missing.append(candidate)
+    created = []
+    try:
+        for candidate in reversed(missing):
+            candidate.mkdir()
+            created.append(candidate)
+    except OSError as error:
+        for candidate in reversed(created):
+            with contextlib.suppress(OSError):
+                candidate.rmdir()
+        failed = missing[len(missing) - 1 - len(created)]
+        parent = "." if str(failed.parent) == "" else str(failed.parent)
+        if error.errno in (errno.EACCES, errno.EPERM, errno.EROFS):
+            found = ("a read-only file system" if error.errno == errno.EROFS
+                     else "a read-only folder")
+            raise PipelineError(f"{folder}: cannot create {what}: expected a folder this user "
+                                f"can write in at '{parent}', found {found}") from None
+        if error.errno == errno.ENOSPC:
+            raise PipelineError(f"{folder}: cannot create {what}: disk full: expected room for "
+                                f"a folder, found no space left on the device holding "
+                                f"'{parent}'") from None
+        raise PipelineError(f"{folder}: cannot create {what} in '{parent}' "
+                            f"({error.strerror or error})") from None
+    try:
+        yield
+    except BaseException:
+        # A batch that stops before its work (missing inputs, colliding names)
+        # leaves no empty folders behind; folders with files in them stay.
+        for candidate in reversed(created):
+            with contextlib.suppress(OSError):
+                candidate.rmdir()
+        raise
 
 
 def _remove_leftovers(outdir: Path) -> None:
