@@ -1,23 +1,72 @@
-"""The ``envmap`` command group: verbosity, version and the error boundary.
+"""The ``envmap`` command group: verbosity, version, the error boundary and signals.
 
 Subcommands live one per module (:mod:`envmap_cli.convert`,
 :mod:`envmap_cli.info`).  This module imports neither numba nor envmap's
 kernels, so ``envmap --help`` and ``envmap --version`` answer at once.
+
+Signals are handled here, for every command.  While a command runs, SIGINT
+(Ctrl-C) and SIGTERM raise :class:`Interrupted`, a ``KeyboardInterrupt``:
+the command unwinds through its ``finally`` blocks and context managers
+(the atomic writer removes its temporary files), and the process exits with
+status 128 + the signal's number, 130 for SIGINT and 143 for SIGTERM, after
+one line on stderr.  While the program is still starting (importing
+modules, before any file is touched) the same signals end it at once with
+the same status.
 """
 
 from __future__ import annotations
 
-import logging
+import multiprocessing
+import os
+import signal
+import sys
+import threading
+from collections.abc import Iterator
+from contextlib import contextmanager, suppress
+from types import FrameType
+from typing import Any, NoReturn
 
-import click
+_SIGNALS = (signal.SIGINT, signal.SIGTERM)
+"""The signals that end a command (and their exit status, 128 + their number)."""
 
-from . import options
-from .batch import batch
-from .convert import convert
-from .info import info
-from .render import render
 
-__all__ = ["cli", "configure_logging"]
+def _exit_at_once(signum: int, frame: FrameType | None) -> NoReturn:
+    """Start-up handler: nothing has been written yet, so leave without unwinding."""
+    with suppress(OSError):
+        os.write(2, f"envmap: interrupted ({signal.Signals(signum).name})\n".encode())
+    os._exit(128 + signum)
+
+
+def _running_as_the_program() -> bool:
+    """Whether this process is the ``envmap`` program itself, not a library user or a worker.
+
+    The ``envmap`` console script and ``python -m envmap_cli.main``; not a
+    test or another program importing the command group, and not a batch's
+    worker process (which imports the main script again).
+    """
+    if multiprocessing.parent_process() is not None:
+        return False
+    if threading.current_thread() is not threading.main_thread():
+        return False
+    program = os.path.basename(sys.argv[0]) if sys.argv and sys.argv[0] else ""
+    return __name__ == "__main__" or program in ("envmap", "envmap.exe")
+
+
+if _running_as_the_program():
+    for _signum in _SIGNALS:
+        signal.signal(_signum, _exit_at_once)
+
+import logging  # noqa: E402 - after the start-up handlers, so a signal during imports is clean
+
+import click  # noqa: E402
+
+from . import options  # noqa: E402
+from .batch import INTERRUPT_REPORTED, batch  # noqa: E402
+from .convert import convert  # noqa: E402
+from .info import info  # noqa: E402
+from .render import render  # noqa: E402
+
+__all__ = ["cli", "configure_logging", "Interrupted", "main"]
 
 _LOGGERS = ("envmap", "envmap_cli")
 """Loggers whose messages the command line shows on stderr."""
@@ -72,16 +121,104 @@ def configure_logging(verbosity: int):
     return restore
 
 
+class Interrupted(KeyboardInterrupt):
+    """A command stopped by a signal: SIGINT or SIGTERM, raised where the program was.
+
+    A ``KeyboardInterrupt``, so everything that cleans up after Ctrl-C (the
+    atomic writer, a batch saving its manifest) cleans up after SIGTERM too.
+    """
+
+    def __init__(self, signum: int) -> None:
+        super().__init__(signal.Signals(signum).name)
+        self.signum = signum
+
+
+class _Signals:
+    """The signal handlers of a running command, and the first signal received."""
+
+    def __init__(self) -> None:
+        self.received: int | None = None
+
+    def _raise(self, signum: int, frame: FrameType | None) -> NoReturn:
+        if self.received is None:
+            self.received = signum
+        raise Interrupted(signum)
+
+    @contextmanager
+    def installed(self) -> Iterator[None]:
+        """Raise :class:`Interrupted` on SIGINT and SIGTERM inside the block.
+
+        Only the main thread can set handlers; elsewhere (a command run from a
+        thread) the caller's handlers stay.  The previous handlers come back
+        afterwards, so running the command inside another program leaves no
+        trace.
+        """
+        if threading.current_thread() is not threading.main_thread():
+            yield
+            return
+        previous: dict[int, Any] = {}
+        try:
+            for signum in _SIGNALS:
+                previous[signum] = signal.signal(signum, self._raise)
+            yield
+        finally:
+            for signum, handler in previous.items():
+                signal.signal(signum, handler)
+
+    def status(self, error: BaseException | None = None) -> int:
+        """Exit status for an interrupted command: 128 + the signal (130 for plain Ctrl-C)."""
+        signum = self.received or getattr(error, "signum", None) or signal.SIGINT
+        return 128 + int(signum)
+
+
+def _exit_interrupted(signals: _Signals, error: KeyboardInterrupt,
+                      reported: bool = False) -> NoReturn:
+    """One line on stderr (unless the command said it already), then the signal's status."""
+    status = signals.status(error)
+    if not reported:
+        name = signal.Signals(status - 128).name
+        click.echo(f"{options.PROG}: interrupted ({name})", err=True)
+    sys.exit(status)
+
+
 class EnvmapGroup(click.Group):
-    """A click group whose user errors are one line ``envmap: error: ...``, exit 2."""
+    """A click group whose user errors are one line ``envmap: error: ...``, exit 2.
+
+    It also owns the signals: while a command runs, SIGINT and SIGTERM
+    raise :class:`Interrupted`, and an interrupted command ends with one
+    line and exit status 130 (SIGINT) or 143 (SIGTERM).
+    """
+
+    _signals: _Signals | None = None
+
+    def main(self, *args: Any, **kwargs: Any) -> Any:
+        signals = _Signals()
+        self._signals = signals
+        try:
+            with signals.installed():
+                return super().main(*args, **kwargs)
+        except KeyboardInterrupt as error:  # one that escaped make_context and invoke
+            _exit_interrupted(signals, error)
+        finally:
+            self._signals = None
+
+    def _interrupted(self, error: KeyboardInterrupt, ctx: click.Context | None = None) -> NoReturn:
+        reported = ctx is not None and bool(ctx.meta.get(INTERRUPT_REPORTED))
+        _exit_interrupted(self._signals or _Signals(), error, reported)
 
     def make_context(self, info_name, args, parent=None, **extra):
-        with options.error_boundary():
-            return super().make_context(info_name, args, parent=parent, **extra)
+        try:
+            with options.error_boundary():
+                return super().make_context(info_name, args, parent=parent, **extra)
+        except KeyboardInterrupt as error:
+            self._interrupted(error)
 
     def invoke(self, ctx: click.Context):
-        with options.error_boundary():
-            return super().invoke(ctx)
+        try:
+            with options.error_boundary():
+                return super().invoke(ctx)
+        except KeyboardInterrupt as error:
+            self._interrupted(error, ctx)
 
 
 @click.group(cls=EnvmapGroup, context_settings={"help_option_names": ["-h", "--help"]})
@@ -113,3 +250,12 @@ cli.add_command(convert)
 cli.add_command(info)
 cli.add_command(batch)
 cli.add_command(render)
+
+
+def main() -> None:
+    """Run the command line (``python -m envmap_cli.main``)."""
+    cli(prog_name=options.PROG)
+
+
+if __name__ == "__main__":
+    main()
