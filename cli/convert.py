@@ -73,23 +73,6 @@ def _check_arguments(ctx, in_path, out_path, to_layout, from_layout, size) -> st
     return from_layout
 
 
-_LDR_EXTENSIONS = (".png", ".jpg", ".jpeg")
-
-
-def _warn_if_clipped(env, out_path: str, linear: bool) -> None:
-    """Tell the user when an 8-bit output clipped HDR values (and how to preview them)."""
-    import numpy as np
-
-    if Path(out_path).suffix.lower() not in _LDR_EXTENSIONS:
-        return
-    colour = env.pixels if env.alpha_channel is None else np.delete(
-        env.pixels, env.alpha_channel, axis=-1)
-    clipped = int(np.count_nonzero(colour > 1.0))
-    if clipped:
-        log.warning("%s: %d values above 1 were clipped by the 8-bit format; "
-                    "--preview PREVIEW.png writes a tone-mapped view", out_path, clipped)
-
-
 def _write_preview(env, preview_path: str, exposure: float, overwrite: bool) -> None:
     """Tone-map the result (exposure, highlight roll-off) into an 8-bit sRGB image."""
     from envmap import io
@@ -220,7 +203,6 @@ def convert(ctx, in_path, out_path, to_layout, from_layout, from_preset, size, q
     log.debug("converted in %.2f s: %r", time.perf_counter() - start, out)
     out.write(out_path, overwrite=overwrite, dtype=dtype, compression=compression,
               linear=True if linear else None, drop_alpha=drop_alpha)
-    _warn_if_clipped(out, out_path, linear)
     if preview_path is not None:
         _write_preview(out, preview_path, exposure, overwrite)
     elapsed = time.perf_counter() - start

@@ -382,17 +382,18 @@ def test_version(runner):
 
 def test_success_line_and_quiet(runner, tmp_path):
     src = _latlong(tmp_path)
-    result = runner.invoke(cli, ["convert", str(src), str(tmp_path / "c.png"), "--to", "hcross"])
+    # EXR: the direction map's negative values would be clipped (and said so) in a PNG
+    result = runner.invoke(cli, ["convert", str(src), str(tmp_path / "c.exr"), "--to", "hcross"])
     assert result.exit_code == 0, result.output
     (line,) = result.stderr.splitlines()
-    assert line.startswith(f"{src} (latlong {SIZE}x{SIZE // 2}) -> {tmp_path / 'c.png'} "
+    assert line.startswith(f"{src} (latlong {SIZE}x{SIZE // 2}) -> {tmp_path / 'c.exr'} "
                            f"(hcross, face {SIZE // 4}) in ")
     assert line.endswith(" s")
-    result = runner.invoke(cli, ["-q", "convert", str(src), str(tmp_path / "d.png"),
+    result = runner.invoke(cli, ["-q", "convert", str(src), str(tmp_path / "d.exr"),
                                  "--to", "hcross"])
     assert result.exit_code == 0, result.output
     assert result.stderr == "" and result.stdout == ""
-    assert (tmp_path / "d.png").exists()
+    assert (tmp_path / "d.exr").exists()
 
 
 def test_verbose_shows_debug_lines(runner, tmp_path):

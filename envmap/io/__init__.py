@@ -24,9 +24,15 @@ OpenEXR's standard ``envmap`` header attribute is read into
 
 from __future__ import annotations
 
-from envmap.io._colour import linear_to_srgb, srgb_to_linear
 from envmap.io._atomic import check_targets, staged_files
-from envmap.io._formats import FILE_FORMATS, SUPPORTED_EXTENSIONS, FileFormat, format_for_path
+from envmap.io._colour import linear_to_srgb, srgb_to_linear
+from envmap.io._formats import (
+    DISPLAY_EXTENSIONS,
+    FILE_FORMATS,
+    SUPPORTED_EXTENSIONS,
+    FileFormat,
+    format_for_path,
+)
 from envmap.io._read import ImageData, read_image
 from envmap.io._write import write_image, write_images
 
@@ -39,6 +45,7 @@ __all__ = [
     "linear_to_srgb",
     "SUPPORTED_EXTENSIONS",
     "FILE_FORMATS",
+    "DISPLAY_EXTENSIONS",
     "FileFormat",
     "format_for_path",
     "check_targets",

@@ -14,7 +14,8 @@ from pathlib import Path
 
 from envmap.errors import ImageIOError
 
-__all__ = ["FileFormat", "FILE_FORMATS", "SUPPORTED_EXTENSIONS", "format_for_path"]
+__all__ = ["FileFormat", "FILE_FORMATS", "SUPPORTED_EXTENSIONS", "DISPLAY_EXTENSIONS",
+           "format_for_path"]
 
 
 @dataclass(frozen=True)
@@ -42,6 +43,19 @@ class FileFormat:
     dtypes: tuple[str, ...]
     channel_counts: tuple[int, ...] | None
     compressions: tuple[str, ...] = ()
+
+    @property
+    def stores_alpha(self) -> bool:
+        """Whether the format can hold an alpha channel beside colour."""
+        return self.channel_counts is None or 4 in self.channel_counts
+
+    def stores_display(self, dtype: str | None = None) -> bool:
+        """Whether a write with ``dtype`` (default: the format's) stores display values.
+
+        Integer sample types hold sRGB-encoded display values in [0, 1]; float
+        ones hold linear values of any range.
+        """
+        return (dtype or self.default_dtype).startswith("uint")
 
     @property
     def default_dtype(self) -> str:
@@ -87,6 +101,10 @@ FILE_FORMATS: dict[str, FileFormat] = {
 
 SUPPORTED_EXTENSIONS: tuple[str, ...] = tuple(sorted(FILE_FORMATS))
 """Every extension ``read_image`` and ``write_image`` accept."""
+
+DISPLAY_EXTENSIONS: tuple[str, ...] = tuple(
+    extension for extension, file_format in FILE_FORMATS.items() if file_format.stores_display())
+"""Extensions whose default sample type stores display (sRGB, [0, 1]) values."""
 
 
 def format_for_path(path: str | os.PathLike[str], action: str) -> FileFormat:
