@@ -20,7 +20,7 @@ __all__ = ["write", "check_output", "output_paths"]
 
 
 def write(
-env: EnvironmentMap,
+    env: EnvironmentMap,
     path: str | Path,
     *,
     overwrite: bool = False,
