@@ -8,6 +8,10 @@ top, and texel (column i, row j) of a W x H image has its centre at
 
 from __future__ import annotations
 
+# The kernels' codes are defined, with their docstrings, in envmap.kernels.codes
+# (kernels import nothing from the rest of envmap; that module imports no numba).
+from .kernels.codes import ANGULAR, BICUBIC, BILINEAR, CUBE, LATLONG, MIRRORBALL, NEAREST
+
 __all__ = [
     "AXES",
     "AXIS_NAMES",
@@ -50,15 +54,8 @@ LAYOUT_ATTRIBUTE = "envmap:layout"
 PRESET_ATTRIBUTE = "envmap:preset"
 """Metadata key under which envmap records the face preset of files it writes."""
 
-# Projection codes shared by the Python objects and the numba kernels.
-LATLONG = 0
-"""Kernel code of the lat-long (equirectangular) projection."""
-MIRRORBALL = 1
-"""Kernel code of the mirror-ball projection."""
-ANGULAR = 2
-"""Kernel code of the angular (light probe) projection."""
-CUBE = 3
-"""Kernel code of every cube layout (a table of face cells)."""
+# Projection codes shared by the Python objects and the numba kernels: LATLONG,
+# MIRRORBALL, ANGULAR, CUBE (imported above from envmap.kernels.codes).
 
 PROJECTION_CODES: dict[str, int] = {
     "latlong": LATLONG,
@@ -67,12 +64,6 @@ PROJECTION_CODES: dict[str, int] = {
 }
 """Kernel code of each projection that is not a cube layout."""
 
-NEAREST = 0
-"""Kernel code of nearest-texel sampling."""
-BILINEAR = 1
-"""Kernel code of bilinear sampling."""
-BICUBIC = 2
-"""Kernel code of Catmull-Rom bicubic sampling, clamped to the nearest taps' range."""
-
+# Filter codes: NEAREST, BILINEAR, BICUBIC (imported above).
 FILTER_CODES: dict[str, int] = {"nearest": NEAREST, "bilinear": BILINEAR, "bicubic": BICUBIC}
 """Kernel code of each filter name."""

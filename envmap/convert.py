@@ -309,6 +309,7 @@ def _resample_image(env, image, *, same_image, target, size, rotation, filter_co
             progress(image.shape[0], image.shape[0])
         return image.copy(), _all_finite(image)
     from .kernels.jit import NS_PER_GATHER, NS_PER_SAMPLE, threads_for
+    from .kernels.layout import layout_of
     from .kernels.resample import resample
 
     source = env.projection
@@ -352,9 +353,8 @@ def _resample_image(env, image, *, same_image, target, size, rotation, filter_co
     out = np.zeros((height, width, env.channels), dtype=np.float32)
     arguments = (
         pyramid.levels, pyramid.offsets, pyramid.dims, pyramid.origins,
-        source.kind, source_tables.basis, source_tables.axis_cell,
-        out, target.kind, target_tables.basis, target_tables.grid, target_tables.origin,
-        target_tables.face_size,
+        layout_of(source.kind, image.shape, source_tables), out,
+        layout_of(target.kind, (height, width), target_tables),
         np.ascontiguousarray(rotation.T), filter_code, supersample, adaptive, use_mip,
         lod_bias, alpha, fill,
     )
@@ -517,6 +517,7 @@ def _convert_by_plan(image, source, target, shape, rotation, filter_code, alpha,
     whether every value written is finite (the direct gather sums each tile
     as it goes: no second pass over the output or the source).
     """
+    from .kernels.layout import layout_of
     from .kernels.plan import gather_direct, gather_general, gather_leftovers, gather_tile_count
 
     height, width = shape
@@ -532,8 +533,7 @@ def _convert_by_plan(image, source, target, shape, rotation, filter_code, alpha,
         out = np.zeros((height, width, channels), dtype=np.float32)
     plan = plan_for(source, image.shape, target, shape, src_from_dst) if cache else None
     flat = image.reshape(-1)
-    layout_tables = (source.kind, tables.basis, tables.origin, tables.axis_cell, tables.grid,
-                     tables.face_size)
+    layout = layout_of(source.kind, image.shape, tables)
     finite = True
     for start, stop in bands:
         if plan is None:
@@ -547,12 +547,12 @@ def _convert_by_plan(image, source, target, shape, rotation, filter_code, alpha,
                           tile_sums)
             finite = finite and bool(np.isfinite(tile_sums.sum(dtype=np.float64)))
             if band.leftovers.size:
-                gather_leftovers(image, *layout_tables, band.taps, band.fractions,
+                gather_leftovers(image, layout, band.taps, band.fractions,
                                  band.leftovers, alpha, fill, start, out)
                 written = out.reshape(-1, channels)[start * width + band.leftovers]
                 finite = finite and bool(np.isfinite(written).all())
         else:
-            gather_general(image, *layout_tables, band.taps, band.fractions, filter_code,
+            gather_general(image, layout, band.taps, band.fractions, filter_code,
                            alpha, fill, start, out)
             finite = finite and _all_finite(out[start:stop])
         report(stop - start)
@@ -567,7 +567,7 @@ def _all_finite(values: np.ndarray) -> bool:
 def _non_finite_per_row(values: np.ndarray) -> np.ndarray:
     """(H,) int64 count of NaN/Inf values in each row of ``values`` (H, ...) float32."""
     from .kernels.jit import NS_PER_SCANNED_VALUE, threads_for
-    from .kernels.resample import count_non_finite
+    from .kernels.scan import count_non_finite
 
     rows = values.reshape(values.shape[0], -1)
     per_row = np.zeros(rows.shape[0], dtype=np.int64)
@@ -623,6 +623,7 @@ def sample(env: EnvironmentMap, dirs: np.ndarray, filter: FilterName = "bilinear
     -------
     (..., C) float32
     """
+    from .kernels.layout import layout_of
     from .kernels.resample import sample_directions
 
     if filter not in FILTERS:
@@ -635,6 +636,6 @@ def sample(env: EnvironmentMap, dirs: np.ndarray, filter: FilterName = "bilinear
     image = env.image
     tables = env.projection.tables(image.shape[:2])
     out = np.zeros((flat.shape[0], 1, env.channels), dtype=np.float32)
-    sample_directions(image, env.projection.kind, tables.basis, tables.origin, tables.axis_cell,
-                      tables.face_size, flat, FILTER_CODES[filter], out)
+    sample_directions(image, layout_of(env.projection.kind, image.shape, tables), flat,
+                      FILTER_CODES[filter], out)
     return out.reshape(dirs.shape[:-1] + (env.channels,))

@@ -414,7 +414,9 @@ def test_help_does_not_import_numba():
         "for args in (['--help'], ['convert', '--help'], ['info', '--help'], ['--version']):\n"
         "    result = CliRunner().invoke(cli, args)\n"
         "    assert result.exit_code == 0, result.output\n"
-        "print('numba' in sys.modules, any(m.startswith('envmap.kernels') for m in sys.modules))\n"
+        # envmap.kernels.codes (plain ints, re-exported by envmap.conventions) is no kernel
+        "print('numba' in sys.modules, any(m.startswith('envmap.kernels.')\n"
+        "      and m != 'envmap.kernels.codes' for m in sys.modules))\n"
     )
     done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                           check=True)

@@ -9,6 +9,7 @@ import pytest
 
 import envmap
 from envmap.kernels import resample as kernels
+from envmap.kernels.layout import layout_of
 from envmap.testing import reference
 from envmap.testing.raytrace import render_mirror_sphere
 
@@ -183,11 +184,11 @@ def test_resample_kernel_matches_its_python_source_on_a_small_case():
     tables = env.projection.tables(env.image.shape[:2])
     target = envmap.get_projection("mirrorball")
     t_tables = target.tables((6, 6))
-    head = (pyramid.levels, pyramid.offsets, pyramid.dims, pyramid.origins, 3, tables.basis,
-            tables.axis_cell)
+    head = (pyramid.levels, pyramid.offsets, pyramid.dims, pyramid.origins,
+            layout_of(3, env.image.shape, tables))
     for filter_code, use_mip in ((0, False), (1, True), (2, True), (2, False)):
-        rest = (target.kind, t_tables.basis, t_tables.grid, t_tables.origin, t_tables.face_size,
-                np.eye(3), filter_code, 2, np.array([2.0, 2, 8]), use_mip, 0.0, -1, 0.0, 0, 6)
+        rest = (layout_of(target.kind, (6, 6), t_tables), np.eye(3), filter_code, 2,
+                np.array([2.0, 2, 8]), use_mip, 0.0, -1, 0.0, 0, 6)
         compiled = np.zeros((6, 6, 3), np.float32)
         python = np.zeros((6, 6, 3), np.float32)
         kernels.resample(*head, compiled, *rest)

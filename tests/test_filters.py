@@ -150,7 +150,7 @@ def test_nan_input_is_refused_with_count_and_first_place():
                                  1.2e-38, 65504.0]), min_size=1, max_size=60),
        st.integers(0, 2**32 - 1))
 def test_non_finite_count_matches_numpy(values, seed):
-    from envmap.kernels.resample import count_non_finite
+    from envmap.kernels.scan import count_non_finite
 
     rng = np.random.default_rng(seed)
     image = rng.normal(size=(7, 5, 3)).astype(np.float32)

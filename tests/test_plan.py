@@ -10,6 +10,7 @@ import pytest
 import envmap
 import envmap.sampling.plan
 from envmap.conventions import FILTER_CODES
+from envmap.kernels.layout import layout_of
 from envmap.kernels.resample import resample
 from envmap.sampling.mipmap import single_level
 from envmap.sampling.supersample import resample_supersampled
@@ -26,9 +27,10 @@ def _one_pass(env, to, size, filter_name, rotation, supersample=1, adaptive=(2.0
     src = source.tables(env.image.shape[:2])
     dst = target.tables((height, width))
     out = np.zeros((height, width, env.channels), np.float32)
-    resample(pyramid.levels, pyramid.offsets, pyramid.dims, pyramid.origins, source.kind,
-             src.basis, src.axis_cell, out, target.kind, dst.basis, dst.grid, dst.origin,
-             dst.face_size, np.ascontiguousarray(rotation.T), FILTER_CODES[filter_name],
+    resample(pyramid.levels, pyramid.offsets, pyramid.dims, pyramid.origins,
+             layout_of(source.kind, env.image.shape, src), out,
+             layout_of(target.kind, (height, width), dst), np.ascontiguousarray(rotation.T),
+             FILTER_CODES[filter_name],
              supersample, np.array(adaptive, dtype=np.float64), False, 0.0, alpha, fill, 0,
              height, metric)
     return out

@@ -1,18 +1,15 @@
-"""Scalar projection formulas (SPEC §2), compiled for use inside kernels.
+"""Scalar projection formulas (docs/conventions.md §3), compiled for use inside kernels.
 
 Every function works on one direction or one image point in float64 and
 returns plain tuples, so callers in hot loops allocate nothing.  Image points
 are continuous coordinates ``(u, v)`` in [0, 1], ``u`` to the right and ``v``
 down; a texel's centre is at ``((i + 0.5) / W, (j + 0.5) / H)``.
 
-Cube cells are described by three tables:
-
-``cell_basis`` : (6, 3, 3) float64
-    For cell k, the rows are F (face axis), R (image right) and U (image up).
-``cell_origin`` : (6, 2) int64
-    For cell k, the (row, column) of its top-left texel in the layout image.
-``axis_cell`` : (6,) int64
-    For axis code a (+X -X +Y -Y +Z -Z), the cell whose F is that axis.
+Cube cells are described by the tables of a
+:class:`~envmap.kernels.layout.Layout` (``basis``, ``origin``,
+``axis_cell``, ``grid``); the face formulas take the ones they read.  The
+dispatchers :func:`image_point` and :func:`texel_direction` take the whole
+layout.
 """
 
 from __future__ import annotations
@@ -20,15 +17,27 @@ from __future__ import annotations
 import math
 
 from .arctan import atan2
+from .codes import (
+    CUBE,
+    LATLONG,
+    MIRRORBALL,
+    NEGATIVE_X,
+    NEGATIVE_Y,
+    NEGATIVE_Z,
+    NO_CELL,
+    POSITIVE_X,
+    POSITIVE_Y,
+    POSITIVE_Z,
+)
 from .jit import jit
 
 PI = math.pi
 TWO_PI = 2.0 * math.pi
 RIM_TOLERANCE = 1.0 + 1e-12
-FACE_EDGE_INSIDE = 1.0 - 1e-12
-"""Largest face coordinate a direction maps to, so that edges stay in their cell."""
 """Disk points up to this radius count as on the rim: the forward maps of rim
 directions can round to a radius a few ulps above 1."""
+FACE_EDGE_INSIDE = 1.0 - 1e-12
+"""Largest face coordinate a direction maps to, so that edges stay in their cell."""
 
 
 @jit
@@ -191,10 +200,10 @@ def major_axis(x: float, y: float, z: float) -> int:
     ay = abs(y)
     az = abs(z)
     if ax >= ay and ax >= az:
-        return 0 if x >= 0.0 else 1
+        return POSITIVE_X if x >= 0.0 else NEGATIVE_X
     if ay >= az:
-        return 2 if y >= 0.0 else 3
-    return 4 if z >= 0.0 else 5
+        return POSITIVE_Y if y >= 0.0 else NEGATIVE_Y
+    return POSITIVE_Z if z >= 0.0 else NEGATIVE_Z
 
 
 @jit
@@ -222,55 +231,101 @@ def cube_face_direction(k, u, v, cell_basis) -> tuple[float, float, float, bool]
     return x / n, y / n, z / n, True
 
 
+# --- disk rim -----------------------------------------------------------------
+
+
+@jit
+def disk_rim_point(col, row, height, width):
+    """For a disk texel whose centre is off the disk: the rim point nearest its centre.
+
+    Returns (col, row, touches): ``touches`` is False when the texel lies
+    wholly outside the disk.
+    """
+    p = 2.0 * col / width - 1.0
+    q = 1.0 - 2.0 * row / height
+    half_p = 1.0 / width
+    half_q = 1.0 / height
+    near_p = min(max(0.0, p - half_p), p + half_p)
+    near_q = min(max(0.0, q - half_q), q + half_q)
+    if near_p * near_p + near_q * near_q >= 1.0:
+        return col, row, False
+    radius = math.hypot(p, q)
+    return 0.5 * (p / radius + 1.0) * width, 0.5 * (1.0 - q / radius) * height, True
+
+
 # --- dispatch on projection code -------------------------------------------
 
 
 @jit
-def image_point(kind, x, y, z, height, width, cell_basis, cell_origin, axis_cell, face_size):
+def image_point(layout, x, y, z):
     """Continuous texel coordinates (column, row) of a unit direction.
 
-    Texel (i, j) covers [i, i + 1) x [j, j + 1); its centre is (i + 0.5, j + 0.5).
-    Also returns the cube cell (or -1 for other projections).
+    Parameters
+    ----------
+    layout : Layout
+        The image's :class:`~envmap.kernels.layout.Layout`.
+    x, y, z : float
+        A unit direction.
+
+    Returns
+    -------
+    col, row : float
+        Texel (i, j) covers [i, i + 1) x [j, j + 1); its centre is (i + 0.5, j + 0.5).
+    cell : int
+        The cube cell (:data:`~envmap.kernels.codes.NO_CELL` for other projections).
     """
-    if kind == 3:
-        k, u, v = cube_face_uv(x, y, z, cell_basis, axis_cell)
+    if layout.kind == CUBE:
+        k, u, v = cube_face_uv(x, y, z, layout.basis, layout.axis_cell)
         # keep points on a face's far edges inside its own cell
         u = min(u, FACE_EDGE_INSIDE)
         v = min(v, FACE_EDGE_INSIDE)
-        col = cell_origin[k, 1] + u * face_size
-        row = cell_origin[k, 0] + v * face_size
+        col = layout.origin[k, 1] + u * layout.face_size
+        row = layout.origin[k, 0] + v * layout.face_size
         return col, row, k
-    if kind == 0:
+    if layout.kind == LATLONG:
         u, v = latlong_uv(x, y, z)
-    elif kind == 1:
+    elif layout.kind == MIRRORBALL:
         u, v = mirrorball_uv(x, y, z)
     else:
         u, v = angular_uv(x, y, z)
-    return u * width, v * height, -1
+    return u * layout.width, v * layout.height, NO_CELL
 
 
 @jit
-def texel_direction(kind, col, row, height, width, cell_basis, cell_grid, face_size):
+def texel_direction(layout, col, row):
     """Unit direction seen at continuous texel coordinates (column, row).
 
-    Returns (x, y, z, valid).  For cube layouts ``cell_grid`` maps a cell's
-    (grid row, grid column) to its cell index, or -1 where the layout is empty.
+    Parameters
+    ----------
+    layout : Layout
+        The image's :class:`~envmap.kernels.layout.Layout` (its ``grid`` maps
+        a cube cell's (grid row, grid column) to its cell index).
+    col, row : float
+
+    Returns
+    -------
+    x, y, z : float
+        The unit direction (zeros where invalid).
+    valid : bool
+        False off a disk and in the empty cells of a cross.
     """
-    if kind == 3:
+    if layout.kind == CUBE:
+        face_size = layout.face_size
+        grid = layout.grid
         gc = int(math.floor(col / face_size))
         gr = int(math.floor(row / face_size))
-        if gr < 0 or gc < 0 or gr >= cell_grid.shape[0] or gc >= cell_grid.shape[1]:
+        if gr < 0 or gc < 0 or gr >= grid.shape[0] or gc >= grid.shape[1]:
             return 0.0, 0.0, 0.0, False
-        k = cell_grid[gr, gc]
-        if k < 0:
+        k = grid[gr, gc]
+        if k == NO_CELL:
             return 0.0, 0.0, 0.0, False
         u = (col - gc * face_size) / face_size
         v = (row - gr * face_size) / face_size
-        return cube_face_direction(k, u, v, cell_basis)
-    u = col / width
-    v = row / height
-    if kind == 0:
+        return cube_face_direction(k, u, v, layout.basis)
+    u = col / layout.width
+    v = row / layout.height
+    if layout.kind == LATLONG:
         return latlong_direction(u, v)
-    if kind == 1:
+    if layout.kind == MIRRORBALL:
         return mirrorball_direction(u, v)
     return angular_direction(u, v)

@@ -11,31 +11,44 @@ import os
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from pathlib import Path
-from typing import TypeVar
+from typing import Any, TypedDict, TypeVar, cast
 
 import numba
 
-F = TypeVar("F", bound=Callable)
+F = TypeVar("F", bound=Callable[..., Any])
 
-JIT_FLAGS: dict[str, bool] = {"cache": True, "nogil": True, "fastmath": False}
+
+class _Flags(TypedDict):
+    cache: bool
+    nogil: bool
+    fastmath: bool | set[str]
+
+
+JIT_FLAGS: _Flags = {"cache": True, "nogil": True, "fastmath": False}
 """Flags of every compiled kernel.  ``fastmath`` stays off: it would let LLVM
 reorder the cancellation-sensitive formulas near the poles and the ball rim."""
-
-
-def jit(function: F) -> F:
-    """Compile ``function`` as a serial nopython kernel."""
-    return numba.njit(**JIT_FLAGS)(function)
-
-
-def jit_parallel(function: F) -> F:
-    """Compile ``function`` as a kernel whose ``prange`` loops run in parallel."""
-    return numba.njit(parallel=True, **JIT_FLAGS)(function)
-
 
 GATHER_FASTMATH = {"nsz", "arcp", "contract", "afn", "reassoc"}
 """Fast-math flags of kernels that only blend values (no geometry): they may
 fuse and reorder the weighted sums.  ``nnan``/``ninf`` stay off, so NaN and
 Inf input keep their meaning (``nan="keep"``)."""
+
+BLEND_FLAGS: _Flags = {**JIT_FLAGS, "fastmath": GATHER_FASTMATH}
+"""Flags of the kernels and helpers that only blend texels."""
+
+
+def jit(function: F) -> F:
+    """Compile ``function`` as a serial nopython kernel.
+
+    The result is a numba dispatcher, called as ``function`` is (typed as it,
+    so that callers are checked against the kernel's Python signature).
+    """
+    return cast(F, numba.njit(function, **JIT_FLAGS))
+
+
+def jit_parallel(function: F) -> F:
+    """Compile ``function`` as a kernel whose ``prange`` loops run in parallel."""
+    return cast(F, numba.njit(function, parallel=True, **JIT_FLAGS))
 
 
 def jit_parallel_blend(function: F) -> F:
@@ -44,8 +57,7 @@ def jit_parallel_blend(function: F) -> F:
     Measured on the lat-long -> cube gather: about twice as fast as strict
     IEEE ordering, with results within a float32 rounding of it.
     """
-    flags = {**JIT_FLAGS, "fastmath": GATHER_FASTMATH}
-    return numba.njit(parallel=True, **flags)(function)
+    return cast(F, numba.njit(function, parallel=True, **BLEND_FLAGS))
 
 
 def jit_blend(function: F) -> F:
@@ -55,8 +67,7 @@ def jit_blend(function: F) -> F:
     flags: compiled strictly, its lerps would not fuse (measured: 10 % of the
     lat-long -> cube gather).
     """
-    flags = {**JIT_FLAGS, "fastmath": GATHER_FASTMATH}
-    return numba.njit(**flags)(function)
+    return cast(F, numba.njit(function, **BLEND_FLAGS))
 
 
 prange = numba.prange
@@ -103,7 +114,7 @@ def threads_for(work_ns: float) -> Iterator[None]:
         numba.set_num_threads(threads)
 
 
-def cache_is_warm(function) -> bool:
+def cache_is_warm(function: Any) -> bool:
     """Whether a compiled kernel's on-disk cache already holds an entry.
 
     False on the first run after installing (or after an upgrade), when the

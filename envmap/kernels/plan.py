@@ -29,21 +29,27 @@ import math
 
 import numpy as np
 
+from .codes import ANGULAR, BILINEAR, CUBE, LATLONG, MIRRORBALL, NO_CELL
+from .filters import sample_weighted
 from .geometry import (
     FACE_EDGE_INSIDE,
     cube_face_direction,
     cube_face_uv,
+    disk_rim_point,
     image_point,
+    latlong_direction,
     latlong_uv_of_angles,
     texel_direction,
 )
 from .jit import jit, jit_blend, jit_parallel, jit_parallel_blend, prange
-from .resample import disk_rim_point, sample_cell, sample_weighted
+from .taps import sample_cell
 
 NO_DIRECTION = -1
 """Plan tap code: the destination texel sees no direction (it gets the fill)."""
 FRACTION_SCALE = 65536.0
 """Plan fractions are stored as uint16 steps of 1 / 65536 texel."""
+LAST_STEP = 65535
+"""The largest stored fraction (it also takes the sliver just below the next texel)."""
 TILE_ROWS = 32
 TILE_COLUMNS = 32
 """Output tile of the direct gather (see :func:`gather_direct`)."""
@@ -63,39 +69,48 @@ def decode_general(code, width):
 
 
 @jit
-def latlong_axis_tables(height, width, basis, grid, columns, rows):
+def latlong_axis_tables(height, width, columns, rows):
     """Per-column and per-row factors of lat-long texel-centre directions.
 
-    ``columns`` (W, 3) gets the direction at longitude of column c on the
-    equator, (sin lon, 0, cos lon); ``rows`` (H, 3) the direction at latitude
-    of row r on the prime meridian, (0, sin lat, cos lat).  The direction of
-    texel (r, c) is then (columns[c, 0] rows[r, 2], rows[r, 1],
-    columns[c, 2] rows[r, 2]): the very products
+    Parameters
+    ----------
+    height, width : int
+        The lat-long's size.
+    columns : (W, 3) float64
+        Gets the direction at the longitude of column c on the equator,
+        (sin lon, 0, cos lon).
+    rows : (H, 3) float64
+        Gets the direction at the latitude of row r on the prime meridian,
+        (0, sin lat, cos lat).
+
+    Notes
+    -----
+    The direction of texel (r, c) is then (columns[c, 0] rows[r, 2],
+    rows[r, 1], columns[c, 2] rows[r, 2]): the very products
     :func:`envmap.kernels.geometry.latlong_direction` forms, with the sines
     and cosines taken once per column and row instead of once per texel.
-    ``basis`` and ``grid`` are the lat-long's (empty) layout tables.
     """
     for c in range(width):
-        x, y, z, ok = texel_direction(0, c + 0.5, 0.5 * height, height, width, basis, grid, 1)
+        x, y, z, _ = latlong_direction((c + 0.5) / width, 0.5)
         columns[c, 0] = x
         columns[c, 1] = y
         columns[c, 2] = z
     for r in range(height):
-        x, y, z, ok = texel_direction(0, 0.5 * width, r + 0.5, height, width, basis, grid, 1)
+        x, y, z, _ = latlong_direction(0.5, (r + 0.5) / height)
         rows[r, 0] = x
         rows[r, 1] = y
         rows[r, 2] = z
 
 
 @jit
-def plan_directions(dst_kind, dst_height, dst_width, dst_basis, dst_grid, dst_face,
-                    latlong_columns, latlong_rows, src_from_dst, row_first, row_stop, xyz):
+def plan_directions(target, latlong_columns, latlong_rows, src_from_dst, row_first, row_stop,
+                    xyz):
     """Source-frame directions of the texel centres of destination rows [row_first, row_stop).
 
     Parameters
     ----------
-    dst_kind, dst_height, dst_width, dst_basis, dst_grid, dst_face
-        The destination projection and its layout tables.
+    target : Layout
+        The destination's :class:`~envmap.kernels.layout.Layout`.
     latlong_columns, latlong_rows : (Wd, 3), (Hd, 3) float64
         :func:`latlong_axis_tables` of a lat-long destination (unused otherwise).
     src_from_dst : (3, 3) float64
@@ -106,38 +121,41 @@ def plan_directions(dst_kind, dst_height, dst_width, dst_basis, dst_grid, dst_fa
         texels whose centre is off the disk but which overlap it take the
         rim point nearest their centre.
     """
+    dst_kind = target.kind
+    dst_face = target.face_size
+    dst_grid = target.grid
+    dst_disk = dst_kind == MIRRORBALL or dst_kind == ANGULAR
     n = 0
     for r in range(row_first, row_stop):
         row = r + 0.5
-        for c in range(dst_width):
+        for c in range(target.width):
             col = c + 0.5
-            if dst_kind == 0:
+            if dst_kind == LATLONG:
                 scale = latlong_rows[r, 2]
                 x = latlong_columns[c, 0] * scale
                 y = latlong_rows[r, 1]
                 z = latlong_columns[c, 2] * scale
                 ok = True
-            elif dst_kind == 3:
+            elif dst_kind == CUBE:
                 # texel_direction's cube branch, spelled out so that the
                 # cell lookup and face coordinates cost a few operations
                 cell_column = int(math.floor(col / dst_face))
                 cell_row = int(math.floor(row / dst_face))
                 cell = dst_grid[cell_row, cell_column]
-                ok = cell >= 0
+                ok = cell != NO_CELL
                 if ok:
                     x, y, z, ok = cube_face_direction(cell, (col - cell_column * dst_face) / dst_face,
                                                       (row - cell_row * dst_face) / dst_face,
-                                                      dst_basis)
+                                                      target.basis)
                 else:
                     x = y = z = 0.0
             else:
-                x, y, z, ok = texel_direction(dst_kind, col, row, dst_height, dst_width,
-                                              dst_basis, dst_grid, dst_face)
-                if not ok and (dst_kind == 1 or dst_kind == 2):
-                    rim_col, rim_row, touches = disk_rim_point(col, row, dst_height, dst_width)
+                x, y, z, ok = texel_direction(target, col, row)
+                if not ok and dst_disk:
+                    rim_col, rim_row, touches = disk_rim_point(col, row, target.height,
+                                                               target.width)
                     if touches:
-                        x, y, z, ok = texel_direction(dst_kind, rim_col, rim_row, dst_height,
-                                                      dst_width, dst_basis, dst_grid, dst_face)
+                        x, y, z, ok = texel_direction(target, rim_col, rim_row)
             if ok:
                 xyz[n, 0] = src_from_dst[0, 0] * x + src_from_dst[0, 1] * y + src_from_dst[0, 2] * z
                 xyz[n, 1] = src_from_dst[1, 0] * x + src_from_dst[1, 1] * y + src_from_dst[1, 2] * z
@@ -150,9 +168,12 @@ def plan_directions(dst_kind, dst_height, dst_width, dst_basis, dst_grid, dst_fa
 
 
 @jit
-def store_tap(src_kind, src_height, src_width, src_origin, src_face, scol, srow, cell,
-              taps, fractions, b, c):
+def store_tap(source, scol, srow, cell, taps, fractions, b, c):
     """Write the plan entry of a sample at source texel coordinates (scol, srow).
+
+    ``source`` is the source's :class:`~envmap.kernels.layout.Layout`,
+    ``cell`` the cube cell of the point; the entry goes to ``taps[b, c]``
+    and ``fractions[b, c]``.
 
     The sample sits at (i0 + 0.5 + fx, j0 + 0.5 + fy), with (i0, j0) its
     top-left bilinear tap and (fx, fy) in [0, 1) stored as multiples of
@@ -162,10 +183,14 @@ def store_tap(src_kind, src_height, src_width, src_origin, src_face, scol, srow,
     the sampled cell (cube), so the gather reads them directly; elsewhere
     :func:`encode_general` of (i0, j0).
     """
+    src_kind = source.kind
+    src_width = source.width
+    src_origin = source.origin
+    src_face = source.face_size
     i0, j0, tx, ty = sample_cell(scol, srow)
-    step_x = min(int(tx * FRACTION_SCALE + 0.5), 65535)
-    step_y = min(int(ty * FRACTION_SCALE + 0.5), 65535)
-    if src_kind == 3:
+    step_x = min(int(tx * FRACTION_SCALE + 0.5), LAST_STEP)
+    step_y = min(int(ty * FRACTION_SCALE + 0.5), LAST_STEP)
+    if src_kind == CUBE:
         # the entry does not name the cell, which is found again from the
         # point: one rounded onto the cell's far edge (a direction on a cube
         # edge, kept inside its cell by FACE_EDGE_INSIDE) would be read from
@@ -178,9 +203,9 @@ def store_tap(src_kind, src_height, src_width, src_origin, src_face, scol, srow,
             step_y = int((end_j - j0 - 0.5) * FRACTION_SCALE) - 1
     fractions[b, c, 0] = step_x
     fractions[b, c, 1] = step_y
-    if src_kind == 0:
-        low_i, high_i, low_j, high_j = 0, src_width - 1, 0, src_height - 1
-    elif src_kind == 3:
+    if src_kind == LATLONG:
+        low_i, high_i, low_j, high_j = 0, src_width - 1, 0, source.height - 1
+    elif src_kind == CUBE:
         low_i = src_origin[cell, 1]
         low_j = src_origin[cell, 0]
         high_i = low_i + src_face - 1
@@ -194,12 +219,18 @@ def store_tap(src_kind, src_height, src_width, src_origin, src_face, scol, srow,
 
 
 @jit
-def plan_taps(src_kind, src_height, src_width, src_basis, src_origin, src_axis_cell, src_face,
-              xyz, row_first, row_stop, taps, fractions):
+def plan_taps(source, xyz, row_first, row_stop, taps, fractions):
     """Plan entries of band rows [row_first, row_stop) from their source-frame directions.
 
-    ``xyz`` as written by :func:`plan_directions` for those rows; ``taps``
-    (B, Wd) int32 and ``fractions`` (B, Wd, 2) uint16 are the band's plan.
+    Parameters
+    ----------
+    source : Layout
+        The source's :class:`~envmap.kernels.layout.Layout`.
+    xyz : (>= (row_stop - row_first) * Wd, 3) float64
+        As written by :func:`plan_directions` for those rows.
+    row_first, row_stop : int
+    taps, fractions : (B, Wd) int32, (B, Wd, 2) uint16
+        The band's plan.
     """
     width = taps.shape[1]
     n = 0
@@ -214,27 +245,30 @@ def plan_taps(src_kind, src_height, src_width, src_basis, src_origin, src_axis_c
                 fractions[b, c, 0] = 0
                 fractions[b, c, 1] = 0
                 continue
-            if src_kind == 3:
+            if source.kind == CUBE:
                 # image_point's cube branch, spelled out (see plan_directions)
-                cell, u, v = cube_face_uv(x, y, z, src_basis, src_axis_cell)
-                scol = src_origin[cell, 1] + min(u, FACE_EDGE_INSIDE) * src_face
-                srow = src_origin[cell, 0] + min(v, FACE_EDGE_INSIDE) * src_face
+                cell, u, v = cube_face_uv(x, y, z, source.basis, source.axis_cell)
+                scol = source.origin[cell, 1] + min(u, FACE_EDGE_INSIDE) * source.face_size
+                srow = source.origin[cell, 0] + min(v, FACE_EDGE_INSIDE) * source.face_size
             else:
-                scol, srow, cell = image_point(src_kind, x, y, z, src_height, src_width,
-                                               src_basis, src_origin, src_axis_cell, src_face)
-            store_tap(src_kind, src_height, src_width, src_origin, src_face, scol, srow, cell,
-                      taps, fractions, b, c)
+                scol, srow, cell = image_point(source, x, y, z)
+            store_tap(source, scol, srow, cell, taps, fractions, b, c)
 
 
 @jit
-def plan_taps_from_angles(src_height, src_width, src_origin, lon, lat, row_first, row_stop,
-                          taps, fractions):
+def plan_taps_from_angles(source, lon, lat, row_first, row_stop, taps, fractions):
     """Plan entries on a lat-long source from each texel's longitude and latitude.
 
-    ``lon``, ``lat`` (>= (row_stop - row_first) * Wd,) float64 (NaN: no
-    direction) are ``atan2(x, z)`` and ``atan2(y, sqrt(x^2 + z^2))`` of the
-    :func:`plan_directions` output, computed in bulk by the caller;
-    ``src_origin`` is the lat-long's (empty) cell table.
+    Parameters
+    ----------
+    source : Layout
+        The lat-long source's :class:`~envmap.kernels.layout.Layout`.
+    lon, lat : (>= (row_stop - row_first) * Wd,) float64
+        ``atan2(x, z)`` and ``atan2(y, sqrt(x^2 + z^2))`` of the
+        :func:`plan_directions` output (NaN: no direction), computed in bulk
+        by the caller.
+    row_first, row_stop, taps, fractions
+        As for :func:`plan_taps`.
     """
     width = taps.shape[1]
     n = 0
@@ -246,8 +280,8 @@ def plan_taps_from_angles(src_height, src_width, src_origin, lon, lat, row_first
                 fractions[b, c, 1] = 0
             else:
                 u, v = latlong_uv_of_angles(lon[n], lat[n])
-                store_tap(0, src_height, src_width, src_origin, 1, u * src_width,
-                          v * src_height, -1, taps, fractions, b, c)
+                store_tap(source, u * source.width, v * source.height, NO_CELL, taps, fractions,
+                          b, c)
             n += 1
 
 
@@ -351,12 +385,14 @@ def gather_tile_count(rows: int, columns: int) -> int:
 
 
 @jit
-def sample_planned(src, src_kind, src_basis, src_origin, src_axis_cell, src_grid, src_face,
-                   tap, fraction_x, fraction_y, filter_code, alpha_channel, fill, r, c, out):
+def sample_planned(src, source, tap, fraction_x, fraction_y, filter_code, alpha_channel, fill,
+                   r, c, out):
     """Sample one destination texel (r, c) from its plan entry, through the seamless filters.
 
-    Texels with tap code :data:`NO_DIRECTION` get ``fill`` (0 in alpha); the
-    others are sampled with :func:`envmap.kernels.resample.sample_weighted`.
+    ``src`` is the source image, ``source`` its
+    :class:`~envmap.kernels.layout.Layout`.  Texels with tap code
+    :data:`NO_DIRECTION` get ``fill`` (0 in alpha); the others are sampled
+    with :func:`envmap.kernels.filters.sample_weighted`.
     """
     channels = src.shape[2]
     width = src.shape[1]
@@ -372,39 +408,47 @@ def sample_planned(src, src_kind, src_basis, src_origin, src_axis_cell, src_grid
     col = i0 + 0.5 + fraction_x * (1.0 / FRACTION_SCALE)
     row = j0 + 0.5 + fraction_y * (1.0 / FRACTION_SCALE)
     cell = 0
-    if src_kind == 3:
-        cell = src_grid[int(row // src_face), int(col // src_face)]
+    if source.kind == CUBE:
+        cell = source.grid[int(row // source.face_size), int(col // source.face_size)]
     for ch in range(channels):
         out[r, c, ch] = 0.0
-    weight = sample_weighted(src, src_kind, col, row, cell, filter_code, src_basis,
-                             src_origin, src_axis_cell, src_face, 1.0, out, r, c)
+    weight = sample_weighted(src, source, col, row, cell, filter_code, 1.0, out, r, c)
     scale = 1.0 / weight
     for ch in range(channels):
         out[r, c, ch] *= scale
 
 
 @jit_parallel
-def gather_general(src, src_kind, src_basis, src_origin, src_axis_cell, src_grid, src_face,
-                   taps, fractions, filter_code, alpha_channel, fill, row_start, out):
+def gather_general(src, source, taps, fractions, filter_code, alpha_channel, fill, row_start,
+                   out):
     """Every texel of a band through the seamless filters (nearest and bicubic plans).
 
-    Parameters as :func:`gather_direct`, plus the source's layout tables
-    (``envmap.projections``), the filter code, the alpha channel (-1: none)
-    and the fill of texels that see no direction.
+    Parameters
+    ----------
+    src : (Hs, Ws, C) float32
+        The source image.
+    source : Layout
+        Its :class:`~envmap.kernels.layout.Layout`.
+    taps, fractions, row_start, out
+        As for :func:`gather_direct`.
+    filter_code : int
+    alpha_channel : int
+        The alpha channel, or ``NO_CHANNEL``.
+    fill : float
+        Value of texels that see no direction (0 in alpha).
     """
     for b in prange(taps.shape[0]):
         for c in range(out.shape[1]):
-            sample_planned(src, src_kind, src_basis, src_origin, src_axis_cell, src_grid,
-                           src_face, taps[b, c], fractions[b, c, 0], fractions[b, c, 1],
+            sample_planned(src, source, taps[b, c], fractions[b, c, 0], fractions[b, c, 1],
                            filter_code, alpha_channel, fill, row_start + b, c, out)
 
 
 @jit_parallel
-def gather_leftovers(src, src_kind, src_basis, src_origin, src_axis_cell, src_grid, src_face,
-                     taps, fractions, leftovers, alpha_channel, fill, row_start, out):
+def gather_leftovers(src, source, taps, fractions, leftovers, alpha_channel, fill, row_start,
+                     out):
     """The bilinear samples :func:`gather_direct` leaves: those listed in ``leftovers``.
 
-    ``leftovers`` (K,) int64 holds the band-relative flat indices
+    Parameters as :func:`gather_general`; ``leftovers`` (K,) int64 holds the band-relative flat indices
     ``b * Wd + c`` of the texels whose tap code is negative (see
     ``envmap.sampling.plan.SamplingPlan``), so this pass costs nothing where the gather
     could read every sample directly.
@@ -413,7 +457,6 @@ def gather_leftovers(src, src_kind, src_basis, src_origin, src_axis_cell, src_gr
     for k in prange(leftovers.shape[0]):
         b = leftovers[k] // width
         c = leftovers[k] % width
-        sample_planned(src, src_kind, src_basis, src_origin, src_axis_cell, src_grid,
-                       src_face, taps[b, c], fractions[b, c, 0], fractions[b, c, 1],
-                       1, alpha_channel, fill, row_start + b, c, out)
+        sample_planned(src, source, taps[b, c], fractions[b, c, 0], fractions[b, c, 1],
+                       BILINEAR, alpha_channel, fill, row_start + b, c, out)
 

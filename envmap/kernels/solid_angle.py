@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 
+from .codes import MIRRORBALL
 from .jit import jit, jit_parallel, prange
 
 
@@ -16,7 +17,7 @@ def disk_density(kind, p, q):
     rho = math.hypot(p, q)
     if rho > 1.0:
         return 0.0
-    if kind == 1:
+    if kind == MIRRORBALL:
         return 4.0
     if rho < 1e-8:
         return math.pi * math.pi
@@ -25,8 +26,18 @@ def disk_density(kind, p, q):
 
 @jit_parallel
 def disk_solid_angles(kind, subdivisions, out):
-    """Fill out (H, W) float64 with each texel's solid angle.
+    """Fill ``out`` with each texel's solid angle.
 
+    Parameters
+    ----------
+    kind : int
+        ``MIRRORBALL`` or ``ANGULAR``.
+    subdivisions : int
+        n: the quadrature's cells per texel and axis.
+    out : (H, W) float64
+
+    Notes
+    -----
     A texel is split into ``subdivisions`` x ``subdivisions`` cells and the
     density is integrated with the midpoint rule; texels wholly inside the
     disk are exact for the mirror ball and second-order for the angular map.

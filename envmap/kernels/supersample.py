@@ -8,7 +8,7 @@ samples go through the stages of a sampling plan instead, a batch of texels
 at a time (``envmap.sampling.supersample`` drives them):
 
 1. :func:`sample_counts_of_points`: each texel's k (``supersample``, or the
-   rule of :func:`envmap.kernels.resample.adaptive_count`, from the source
+   rule of :func:`envmap.kernels.footprint.adaptive_count`, from the source
    point of the texel's centre);
 2. :func:`subsample_directions`: the source-frame directions of the k x k
    samples of a batch of texels that share k, at the very points the
@@ -28,56 +28,71 @@ from __future__ import annotations
 
 import math
 
-from .footprint import texel_solid_angle
-from .geometry import PI, cube_face_direction, image_point, latlong_uv_of_angles, texel_direction
+from .codes import ANGULAR, BILINEAR, CUBE, LATLONG, MIRRORBALL, NO_CELL
+from .filters import add_four_taps, finish_texel, sample_bilinear_metric, sample_weighted
+from .footprint import (
+    cube_texel_solid_angle,
+    latlong_texel_solid_angle,
+    samples_per_axis,
+    texel_solid_angle,
+)
+from .geometry import (
+    PI,
+    cube_face_direction,
+    disk_rim_point,
+    image_point,
+    latlong_uv_of_angles,
+    texel_direction,
+)
 from .jit import jit
 from .plan import FRACTION_SCALE, NO_DIRECTION, decode_general
-from .resample import (
-    add_four_taps,
-    disk_rim_point,
-    finish_texel,
-    sample_bilinear_metric,
-    sample_weighted,
-    texel_cell,
-)
+from .taps import texel_cell
 
 
 @jit
-def sample_counts_of_points(src_kind, dst_kind, height, width, dst_grid, dst_origin, dst_face,
-                            src_height, src_width, src_basis, src_origin, src_axis_cell,
-                            src_face, xyz, lon, lat, texels, density, fewest, most, counts):
+def sample_counts_of_points(source, target, xyz, lon, lat, texels, density, fewest, most,
+                            counts):
     """Adaptive samples per axis of listed texels, from their centres' source directions.
 
-    The rule of :func:`envmap.kernels.resample.adaptive_count`, in stages:
-    ``xyz`` (n, 3) holds the centres' source-frame directions (NaN: none,
-    which gets ``fewest``; from :func:`subsample_directions` with k = 1 and
-    no rim rule), ``lon``/``lat`` (n,) their arc tangents on a lat-long
-    source (unused otherwise).  ``counts`` (n,) uint16 gets the counts.
+    The rule of :func:`envmap.kernels.footprint.adaptive_count`, in stages.
+
+    Parameters
+    ----------
+    source, target : Layout
+        The source's and the destination's :class:`~envmap.kernels.layout.Layout`.
+    xyz : (n, 3) float64
+        The centres' source-frame directions (NaN: none, which gets
+        ``fewest``), from :func:`subsample_directions` with k = 1 and no rim
+        rule.
+    lon, lat : (n,) float64
+        Their arc tangents on a lat-long source (unused otherwise).
+    texels : (n,) int64
+        Flat destination texel indices ``r * Wd + c``.
+    density, fewest, most : float, int, int
+        As for :func:`envmap.kernels.footprint.samples_per_axis`.
+    counts : (n,) uint16
+        Gets the counts.
     """
+    width = target.width
     for i in range(texels.shape[0]):
         if math.isnan(xyz[i, 0]):
             counts[i] = fewest
             continue
         r = texels[i] // width
         c = texels[i] % width
-        if src_kind == 0:
+        if source.kind == LATLONG:
             u, v = latlong_uv_of_angles(lon[i], lat[i])
-            scol = u * src_width
-            srow = v * src_height
-            cell = -1
+            scol = u * source.width
+            srow = v * source.height
+            cell = NO_CELL
         else:
-            scol, srow, cell = image_point(src_kind, xyz[i, 0], xyz[i, 1], xyz[i, 2], src_height,
-                                           src_width, src_basis, src_origin, src_axis_cell,
-                                           src_face)
+            scol, srow, cell = image_point(source, xyz[i, 0], xyz[i, 1], xyz[i, 2])
         kd = 0
-        if dst_kind == 3:
-            kd = dst_grid[r // dst_face, c // dst_face]
-        ratio = (texel_solid_angle(dst_kind, c + 0.5, r + 0.5, height, width, dst_face,
-                                   dst_origin, kd)
-                 / texel_solid_angle(src_kind, scol, srow, src_height, src_width, src_face,
-                                     src_origin, cell))
-        count = int(math.ceil(density * math.sqrt(ratio) - 1e-9))
-        counts[i] = min(max(count, fewest), most)
+        if target.kind == CUBE:
+            kd = target.grid[r // target.face_size, c // target.face_size]
+        counts[i] = samples_per_axis(texel_solid_angle(target, c + 0.5, r + 0.5, kd),
+                                     texel_solid_angle(source, scol, srow, cell), density,
+                                     fewest, most)
 
 
 @jit
@@ -104,14 +119,14 @@ def latlong_subsample_terms(height, width, count, columns, rows):
 
 
 @jit
-def subsample_directions(dst_kind, height, width, dst_basis, dst_grid, dst_face, src_from_dst,
-                         texels, count, rim, latlong_columns, latlong_rows, xyz):
+def subsample_directions(target, src_from_dst, texels, count, rim, latlong_columns,
+                         latlong_rows, xyz):
     """Source-frame directions of the count x count samples of each listed texel.
 
     Parameters
     ----------
-    dst_kind, height, width, dst_basis, dst_grid, dst_face
-        The destination projection and its layout tables.
+    target : Layout
+        The destination's :class:`~envmap.kernels.layout.Layout`.
     src_from_dst : (3, 3) float64
     texels : (n,) int64
         Flat destination texel indices ``r * Wd + c``.
@@ -128,6 +143,11 @@ def subsample_directions(dst_kind, height, width, dst_basis, dst_grid, dst_face,
         whose samples sees one but which overlaps the disk gets the rim point
         nearest its centre as its first sample (as in the one-pass kernel).
     """
+    dst_kind = target.kind
+    dst_face = target.face_size
+    dst_basis = target.basis
+    height = target.height
+    width = target.width
     inv = 1.0 / count
     per_texel = count * count
     for i in range(texels.shape[0]):
@@ -137,29 +157,28 @@ def subsample_directions(dst_kind, height, width, dst_basis, dst_grid, dst_face,
         cell = 0
         cell_row = 0
         cell_column = 0
-        if dst_kind == 3:
-            cell, cell_row, cell_column = texel_cell(dst_grid, dst_face, r, c)
+        if dst_kind == CUBE:
+            cell, cell_row, cell_column = texel_cell(target, r, c)
         seen = False
         for sy in range(count):
             row = r + (sy + 0.5) * inv
             for sx in range(count):
                 col = c + (sx + 0.5) * inv
-                if dst_kind == 3:
-                    ok = cell >= 0
+                if dst_kind == CUBE:
+                    ok = cell != NO_CELL
                     x = y = z = 0.0
                     if ok:
                         x, y, z, ok = cube_face_direction(
                             cell, (col - cell_column * dst_face) / dst_face,
                             (row - cell_row * dst_face) / dst_face, dst_basis)
-                elif dst_kind == 0:
+                elif dst_kind == LATLONG:
                     cos_lat = latlong_rows[r * count + sy, 1]
                     x = latlong_columns[c * count + sx, 0] * cos_lat
                     y = latlong_rows[r * count + sy, 0]
                     z = latlong_columns[c * count + sx, 1] * cos_lat
                     ok = True
                 else:
-                    x, y, z, ok = texel_direction(dst_kind, col, row, height, width, dst_basis,
-                                                  dst_grid, dst_face)
+                    x, y, z, ok = texel_direction(target, col, row)
                 n = base + sy * count + sx
                 if ok:
                     seen = True
@@ -168,11 +187,10 @@ def subsample_directions(dst_kind, height, width, dst_basis, dst_grid, dst_face,
                     xyz[n, 0] = math.nan
                     xyz[n, 1] = math.nan
                     xyz[n, 2] = math.nan
-        if rim and not seen and (dst_kind == 1 or dst_kind == 2):
+        if rim and not seen and (dst_kind == MIRRORBALL or dst_kind == ANGULAR):
             col, row, touches = disk_rim_point(c + 0.5, r + 0.5, height, width)
             if touches:
-                x, y, z, ok = texel_direction(dst_kind, col, row, height, width, dst_basis,
-                                              dst_grid, dst_face)
+                x, y, z, ok = texel_direction(target, col, row)
                 if ok:
                     store_rotated(src_from_dst, x, y, z, xyz, base)
 
@@ -186,17 +204,16 @@ def store_rotated(rotation, x, y, z, xyz, n):
 
 
 @jit
-def average_subsamples(src, src_kind, src_basis, src_origin, src_axis_cell, src_grid, src_face,
-                       taps, fractions, count, texels, alpha_channel, fill, out, metric,
-                       tap_roots, dst_kind, dst_origin, dst_grid, dst_face, dst_latlong_rows):
+def average_subsamples(src, source, taps, fractions, count, texels, alpha_channel, fill, out,
+                       metric, tap_roots, target, dst_latlong_rows):
     """Each listed texel's mean of its count x count planned samples.
 
     Parameters
     ----------
     src : (Hs, Ws, C) float32
         The source image.
-    src_kind, src_basis, src_origin, src_axis_cell, src_grid, src_face
-        The source projection and its layout tables.
+    source : Layout
+        Its :class:`~envmap.kernels.layout.Layout`.
     taps, fractions : (n * k * k,) int32, (n * k * k, 2) uint16
         Plan entries of the samples, in :func:`subsample_directions`' order.
     count : int
@@ -211,12 +228,13 @@ def average_subsamples(src, src_kind, src_basis, src_origin, src_axis_cell, src_
     metric : bool
         Weigh each sample by the destination's solid angle at it and its taps
         by tent x sqrt(solid angle ratio)
-        (:func:`envmap.kernels.resample.sample_bilinear_metric`), as the
+        (:func:`envmap.kernels.filters.sample_bilinear_metric`), as the
         one-pass kernel's ``metric``; off: equal weights.
     tap_roots : (Hs, 1) or (N, N) float64
         With ``metric``: :func:`solid_angle_roots` of the source.
-    dst_kind, dst_origin, dst_grid, dst_face
-        The destination projection and its layout tables (used with ``metric``).
+    target : Layout
+        The destination's :class:`~envmap.kernels.layout.Layout` (used with
+        ``metric``).
     dst_latlong_rows : (Hd * k, 2) float64
         :func:`latlong_subsample_terms` rows of a lat-long destination (used
         with ``metric``; empty otherwise).
@@ -225,13 +243,17 @@ def average_subsamples(src, src_kind, src_basis, src_origin, src_axis_cell, src_
     -----
     A sample whose four taps lie inside the image (or cube cell) adds its
     bilinear blend with weight 1, the others go through
-    :func:`envmap.kernels.resample.sample_weighted` (seams, cube edges,
+    :func:`envmap.kernels.filters.sample_weighted` (seams, cube edges,
     disks), which returns the weight it added: the sums and weights of the
     one-pass kernel.  With ``metric`` the same holds for
-    :func:`~envmap.kernels.resample.sample_bilinear_metric`, whose tap
+    :func:`~envmap.kernels.filters.sample_bilinear_metric`, whose tap
     weights an inside sample takes from ``tap_roots``.
     """
-    channels = src.shape[2]
+    src_kind = source.kind
+    src_face = source.face_size
+    src_origin = source.origin
+    src_grid = source.grid
+    dst_kind = target.kind
     width = src.shape[1]
     out_width = out.shape[1]
     per_texel = count * count
@@ -248,8 +270,8 @@ def average_subsamples(src, src_kind, src_basis, src_origin, src_axis_cell, src_
         r = texels[i] // out_width
         c = texels[i] % out_width
         dst_cell = 0
-        if metric and dst_kind == 3:
-            dst_cell = texel_cell(dst_grid, dst_face, r, c)[0]
+        if metric and dst_kind == CUBE:
+            dst_cell = texel_cell(target, r, c)[0]
         weight = 0.0
         for s in range(i * per_texel, (i + 1) * per_texel):
             tap = taps[s]
@@ -262,29 +284,26 @@ def average_subsamples(src, src_kind, src_basis, src_origin, src_axis_cell, src_
                 # the sample's share of the destination (a disk texel's rim
                 # sample is its only one: the share cancels)
                 q = s - i * per_texel
-                if dst_kind == 0:
+                if dst_kind == LATLONG:
                     # texel_solid_angle of a lat-long, from the sub-row's cosine
                     share = dst_scale * max(dst_latlong_rows[r * count + q // count, 1],
                                             dst_floor)
                 else:
-                    share = texel_solid_angle(dst_kind, c + (q % count + 0.5) * inv,
-                                              r + (q // count + 0.5) * inv, out_height,
-                                              out_width, dst_face, dst_origin, dst_cell)
+                    share = texel_solid_angle(target, c + (q % count + 0.5) * inv,
+                                              r + (q // count + 0.5) * inv, dst_cell)
             if tap < 0:
                 # seams, cube edges, disks: through the seamless samplers
                 i0, j0 = decode_general(tap, width)
                 col = i0 + 0.5 + tx
                 row = j0 + 0.5 + ty
                 cell = 0
-                if src_kind == 3:
+                if src_kind == CUBE:
                     cell = src_grid[int(row // src_face), int(col // src_face)]
                 if metric:
-                    weight += sample_bilinear_metric(src, src_kind, col, row, cell, src_basis,
-                                                     src_origin, src_axis_cell, src_face, share,
-                                                     out, r, c)
+                    weight += sample_bilinear_metric(src, source, col, row, cell, share, out,
+                                                     r, c)
                 else:
-                    weight += sample_weighted(src, src_kind, col, row, cell, 1, src_basis,
-                                              src_origin, src_axis_cell, src_face, 1.0, out,
+                    weight += sample_weighted(src, source, col, row, cell, BILINEAR, 1.0, out,
                                               r, c)
                 continue
             # four taps inside the image or cell: blended here
@@ -298,7 +317,7 @@ def average_subsamples(src, src_kind, src_basis, src_origin, src_axis_cell, src_
                 # sample_bilinear_metric's weights, the taps' roots from the table
                 col = i0 + 0.5 + tx
                 row = j0 + 0.5 + ty
-                if src_kind == 3:
+                if src_kind == CUBE:
                     cell = src_grid[j0 // src_face, i0 // src_face]
                     li = i0 - src_origin[cell, 1]
                     lj = j0 - src_origin[cell, 0]
@@ -328,22 +347,25 @@ def average_subsamples(src, src_kind, src_basis, src_origin, src_axis_cell, src_
 
 
 @jit
-def solid_angle_roots(src_kind, height, width, face_size, origin, roots):
+def solid_angle_roots(source, roots):
     """Square roots of the solid angle at the texel centres a metric bilinear tap reads.
 
-    ``roots`` is (H, 1) for a lat-long (row j: the root of
-    :func:`~envmap.kernels.footprint.texel_solid_angle` at row j + 0.5) and
-    (N, N) for a cube (texel (j, i) of any face, which all have the same
-    solid angles): the tap weights of
-    :func:`envmap.kernels.resample.sample_bilinear_metric`.
+    Parameters
+    ----------
+    source : Layout
+        A lat-long's or a cube layout's :class:`~envmap.kernels.layout.Layout`.
+    roots : (H, 1) or (N, N) float64
+        (H, 1) for a lat-long (row j: the root of
+        :func:`~envmap.kernels.footprint.latlong_texel_solid_angle` at row
+        j + 0.5), (N, N) for a cube (texel (j, i) of any face, which all have
+        the same solid angles): the tap weights of
+        :func:`envmap.kernels.filters.sample_bilinear_metric`.
     """
-    if src_kind == 0:
+    if source.kind == LATLONG:
         for j in range(roots.shape[0]):
-            roots[j, 0] = math.sqrt(texel_solid_angle(0, 0.5, j + 0.5, height, width, face_size,
-                                                      origin, 0))
+            roots[j, 0] = math.sqrt(latlong_texel_solid_angle(j + 0.5, source.height,
+                                                              source.width))
         return
     for j in range(roots.shape[0]):
         for i in range(roots.shape[1]):
-            roots[j, i] = math.sqrt(texel_solid_angle(3, origin[0, 1] + i + 0.5,
-                                                      origin[0, 0] + j + 0.5, height, width,
-                                                      face_size, origin, 0))
+            roots[j, i] = math.sqrt(cube_texel_solid_angle(i + 0.5, j + 0.5, source.face_size))

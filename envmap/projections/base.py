@@ -70,7 +70,8 @@ class Projection(ABC):
             (u, v) of each direction.
         valid : (...) bool
         """
-        from ..kernels.resample import points_of_directions
+        from ..kernels.layout import layout_of
+        from ..kernels.projection import points_of_directions
 
         dirs = np.asarray(dirs, dtype=np.float64)
         if dirs.shape[-1:] != (3,):
@@ -80,8 +81,7 @@ class Projection(ABC):
         flat = np.ascontiguousarray(dirs.reshape(-1, 3))
         points = np.zeros((flat.shape[0], 2))
         valid = np.zeros(flat.shape[0], dtype=bool)
-        points_of_directions(self.kind, flat, height, width, tables.basis, tables.origin,
-                             tables.axis_cell, tables.face_size, points, valid)
+        points_of_directions(layout_of(self.kind, (height, width), tables), flat, points, valid)
         points /= (width, height)
         return points.reshape(dirs.shape[:-1] + (2,)), valid.reshape(dirs.shape[:-1])
 
@@ -103,7 +103,8 @@ class Projection(ABC):
             False off the disk of a mirror ball or angular map, and in the
             empty cells of a cross.
         """
-        from ..kernels.resample import directions_of_points
+        from ..kernels.layout import layout_of
+        from ..kernels.projection import directions_of_points
 
         uv = np.asarray(uv, dtype=np.float64)
         if uv.shape[-1:] != (2,):
@@ -113,8 +114,7 @@ class Projection(ABC):
         points = np.ascontiguousarray(uv.reshape(-1, 2) * (width, height))
         dirs = np.zeros((points.shape[0], 3))
         valid = np.zeros(points.shape[0], dtype=bool)
-        directions_of_points(self.kind, points, height, width, tables.basis, tables.grid,
-                             tables.face_size, dirs, valid)
+        directions_of_points(layout_of(self.kind, (height, width), tables), points, dirs, valid)
         return dirs.reshape(uv.shape[:-1] + (3,)), valid.reshape(uv.shape[:-1])
 
     def texel_directions(self, shape: tuple[int, int]):
@@ -125,15 +125,15 @@ class Projection(ABC):
         dirs : (H, W, 3) float32
         valid : (H, W) bool
         """
-        from ..kernels.resample import directions_of_texels
+        from ..kernels.layout import layout_of
+        from ..kernels.projection import directions_of_texels
 
         height, width = shape
         self.check_shape((height, width))
         tables = self.tables((height, width))
         dirs = np.zeros((height, width, 3), dtype=np.float32)
         valid = np.zeros((height, width), dtype=bool)
-        directions_of_texels(self.kind, height, width, tables.basis, tables.grid,
-                             tables.face_size, dirs, valid)
+        directions_of_texels(layout_of(self.kind, (height, width), tables), dirs, valid)
         return dirs, valid
 
     @abstractmethod

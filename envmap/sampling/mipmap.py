@@ -93,7 +93,7 @@ def build_pyramid(projection: Projection, image: np.ndarray,
     Pyramid
     """
     from ..kernels.jit import threads_for
-    from ..kernels.resample import downsample
+    from ..kernels.pyramid import downsample
 
     shape = image.shape[:2]
     if weights is None:

@@ -100,18 +100,19 @@ def compute_plan_rows(source: Projection, source_shape, target: Projection, targ
     ``envmap.kernels.geometry.latlong_uv``).
     """
     from ..kernels import plan as kernels
+    from ..kernels.layout import layout_of
 
     height, width = target_shape[:2]
     src_tables = source.tables(source_shape[:2])
     dst_tables = target.tables((height, width))
+    dst_layout = layout_of(target.kind, (height, width), dst_tables)
     rows = row_stop - row_start
     taps = np.empty((rows, width), dtype=np.int32)
     fractions = np.empty((rows, width, 2), dtype=np.uint16)
     if target.kind == LATLONG:
         columns_table = np.empty((width, 3))
         rows_table = np.empty((height, 3))
-        kernels.latlong_axis_tables(height, width, dst_tables.basis, dst_tables.grid,
-                                    columns_table, rows_table)
+        kernels.latlong_axis_tables(height, width, columns_table, rows_table)
     else:
         columns_table = rows_table = np.empty((0, 3))
     chunk_rows = max(1, CHUNK_TEXELS // width)
@@ -125,8 +126,7 @@ def compute_plan_rows(source: Projection, source_shape, target: Projection, targ
             scratch.angles = np.empty((2, chunk_rows * width))
         count = (stop - first) * width
         xyz = scratch.xyz[:count]
-        kernels.plan_directions(target.kind, height, width, dst_tables.basis, dst_tables.grid,
-                                dst_tables.face_size, columns_table, rows_table, src_from_dst,
+        kernels.plan_directions(dst_layout, columns_table, rows_table, src_from_dst,
                                 row_start + first, row_start + stop, xyz)
         plan_entries(source, source_shape, src_tables, xyz, scratch.angles[:, :count], first,
                      stop, taps, fractions)
@@ -152,15 +152,14 @@ def plan_entries(source: Projection, source_shape, src_tables, xyz: np.ndarray,
     ``plan_taps_from_angles``; elsewhere ``plan_taps``.
     """
     from ..kernels import plan as kernels
+    from ..kernels.layout import layout_of
 
+    src_layout = layout_of(source.kind, source_shape, src_tables)
     if source.kind == LATLONG:
         lon, lat = latlong_angles(xyz, angles)
-        kernels.plan_taps_from_angles(int(source_shape[0]), int(source_shape[1]),
-                                      src_tables.origin, lon, lat, first, stop, taps, fractions)
+        kernels.plan_taps_from_angles(src_layout, lon, lat, first, stop, taps, fractions)
     else:
-        kernels.plan_taps(source.kind, int(source_shape[0]), int(source_shape[1]),
-                          src_tables.basis, src_tables.origin, src_tables.axis_cell,
-                          src_tables.face_size, xyz, first, stop, taps, fractions)
+        kernels.plan_taps(src_layout, xyz, first, stop, taps, fractions)
 
 
 def latlong_angles(xyz: np.ndarray, angles: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

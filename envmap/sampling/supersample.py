@@ -67,11 +67,14 @@ def resample_supersampled(image: np.ndarray, source: Projection, target: Project
         to the plan's 2^-16 texel steps of sample positions.
     """
     from ..kernels import supersample as kernels
+    from ..kernels.layout import layout_of
 
     height, width = shape
     channels = image.shape[2]
     src_tables = source.tables(image.shape[:2])
     dst_tables = target.tables((height, width))
+    src_layout = layout_of(source.kind, image.shape, src_tables)
+    dst_layout = layout_of(target.kind, (height, width), dst_tables)
     out = np.zeros((height, width, channels), dtype=np.float32)
     scratch = threading.local()
     terms = _latlong_terms(target, height, width, supersample, adaptive)
@@ -93,29 +96,22 @@ def resample_supersampled(image: np.ndarray, source: Projection, target: Project
     def count_batch(batch: tuple[np.ndarray, np.ndarray]) -> None:
         texels, counts = batch
         xyz, angles, _, _ = scratch_for(texels.size)
-        kernels.subsample_directions(target.kind, height, width, dst_tables.basis,
-                                     dst_tables.grid, dst_tables.face_size, src_from_dst, texels,
-                                     1, False, *terms[1], xyz)
+        kernels.subsample_directions(dst_layout, src_from_dst, texels, 1, False, *terms[1], xyz)
         if source.kind == LATLONG:
             latlong_angles(xyz, angles)
         kernels.sample_counts_of_points(
-            source.kind, target.kind, height, width, dst_tables.grid, dst_tables.origin,
-            dst_tables.face_size, int(image.shape[0]), int(image.shape[1]), src_tables.basis,
-            src_tables.origin, src_tables.axis_cell, src_tables.face_size, xyz, angles[0],
-            angles[1], texels, float(adaptive[0]), int(adaptive[1]), int(adaptive[2]), counts)
+            src_layout, dst_layout, xyz, angles[0], angles[1], texels, float(adaptive[0]),
+            int(adaptive[1]), int(adaptive[2]), counts)
 
     def run_batch(batch: tuple[int, np.ndarray]) -> None:
         count, texels = batch
         xyz, angles, taps, fractions = scratch_for(texels.size * count * count)
-        kernels.subsample_directions(target.kind, height, width, dst_tables.basis,
-                                     dst_tables.grid, dst_tables.face_size, src_from_dst, texels,
-                                     count, True, *terms[count], xyz)
+        kernels.subsample_directions(dst_layout, src_from_dst, texels, count, True,
+                                     *terms[count], xyz)
         plan_entries(source, image.shape, src_tables, xyz, angles, 0, 1, taps, fractions)
-        kernels.average_subsamples(image, source.kind, src_tables.basis, src_tables.origin,
-                                   src_tables.axis_cell, src_tables.grid, src_tables.face_size,
-                                   taps[0], fractions[0], count, texels, alpha, fill, out,
-                                   metric, tap_roots, target.kind, dst_tables.origin,
-                                   dst_tables.grid, dst_tables.face_size, terms[count][1])
+        kernels.average_subsamples(image, src_layout, taps[0], fractions[0], count, texels,
+                                   alpha, fill, out, metric, tap_roots, dst_layout,
+                                   terms[count][1])
 
     rows_per_piece = max(1, PIECE_TEXELS // width)
     with ThreadPoolExecutor(max_workers=max(1, threads)) as pool:
@@ -152,14 +148,15 @@ def _latlong_terms(target, height, width, supersample, adaptive) -> dict:
 
 def _solid_angle_roots(source, tables, shape, metric) -> np.ndarray:
     """The tap weights of metric samples (``solid_angle_roots``); a dummy without ``metric``."""
+    from ..kernels.layout import layout_of
     from ..kernels.supersample import solid_angle_roots
 
     if not metric:
         return np.zeros((1, 1))
-    height, width = shape
+    height = shape[0]
     rows = height if source.kind == LATLONG else tables.face_size
     roots = np.empty((rows, 1 if source.kind == LATLONG else tables.face_size))
-    solid_angle_roots(source.kind, height, width, tables.face_size, tables.origin, roots)
+    solid_angle_roots(layout_of(source.kind, shape, tables), roots)
     return roots
 
 
