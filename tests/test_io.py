@@ -284,6 +284,14 @@ def test_float_write_keeps_values_outside_unit_range_without_warning(tmp_path, n
         write_image(tmp_path / name, pixels, dtype=dtype)
 
 
+def test_no_clip_warning_for_a_file_that_cannot_be_created(tmp_path):
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        with pytest.raises(ImageIOError, match="File name too long"):
+            write_image(tmp_path / ("x" * 250 + ".png"), np.full((1, 1, 3), 2.0, np.float32))
+    assert _listing(tmp_path) == []
+
+
 def test_clip_warning_as_error_writes_nothing(tmp_path):
     with warnings.catch_warnings():
         warnings.simplefilter("error", EnvmapWarning)

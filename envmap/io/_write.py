@@ -285,11 +285,10 @@ def _prepare(items: ImageItems, options: _WriteOptions, overwrite: bool) -> list
     return images
 
 
-def _commit(images: Sequence[_EncodedImage]) -> None:
-    """Write every encoded image to a temporary file, then rename them all into place."""
-    with staged_files([image.target for image in images]) as temporaries:
-        for temporary, image in zip(temporaries, images):
-            write_raw(temporary, image.file_format.name, image.spec, image.pixels, image.target)
+def _write_staged(temporaries: Sequence[Path], images: Sequence[_EncodedImage]) -> None:
+    """Write every encoded image to its temporary file."""
+    for temporary, image in zip(temporaries, images):
+        write_raw(temporary, image.file_format.name, image.spec, image.pixels, image.target)
 
 
 def write_image(
@@ -360,7 +359,7 @@ def write_image(
         were. 8- and 16-bit output (PNG, JPEG, integer TIFF) stores display
         values in [0, 1]: values below 0 or above 1 are clipped and NaNs
         stored as 0, and one warning says how many of each. Warnings come
-        before anything is written.
+        once the temporary file exists, before any pixel is written.
 
     Raises
     ------
@@ -382,8 +381,12 @@ def write_image(
         channel_names, alpha_channel, metadata, dtype, compression, envmap_attribute, linear
     )
     images = _prepare({path: pixels}, options, overwrite)
-    _warn_about_lost_values(images)
-    _commit(images)
+    # Warnings once the temporary file exists (a name too long, a folder that
+    # is read-only: one error, no warning about a file never written), and
+    # before any pixel is (a warning turned into an error writes nothing).
+    with staged_files([image.target for image in images]) as temporaries:
+        _warn_about_lost_values(images)
+        _write_staged(temporaries, images)
 
 
 def write_images(
@@ -439,5 +442,6 @@ def write_images(
         channel_names, alpha_channel, metadata, dtype, compression, envmap_attribute, linear
     )
     images = _prepare(items, options, overwrite)
-    _warn_about_lost_values(images)
-    _commit(images)
+    with staged_files([image.target for image in images]) as temporaries:
+        _warn_about_lost_values(images)
+        _write_staged(temporaries, images)

@@ -1,0 +1,1 @@
+"""Fuzzing the command line: damaged files, hostile names, signals (see README.md)."""
