@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import logging
 import sys
+from typing import Any
 
 import click
 
@@ -107,7 +108,7 @@ class _ProgressDisplay:
     def __init__(self, enabled: bool, verbosity: int) -> None:
         self.enabled = enabled
         self.verbosity = verbosity
-        self.bar = None
+        self.bar: Any = None  # a click progress bar once the total is known
         self.in_flight: dict[str, None] = {}
         self.tty = sys.stderr.isatty()
 

@@ -156,19 +156,19 @@ class _Signals:
         if threading.current_thread() is not threading.main_thread():
             yield
             return
-        previous: dict[int, Any] = {}
+        previous: dict[signal.Signals, Any] = {}
         try:
-            for signum in _SIGNALS:
-                previous[signum] = signal.signal(signum, self._raise)
+            for number in _SIGNALS:
+                previous[number] = signal.signal(number, self._raise)
             yield
         finally:
-            for signum, handler in previous.items():
-                signal.signal(signum, handler)
+            for number, handler in previous.items():
+                signal.signal(number, handler)
 
     def status(self, error: BaseException | None = None) -> int:
         """Exit status for an interrupted command: 128 + the signal (130 for plain Ctrl-C)."""
-        signum = self.received or getattr(error, "signum", None) or signal.SIGINT
-        return 128 + int(signum)
+        signum: int = self.received or getattr(error, "signum", None) or int(signal.SIGINT)
+        return 128 + signum
 
 
 def _exit_interrupted(signals: _Signals, error: KeyboardInterrupt,

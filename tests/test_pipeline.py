@@ -633,3 +633,19 @@ def test_local_workers_and_dask_give_the_same_outputs(maps, recipe_file, tmp_pat
             np.testing.assert_array_equal(found[name], pixels, err_msg=f"{folder}/{name}")
     manifest = load_manifest(tmp_path / "dask/manifest.json")
     assert manifest.last_run["scheduler"] is not None and manifest.last_run["jobs"] is None
+
+
+def test_write_warnings_are_recorded_once_per_file_without_the_outdir(tmp_path):
+    source = tmp_path / "bright.exr"
+    pixels = np.full((8, 16, 3), 0.5, np.float32)
+    pixels[2:6, 4:12] = 5.0  # HDR values an 8-bit output clips
+    envmap.io.write_image(source, pixels, envmap_attribute="latlong", dtype="float")
+    out = tmp_path / "out"
+    result = pipeline.run({"outputs": [{"layout": "hcross", "size": 4, "format": "png",
+                                        "name": "{stem}.{ext}"}]}, [source], out)
+    (output,) = result.records[0].outputs
+    assert output.status == "written"
+    (note,) = output.warnings
+    assert note.startswith("values above 1 were clipped", note.index(" ") + 1), note
+    assert str(out) not in note and not note.startswith("bright.png")
+    assert "stores display values in [0, 1]" in note

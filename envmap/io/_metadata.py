@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import os
 from collections.abc import Iterable, Mapping
+from typing import TypeGuard
 
 import OpenImageIO as oiio
 
@@ -59,7 +60,7 @@ def is_technical(name: str) -> bool:
     return lowered in TECHNICAL_NAMES or lowered.startswith(TECHNICAL_PREFIXES)
 
 
-def _is_carried_value(value: object) -> bool:
+def _is_carried_value(value: object) -> TypeGuard[MetadataValue]:
     """Return whether `value` is a string, a number or a non-empty tuple of one kind."""
     if isinstance(value, (str, int, float)):
         return True

@@ -125,7 +125,7 @@ def _native_stderr_captured() -> Iterator[list[str]]:
             os.close(saved)
             capture.seek(0)
             text = capture.read().decode("utf-8", errors="replace")
-            others = []
+            others: list[str] = []
             for line in text.splitlines():
                 (lines if line.startswith(NATIVE_PREFIXES) else others).append(line)
             if others:

@@ -5,6 +5,7 @@ from __future__ import annotations
 import os
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import cast
 
 import numpy as np
 from numpy.typing import NDArray
@@ -82,13 +83,21 @@ def _alpha_channel(raw: RawImage) -> int | None:
     return channel_named_alpha(tuple(raw.spec.channelnames))
 
 
+def _integer_codes(raw: RawImage) -> NDArray[np.integer]:
+    """The pixels of an 8- or 16-bit file, which OpenImageIO gives as integer codes."""
+    if not np.issubdtype(raw.pixels.dtype, np.integer):  # pragma: no cover - read_raw's promise
+        raise TypeError(f"expected integer codes, got {raw.pixels.dtype}")
+    return cast("NDArray[np.integer]", raw.pixels)
+
+
 def _decoded_codes(raw: RawImage, alpha_channel: int | None, srgb: bool) -> NDArray[np.float32]:
     """Return the integer file's pixels as float32 with straight alpha, colour decoded if `srgb`."""
+    codes = _integer_codes(raw)
     if alpha_channel is None or raw.straight_alpha:
-        return decode_codes(raw.pixels, raw.source_dtype, srgb=srgb, alpha_channel=alpha_channel)
+        return decode_codes(codes, raw.source_dtype, srgb=srgb, alpha_channel=alpha_channel)
     # Associated alpha on encoded values: dissociate before the curve, which
     # only applies to straight colour.
-    associated = decode_codes(raw.pixels, raw.source_dtype, srgb=False, alpha_channel=None)
+    associated = decode_codes(codes, raw.source_dtype, srgb=False, alpha_channel=None)
     straight = dissociate_alpha(associated, alpha_channel)
     return decode_colour(straight, alpha_channel) if srgb else straight
 

@@ -12,7 +12,7 @@
 - :func:`hash_file` -- the streamed content hash used to tell inputs apart.
 - :class:`Progress` -- what the ``progress`` callback of :func:`run` receives.
 - :class:`PipelineError`, :class:`RecipeError`, :class:`ManifestError`,
-  :class:`BatchInterrupted` -- what can go wrong.
+  :class:`TemplateError`, :class:`BatchInterrupted` -- what can go wrong.
 
 The command line is ``envmap batch``; ``docs/batch.md`` describes both,
 the recipe format and running on a multi-node Dask cluster.
@@ -51,5 +51,6 @@ __all__ = [
     "PipelineError",
     "RecipeError",
     "ManifestError",
+    "TemplateError",
     "BatchInterrupted",
 ]

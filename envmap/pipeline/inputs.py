@@ -157,7 +157,7 @@ def expand_inputs(inputs: str | os.PathLike[str] | Iterable[str | os.PathLike[st
         inputs = [inputs]
     excluded = {os.path.normcase(_absolute(path)) for path in exclude}
     items: list[InputItem] = []
-    for given in map(os.fspath, inputs):
+    for given in (os.fspath(path) for path in inputs):
         if not given:
             raise PipelineError("an input must not be an empty string")
         if FACE_TOKEN in given:

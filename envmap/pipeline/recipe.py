@@ -256,7 +256,7 @@ class Recipe:
     def with_default_name(self, name: str) -> Recipe:
         """A copy in which outputs that use the default name use ``name`` instead."""
         outputs = []
-        for number, output in enumerate(self.outputs, 1):
+        for output in self.outputs:
             if output.name == DEFAULT_NAME:
                 try:
                     check_template(name, layout=output.layout, ext=output.format)

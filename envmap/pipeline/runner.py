@@ -32,6 +32,7 @@ from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wai
 from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass
 from pathlib import Path
+from types import FrameType
 from typing import Any
 
 from envmap.errors import BatchInterrupted
@@ -317,13 +318,12 @@ def _importing_main_in_a_worker() -> bool:
     multiprocessing runs the main script as ``__mp_main__`` in every worker it
     starts; a script without a ``__main__`` guard would start a batch there.
     """
-    frame = sys._getframe(1)
+    frame: FrameType | None = sys._getframe(1)
     while frame is not None:
         if frame.f_globals.get("__name__") == "__mp_main__":
             return True
         frame = frame.f_back
     return False
-
 
 
 def _as_recipe(recipe) -> Recipe:
@@ -528,10 +528,12 @@ def _locked(folder: Path) -> Iterator[None]:
 
 
 def _run_summary(result: BatchResult, started: str, jobs: int, scheduler: Any) -> dict[str, Any]:
-    where = None
-    if scheduler is not None:
-        where = scheduler if isinstance(scheduler, str) else getattr(scheduler, "scheduler_info",
-                                                                     lambda: {})().get("address")
+    where: str | None = None
+    if isinstance(scheduler, str):
+        where = scheduler
+    elif scheduler is not None:  # a distributed.Client
+        info: Callable[[], dict[str, Any]] = getattr(scheduler, "scheduler_info", dict)
+        where = info().get("address")
     return {
         "started": started,
         "finished": utc_now(),

@@ -22,7 +22,7 @@ import time
 import warnings
 from dataclasses import dataclass, replace
 from pathlib import Path
-from typing import Any
+from typing import Any, TypedDict
 
 from envmap.environment import FACE_TOKEN
 from envmap.errors import EnvmapError, LayoutError
@@ -73,6 +73,26 @@ class Job:
     threads: int | None = None
 
 
+class _RecordFields(TypedDict, total=False):
+    """The fields an input's record gathers as its work goes on (InputRecord's keywords)."""
+
+    path: str
+    key: str
+    settings: dict[str, Any]
+    worker: str
+    hash: str
+    bytes: int
+
+
+class _OutputFields(TypedDict):
+    """The fields every record of one output has (OutputRecord's keywords)."""
+
+    layout: str
+    settings: dict[str, Any]
+    settings_hash: str
+    size: int
+
+
 def output_settings(options: InputOptions, output: OutputSpec) -> dict[str, Any]:
     """The settings recorded (and hashed) for one output of one input."""
     return {"input": options.settings(), "output": output.settings()}
@@ -84,7 +104,8 @@ def configure_threads(threads: int | None) -> None:
         return
     import numba
 
-    numba.set_num_threads(max(1, min(int(threads), numba.config.NUMBA_NUM_THREADS)))
+    most = int(getattr(numba.config, "NUMBA_NUM_THREADS", threads))  # set when numba loads
+    numba.set_num_threads(max(1, min(int(threads), most)))
 
 
 def _worker_name() -> str:
@@ -137,8 +158,8 @@ def process(job: Job) -> InputRecord:
     """Do the work of one input and say what happened (never raises for a bad input)."""
     started = time.perf_counter()
     item = job.item
-    base = dict(path=item.path, key=item.key, settings=job.options.settings(),
-                worker=_worker_name())
+    base = _RecordFields(path=item.path, key=item.key, settings=job.options.settings(),
+                         worker=_worker_name())
     if item.skip_reason is not None:
         return InputRecord(status="skipped", reason=item.skip_reason, finished=utc_now(), **base)
     if job.options.skip:
@@ -155,7 +176,7 @@ def process(job: Job) -> InputRecord:
                            f"{_message(error, item)}", finished=utc_now(), **base)
 
 
-def _process(job: Job, started: float, base: dict[str, Any]) -> InputRecord:
+def _process(job: Job, started: float, base: _RecordFields) -> InputRecord:
     item = job.item
     timings: dict[str, float] = {}
     clock = time.perf_counter()
@@ -165,20 +186,21 @@ def _process(job: Job, started: float, base: dict[str, Any]) -> InputRecord:
         return InputRecord(status="failed", reason=f"cannot read the input ({error.strerror})",
                            finished=utc_now(), **base)
     timings["hash"] = time.perf_counter() - clock
-    base.update(hash=digest, bytes=size_in_bytes)
+    base["hash"], base["bytes"] = digest, size_in_bytes
 
     plans = []
     for output in job.outputs:
         settings = output_settings(job.options, output)
         key = settings_hash(settings)
         plans.append((output, settings, key, _previous_output(job, digest, key)))
-    if all(kept is not None for *_, kept in plans):
-        previous = job.previous
+    kept_outputs = [kept for *_, kept in plans if kept is not None]
+    previous = job.previous
+    if previous is not None and len(kept_outputs) == len(plans):
         timings["total"] = time.perf_counter() - started
         return InputRecord(
             status="up-to-date", layout=previous.layout, size=previous.size,
             width=previous.width, height=previous.height, timings=timings,
-            outputs=tuple(_as_up_to_date(kept) for *_, kept in plans), finished=utc_now(),
+            outputs=tuple(_as_up_to_date(kept) for kept in kept_outputs), finished=utc_now(),
             **base)
 
     import envmap
@@ -197,7 +219,8 @@ def _process(job: Job, started: float, base: dict[str, Any]) -> InputRecord:
                            **base)
     timings["read"] = time.perf_counter() - clock
     height, width = (env.pixels.shape[1:3] if env.layout == "faces" else env.pixels.shape[:2])
-    base.update(layout=env.layout, size=int(env.size), width=int(width), height=int(height))
+    read_layout, read_size = str(env.layout), int(env.size)
+    read_width, read_height = int(width), int(height)
 
     configure_threads(job.threads)
     records = []
@@ -213,14 +236,16 @@ def _process(job: Job, started: float, base: dict[str, Any]) -> InputRecord:
     timings["total"] = time.perf_counter() - started
 
     failed = [record for record in records if record.status == "failed"]
+    why: str | None = None
     if failed:
         status = "failed"
-        reason = (f"{len(failed)} of {len(records)} outputs failed; {failed[0].name}: "
-                  f"{failed[0].error}")
+        why = (f"{len(failed)} of {len(records)} outputs failed; {failed[0].name}: "
+               f"{failed[0].error}")
     else:
-        status, reason = ("planned" if job.dry_run else "converted"), None
-    return InputRecord(status=status, reason=reason, outputs=tuple(records), timings=timings,
-                       finished=utc_now(), **base)
+        status = "planned" if job.dry_run else "converted"
+    return InputRecord(status=status, reason=why, outputs=tuple(records), timings=timings,
+                       finished=utc_now(), layout=read_layout, size=read_size,
+                       width=read_width, height=read_height, **base)
 
 
 def _as_up_to_date(record: OutputRecord) -> OutputRecord:
@@ -234,7 +259,8 @@ def _make_output(job: Job, env, output: OutputSpec, settings: dict[str, Any],
 
     item = job.item
     size = output.size if output.size is not None else envmap.natural_size(env, output.layout)
-    common = dict(layout=output.layout, settings=settings, settings_hash=key, size=int(size))
+    common = _OutputFields(layout=output.layout, settings=settings, settings_hash=key,
+                           size=int(size))
     try:
         name = render_name(output.name, stem=input_stem(item.path), layout=output.layout,
                            size=size, ext=output.format, dir=item.dir)
@@ -262,11 +288,27 @@ def _make_output(job: Job, env, output: OutputSpec, settings: dict[str, Any],
                             error=_message(error, item), **common)
     height, width = (converted.pixels.shape[1:3] if output.layout == "faces"
                      else converted.pixels.shape[:2])
-    notes = tuple(" ".join(str(w.message).split()) for w in caught)
+    notes = tuple(_note(str(w.message), job.outdir, name) for w in caught)
     return OutputRecord(name=name, status="written", files=files,
                         bytes=sum(os.stat(path).st_size for path in written),
                         width=int(width), height=int(height), timings=timings, warnings=notes,
                         **common)
+
+
+def _note(text: str, outdir: str, name: str) -> str:
+    """A warning about an output, on one line, its file named relative to OUTDIR once.
+
+    The writer's warnings start with the absolute path of the file; the batch
+    shows them after the output's name, so a single file's path is dropped
+    and a face's made relative.
+    """
+    text = " ".join(text.split())
+    prefix = outdir.rstrip(os.sep) + os.sep
+    if text.startswith(prefix):
+        text = text[len(prefix):]
+    if text.startswith(name + ": "):
+        text = text[len(name) + 2:]
+    return text
 
 
 def _file_names(name: str, output: OutputSpec) -> tuple[str, ...]:

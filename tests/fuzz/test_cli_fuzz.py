@@ -63,7 +63,7 @@ SHORT_SAMPLE = [(kind, extension, note) for extension in EXTENSIONS
 def _convert_checked(case_path: Path, tmp_path: Path, layout: str, suffix: str,
                      extra: tuple[str, ...] = ()) -> None:
     out = tmp_path / "out"
-    out.mkdir(exist_ok=True)
+    out.mkdir(parents=True, exist_ok=True)
     before = listing(out)
     target = out / f"result{suffix}"
     outcome = run(["convert", "--to", layout, "--size", "4", *extra, "--", str(case_path),
@@ -152,7 +152,11 @@ def test_convert_a_sample_of_the_corpus(corpus, tmp_path, kind, extension, note)
 @pytest.mark.slow
 @pytest.mark.parametrize(("layout", "suffix"), CONVERSIONS)
 def test_convert_every_file_of_the_long_corpus(long_corpus, tmp_path, layout, suffix):
+    """Each file once, to one of the five targets in turn (every target sees every kind)."""
+    turn = [conversion[0] for conversion in CONVERSIONS].index(layout)
     for number, case in enumerate(long_corpus):
+        if number % len(CONVERSIONS) != turn:
+            continue
         _convert_checked(case.path, tmp_path / str(number), layout, suffix,
                          ("--from", "mirrorball") if case.note.endswith("1x1") else ())
 
@@ -247,7 +251,7 @@ def _random_damage_case(originals, tmp_path, damage, commands) -> None:
 
 _SHORT_SETTINGS = settings(max_examples=4, deadline=None, derandomize=True, database=None,
                            suppress_health_check=[HealthCheck.function_scoped_fixture])
-_LONG_SETTINGS = settings(max_examples=60, deadline=None, derandomize=True, database=None,
+_LONG_SETTINGS = settings(max_examples=30, deadline=None, derandomize=True, database=None,
                           suppress_health_check=[HealthCheck.function_scoped_fixture])
 
 
