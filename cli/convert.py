@@ -58,7 +58,7 @@ def _check_arguments(ctx, in_path, out_path, to_layout, from_layout, size) -> st
                 f"got --from {from_layout}", ctx=ctx, param_hint="'IN'")
         from_layout = "faces"
     out_faces = options.faces_pattern(out_path)
-    if to_layout == "faces" and not out_faces:
+    if to_layout == "faces" and not out_faces and not options.cube_container(out_path):
         raise click.BadParameter(
             f"--to faces writes six files and needs a name with a {{face}} token, "
             f"e.g. sky_{{face}}.exr; got {out_path!r}", ctx=ctx, param_hint="'OUT'")
@@ -141,14 +141,18 @@ def _progress_bar(ctx, env, to_layout, size, preset):
               callback=_check_exposure, help="Exposure of --preview, in stops.")
 @click.option("--drop-alpha", is_flag=True, default=False,
               help="Leave the alpha channel out (for .hdr and .jpg, which store none).")
+@click.option("--mips", is_flag=True, default=False,
+              help="With a .dds or .ktx2 OUT: also write the full mip chain (box-filtered, "
+                   "weighted by solid angle; power-of-two faces).")
 @options.overwrite_opt
 @click.pass_context
 def convert(ctx, in_path, out_path, to_layout, from_layout, from_preset, size, quality,
             filter_name, supersample, nan_policy, rotate, preset, dtype, compression, linear,
-            linear_input, faces, preview_path, exposure, drop_alpha, overwrite):
+            linear_input, faces, preview_path, exposure, drop_alpha, mips, overwrite):
     """Convert the environment map IN to the layout --to and write it to OUT.
 
-    The format of OUT follows its extension (.exr, .hdr, .png, .jpg, .tif).
+    The format of OUT follows its extension (.exr, .hdr, .png, .jpg, .tif, and
+    the cube containers .dds and .ktx2, which hold any cube layout as GL faces).
     For the faces layout, IN or OUT is a pattern with a {face} token that
     names six files (sky_{face}.exr: sky_px.exr ... sky_nz.exr).  The input
     layout is read from the file or its aspect ratio; square images need
@@ -162,8 +166,12 @@ def convert(ctx, in_path, out_path, to_layout, from_layout, from_preset, size, q
       envmap convert big.exr thumb.png --to mirrorball --size 256 --quality best
       envmap convert sky.exr sky_{face}.exr --to faces --faces px,nz
       envmap convert sky.exr cross.exr --to hcross --preview cross.png --exposure -1
+      envmap convert sky.exr sky.ktx2 --to faces --size 512 --mips --dtype rgb9e5
     """
     from_layout = _check_arguments(ctx, in_path, out_path, to_layout, from_layout, size)
+    if mips and not options.cube_container(out_path):
+        raise click.BadParameter("--mips writes mip levels into a .dds or .ktx2 cube; got "
+                                 f"{out_path!r}", ctx=ctx, param_hint="'--mips'")
     if faces is not None:
         from envmap.projections.presets import PRESETS
 
@@ -202,7 +210,7 @@ def convert(ctx, in_path, out_path, to_layout, from_layout, from_preset, size, q
                              nan=nan_policy, progress=report, faces=faces)
     log.debug("converted in %.2f s: %r", time.perf_counter() - start, out)
     out.write(out_path, overwrite=overwrite, dtype=dtype, compression=compression,
-              linear=True if linear else None, drop_alpha=drop_alpha)
+              linear=True if linear else None, drop_alpha=drop_alpha, mips=mips)
     if preview_path is not None:
         _write_preview(out, preview_path, exposure, overwrite)
     elapsed = time.perf_counter() - start

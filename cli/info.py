@@ -41,7 +41,7 @@ def describe_file(path: str, layout: str | None, preset: str | None) -> dict[str
         "size": int(env.size),
         "width": int(width),
         "height": int(height),
-        "files": 6 if env.layout == "faces" else 1,
+        "files": 6 if env.layout == "faces" and options.faces_pattern(path) else 1,
         "dtype": env.file_dtype,
         "channels": list(env.channel_names),
         "alpha_channel": env.alpha_channel,

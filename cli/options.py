@@ -21,7 +21,7 @@ import click
 
 from envmap.conventions import FACE_TOKEN
 from envmap.errors import EnvmapError
-from envmap.io import FILE_FORMATS
+from envmap.io import CUBE_EXTENSIONS, FILE_FORMATS
 from envmap.limits import MAX_SUPERSAMPLE
 from envmap.projections import LAYOUT_NAMES
 from envmap.projections.presets import PRESETS
@@ -56,6 +56,7 @@ __all__ = [
     "parse_rotation",
     "check_output_targets",
     "faces_pattern",
+    "cube_container",
 ]
 
 PROG = "envmap"
@@ -285,6 +286,11 @@ quiet_opt = click.option(
     "-q", "--quiet", count=True,
     help="Fewer messages on stderr: -q hides progress, -qq warnings too.",
 )
+
+
+def cube_container(path: str) -> bool:
+    """Whether ``path`` names a cube-map container (.dds, .ktx2): one file, six faces."""
+    return Path(path).suffix.lower() in CUBE_EXTENSIONS
 
 
 def faces_pattern(path: str) -> bool:

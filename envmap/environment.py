@@ -206,12 +206,26 @@ class EnvironmentMap:
         compression: str | None = None,
         linear: bool | None = None,
         drop_alpha: bool = False,
+        mips: bool = False,
     ) -> list[Path]:
-        """Write the map; shorthand for :func:`envmap.write` (same options)."""
-        from .io.write_map import write
+        """Write the map; :func:`envmap.write` with the same options, and ``mips``.
 
+        Parameters
+        ----------
+        mips : bool
+            For a cube container (``.dds``, ``.ktx2``): also write the full
+            box-filtered, solid-angle-weighted mip chain (each level keeps the
+            flux of the one above); the face size must be a power of two.
+        """
+        from .io.write_map import gl_faces, write
+
+        levels = None
+        if mips:
+            from .sampling.mipmap import cube_mip_chain
+
+            levels = cube_mip_chain(gl_faces(self.pixels, self.layout, self.preset))[1:]
         return write(self, path, overwrite=overwrite, dtype=dtype, compression=compression,
-                     linear=linear, drop_alpha=drop_alpha)
+                     linear=linear, drop_alpha=drop_alpha, mip_levels=levels)
 
     def __repr__(self) -> str:
         shape = "x".join(map(str, self.pixels.shape))

@@ -27,6 +27,7 @@ from __future__ import annotations
 from envmap.io._atomic import check_targets, staged_files
 from envmap.io._colour import linear_to_srgb, srgb_to_linear
 from envmap.io._formats import (
+    CUBE_EXTENSIONS,
     DISPLAY_EXTENSIONS,
     FILE_FORMATS,
     SUPPORTED_EXTENSIONS,
@@ -46,6 +47,7 @@ __all__ = [
     "SUPPORTED_EXTENSIONS",
     "FILE_FORMATS",
     "DISPLAY_EXTENSIONS",
+    "CUBE_EXTENSIONS",
     "FileFormat",
     "format_for_path",
     "check_targets",

@@ -14,7 +14,7 @@ from pathlib import Path
 
 from envmap.errors import ImageIOError
 
-__all__ = ["FileFormat", "FILE_FORMATS", "SUPPORTED_EXTENSIONS", "DISPLAY_EXTENSIONS",
+__all__ = ["FileFormat", "FILE_FORMATS", "SUPPORTED_EXTENSIONS", "DISPLAY_EXTENSIONS", "CUBE_EXTENSIONS",
            "format_for_path"]
 
 
@@ -36,6 +36,10 @@ class FileFormat:
     compressions : tuple of str
         Compression names accepted on write, default first; empty when the
         format offers no choice.
+    cube : bool
+        A cube-map container (DDS, KTX2): one file holding six faces in the
+        GL table's order and orientation, with optional mip levels; read and
+        written by envmap itself, not OpenImageIO.
     """
 
     name: str
@@ -43,6 +47,7 @@ class FileFormat:
     dtypes: tuple[str, ...]
     channel_counts: tuple[int, ...] | None
     compressions: tuple[str, ...] = ()
+    cube: bool = False
 
     @property
     def stores_alpha(self) -> bool:
@@ -88,6 +93,11 @@ _TIFF = FileFormat(
     compressions=("zip", "none", "lzw", "packbits"),
 )
 
+_DDS = FileFormat(name="dds", label="DDS", dtypes=("half", "float"), channel_counts=(1, 2, 3, 4),
+                  cube=True)
+_KTX2 = FileFormat(name="ktx2", label="KTX2", dtypes=("half", "float", "rg11b10", "rgb9e5"),
+                   channel_counts=(1, 2, 3, 4), cube=True)
+
 FILE_FORMATS: dict[str, FileFormat] = {
     ".exr": _OPENEXR,
     ".hdr": _HDR,
@@ -96,11 +106,17 @@ FILE_FORMATS: dict[str, FileFormat] = {
     ".jpeg": _JPEG,
     ".tif": _TIFF,
     ".tiff": _TIFF,
+    ".dds": _DDS,
+    ".ktx2": _KTX2,
 }
 """File extension (lower case, with the dot) -> the format it selects."""
 
 SUPPORTED_EXTENSIONS: tuple[str, ...] = tuple(sorted(FILE_FORMATS))
 """Every extension ``read_image`` and ``write_image`` accept."""
+
+CUBE_EXTENSIONS: tuple[str, ...] = tuple(
+    extension for extension, file_format in FILE_FORMATS.items() if file_format.cube)
+"""Extensions of the cube-map containers (one file, six faces, mip levels)."""
 
 DISPLAY_EXTENSIONS: tuple[str, ...] = tuple(
     extension for extension, file_format in FILE_FORMATS.items() if file_format.stores_display())

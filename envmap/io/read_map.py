@@ -12,6 +12,7 @@ from ..errors import ImageIOError, LayoutError
 from ..projections import LAYOUT_NAMES, get_projection
 from ..projections.presets import get_preset
 from ..projections.registry import aspect_summary, layout_for_aspect
+from ._formats import CUBE_EXTENSIONS
 from ._read import ImageData, read_image
 
 __all__ = ["read", "detect_layout"]
@@ -86,6 +87,8 @@ def read(
             f"{path_text}: a {FACE_TOKEN} pattern names six face files (layout 'faces'); "
             f"got layout {layout!r}"
         )
+    if Path(path_text).suffix.lower() in CUBE_EXTENSIONS:
+        return _read_cube(Path(path_text), layout, preset)
     if FACE_TOKEN in path_text or layout == "faces":
         return _read_faces(path_text, preset, linear)
     data = read_image(Path(path_text), linear=linear)
@@ -107,6 +110,28 @@ def read(
                 if k not in (LAYOUT_ATTRIBUTE, PRESET_ATTRIBUTE)}
     return EnvironmentMap(data.pixels, layout, preset, tuple(data.channel_names),
                           data.alpha_channel, metadata, path_text, data.source_dtype)
+
+
+def _read_cube(path: Path, layout: str | None, preset: str | None) -> EnvironmentMap:
+    """A DDS or KTX2 cube's level 0 as a ``faces`` map with the GL preset (its layout)."""
+    from .dds import read_dds
+    from .ktx2 import read_ktx2
+
+    if layout not in (None, "faces") or preset not in (None, "gl"):
+        raise LayoutError(f"{path}: a {path.suffix} cube holds GL-ordered faces (layout 'faces', "
+                          f"preset 'gl'); got layout {layout!r}, preset {preset!r}")
+    cube = read_dds(path) if path.suffix.lower() == ".dds" else read_ktx2(path)
+    rgba = cube.levels[0]
+    alpha = rgba[..., 3:]
+    names: tuple[str, ...]
+    if np.all(alpha == 1.0):
+        pixels, names, alpha_channel = rgba[..., :3], ("R", "G", "B"), None
+    else:  # associated in memory, as every map envmap holds
+        pixels = np.concatenate([rgba[..., :3] * alpha, alpha], axis=-1)
+        names, alpha_channel = ("R", "G", "B", "A"), 3
+    metadata = {"envmap:mip_levels": len(cube.levels)}
+    return EnvironmentMap(np.ascontiguousarray(pixels), "faces", "gl", names, alpha_channel,
+                          metadata, str(path), cube.dtype)
 
 
 def _known_presets() -> tuple[str, ...]:

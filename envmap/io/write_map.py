@@ -6,11 +6,14 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, Literal
 
+import numpy as np
+
 from ..conventions import FACE_TOKEN, LAYOUT_ATTRIBUTE, PRESET_ATTRIBUTE
 from ..errors import ImageIOError
+from ..projections import CUBE_LAYOUTS, get_layout, get_projection
 from ..projections.presets import get_preset
 from ._atomic import check_targets
-from ._formats import format_for_path
+from ._formats import CUBE_EXTENSIONS, format_for_path
 from ._write import write_image, write_images
 
 if TYPE_CHECKING:
@@ -28,11 +31,14 @@ def write(
     compression: str | None = None,
     linear: bool | None = None,
     drop_alpha: bool = False,
+    mip_levels: Sequence[np.ndarray] | None = None,
 ) -> list[Path]:
     """Write an environment map; the format follows the extension.
 
     ``faces`` needs a path with a ``{face}`` token; the six files are
-    written all or nothing.  EXR lat-longs and ``openexr`` vstrips carry
+    written all or nothing.  A cube container (``.dds``, ``.ktx2``) holds
+    any cube layout as one file, its faces rearranged into the GL table's
+    order and orientation (texels are moved, never resampled).  EXR lat-longs and ``openexr`` vstrips carry
     the standard OpenEXR ``envmap`` attribute.  Every file records the
     layout and preset as ``envmap:layout`` / ``envmap:preset``.
 
@@ -53,6 +59,10 @@ def write(
     drop_alpha : bool
         Leave the alpha channel out (colour stays associated: composited
         over black), for formats that store no alpha (.hdr, .jpg).
+    mip_levels : sequence of (6, n, n, C) arrays, optional
+        For a cube container: the mip levels below level 0, GL faces, each
+        half the one before (``envmap.sampling.mipmap.cube_mip_chain`` makes
+        them; ``EnvironmentMap.write(mips=True)`` does it for you).
 
     Returns
     -------
@@ -66,6 +76,13 @@ def write(
         pixels, names, alpha_channel = pixels[..., keep], tuple(names[k] for k in keep), None
     metadata = {**env.metadata, LAYOUT_ATTRIBUTE: env.layout, PRESET_ATTRIBUTE: env.preset}
     output_paths(path_text, env.layout, env.preset)      # refuses a misplaced {face} token
+    file_format = format_for_path(Path(path_text), "write")
+    if file_format.cube:
+        return [_write_cube(Path(path_text), env, pixels, alpha_channel, file_format, dtype,
+                            mip_levels, overwrite)]
+    if mip_levels:
+        raise ImageIOError(f"{path_text}: mip levels are written into cube containers "
+                           f"({', '.join(CUBE_EXTENSIONS)}); {file_format.label} holds one image")
     if env.layout == "faces":
         face_names = get_preset(env.preset).face_names
         chosen = range(6) if env.face_subset is None else env.face_subset
@@ -85,6 +102,62 @@ def write(
     return [Path(path_text)]
 
 
+def gl_faces(pixels: np.ndarray, layout: str, preset: str) -> np.ndarray:
+    """(6, N, N, C) faces in the GL table's order and orientation, from any cube layout."""
+    from ..projections.cube import rearrangement
+
+    image = pixels.reshape(-1, pixels.shape[-2], pixels.shape[-1]) if layout == "faces" else pixels
+    size = get_projection(layout, preset).size_of(image.shape)
+    index, _ = rearrangement(layout, preset, "faces", "gl", size)
+    flat = image.reshape(-1, image.shape[-1])
+    return flat[index.ravel()].reshape(6, size, size, image.shape[-1])
+
+
+def _rgba(faces: np.ndarray, alpha_channel: int | None, path: Path) -> np.ndarray:
+    """Straight RGBA from associated Y, YA, RGB or RGBA (alpha 1 where there is none)."""
+    channels = faces.shape[-1]
+    if alpha_channel is not None:
+        alpha = faces[..., alpha_channel:alpha_channel + 1]
+        colour = np.delete(faces, alpha_channel, axis=-1)
+        colour = np.divide(colour, alpha, out=np.zeros_like(colour), where=alpha > 0)
+    else:
+        alpha = np.ones(faces.shape[:-1] + (1,), np.float32)
+        colour = faces
+    if colour.shape[-1] == 1:
+        colour = np.repeat(colour, 3, axis=-1)
+    if colour.shape[-1] != 3:
+        raise ImageIOError(f"{path}: cannot write a cube with {channels} channels; expected "
+                           "Y, YA, RGB or RGBA")
+    return np.concatenate([colour, alpha], axis=-1).astype(np.float32)
+
+
+def _write_cube(path: Path, env: EnvironmentMap, pixels: np.ndarray, alpha_channel: int | None,
+                file_format, dtype: str | None, mip_levels, overwrite: bool) -> Path:
+    """A cube map into a DDS or KTX2 file: level 0 from the map, then ``mip_levels``."""
+    import warnings
+
+    from ..errors import EnvmapWarning
+    from .dds import write_dds
+    from .ktx2 import KTX2_FORMATS, write_ktx2
+
+    if not get_layout(env.layout).is_cube:
+        raise ImageIOError(f"{path}: a {file_format.label} file holds a cube map; this map is "
+                           f"{env.layout!r} (convert it to a cube layout first, e.g. --to faces)")
+    dtype = dtype or file_format.default_dtype
+    levels = [_rgba(gl_faces(pixels, env.layout, env.preset), alpha_channel, path)]
+    levels += [_rgba(np.asarray(level, np.float32), alpha_channel, path)
+               for level in mip_levels or ()]
+    if file_format.name == "dds":
+        write_dds(path, levels, dtype, overwrite=overwrite)
+        return path
+    _, clamped = write_ktx2(path, levels, dtype, overwrite=overwrite)
+    if clamped:
+        warnings.warn(f"{path}: {clamped} values outside what {KTX2_FORMATS[dtype].name} holds "
+                      "(negative, NaN or beyond its largest value) were clamped",
+                      EnvmapWarning, stacklevel=3)
+    return path
+
+
 def output_paths(path: str | Path, layout: str, preset: str,
                  faces: Sequence[str] | None = None) -> list[Path]:
     """The files writing a map of ``layout`` to ``path`` makes: one, or one per face.
@@ -96,6 +169,12 @@ def output_paths(path: str | Path, layout: str, preset: str,
         name of any other layout.
     """
     path_text = str(path)
+    if Path(path_text).suffix.lower() in CUBE_EXTENSIONS:
+        if not get_layout(layout).is_cube:
+            raise ImageIOError(
+                f"{path_text}: a {Path(path_text).suffix} file holds a cube map; expected a cube "
+                f"layout ({', '.join(CUBE_LAYOUTS)}), got {layout!r}")
+        return [Path(path_text)]
     if layout == "faces":
         if FACE_TOKEN not in path_text:
             raise ImageIOError(

@@ -76,3 +76,39 @@ class CubeLayout(Projection):
 
     def __repr__(self) -> str:
         return f"CubeLayout({self.name!r}, preset={self.preset!r})"
+
+
+def rearrangement(source: str, source_preset: str, target: str, target_preset: str,
+                  face_size: int) -> tuple[np.ndarray, np.ndarray]:
+    """Where each texel of one cube layout comes from in another: a pure rearrangement.
+
+    Cube layouts hold the same texels in other places and orientations, so
+    each target texel centre looks exactly where one source texel centre
+    does (docs/conventions.md §5).
+
+    Parameters
+    ----------
+    source, source_preset : str
+        The layout and preset the pixels are in.
+    target, target_preset : str
+        The layout and preset wanted.
+    face_size : int
+        N, the face edge.
+
+    Returns
+    -------
+    index : (H, W) int64
+        Flat index into the source image (H_s x W_s, faces as a vstrip) of
+        every target texel; 0 where ``valid`` is False.
+    valid : (H, W) bool
+        False in the empty cells of crosses.
+    """
+    source_projection = CubeLayout(source, source_preset)
+    target_projection = CubeLayout(target, target_preset)
+    height, width = source_projection.image_shape(face_size)
+    dirs, valid = target_projection.texel_directions(target_projection.image_shape(face_size))
+    uv, seen = source_projection.to_uv(np.where(valid[..., None], dirs, 1.0), (height, width))
+    column = np.clip(np.floor(uv[..., 0] * width).astype(np.int64), 0, width - 1)
+    row = np.clip(np.floor(uv[..., 1] * height).astype(np.int64), 0, height - 1)
+    valid = valid & seen
+    return np.where(valid, row * width + column, 0), valid

@@ -132,3 +132,52 @@ def _sampling_validity(projection: Projection, shape: tuple[int, int]) -> np.nda
     """Texels the kernels may read: centre on the disk, or inside a cube cell."""
     _, valid = projection.texel_directions(shape)
     return valid
+
+
+def cube_mip_chain(faces: np.ndarray, count: int | None = None) -> list[np.ndarray]:
+    """A box-filtered, solid-angle-weighted mip chain of six cube faces.
+
+    Each texel of level k + 1 is the mean of the 2 x 2 texels under it,
+    weighted by their solid angles, so every level keeps the flux of the one
+    above it exactly (a cube texel's solid angle is the sum of its four
+    children's).
+
+    Parameters
+    ----------
+    faces : (6, N, N, C) array_like
+        Level 0; N a power of two.
+    count : int, optional
+        Levels wanted, level 0 included; default all, down to 1 x 1.
+
+    Returns
+    -------
+    list of (6, N / 2^k, N / 2^k, C) float32 arrays
+        Level 0 first.
+
+    Raises
+    ------
+    ArgumentError
+        For a face size that is not a power of two, or a count beyond the chain.
+    """
+    from ..errors import ArgumentError
+    from ..projections.cube import cube_texel_solid_angles
+
+    level = np.asarray(faces, dtype=np.float32)
+    size = level.shape[1]
+    if level.ndim != 4 or level.shape[0] != 6 or level.shape[2] != size or size < 1:
+        raise ArgumentError(f"expected faces of shape (6, N, N, C); got {level.shape}")
+    if size & (size - 1):
+        raise ArgumentError(f"a mip chain needs a power-of-two face size; got {size}")
+    full = size.bit_length()
+    count = full if count is None else count
+    if not 1 <= count <= full:
+        raise ArgumentError(f"a {size}-texel face has 1 to {full} mip levels; got {count}")
+    chain = [level]
+    for _ in range(count - 1):
+        n = level.shape[1]
+        omega = cube_texel_solid_angles(n)[None, :, :, None]
+        weighted = (level.astype(np.float64) * omega).reshape(6, n // 2, 2, n // 2, 2, -1)
+        weight = omega.reshape(1, n // 2, 2, n // 2, 2, 1).sum(axis=(2, 4))
+        level = (weighted.sum(axis=(2, 4)) / weight).astype(np.float32)
+        chain.append(level)
+    return chain
