@@ -22,7 +22,7 @@ import click
 from envmap.conventions import FACE_TOKEN
 from envmap.errors import EnvmapError
 from envmap.io import CUBE_EXTENSIONS, FILE_FORMATS
-from envmap.limits import MAX_SUPERSAMPLE
+from envmap.limits import MAX_SIZE, MAX_SUPERSAMPLE
 from envmap.projections import LAYOUT_NAMES
 from envmap.projections.presets import PRESETS
 from envmap.sampling.quality import FILTERS, NAN_POLICIES, QUALITY_LEVELS, choice_help
@@ -228,7 +228,7 @@ preset_opt = click.option(
          "inputs, else openexr.",
 )
 size_opt = click.option(
-    "--size", type=click.IntRange(min=1), default=None,
+    "--size", type=click.IntRange(min=1, max=MAX_SIZE), default=None,
     help="Output size: lat-long width (even), cube face edge, or mirror ball / angular "
          "edge. Default: keep the input's resolution.",
 )

@@ -11,11 +11,14 @@ import os
 
 from .errors import ArgumentError, ResourceError
 
-__all__ = ["MAX_SUPERSAMPLE", "MAX_SAMPLES", "available_memory", "check_memory",
+__all__ = ["MAX_SUPERSAMPLE", "MAX_SAMPLES", "MAX_SIZE", "available_memory", "check_memory",
            "check_supersample", "format_bytes"]
 
 MAX_SUPERSAMPLE = 256
 """Largest ``supersample`` (samples per texel and axis) accepted: 65536 samples a texel."""
+
+MAX_SIZE = 1 << 20
+"""Largest ``size`` (a lat-long's width, a face or disk edge) accepted on the command line."""
 
 MAX_SAMPLES = 1 << 36
 """Most samples one conversion may take (about 10 minutes of one core's work)."""
