@@ -64,6 +64,7 @@ from . import options  # noqa: E402
 from .batch import INTERRUPT_REPORTED, batch  # noqa: E402
 from .convert import convert  # noqa: E402
 from .info import info  # noqa: E402
+from .presets import presets  # noqa: E402
 from .render import render  # noqa: E402
 
 __all__ = ["cli", "configure_logging", "Interrupted", "main"]
@@ -250,6 +251,7 @@ cli.add_command(convert)
 cli.add_command(info)
 cli.add_command(batch)
 cli.add_command(render)
+cli.add_command(presets)
 
 
 def main() -> None:

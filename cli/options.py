@@ -207,7 +207,10 @@ output_arg = click.argument("out_path", metavar="OUT", callback=_check_pattern)
 # --- options -----------------------------------------------------------------
 
 _layouts = click.Choice(LAYOUT_NAMES)
-_presets = click.Choice(tuple(PRESETS))
+PRESET_NAMES: tuple[str, ...] = tuple(PRESETS)
+"""Every preset's name, from the preset registry."""
+
+_presets = click.Choice(PRESET_NAMES)
 
 to_opt = click.option(
     "--to", "to_layout", type=_layouts, required=True,

@@ -68,7 +68,7 @@ def test_ktx2_float_round_trip_is_exact_to_the_format(tmp_path, dtype):
     _, clamped = write_ktx2(tmp_path / "c.ktx2", levels, dtype)
     cube = read_ktx2(tmp_path / "c.ktx2")
     assert clamped == 0 and cube.dtype == dtype and len(cube.levels) == 5
-    assert cube.metadata == {"KTXorientation": "rd", "KTXwriter": "envmap"}
+    assert cube.metadata == {"KTXorientation": "rd", "KTXwriter": "envmap"}   # written bare
     for got, expected in zip(cube.levels, stored(levels, dtype)):
         np.testing.assert_array_equal(got, expected)
 
@@ -120,6 +120,20 @@ def test_any_cube_layout_round_trips_through_a_container_texel_for_texel(tmp_pat
     assert (back.layout, back.preset) == ("faces", "gl")
     again = envmap.convert(back, layout, preset=preset)
     np.testing.assert_array_equal(again.pixels, source.pixels)
+
+
+@pytest.mark.parametrize("preset", ["unity", "unreal", "threejs", "gltf", "godot"])
+def test_an_engine_preset_goes_into_a_container_as_that_engines_faces(tmp_path, preset):
+    source = envmap.convert(envmap.read(LATLONG), "faces", size=8, preset=preset)
+    source.write(tmp_path / "c.ktx2", dtype="float")
+    source.write(tmp_path / "c.dds", dtype="float")
+    np.testing.assert_array_equal(read_ktx2(tmp_path / "c.ktx2").levels[0][..., :3],
+                                  source.pixels)           # the preset's own faces, as stored
+    assert envmap.read(tmp_path / "c.ktx2").preset == preset     # recorded in the key/values
+    dds = envmap.read(tmp_path / "c.dds", preset=preset)          # DDS records nothing
+    np.testing.assert_array_equal(dds.pixels, source.pixels)
+    with pytest.raises(envmap.LayoutError, match="GL table"):
+        envmap.read(tmp_path / "c.dds", preset="openexr")
 
 
 # --- packed floats ----------------------------------------------------------------------

@@ -282,6 +282,7 @@ def _level_bytes(level: NDArray, pixel_format: Ktx2Format) -> tuple[bytes, int]:
 
 
 def encode_ktx2(levels: Sequence[NDArray], dtype: str = "half", *, writer: str = "envmap",
+                metadata: dict[str, str] | None = None,
                 path: Path = Path("cube.ktx2")) -> tuple[bytes, int]:
     """The bytes of a KTX2 cube holding ``levels``, and how many values were clamped."""
     if dtype not in KTX2_FORMATS:
@@ -290,7 +291,7 @@ def encode_ktx2(levels: Sequence[NDArray], dtype: str = "half", *, writer: str =
     pixel_format = KTX2_FORMATS[dtype]
     size = check_levels(levels, path)
     dfd = _dfd(pixel_format)
-    kvd = _key_values({"KTXorientation": "rd", "KTXwriter": writer})
+    kvd = _key_values({**(metadata or {}), "KTXorientation": "rd", "KTXwriter": writer})
     dfd_offset = HEADER_BYTES + LEVEL_INDEX_BYTES * len(levels)
     kvd_offset = dfd_offset + len(dfd)
     data_start = kvd_offset + len(kvd)
@@ -321,7 +322,8 @@ def encode_ktx2(levels: Sequence[NDArray], dtype: str = "half", *, writer: str =
 
 
 def write_ktx2(path: str | Path, levels: Sequence[NDArray], dtype: str = "half", *,
-               overwrite: bool = False, writer: str = "envmap") -> tuple[Path, int]:
+               overwrite: bool = False, writer: str = "envmap",
+               metadata: dict[str, str] | None = None) -> tuple[Path, int]:
     """Write a cube map as a KTX2 file, atomically.
 
     Parameters
@@ -338,6 +340,8 @@ def write_ktx2(path: str | Path, levels: Sequence[NDArray], dtype: str = "half",
         Replace an existing file.
     writer : str
         The ``KTXwriter`` value.
+    metadata : dict of str to str, optional
+        More key/value pairs (envmap records ``envmap:preset``).
 
     Returns
     -------
@@ -350,7 +354,7 @@ def write_ktx2(path: str | Path, levels: Sequence[NDArray], dtype: str = "half",
     from ._atomic import check_targets
 
     target = Path(path)
-    data, clamped = encode_ktx2(levels, dtype, writer=writer, path=target)
+    data, clamped = encode_ktx2(levels, dtype, writer=writer, metadata=metadata, path=target)
     check_targets([target], overwrite=overwrite)
     with staged_files([target]) as (temporary,):
         temporary.write_bytes(data)

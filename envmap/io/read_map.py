@@ -115,12 +115,19 @@ def read(
 def _read_cube(path: Path, layout: str | None, preset: str | None) -> EnvironmentMap:
     """A DDS or KTX2 cube's level 0 as a ``faces`` map with the GL preset (its layout)."""
     from .dds import read_dds
-    from .ktx2 import read_ktx2
+    from .ktx2 import Ktx2Cube, read_ktx2
 
-    if layout not in (None, "faces") or preset not in (None, "gl"):
-        raise LayoutError(f"{path}: a {path.suffix} cube holds GL-ordered faces (layout 'faces', "
-                          f"preset 'gl'); got layout {layout!r}, preset {preset!r}")
-    cube = read_dds(path) if path.suffix.lower() == ".dds" else read_ktx2(path)
+    if layout not in (None, "faces") or (preset is not None and not get_preset(preset).gl_table):
+        raise LayoutError(f"{path}: a {path.suffix} cube holds faces in the GL table's order "
+                          f"(layout 'faces', a GL-table preset such as gl); got layout "
+                          f"{layout!r}, preset {preset!r}")
+    is_dds = path.suffix.lower() == ".dds"
+    cube = read_dds(path) if is_dds else read_ktx2(path)
+    recorded = cube.metadata if isinstance(cube, Ktx2Cube) else {}   # DDS carries none
+    if preset is None:
+        preset = recorded.get(PRESET_ATTRIBUTE, "gl")
+        if preset not in _known_presets() or not get_preset(preset).gl_table:
+            preset = "gl"
     rgba = cube.levels[0]
     alpha = rgba[..., 3:]
     names: tuple[str, ...]
@@ -130,7 +137,7 @@ def _read_cube(path: Path, layout: str | None, preset: str | None) -> Environmen
         pixels = np.concatenate([rgba[..., :3] * alpha, alpha], axis=-1)
         names, alpha_channel = ("R", "G", "B", "A"), 3
     metadata = {"envmap:mip_levels": len(cube.levels)}
-    return EnvironmentMap(np.ascontiguousarray(pixels), "faces", "gl", names, alpha_channel,
+    return EnvironmentMap(np.ascontiguousarray(pixels), "faces", preset, names, alpha_channel,
                           metadata, str(path), cube.dtype)
 
 

@@ -102,13 +102,23 @@ def write(
     return [Path(path_text)]
 
 
+def container_preset(preset: str) -> str:
+    """The preset a cube container stores a map of ``preset`` in: its own if its faces
+    follow the GL table (every engine's), else ``gl``."""
+    return preset if get_preset(preset).gl_table else "gl"
+
+
 def gl_faces(pixels: np.ndarray, layout: str, preset: str) -> np.ndarray:
-    """(6, N, N, C) faces in the GL table's order and orientation, from any cube layout."""
+    """(6, N, N, C) faces in the GL table's order and orientation, from any cube layout.
+
+    The faces are those of :func:`container_preset` (the map's own preset
+    where it follows the GL table), rearranged, never resampled.
+    """
     from ..projections.cube import rearrangement
 
     image = pixels.reshape(-1, pixels.shape[-2], pixels.shape[-1]) if layout == "faces" else pixels
     size = get_projection(layout, preset).size_of(image.shape)
-    index, _ = rearrangement(layout, preset, "faces", "gl", size)
+    index, _ = rearrangement(layout, preset, "faces", container_preset(preset), size)
     flat = image.reshape(-1, image.shape[-1])
     return flat[index.ravel()].reshape(6, size, size, image.shape[-1])
 
@@ -150,7 +160,8 @@ def _write_cube(path: Path, env: EnvironmentMap, pixels: np.ndarray, alpha_chann
     if file_format.name == "dds":
         write_dds(path, levels, dtype, overwrite=overwrite)
         return path
-    _, clamped = write_ktx2(path, levels, dtype, overwrite=overwrite)
+    _, clamped = write_ktx2(path, levels, dtype, overwrite=overwrite,
+                            metadata={PRESET_ATTRIBUTE: container_preset(env.preset)})
     if clamped:
         warnings.warn(f"{path}: {clamped} values outside what {KTX2_FORMATS[dtype].name} holds "
                       "(negative, NaN or beyond its largest value) were clamped",
