@@ -173,13 +173,13 @@ def convert(ctx, in_path, out_path, to_layout, from_layout, from_preset, size, q
         raise click.BadParameter("--mips writes mip levels into a .dds or .ktx2 cube; got "
                                  f"{out_path!r}", ctx=ctx, param_hint="'--mips'")
     if faces is not None:
-        from envmap.projections.presets import PRESETS
+        from envmap.projections.presets import get_preset
 
         if to_layout != "faces":
             raise click.BadParameter(
                 f"--faces selects faces of --to faces; got --to {to_layout}",
                 ctx=ctx, param_hint="'--faces'")
-        known = PRESETS[preset or "openexr"].face_names
+        known = get_preset(preset or "openexr").face_names
         unknown = [name for name in faces if name not in known]
         if unknown:
             raise click.BadParameter(

@@ -24,7 +24,7 @@ from envmap.errors import EnvmapError
 from envmap.io import CUBE_EXTENSIONS, FILE_FORMATS
 from envmap.limits import MAX_SIZE, MAX_SUPERSAMPLE
 from envmap.projections import LAYOUT_NAMES
-from envmap.projections.presets import PRESETS
+from envmap.projections.presets import PRESETS, USER_PRESET_SUFFIX, get_preset
 from envmap.sampling.quality import FILTERS, NAN_POLICIES, QUALITY_LEVELS, choice_help
 
 __all__ = [
@@ -210,7 +210,24 @@ _layouts = click.Choice(LAYOUT_NAMES)
 PRESET_NAMES: tuple[str, ...] = tuple(PRESETS)
 """Every preset's name, from the preset registry."""
 
-_presets = click.Choice(PRESET_NAMES)
+
+class PresetChoice(click.Choice):
+    """A preset's name, or a ``.toml`` file holding a studio's own preset."""
+
+    def convert(self, value, param, ctx):
+        if isinstance(value, str) and value.endswith(USER_PRESET_SUFFIX):
+            try:
+                get_preset(value)
+            except EnvmapError as error:
+                self.fail(str(error), param, ctx)
+            return value
+        return super().convert(value, param, ctx)
+
+    def get_metavar(self, param, ctx=None):
+        return "[" + "|".join(self.choices) + "|FILE.toml]"
+
+
+_presets = PresetChoice(PRESET_NAMES)
 
 to_opt = click.option(
     "--to", "to_layout", type=_layouts, required=True,

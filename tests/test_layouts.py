@@ -157,6 +157,6 @@ def test_cube_layouts_convert_by_copying_texels(layout, preset, quality):
     nearest = np.argmax(out_dirs[valid].reshape(-1, 3) @ source_dirs.reshape(-1, 3).T, axis=1)
     expected = source.pixels.reshape(-1, 3)[nearest]
     np.testing.assert_array_equal(out.pixels[valid].reshape(-1, 3), expected)
-    # and back, bit for bit
-    back = envmap.convert(out, "faces", quality=quality)
+    # and back, bit for bit (the faces' preset named: by default a cube keeps its own)
+    back = envmap.convert(out, "faces", preset="openexr", quality=quality)
     np.testing.assert_array_equal(back.pixels, source.pixels)

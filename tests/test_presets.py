@@ -165,3 +165,46 @@ def test_the_presets_command_lists_every_preset_and_shows_one(tmp_path):
     assert strip.pixels.shape == (128, 768, 3)
     result = CliRunner().invoke(cli, ["presets", "nosuch"])
     assert result.exit_code == 2
+
+
+STUDIO = """
+name = "studio"
+description = "in-house cubes: the GL table, Z up"
+faces = "gl"
+matrix = [[1, 0, 0], [0, 0, 1], [0, -1, 0]]
+face_names = ["right", "left", "top", "bottom", "front", "back"]
+"""
+
+
+def test_a_studio_preset_from_a_toml_file_works_like_a_built_in_one(tmp_path):
+    plain, turned = tmp_path / "studio.toml", tmp_path / "turned.toml"
+    plain.write_text(STUDIO)
+    turned.write_text(STUDIO + "rotate = { top = 90 }\nflip = { back = 'horizontal' }\n")
+    source = envmap.convert(envmap.read("samples/sky_latlong.exr"), "hcross", size=16)
+    faces = envmap.convert(source, "faces", preset=str(plain))
+    np.testing.assert_array_equal(envmap.convert(faces, "hcross").pixels, source.pixels)
+    other = envmap.convert(source, "faces", preset=str(turned))
+    # rotate: the stored image turned a quarter clockwise; flip: mirrored left to right
+    np.testing.assert_array_equal(other.pixels[2], np.rot90(faces.pixels[2], k=-1))
+    np.testing.assert_array_equal(other.pixels[5], faces.pixels[5][:, ::-1])
+    np.testing.assert_array_equal(other.pixels[0], faces.pixels[0])
+    # the matrix is the frame: the "top" face looks along the studio's +Y, which M takes
+    # to envmap's -Z (M's second column)
+    stored, _ = envmap.texel_directions("faces", 4, preset=str(plain))
+    centre = stored[2].mean(axis=(0, 1))
+    np.testing.assert_allclose(centre / np.linalg.norm(centre), [0, 0, -1], atol=1e-9)
+
+
+@pytest.mark.parametrize("text, key", [
+    ("matrix = [[1, 0, 0], [0, 2, 1], [0, -1, 0]]", "matrix"),
+    ("faces = 'dx'", "faces"),
+    ("face_names = ['a', 'a', 'b', 'c', 'd', 'e']", "face_names"),
+    ("rotate = { px = 45 }", "rotate.px"),
+    ("colour = 'red'", "colour"),
+])
+def test_a_bad_studio_preset_names_the_key(tmp_path, text, key):
+    path = tmp_path / "bad.toml"
+    path.write_text(text + "\n")
+    with pytest.raises(envmap.LayoutError, match=f"bad.toml: key '{key}'"):
+        envmap.convert(envmap.read("samples/sky_latlong.exr"), "vstrip", size=4,
+                       preset=str(path))

@@ -15,6 +15,7 @@ shows in that engine what the engine shows for the source lat-long itself.
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 from typing import Literal
 
@@ -23,7 +24,7 @@ import numpy as np
 from ..conventions import AXES, FACE_NAMES
 from ..errors import LayoutError
 
-__all__ = ["Preset", "PRESETS", "get_preset"]
+__all__ = ["Preset", "PRESETS", "get_preset", "load_preset", "USER_PRESET_SUFFIX"]
 
 _AXIS = {"+x": 0, "-x": 1, "+y": 2, "-y": 3, "+z": 4, "-z": 5}
 
@@ -94,7 +95,7 @@ PresetName = Literal["openexr", "gl", "unity", "unreal", "godot", "threejs", "th
                      "mitsuba"]
 """Type of a preset name (the keys of :data:`PRESETS`)."""
 
-_OPENEXR_FACES = (
+_OPENEXR_FACES: tuple[tuple[str, str, str], ...] = (
     ("+x", "+z", "+y"),
     ("-x", "-z", "+y"),
     ("+y", "+x", "+z"),
@@ -104,7 +105,7 @@ _OPENEXR_FACES = (
 )
 """OpenEXR's cube (ImfEnvmap): upright, non-mirrored views from inside a right-handed world."""
 
-_GL_FACES = (
+_GL_FACES: tuple[tuple[str, str, str], ...] = (
     ("+x", "-z", "+y"),
     ("-x", "+z", "+y"),
     ("+y", "+x", "-z"),
@@ -198,11 +199,145 @@ PRESETS: dict[str, Preset] = {
 """Every known preset, by name."""
 
 
+USER_PRESET_SUFFIX = ".toml"
+"""A preset name ending so is a file: a studio's own convention (see :func:`load_preset`)."""
+
+_FACE_TABLES = {"gl": _GL_FACES, "openexr": _OPENEXR_FACES}
+_ROTATIONS = {0: 0, 90: 1, 180: 2, 270: 3}
+
+
+def _turned(face: tuple[str, str, str], quarter_turns: int, flip: str | None
+            ) -> tuple[str, str, str]:
+    """A face's (F, R, U) after turning its image clockwise and flipping it."""
+    negate = {"+x": "-x", "-x": "+x", "+y": "-y", "-y": "+y", "+z": "-z", "-z": "+z"}
+    axis, right, up = face
+    for _ in range(quarter_turns):           # clockwise: the old up becomes the new right
+        right, up = up, negate[right]
+    if flip == "horizontal":
+        right = negate[right]
+    elif flip == "vertical":
+        up = negate[up]
+    return axis, right, up
+
+
+def load_preset(path: str) -> Preset:
+    """A preset from a TOML file, for conventions no built-in preset covers.
+
+    Keys: ``name`` and ``description`` (strings); ``faces``: ``"gl"``,
+    ``"openexr"`` or six ``[F, R, U]`` triples of ``"+x"``-style axis names in
+    storage order; ``matrix``: M, a 3x3 signed permutation with
+    ``d_envmap = M d_program`` (default the identity); ``face_names``: six
+    file tokens; ``rotate``: per stored face token, 0, 90, 180 or 270 degrees
+    clockwise; ``flip``: per token, ``"horizontal"`` or ``"vertical"``;
+    ``source``: where the convention comes from.
+
+    Raises
+    ------
+    LayoutError
+        Naming the file and the key, what was expected and what was found.
+    """
+    try:
+        import tomllib
+    except ModuleNotFoundError:  # Python 3.10
+        import tomli as tomllib
+
+    def fail(key: str, expected: str, found: object) -> LayoutError:
+        return LayoutError(f"{path}: key '{key}': expected {expected}; found {found!r}")
+
+    try:
+        with open(path, "rb") as handle:
+            data = tomllib.load(handle)
+    except FileNotFoundError:
+        raise LayoutError(f"{path}: cannot read preset: no such file") from None
+    except (OSError, tomllib.TOMLDecodeError) as error:
+        raise LayoutError(f"{path}: cannot read preset: {error}") from None
+    known = {"name", "description", "faces", "matrix", "face_names", "rotate", "flip", "source"}
+    for key in data:
+        if key not in known:
+            raise fail(key, f"one of {', '.join(sorted(known))}", key)
+    name = data.get("name", path)
+    if not isinstance(name, str) or not name:
+        raise fail("name", "a non-empty string", name)
+    faces_value = data.get("faces", "gl")
+    faces: tuple[tuple[str, str, str], ...]
+    if isinstance(faces_value, str):
+        if faces_value not in _FACE_TABLES:
+            raise fail("faces", "'gl', 'openexr' or six [F, R, U] triples", faces_value)
+        faces = _FACE_TABLES[faces_value]
+    else:
+        if (not isinstance(faces_value, list) or len(faces_value) != 6
+                or any(not isinstance(f, list) or len(f) != 3
+                       or any(a not in _AXIS for a in f) for f in faces_value)):
+            raise fail("faces", "six [F, R, U] triples of +x, -x, +y, -y, +z, -z", faces_value)
+        faces = tuple((str(f[0]), str(f[1]), str(f[2])) for f in faces_value)
+    matrix = data.get("matrix", [[1, 0, 0], [0, 1, 0], [0, 0, 1]])
+    array = np.asarray(matrix, dtype=object)
+    if (array.shape != (3, 3) or any(v not in (-1, 0, 1) for v in array.ravel())
+            or not np.array_equal(np.abs(array.astype(int)).sum(axis=0), [1, 1, 1])
+            or not np.array_equal(np.abs(array.astype(int)).sum(axis=1), [1, 1, 1])):
+        raise fail("matrix", "a 3x3 signed permutation such as [[0, 0, 1], [0, 1, 0], [1, 0, 0]]",
+                   matrix)
+    face_names = data.get("face_names", list(FACE_NAMES))
+    if (not isinstance(face_names, list) or len(face_names) != 6 or len(set(face_names)) != 6
+            or not all(isinstance(n, str) and n and "/" not in n for n in face_names)):
+        raise fail("face_names", "six different file tokens", face_names)
+    turned = list(faces)
+    for key, table, allowed in (("rotate", data.get("rotate", {}), tuple(_ROTATIONS)),
+                                ("flip", data.get("flip", {}), ("horizontal", "vertical"))):
+        if not isinstance(table, dict):
+            raise fail(key, "a table of face token = value", table)
+        for token, value in table.items():
+            if token not in face_names:
+                raise fail(f"{key}.{token}", f"a face token ({', '.join(face_names)})", token)
+            if value not in allowed:
+                raise fail(f"{key}.{token}", "one of " + ", ".join(map(str, allowed)), value)
+            k = face_names.index(token)
+            turned[k] = (_turned(turned[k], _ROTATIONS[value], None) if key == "rotate"
+                         else _turned(turned[k], 0, value))
+    for k, (axis, right, up) in enumerate(turned):
+        vectors = [np.asarray(AXES[_AXIS[a]]) for a in (axis, right, up)]
+        if abs(np.linalg.det(np.array(vectors))) != 1 or len({a[1] for a in (axis, right, up)}) != 3:
+            raise fail("faces", "axes F, R, U of each face along three different axes",
+                       list(turned[k]))
+    preset = Preset(name=name, description=str(data.get("description", f"from {path}")),
+                    faces=tuple(turned), to_envmap=tuple(
+                        (float(row[0]), float(row[1]), float(row[2])) for row in matrix),
+                    face_names=tuple(face_names), source=str(data.get("source", path)),
+                    verified="user preset (not verified by envmap)")
+    seen = sorted(int(axis) for axis in preset.face_axes()[:, 0])
+    if seen != list(range(6)):
+        raise fail("faces", "the six faces looking along six different axes", faces_value)
+    return preset
+
+
 def get_preset(name: str) -> Preset:
-    """The preset called ``name``; raises :class:`LayoutError` listing the known ones."""
+    """The preset called ``name``, or loaded from ``name`` when it is a ``.toml`` file.
+
+    Raises
+    ------
+    LayoutError
+        For an unknown name (the message lists the known ones) or an invalid file.
+    """
+    if isinstance(name, str) and name.endswith(USER_PRESET_SUFFIX):
+        return _user_preset(name)
     try:
         return PRESETS[name]
-    except KeyError:
+    except (KeyError, TypeError):
         raise LayoutError(
-            f"unknown preset {name!r}; expected one of {', '.join(PRESETS)}"
+            f"unknown preset {name!r}; expected one of {', '.join(PRESETS)} or a .toml file"
         ) from None
+
+
+def _user_preset(path: str) -> Preset:
+    import os
+
+    try:
+        stamp = os.stat(path).st_mtime_ns
+    except OSError:
+        stamp = -1
+    return _load_cached(path, stamp)
+
+
+@functools.lru_cache(maxsize=16)
+def _load_cached(path: str, stamp: int) -> Preset:
+    return load_preset(path)
