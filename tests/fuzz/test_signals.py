@@ -32,7 +32,7 @@ def _commands(out: Path) -> dict[str, list[str]]:
         "convert": ["convert", str(SKY), str(out / "sky.exr"), "--to", "hcross", "--size", "64"],
         "info": ["info", str(SKY)],
         "render": ["render", str(SAMPLES / "torus_knot.ply"), str(SKY), "-o",
-                   str(out / "knot.png"), "--size", "64x64"],
+                   str(out / "knot.png"), "--resolution", "64x64"],
         "batch": ["batch", str(SKY), "-o", str(out / "batch"), "--to", "hcross", "--size", "8"],
     }
 
@@ -113,7 +113,7 @@ def test_a_signal_during_a_large_render_write_leaves_nothing(tmp_path, sent):
     out = tmp_path / "out"
     out.mkdir()
     args = ["render", str(SAMPLES / "torus_knot.ply"), str(SKY), "-o", str(out / "knot.exr"),
-            "--size", "4096x4096"]
+            "--resolution", "4096x4096"]
     _signal_during_write(tmp_path, args, sent, out)
     assert listing(out) == []
 
