@@ -79,6 +79,24 @@ def test_a_signal_at_start_up(tmp_path, command, sent):
     assert listing(out) == []
 
 
+SCRIPT = Path(sys.executable).with_name("envmap")
+"""The installed console script, which imports the command group as a module."""
+
+
+@pytest.mark.skipif(not SCRIPT.exists(), reason="the envmap script is not installed here")
+@pytest.mark.parametrize("sent", [signal.SIGINT, signal.SIGTERM], ids=["SIGINT", "SIGTERM"])
+def test_a_signal_at_start_up_of_the_installed_script(tmp_path, sent):
+    out = tmp_path / "out"
+    out.mkdir()
+    process = subprocess.Popen([str(SCRIPT), *_commands(out)["convert"]], cwd=tmp_path,
+                               stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
+                               env=ENV)
+    assert _wait_for(lambda: _importing_numpy(process), process), "the program ended first"
+    process.send_signal(sent)
+    assert _finish(process, sent) == f"envmap: interrupted ({signal.Signals(sent).name})"
+    assert listing(out) == []
+
+
 def _temporaries(folder: Path) -> list[str]:
     return [name for name in listing(folder) if ".tmp-" in name]
 
