@@ -1094,7 +1094,8 @@ def test_a_really_full_disk_says_disk_full_and_leaves_nothing(tiny_filesystem, n
 
 def test_half_output_clamps_to_65504_with_one_warning(tmp_path):
     pixels = np.array([[[1e5, -2e5, 7e4], [65504.0, np.inf, 1.0]]], np.float32)
-    expected = r"sky\.exr: 3 values beyond the float16 range were clamped"
+    expected = (r"sky\.exr: 3 values beyond the float16 range were clamped to \+-65504; write "
+                r"float samples \(dtype='float', or --dtype float on the command line\) to keep")
     with pytest.warns(EnvmapWarning, match=expected) as record:
         write_image(tmp_path / "sky.exr", pixels)
     assert len(record) == 1

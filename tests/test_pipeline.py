@@ -548,7 +548,8 @@ def test_bad_manifests(maps, recipe_file, tmp_path):
     out = tmp_path / "out"
     out.mkdir()
     (out / "manifest.json").write_text("{not json")
-    with pytest.raises(ManifestError, match=r"manifest.json:1: the manifest is not valid JSON"):
+    with pytest.raises(ManifestError, match=r"manifest.json:1: the manifest is not valid JSON"
+                       r".*; or pass force=True, or --force on the command line, to replace it"):
         pipeline.run(recipe_file, [maps / "alpha.exr"], out)
     with pytest.raises(ManifestError, match="not valid JSON"):
         load_manifest(out / "manifest.json")

@@ -269,7 +269,8 @@ def _warn_about_lost_values(images: Sequence[_EncodedImage]) -> None:
         if image.clamped_count:
             warnings.warn(
                 f"{image.target}: {image.clamped_count} values beyond the float16 range were "
-                f"clamped to +-{HALF_MAX:g}; write dtype='float' to keep them",
+                f"clamped to +-{HALF_MAX:g}; write float samples (dtype='float', or --dtype "
+                "float on the command line) to keep them",
                 EnvmapWarning,
                 stacklevel=3,
             )

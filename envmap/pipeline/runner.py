@@ -362,7 +362,8 @@ def _previous_manifest(path: Path, outdir: str, force: bool) -> Manifest:
         if force:
             log.warning("%s; replacing it (--force)", error)
             return Manifest(path=path, outdir=outdir)
-        raise ManifestError(f"{error}; or pass --force (force=True) to replace it") from None
+        raise ManifestError(f"{error}; or pass force=True, or --force on the command line, to "
+                            "replace it") from None
     if book.outdir is not None and os.path.normcase(book.outdir) != os.path.normcase(outdir):
         raise ManifestError(f"{path}: this manifest records the outputs of {book.outdir}, not "
                             f"{outdir}; give each OUTDIR its own manifest")
