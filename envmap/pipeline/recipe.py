@@ -49,7 +49,7 @@ import sys
 from collections.abc import Mapping
 from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from envmap.environment import FACE_TOKEN
 from envmap.projections import LAYOUT_NAMES
@@ -57,6 +57,9 @@ from envmap.projections.presets import PRESETS
 
 from .errors import RecipeError
 from .naming import DEFAULT_NAME, TemplateError, check_template, render_name
+
+if TYPE_CHECKING:
+    from envmap.io import FileFormat
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -614,8 +617,8 @@ def _filters() -> tuple[str, ...]:
     return tuple(FILTER_CODES)
 
 
-def _file_format(extension: str):
-    from envmap.io._formats import format_for_path
+def _file_format(extension: str) -> FileFormat:
+    from envmap.io import format_for_path
 
     return format_for_path("x." + extension, "write")
 
