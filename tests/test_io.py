@@ -744,6 +744,14 @@ def test_writing_over_an_existing_file_needs_overwrite(tmp_path):
     assert _listing(tmp_path) == ["out.png"]
 
 
+def test_a_caller_names_its_own_way_to_overwrite(tmp_path):
+    target = tmp_path / "out.png"
+    target.write_bytes(b"precious")
+    with pytest.raises(OutputExistsError) as excinfo:
+        atomic_module.check_targets([target], overwrite=False, overwrite_hint="use --overwrite")
+    assert str(excinfo.value) == f"{target}: output exists; use --overwrite"
+
+
 def test_overwrite_replaces_an_existing_file(tmp_path):
     target = tmp_path / "out.png"
     target.write_bytes(b"old")

@@ -118,7 +118,7 @@ def disk_full_error(target: str | os.PathLike[str], directory: str | os.PathLike
     return error
 
 
-def _check_target(target: Path, overwrite: bool) -> None:
+def _check_target(target: Path, overwrite: bool, overwrite_hint: str) -> None:
     """Raise if `target` cannot or may not be written."""
     directory = target.parent
     if directory.exists() and not directory.is_dir():
@@ -133,10 +133,11 @@ def _check_target(target: Path, overwrite: bool) -> None:
     if target.is_dir():
         raise ImageIOError(f"{target}: cannot write image: expected a file path, found a directory")
     if target.exists() and not overwrite:
-        raise OutputExistsError(f"{target}: output exists; {OVERWRITE_HINT}")
+        raise OutputExistsError(f"{target}: output exists; {overwrite_hint}")
 
 
-def check_targets(targets: Sequence[Path], *, overwrite: bool) -> None:
+def check_targets(targets: Sequence[Path], *, overwrite: bool,
+                  overwrite_hint: str = OVERWRITE_HINT) -> None:
     """Check every target before anything is written.
 
     Parameters
@@ -145,6 +146,10 @@ def check_targets(targets: Sequence[Path], *, overwrite: bool) -> None:
         The files to be written.
     overwrite : bool
         Whether existing files may be replaced.
+    overwrite_hint : str, optional
+        How the caller's user replaces an existing file, for the message
+        (the command line: ``"use --overwrite"``). Default: words for both
+        Python and the command line.
 
     Raises
     ------
@@ -156,7 +161,7 @@ def check_targets(targets: Sequence[Path], *, overwrite: bool) -> None:
     """
     seen: set[str] = set()
     for target in targets:
-        _check_target(target, overwrite)
+        _check_target(target, overwrite, overwrite_hint)
         resolved = os.path.normcase(os.path.abspath(target))
         if resolved in seen:
             raise ImageIOError(f"{target}: cannot write image: the same file is given twice")
