@@ -262,19 +262,21 @@ def envmap_stages():
     try:
         from envmap.kernels.filters import add_tap, sample_weighted
         from envmap.kernels.geometry import image_point, texel_direction
-        from envmap.kernels.layout import layout_of
         from envmap.kernels.taps import resolve_tap
     except ImportError:
         return None
 
     @njit(parallel=True, **FLAGS)
-    def taps(target, source, src, out, use_add_tap):
+    def taps(kind, basis, grid, face, src_kind, src, src_basis, src_origin, src_axis_cell,
+             src_face, out, use_add_tap):
         """Coordinates, then envmap's resolve_tap per tap; blend inline or with add_tap."""
         height, width, channels = out.shape
         for r in prange(height):
             for c in range(width):
-                x, y, z, ok = texel_direction(target, c + 0.5, r + 0.5)
-                col, row, k = image_point(source, x, y, z)
+                x, y, z, ok = texel_direction(kind, c + 0.5, r + 0.5, height, width, basis,
+                                              grid, face)
+                col, row, k = image_point(src_kind, x, y, z, src.shape[0], src.shape[1],
+                                          src_basis, src_origin, src_axis_cell, src_face)
                 fx = col - 0.5
                 fy = row - 0.5
                 i0 = int(math.floor(fx))
@@ -285,7 +287,9 @@ def envmap_stages():
                     wy = ty if dj == 1 else 1.0 - ty
                     for di in range(2):
                         wx = tx if di == 1 else 1.0 - tx
-                        tr, tc, _ = resolve_tap(source, i0 + di, j0 + dj, k)
+                        tr, tc, _ = resolve_tap(src_kind, i0 + di, j0 + dj, src.shape[0],
+                                                src.shape[1], k, src_basis, src_origin,
+                                                src_axis_cell, src_face)
                         if use_add_tap:
                             add_tap(src, tr, tc, wx * wy, out, r, c)
                         else:
@@ -293,42 +297,50 @@ def envmap_stages():
                                 out[r, c, ch] += wx * wy * src[tr, tc, ch]
 
     @njit(parallel=True, **FLAGS)
-    def directions(target, sums):
-        for r in prange(target.height):
+    def directions(kind, height, width, basis, grid, face, sums):
+        for r in prange(height):
             acc = 0.0
-            for c in range(target.width):
-                x, y, z, ok = texel_direction(target, c + 0.5, r + 0.5)
+            for c in range(width):
+                x, y, z, ok = texel_direction(kind, c + 0.5, r + 0.5, height, width, basis,
+                                              grid, face)
                 acc += x + y + z
             sums[r] = acc
 
     @njit(parallel=True, **FLAGS)
-    def coordinates(target, rot, source, sums):
-        for r in prange(target.height):
+    def coordinates(kind, height, width, basis, grid, face, rot, src_kind, src_h, src_w,
+                    src_basis, src_origin, src_axis_cell, src_face, sums):
+        for r in prange(height):
             acc = 0.0
-            for c in range(target.width):
-                x, y, z, ok = texel_direction(target, c + 0.5, r + 0.5)
+            for c in range(width):
+                x, y, z, ok = texel_direction(kind, c + 0.5, r + 0.5, height, width, basis,
+                                              grid, face)
                 tx = rot[0, 0] * x + rot[0, 1] * y + rot[0, 2] * z
                 ty = rot[1, 0] * x + rot[1, 1] * y + rot[1, 2] * z
                 tz = rot[2, 0] * x + rot[2, 1] * y + rot[2, 2] * z
-                col, row, k = image_point(source, tx, ty, tz)
+                col, row, k = image_point(src_kind, tx, ty, tz, src_h, src_w, src_basis,
+                                          src_origin, src_axis_cell, src_face)
                 acc += col + row + k
             sums[r] = acc
 
     @njit(parallel=True, **FLAGS)
-    def sampled(target, rot, source, src, out):
+    def sampled(kind, basis, grid, face, rot, src_kind, src, src_basis, src_origin,
+                src_axis_cell, src_face, out):
         height, width, channels = out.shape
         for r in prange(height):
             for c in range(width):
-                x, y, z, ok = texel_direction(target, c + 0.5, r + 0.5)
+                x, y, z, ok = texel_direction(kind, c + 0.5, r + 0.5, height, width, basis,
+                                              grid, face)
                 tx = rot[0, 0] * x + rot[0, 1] * y + rot[0, 2] * z
                 ty = rot[1, 0] * x + rot[1, 1] * y + rot[1, 2] * z
                 tz = rot[2, 0] * x + rot[2, 1] * y + rot[2, 2] * z
-                col, row, k = image_point(source, tx, ty, tz)
-                w = sample_weighted(src, source, col, row, k, 1, 1.0, out, r, c)
+                col, row, k = image_point(src_kind, tx, ty, tz, src.shape[0], src.shape[1],
+                                          src_basis, src_origin, src_axis_cell, src_face)
+                w = sample_weighted(src, src_kind, col, row, k, 1, src_basis, src_origin,
+                                    src_axis_cell, src_face, 1.0, out, r, c)
                 for ch in range(channels):
                     out[r, c, ch] /= w
 
-    return directions, coordinates, sampled, taps, layout_of
+    return directions, coordinates, sampled, taps
 
 
 def measure_stages(face: int) -> dict[str, float] | None:
@@ -339,33 +351,38 @@ def measure_stages(face: int) -> dict[str, float] | None:
     kernels = envmap_stages()
     if kernels is None:
         return None
-    directions, coordinates, sampled, taps, layout_of = kernels
+    directions, coordinates, sampled, taps = kernels
     try:
         width = 4 * face
         src = common.latlong_scene(width)
         source = get_projection("latlong", "openexr")
         target = get_projection("faces", "openexr")
-        source_layout = layout_of(source.kind, src.shape, source.tables(src.shape[:2]))
+        st = source.tables(src.shape[:2])
         height_d, width_d = target.image_shape(face)
-        target_layout = layout_of(target.kind, (height_d, width_d),
-                                  target.tables((height_d, width_d)))
+        tt = target.tables((height_d, width_d))
         rot = np.eye(3)
         texels = height_d * width_d
         per = 1e9 / texels
         sums = np.empty(height_d)
         out = {}
-        out["directions_ns"] = best(lambda: directions(target_layout, sums)) * per
-        out["plus_coordinates_ns"] = best(lambda: coordinates(target_layout, rot, source_layout,
-                                                              sums)) * per
+        out["directions_ns"] = best(lambda: directions(target.kind, height_d, width_d, tt.basis,
+                                                       tt.grid, tt.face_size, sums)) * per
+        out["plus_coordinates_ns"] = best(lambda: coordinates(
+            target.kind, height_d, width_d, tt.basis, tt.grid, tt.face_size, rot, source.kind,
+            src.shape[0], src.shape[1], st.basis, st.origin, st.axis_cell, st.face_size,
+            sums)) * per
         dst = np.zeros((height_d, width_d, 3), np.float32)
         out["plus_sampling_ns"] = best(lambda: (dst.fill(0.0), sampled(
-            target_layout, rot, source_layout, src, dst))) * per
+            target.kind, tt.basis, tt.grid, tt.face_size, rot, source.kind, src, st.basis,
+            st.origin, st.axis_cell, st.face_size, dst))) * per
         for name, use_add in (("coordinates_resolve_tap_ns", False),
                               ("coordinates_resolve_tap_add_tap_ns", True)):
             out[name] = best(lambda: (dst.fill(0.0), taps(
-                target_layout, source_layout, src, dst, use_add))) * per
+                target.kind, tt.basis, tt.grid, tt.face_size, source.kind, src, st.basis,
+                st.origin, st.axis_cell, st.face_size, dst, use_add))) * per
         dst.fill(0.0)
-        sampled(target_layout, rot, source_layout, src, dst)
+        sampled(target.kind, tt.basis, tt.grid, tt.face_size, rot, source.kind, src, st.basis,
+                st.origin, st.axis_cell, st.face_size, dst)
         ref = envmap.convert(envmap.EnvironmentMap.from_array(src, "latlong"), "faces",
                              size=face, **common.plain_bilinear()).pixels
         out["stages_vs_envmap_mad"] = float(np.abs(dst.reshape(ref.shape) - ref).mean())

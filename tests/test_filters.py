@@ -161,6 +161,47 @@ def test_non_finite_count_matches_numpy(values, seed):
     np.testing.assert_array_equal(counts, (~np.isfinite(image)).sum(axis=(1, 2)))
 
 
+def _catmull_rom(t):
+    return np.stack([0.5 * (-t**3 + 2 * t**2 - t), 0.5 * (3 * t**3 - 5 * t**2 + 2),
+                     0.5 * (-3 * t**3 + 4 * t**2 + t), 0.5 * (t**3 - t**2)], -1)
+
+
+@pytest.mark.parametrize("filter_name", ["nearest", "bicubic"])
+def test_nearest_and_clamped_bicubic_match_numpy_inside_a_latlong(filter_name):
+    # plain NumPy references of kernels.filters (away from the seam and the
+    # poles, where no tap needs the seamless rules)
+    from envmap.conventions import FILTER_CODES, LATLONG
+    from envmap.kernels.layout import layout_of
+    from envmap.kernels.resample import sample_directions
+    from envmap.testing import reference
+
+    rng = np.random.default_rng(21)
+    height, width = 32, 64
+    image = rng.uniform(0.0, 4.0, size=(height, width, 3)).astype(np.float32)
+    image[5, 7] = 1000.0  # a highlight, which the clamp keeps from ringing
+    dirs = rng.normal(size=(4000, 3))
+    uv = reference.latlong_uv(dirs / np.linalg.norm(dirs, axis=1, keepdims=True))
+    col, row = uv[:, 0] * width, uv[:, 1] * height
+    i0, j0 = np.floor(col - 0.5).astype(int), np.floor(row - 0.5).astype(int)
+    inside = (i0 >= 1) & (i0 + 2 < width) & (j0 >= 1) & (j0 + 2 < height)
+    dirs, col, row, i0, j0 = dirs[inside], col[inside], row[inside], i0[inside], j0[inside]
+    if filter_name == "nearest":
+        expected = image[np.floor(row).astype(int), np.floor(col).astype(int)].astype(np.float64)
+    else:
+        wx = _catmull_rom(col - 0.5 - i0)
+        wy = _catmull_rom(row - 0.5 - j0)
+        taps = np.stack([np.stack([image[j0 + dj, i0 + di] for di in range(-1, 3)], 1)
+                         for dj in range(-1, 3)], 1).astype(np.float64)   # (n, 4, 4, 3)
+        value = np.einsum("nj,ni,njic->nc", wy, wx, taps)
+        inner = taps[:, 1:3, 1:3].reshape(-1, 4, 3)
+        expected = np.clip(value, inner.min(axis=1), inner.max(axis=1))
+    tables = envmap.get_projection("latlong").tables((height, width))
+    out = np.zeros((len(dirs), 1, 3), np.float32)
+    sample_directions(image, layout_of(LATLONG, image.shape, tables), np.ascontiguousarray(dirs),
+                      FILTER_CODES[filter_name], out)
+    np.testing.assert_allclose(out[:, 0], expected, rtol=1e-6, atol=1e-6)
+
+
 def test_nan_zero_replaces_and_keep_propagates():
     zeroed = envmap.convert(_with_nan(), "latlong", size=16, nan="zero", quality="fast",
                             filter="nearest")

@@ -11,6 +11,16 @@ sampled cube cell.
 * :func:`sample_weighted`: nearest, bilinear or bicubic, by filter code;
 * :func:`sample_bilinear_metric`: bilinear taps weighted by solid angle;
 * :func:`sample_mip`: a trilinear blend of two pyramid levels.
+
+The samplers share one parameter list: ``src`` (H, W, C) float32, the
+source; ``kind``, its projection code; ``col``, ``row``, the sample point in
+continuous texel coordinates and ``k`` its cube cell; ``cell_basis``
+(6, 3, 3) float64, ``cell_origin`` (6, 2) int64, ``axis_cell`` (6,) int64
+and ``face_size``, the source's cube tables (those of a
+:class:`~envmap.kernels.layout.Layout`, passed one by one: they run once or
+more per sample, and a call updates the reference count of every array it
+is passed); ``scale``, the sample's weight; ``out`` (Hd, Wd, C) float32 and
+``r``, ``c``, the accumulator and the texel added to.
 """
 
 from __future__ import annotations
@@ -18,12 +28,9 @@ from __future__ import annotations
 import math
 
 from .codes import ANGULAR, BICUBIC, BILINEAR, CUBE, LATLONG, MIRRORBALL
-from .footprint import cube_texel_solid_angle, latlong_texel_solid_angle, texel_solid_angle
+from .footprint import texel_solid_angle
 from .jit import jit
-from .pyramid import pyramid_level
 from .taps import disk_fallback, inside_image_or_cell, past_cube_corner, resolve_tap, sample_cell
-
-# --- adding taps ----------------------------------------------------------------
 
 
 @jit
@@ -43,11 +50,7 @@ def add_four_taps(src, i0, j0, w00, w01, w10, w11, out, r, c):
 
 @jit
 def finish_texel(out, r, c, weight, alpha_channel, fill):
-    """Divide out[r, c] by the weight it gathered, or fill it if it gathered none.
-
-    A texel that gathered nothing gets ``fill`` in every channel but alpha
-    (channel ``alpha_channel``, or ``NO_CHANNEL``), which gets 0.
-    """
+    """Divide out[r, c] by the weight it gathered, or fill it if it gathered none."""
     if weight > 0.0:
         scale = 1.0 / weight
         for ch in range(out.shape[2]):
@@ -57,11 +60,8 @@ def finish_texel(out, r, c, weight, alpha_channel, fill):
             out[r, c, ch] = 0.0 if ch == alpha_channel else fill
 
 
-# --- bilinear -----------------------------------------------------------------------
-
-
 @jit
-def add_interior_bilinear(src, layout, col, row, k, scale, out, r, c):
+def add_interior_bilinear(src, kind, col, row, k, cell_origin, face_size, scale, out, r, c):
     """Add scale x the bilinear sample at (col, row) to out[r, c] if its taps need no rules.
 
     True when all four taps lie inside the lat-long image or inside cube
@@ -70,7 +70,8 @@ def add_interior_bilinear(src, layout, col, row, k, scale, out, r, c):
     disks), where the seamless tap rules apply.
     """
     i0, j0, tx, ty = sample_cell(col, row)
-    if not inside_image_or_cell(layout, i0, j0, k):
+    if not inside_image_or_cell(kind, i0, j0, src.shape[0], src.shape[1], k, cell_origin,
+                                face_size):
         return False
     add_four_taps(src, i0, j0, scale * (1.0 - tx) * (1.0 - ty), scale * tx * (1.0 - ty),
                   scale * (1.0 - tx) * ty, scale * tx * ty, out, r, c)
@@ -78,28 +79,14 @@ def add_interior_bilinear(src, layout, col, row, k, scale, out, r, c):
 
 
 @jit
-def sample_bilinear(src, layout, col, row, k, scale, out, r, c):
-    """Add scale x the bilinear sample at (col, row) to out[r, c]; return the weight added.
-
-    Parameters
-    ----------
-    src : (H, W, C) float32
-        The source image.
-    layout : Layout
-        Its :class:`~envmap.kernels.layout.Layout`.
-    col, row : float
-        The sample point, in continuous texel coordinates.
-    k : int
-        The cube cell the point lies in (ignored for other projections).
-    scale : float
-        Weight of the sample.
-    out : (Hd, Wd, C) float32
-        Accumulator; ``out[r, c]`` is added to.
-    r, c : int
-    """
+def sample_bilinear(src, kind, col, row, k, cell_basis, cell_origin, axis_cell, face_size,
+                    scale, out, r, c):
+    """Add scale x the bilinear sample at (col, row) to out[r, c]; return the weight added."""
+    height = src.shape[0]
+    width = src.shape[1]
     # all four taps inside the image (lat-long) or the cell (cube): read them
     # directly, without the seamless tap rules
-    if add_interior_bilinear(src, layout, col, row, k, scale, out, r, c):
+    if add_interior_bilinear(src, kind, col, row, k, cell_origin, face_size, scale, out, r, c):
         return scale
     i0, j0, tx, ty = sample_cell(col, row)
     total = 0.0
@@ -108,27 +95,25 @@ def sample_bilinear(src, layout, col, row, k, scale, out, r, c):
         for di in range(2):
             wx = tx if di == 1 else 1.0 - tx
             w = wx * wy
-            if w == 0.0 or past_cube_corner(layout, i0 + di, j0 + dj, k):
+            if w == 0.0 or past_cube_corner(kind, i0 + di, j0 + dj, k, cell_origin, face_size):
                 continue
-            tr, tc, ok = resolve_tap(layout, i0 + di, j0 + dj, k)
+            tr, tc, ok = resolve_tap(kind, i0 + di, j0 + dj, height, width, k, cell_basis,
+                                     cell_origin, axis_cell, face_size)
             if ok:
                 add_tap(src, tr, tc, scale * w, out, r, c)
                 total += w
     if total == 0.0:
-        tr, tc = disk_fallback(layout, col, row)
+        tr, tc = disk_fallback(col, row, height, width)
         add_tap(src, tr, tc, scale, out, r, c)
         total = 1.0
     return scale * total
 
 
 @jit
-def sample_bilinear_metric(src, layout, col, row, k, scale, out, r, c):
+def sample_bilinear_metric(src, kind, col, row, k, cell_basis, cell_origin, axis_cell, face_size,
+                           scale, out, r, c):
     """Add a bilinear sample at (col, row) whose taps are weighted by tent x sqrt(solid angle).
 
-    Parameters as :func:`sample_bilinear`.  Returns the weight added.
-
-    Notes
-    -----
     Tap (i, j) gets ``scale x tent x sqrt(Omega(i, j) / Omega(col, row))``,
     with Omega the solid angle of a texel-sized patch
     (:func:`envmap.kernels.footprint.texel_solid_angle`) at the tap's centre
@@ -141,26 +126,29 @@ def sample_bilinear_metric(src, layout, col, row, k, scale, out, r, c):
     Omega(col, row)`` centres it on the texel; the square root takes half the
     shift away, as much as keeps both the drift of round trips and the flux
     near cube edges, where the solid angle has a kink, within their bounds
-    (docs/accuracy.md, "Drift over round trips").
+    (docs/accuracy.md, "Drift over round trips").  Returns the weight added.
     """
-    height = layout.height
-    width = layout.width
-    face_size = layout.face_size
+    height = src.shape[0]
+    width = src.shape[1]
     i0, j0, tx, ty = sample_cell(col, row)
-    root = scale / math.sqrt(max(texel_solid_angle(layout, col, row, k), 1e-300))
-    if inside_image_or_cell(layout, i0, j0, k):
+    root = scale / math.sqrt(max(texel_solid_angle(kind, col, row, height, width, face_size,
+                                                   cell_origin, k), 1e-300))
+    if inside_image_or_cell(kind, i0, j0, height, width, k, cell_origin, face_size):
         # the common case, without the tap rules: the same weights, blended at once
-        if layout.kind == LATLONG:
-            q00 = q01 = math.sqrt(latlong_texel_solid_angle(j0 + 0.5, height, width))
-            q10 = q11 = math.sqrt(latlong_texel_solid_angle(j0 + 1.5, height, width))
+        if kind == LATLONG:
+            q00 = q01 = math.sqrt(texel_solid_angle(LATLONG, col, j0 + 0.5, height, width, face_size,
+                                                    cell_origin, k))
+            q10 = q11 = math.sqrt(texel_solid_angle(LATLONG, col, j0 + 1.5, height, width, face_size,
+                                                    cell_origin, k))
         else:
-            # face coordinates of the taps' centres
-            fi = i0 + 0.5 - layout.origin[k, 1]
-            fj = j0 + 0.5 - layout.origin[k, 0]
-            q00 = math.sqrt(cube_texel_solid_angle(fi, fj, face_size))
-            q01 = math.sqrt(cube_texel_solid_angle(fi + 1.0, fj, face_size))
-            q10 = math.sqrt(cube_texel_solid_angle(fi, fj + 1.0, face_size))
-            q11 = math.sqrt(cube_texel_solid_angle(fi + 1.0, fj + 1.0, face_size))
+            q00 = math.sqrt(texel_solid_angle(CUBE, i0 + 0.5, j0 + 0.5, height, width, face_size,
+                                              cell_origin, k))
+            q01 = math.sqrt(texel_solid_angle(CUBE, i0 + 1.5, j0 + 0.5, height, width, face_size,
+                                              cell_origin, k))
+            q10 = math.sqrt(texel_solid_angle(CUBE, i0 + 0.5, j0 + 1.5, height, width, face_size,
+                                              cell_origin, k))
+            q11 = math.sqrt(texel_solid_angle(CUBE, i0 + 1.5, j0 + 1.5, height, width, face_size,
+                                              cell_origin, k))
         w00 = (1.0 - tx) * (1.0 - ty) * q00 * root
         w01 = tx * (1.0 - ty) * q01 * root
         w10 = (1.0 - tx) * ty * q10 * root
@@ -172,30 +160,30 @@ def sample_bilinear_metric(src, layout, col, row, k, scale, out, r, c):
         wy = ty if dj == 1 else 1.0 - ty
         # on a lat-long the solid angle depends on the row alone
         row_root = 0.0
-        if layout.kind == LATLONG:
-            row_root = math.sqrt(latlong_texel_solid_angle(j0 + dj + 0.5, height, width))
+        if kind == LATLONG:
+            row_root = math.sqrt(texel_solid_angle(LATLONG, col, j0 + dj + 0.5, height, width,
+                                                   face_size, cell_origin, k))
         for di in range(2):
             wx = tx if di == 1 else 1.0 - tx
             w = wx * wy
-            if w == 0.0 or past_cube_corner(layout, i0 + di, j0 + dj, k):
+            if w == 0.0 or past_cube_corner(kind, i0 + di, j0 + dj, k, cell_origin, face_size):
                 continue
-            tr, tc, ok = resolve_tap(layout, i0 + di, j0 + dj, k)
+            tr, tc, ok = resolve_tap(kind, i0 + di, j0 + dj, height, width, k, cell_basis,
+                                     cell_origin, axis_cell, face_size)
             if not ok:
                 continue
             tap_root = row_root
-            if layout.kind != LATLONG:
-                tap_root = math.sqrt(texel_solid_angle(layout, i0 + di + 0.5, j0 + dj + 0.5, k))
+            if kind != LATLONG:
+                tap_root = math.sqrt(texel_solid_angle(kind, i0 + di + 0.5, j0 + dj + 0.5,
+                                                       height, width, face_size, cell_origin, k))
             w *= tap_root * root
             add_tap(src, tr, tc, w, out, r, c)
             total += w
     if total == 0.0:
-        tr, tc = disk_fallback(layout, col, row)
+        tr, tc = disk_fallback(col, row, height, width)
         add_tap(src, tr, tc, scale, out, r, c)
         total = scale
     return total
-
-
-# --- bicubic ----------------------------------------------------------------------
 
 
 @jit
@@ -208,24 +196,28 @@ def catmull_rom(t):
 
 
 @jit
-def sample_bicubic(src, layout, col, row, k, scale, out, r, c):
+def sample_bicubic(src, kind, col, row, k, cell_basis, cell_origin, axis_cell, face_size,
+                   scale, out, r, c):
     """Add scale x the clamped Catmull-Rom sample at (col, row) to out[r, c].
 
-    Parameters as :func:`sample_bilinear`.  The result of each channel is
-    clamped to the range of the 2 x 2 nearest taps, so it never rings or
-    turns negative around HDR highlights (a non-finite result, from a NaN or
-    Inf tap, is left as it is).  Where a tap falls off a disk, the sample is
-    bilinear instead.  Returns the weight.
+    The result of each channel is clamped to the range of the 2 x 2 nearest
+    taps, so it never rings or turns negative around HDR highlights (a
+    non-finite result, from a NaN or Inf tap, is left as it is).  Where a tap
+    falls off a disk, the sample is bilinear instead.  Returns the weight.
     """
+    height = src.shape[0]
+    width = src.shape[1]
     i0, j0, tx, ty = sample_cell(col, row)
     wx0, wx1, wx2, wx3 = catmull_rom(tx)
     wy0, wy1, wy2, wy3 = catmull_rom(ty)
-    if layout.kind == MIRRORBALL or layout.kind == ANGULAR:
+    if kind == MIRRORBALL or kind == ANGULAR:
         for dj in range(-1, 3):
             for di in range(-1, 3):
-                _, _, ok = resolve_tap(layout, i0 + di, j0 + dj, k)
+                _, _, ok = resolve_tap(kind, i0 + di, j0 + dj, height, width, k, cell_basis,
+                                       cell_origin, axis_cell, face_size)
                 if not ok:
-                    return sample_bilinear(src, layout, col, row, k, scale, out, r, c)
+                    return sample_bilinear(src, kind, col, row, k, cell_basis, cell_origin,
+                                           axis_cell, face_size, scale, out, r, c)
     for ch in range(src.shape[2]):
         value = 0.0
         low = math.inf
@@ -234,7 +226,8 @@ def sample_bicubic(src, layout, col, row, k, scale, out, r, c):
             wy = wy0 if dj == -1 else (wy1 if dj == 0 else (wy2 if dj == 1 else wy3))
             for di in range(-1, 3):
                 wx = wx0 if di == -1 else (wx1 if di == 0 else (wx2 if di == 1 else wx3))
-                tr, tc, _ = resolve_tap(layout, i0 + di, j0 + dj, k)
+                tr, tc, _ = resolve_tap(kind, i0 + di, j0 + dj, height, width, k, cell_basis,
+                                        cell_origin, axis_cell, face_size)
                 tap = src[tr, tc, ch]
                 value += wx * wy * tap
                 if (di == 0 or di == 1) and (dj == 0 or dj == 1):
@@ -247,69 +240,55 @@ def sample_bicubic(src, layout, col, row, k, scale, out, r, c):
     return scale
 
 
-# --- by filter code -----------------------------------------------------------------
-
-
 @jit
-def sample_weighted(src, layout, col, row, k, filter_code, scale, out, r, c):
+def sample_weighted(src, kind, col, row, k, filter_code, cell_basis, cell_origin, axis_cell,
+                    face_size, scale, out, r, c):
     """Add scale x one filtered sample at continuous source texel coordinates to out[r, c].
 
-    Parameters as :func:`sample_bilinear`, and ``filter_code``
-    (:data:`~envmap.kernels.codes.NEAREST`, ``BILINEAR`` or ``BICUBIC``).
-    Returns the weight added (scale, or less where disk taps were dropped).
+    ``filter_code``: 0 nearest, 1 bilinear, 2 bicubic.  Returns the weight
+    added (scale, or less where disk taps were dropped).
     """
     if filter_code == BILINEAR:
-        return sample_bilinear(src, layout, col, row, k, scale, out, r, c)
+        return sample_bilinear(src, kind, col, row, k, cell_basis, cell_origin, axis_cell,
+                               face_size, scale, out, r, c)
     if filter_code == BICUBIC:
-        return sample_bicubic(src, layout, col, row, k, scale, out, r, c)
+        return sample_bicubic(src, kind, col, row, k, cell_basis, cell_origin, axis_cell,
+                              face_size, scale, out, r, c)
     i = int(math.floor(col))
     j = int(math.floor(row))
-    if layout.kind == CUBE:
-        face_size = layout.face_size
-        i = min(max(i, layout.origin[k, 1]), layout.origin[k, 1] + face_size - 1)
-        j = min(max(j, layout.origin[k, 0]), layout.origin[k, 0] + face_size - 1)
-    tr, tc, ok = resolve_tap(layout, i, j, k)
+    if kind == CUBE:
+        i = min(max(i, cell_origin[k, 1]), cell_origin[k, 1] + face_size - 1)
+        j = min(max(j, cell_origin[k, 0]), cell_origin[k, 0] + face_size - 1)
+    tr, tc, ok = resolve_tap(kind, i, j, src.shape[0], src.shape[1], k, cell_basis,
+                             cell_origin, axis_cell, face_size)
     if not ok:
-        tr, tc = disk_fallback(layout, col, row)
+        tr, tc = disk_fallback(col, row, src.shape[0], src.shape[1])
     add_tap(src, tr, tc, scale, out, r, c)
     return scale
 
 
 @jit
-def sample_point(src, layout, col, row, k, filter_code, out, r, c):
+def sample_point(src, kind, col, row, k, filter_code, cell_basis, cell_origin, axis_cell,
+                 face_size, out, r, c):
     """Add one filtered sample at continuous source texel coordinates to out[r, c].
 
-    :func:`sample_weighted` with weight 1.  Returns the total weight added
-    (1 unless disk taps were dropped).
+    Returns the total weight added (1 unless disk taps were dropped).
     """
-    return sample_weighted(src, layout, col, row, k, filter_code, 1.0, out, r, c)
+    return sample_weighted(src, kind, col, row, k, filter_code, cell_basis, cell_origin,
+                           axis_cell, face_size, 1.0, out, r, c)
 
 
 @jit
-def sample_mip(levels, offsets, dims, origins, source, col, row, k, lod, filter_code, scale,
-               metric, out, r, c):
+def sample_mip(levels, offsets, dims, origins, kind, col, row, k, lod, filter_code, cell_basis,
+               axis_cell, out, r, c, scale=1.0, metric=False):
     """Add scale x a trilinear blend of two pyramid levels at level-0 coordinates to out[r, c].
 
-    Parameters
-    ----------
-    levels, offsets, dims, origins
-        The pyramid (:mod:`envmap.kernels.pyramid`).
-    source : Layout
-        The layout of level 0.
-    col, row, k
-        The sample point on level 0 and its cube cell.
-    lod : float
-        The fractional level.
-    filter_code : int
-    scale : float
-        Weight of the sample.
-    metric : bool
-        Weight bilinear taps by the square root of their solid angle over the
-        sample's (:func:`sample_bilinear_metric`).
-    out, r, c
-        As for :func:`sample_bilinear`.
-
-    Returns the weight added.
+    ``levels`` is every level's pixels, flattened one after another;
+    ``offsets`` (L,), ``dims`` (L, 3) = (height, width, face size) and
+    ``origins`` (L, 6, 2) describe each level.  ``lod`` is the fractional level.
+    ``metric`` weights bilinear taps by the square root of their solid angle
+    over the sample's (:func:`sample_bilinear_metric`).  Returns the weight
+    added.
     """
     count = offsets.shape[0]
     channels = out.shape[2]
@@ -322,12 +301,17 @@ def sample_mip(levels, offsets, dims, origins, source, col, row, k, lod, filter_
         weight = frac if step == 1 else 1.0 - frac
         if weight <= 0.0 or level >= count:
             continue
-        src, layout = pyramid_level(levels, offsets, dims, origins, source, level, channels)
-        ratio = layout.width / dims[0, 1]
+        height = dims[level, 0]
+        width = dims[level, 1]
+        start = offsets[level]
+        src = levels[start:start + height * width * channels].reshape((height, width, channels))
+        ratio = width / dims[0, 1]
         if metric and filter_code == BILINEAR:
-            total += sample_bilinear_metric(src, layout, col * ratio, row * ratio, k,
+            total += sample_bilinear_metric(src, kind, col * ratio, row * ratio, k, cell_basis,
+                                            origins[level], axis_cell, dims[level, 2],
                                             scale * weight, out, r, c)
         else:
-            total += sample_weighted(src, layout, col * ratio, row * ratio, k, filter_code,
+            total += sample_weighted(src, kind, col * ratio, row * ratio, k, filter_code,
+                                     cell_basis, origins[level], axis_cell, dims[level, 2],
                                      scale * weight, out, r, c)
     return total

@@ -43,15 +43,19 @@ def cube_texel_solid_angle(col, row, face_size):
 
 
 @jit
-def texel_solid_angle(layout, col, row, k):
+def texel_solid_angle(kind, col, row, height, width, face_size, cell_origin, k):
     """Solid angle (steradians) of a texel-sized patch at texel coordinates (col, row).
 
     Parameters
     ----------
-    layout : Layout
-        The image's :class:`~envmap.kernels.layout.Layout`.
+    kind : int
+        Projection code.
     col, row : float
         Continuous texel coordinates.
+    height, width, face_size : int
+        Image size and face edge (0 unless a cube).
+    cell_origin : (6, 2) int64
+        The cube cells' top-left texels.
     k : int
         The cube cell of the point (ignored for other projections).
 
@@ -63,14 +67,11 @@ def texel_solid_angle(layout, col, row, k):
     * angular map: (2 / W)(2 / H) pi sin(pi rho) / rho, held above its value
       half a texel from the rim.
     """
-    height = layout.height
-    width = layout.width
-    if layout.kind == LATLONG:
+    if kind == LATLONG:
         return latlong_texel_solid_angle(row, height, width)
-    if layout.kind == CUBE:
-        return cube_texel_solid_angle(col - layout.origin[k, 1], row - layout.origin[k, 0],
-                                      layout.face_size)
-    if layout.kind == MIRRORBALL:
+    if kind == CUBE:
+        return cube_texel_solid_angle(col - cell_origin[k, 1], row - cell_origin[k, 0], face_size)
+    if kind == MIRRORBALL:
         return 16.0 / (width * height)
     p = 2.0 * col / width - 1.0
     q = 1.0 - 2.0 * row / height
@@ -93,31 +94,30 @@ def samples_per_axis(dst_omega, src_omega, density, fewest, most):
 
 
 @jit
-def adaptive_count(source, target, col, row, src_from_dst, density, fewest, most):
+def adaptive_count(src_kind, dst_kind, col, row, height, width, dst_basis, dst_grid,
+                   dst_origin, dst_face, src_from_dst, src_height, src_width, src_basis,
+                   src_origin, src_axis_cell, src_face, density, fewest, most):
     """Samples per axis for the destination texel centred at (col, row).
 
-    Parameters
-    ----------
-    source, target : Layout
-        The source and destination :class:`~envmap.kernels.layout.Layout`.
-    col, row : float
-        The texel centre, in destination texel coordinates.
-    src_from_dst : (3, 3) float64
-        Rotation taking a destination direction to the source direction.
-    density, fewest, most : float, int, int
-        :func:`samples_per_axis`, from the solid angles of the destination
-        texel and of the source texel its centre's direction lands in.
+    :func:`samples_per_axis` of the solid angles of the destination texel
+    (kind ``dst_kind``, size ``height`` x ``width``, tables ``dst_*``) and of
+    the source texel (``src_*``) its centre's direction lands in, after the
+    rotation ``src_from_dst`` (3, 3).  The tables are taken one by one (see
+    :func:`envmap.kernels.geometry.image_point`): this runs once a texel.
     """
-    x, y, z, ok = texel_direction(target, col, row)
+    x, y, z, ok = texel_direction(dst_kind, col, row, height, width, dst_basis, dst_grid,
+                                  dst_face)
     if not ok:
         return fewest
     tx = src_from_dst[0, 0] * x + src_from_dst[0, 1] * y + src_from_dst[0, 2] * z
     ty = src_from_dst[1, 0] * x + src_from_dst[1, 1] * y + src_from_dst[1, 2] * z
     tz = src_from_dst[2, 0] * x + src_from_dst[2, 1] * y + src_from_dst[2, 2] * z
-    scol, srow, k = image_point(source, tx, ty, tz)
+    scol, srow, k = image_point(src_kind, tx, ty, tz, src_height, src_width, src_basis,
+                                src_origin, src_axis_cell, src_face)
     kd = 0
-    if target.kind == CUBE:
-        kd = target.grid[int(math.floor(row / target.face_size)),
-                         int(math.floor(col / target.face_size))]
-    return samples_per_axis(texel_solid_angle(target, col, row, kd),
-                            texel_solid_angle(source, scol, srow, k), density, fewest, most)
+    if dst_kind == CUBE:
+        kd = dst_grid[int(math.floor(row / dst_face)), int(math.floor(col / dst_face))]
+    return samples_per_axis(texel_solid_angle(dst_kind, col, row, height, width, dst_face,
+                                              dst_origin, kd),
+                            texel_solid_angle(src_kind, scol, srow, src_height, src_width,
+                                              src_face, src_origin, k), density, fewest, most)

@@ -1,4 +1,4 @@
-"""Scalar projection formulas (docs/conventions.md §3), compiled for use inside kernels.
+"""Scalar projection formulas (docs/conventions.md §3 and §4), compiled for use inside kernels.
 
 Every function works on one direction or one image point in float64 and
 returns plain tuples, so callers in hot loops allocate nothing.  Image points
@@ -7,9 +7,7 @@ down; a texel's centre is at ``((i + 0.5) / W, (j + 0.5) / H)``.
 
 Cube cells are described by the tables of a
 :class:`~envmap.kernels.layout.Layout` (``basis``, ``origin``,
-``axis_cell``, ``grid``); the face formulas take the ones they read.  The
-dispatchers :func:`image_point` and :func:`texel_direction` take the whole
-layout.
+``axis_cell``, ``grid``); every function takes the ones it reads.
 """
 
 from __future__ import annotations
@@ -208,7 +206,11 @@ def major_axis(x: float, y: float, z: float) -> int:
 
 @jit
 def cube_face_uv(x, y, z, cell_basis, axis_cell) -> tuple[int, float, float]:
-    """Cell index and face (u, v) in [0, 1] of a direction on a cube layout."""
+    """Cell index and face (u, v) in [0, 1] of a direction on a cube layout.
+
+    ``cell_basis`` (6, 3, 3) float64 and ``axis_cell`` (6,) int64 are the
+    layout's tables (:class:`~envmap.kernels.layout.Layout`).
+    """
     k = axis_cell[major_axis(x, y, z)]
     fx = cell_basis[k, 0, 0]
     fy = cell_basis[k, 0, 1]
@@ -221,7 +223,10 @@ def cube_face_uv(x, y, z, cell_basis, axis_cell) -> tuple[int, float, float]:
 
 @jit
 def cube_face_direction(k, u, v, cell_basis) -> tuple[float, float, float, bool]:
-    """Unit direction at face (u, v) of cell k: normalize(F + a R - b U)."""
+    """Unit direction at face (u, v) of cell k: normalize(F + a R - b U).
+
+    ``cell_basis`` (6, 3, 3) float64 holds each cell's rows F, R, U; a = 2u - 1, b = 2v - 1.
+    """
     a = 2.0 * u - 1.0
     b = 2.0 * v - 1.0
     x = cell_basis[k, 0, 0] + a * cell_basis[k, 1, 0] - b * cell_basis[k, 2, 0]
@@ -254,18 +259,28 @@ def disk_rim_point(col, row, height, width):
 
 
 # --- dispatch on projection code -------------------------------------------
+#
+# The dispatchers take a layout's fields, not a Layout: a call of a compiled
+# function updates the reference count of every array it is passed, and these
+# run once or more per sample (measured: with a Layout, whose four arrays
+# they would pass on to their helpers, the plan took 1.5 times as long).
 
 
 @jit
-def image_point(layout, x, y, z):
+def image_point(kind, x, y, z, height, width, cell_basis, cell_origin, axis_cell, face_size):
     """Continuous texel coordinates (column, row) of a unit direction.
 
     Parameters
     ----------
-    layout : Layout
-        The image's :class:`~envmap.kernels.layout.Layout`.
+    kind : int
+        Projection code (:mod:`envmap.kernels.codes`).
     x, y, z : float
         A unit direction.
+    height, width : int
+        Image size.
+    cell_basis, cell_origin, axis_cell : (6, 3, 3) float64, (6, 2) int64, (6,) int64
+        The cube tables (:class:`~envmap.kernels.layout.Layout`).
+    face_size : int
 
     Returns
     -------
@@ -274,33 +289,38 @@ def image_point(layout, x, y, z):
     cell : int
         The cube cell (:data:`~envmap.kernels.codes.NO_CELL` for other projections).
     """
-    if layout.kind == CUBE:
-        k, u, v = cube_face_uv(x, y, z, layout.basis, layout.axis_cell)
+    if kind == CUBE:
+        k, u, v = cube_face_uv(x, y, z, cell_basis, axis_cell)
         # keep points on a face's far edges inside its own cell
         u = min(u, FACE_EDGE_INSIDE)
         v = min(v, FACE_EDGE_INSIDE)
-        col = layout.origin[k, 1] + u * layout.face_size
-        row = layout.origin[k, 0] + v * layout.face_size
+        col = cell_origin[k, 1] + u * face_size
+        row = cell_origin[k, 0] + v * face_size
         return col, row, k
-    if layout.kind == LATLONG:
+    if kind == LATLONG:
         u, v = latlong_uv(x, y, z)
-    elif layout.kind == MIRRORBALL:
+    elif kind == MIRRORBALL:
         u, v = mirrorball_uv(x, y, z)
     else:
         u, v = angular_uv(x, y, z)
-    return u * layout.width, v * layout.height, NO_CELL
+    return u * width, v * height, NO_CELL
 
 
 @jit
-def texel_direction(layout, col, row):
+def texel_direction(kind, col, row, height, width, cell_basis, cell_grid, face_size):
     """Unit direction seen at continuous texel coordinates (column, row).
 
     Parameters
     ----------
-    layout : Layout
-        The image's :class:`~envmap.kernels.layout.Layout` (its ``grid`` maps
-        a cube cell's (grid row, grid column) to its cell index).
+    kind : int
+        Projection code.
     col, row : float
+    height, width : int
+        Image size.
+    cell_basis, cell_grid : (6, 3, 3) float64, (GR, GC) int64
+        The cube cells' axes, and the cell index at each (grid row, grid
+        column), :data:`~envmap.kernels.codes.NO_CELL` where the layout is empty.
+    face_size : int
 
     Returns
     -------
@@ -309,23 +329,21 @@ def texel_direction(layout, col, row):
     valid : bool
         False off a disk and in the empty cells of a cross.
     """
-    if layout.kind == CUBE:
-        face_size = layout.face_size
-        grid = layout.grid
+    if kind == CUBE:
         gc = int(math.floor(col / face_size))
         gr = int(math.floor(row / face_size))
-        if gr < 0 or gc < 0 or gr >= grid.shape[0] or gc >= grid.shape[1]:
+        if gr < 0 or gc < 0 or gr >= cell_grid.shape[0] or gc >= cell_grid.shape[1]:
             return 0.0, 0.0, 0.0, False
-        k = grid[gr, gc]
+        k = cell_grid[gr, gc]
         if k == NO_CELL:
             return 0.0, 0.0, 0.0, False
         u = (col - gc * face_size) / face_size
         v = (row - gr * face_size) / face_size
-        return cube_face_direction(k, u, v, layout.basis)
-    u = col / layout.width
-    v = row / layout.height
-    if layout.kind == LATLONG:
+        return cube_face_direction(k, u, v, cell_basis)
+    u = col / width
+    v = row / height
+    if kind == LATLONG:
         return latlong_direction(u, v)
-    if layout.kind == MIRRORBALL:
+    if kind == MIRRORBALL:
         return mirrorball_direction(u, v)
     return angular_direction(u, v)

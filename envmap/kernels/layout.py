@@ -1,12 +1,18 @@
 """An image's projection as the kernels address it: one value, :class:`Layout`.
 
-A kernel that reads or writes an image in some projection takes its
-:class:`Layout` (numba passes a NamedTuple of scalars and arrays as one
-struct: measured as fast as the separate arguments it replaces), so that a
-tap reads ``resolve_tap(source, i, j, k)`` rather than ten positional
-parameters.  Cube layouts fill the tables; the other projections carry
-placeholders of the same types (``envmap.projections.layouts.EMPTY_TABLES``),
-so that one compiled signature serves every projection.
+The kernels called from Python take an image's :class:`Layout` (numba passes
+a NamedTuple of scalars and arrays as one struct) instead of its code, size
+and cube tables one by one, and take the fields apart once, at the top.  The
+helpers they call per sample or per tap take the fields they read: a call of
+a compiled function updates the reference count of every array it is passed
+(an atomic add and a subtract each), so passing a layout's four arrays to
+them measured 1.1-1.5 times as slow (and compiled a third slower).
+
+Cube layouts fill the tables; the other projections carry placeholders of
+the same types (``envmap.projections.layouts.EMPTY_TABLES``), so that one
+compiled signature serves every projection.  Inside ``prange`` loops, use
+the fields: numba's parallel loops cannot capture a NamedTuple made before
+them (a layout passed in as an argument is fine).
 """
 
 from __future__ import annotations
@@ -15,10 +21,7 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
-from .codes import NO_CELL
-from .jit import jit
-
-__all__ = ["Layout", "NO_GRID", "layout_of", "sampling_layout"]
+__all__ = ["Layout", "layout_of"]
 
 
 class Layout(NamedTuple):
@@ -53,11 +56,6 @@ class Layout(NamedTuple):
     grid: np.ndarray
 
 
-NO_GRID = np.full((1, 1), NO_CELL, dtype=np.int64)
-"""Placeholder grid of a layout that is only sampled (never walked texel by texel)."""
-NO_GRID.setflags(write=False)  # the type of the projections' read-only tables
-
-
 def layout_of(kind: int, shape: tuple[int, ...], tables: Any) -> Layout:
     """The :class:`Layout` of an image of ``shape`` (height, width, ...).
 
@@ -67,15 +65,3 @@ def layout_of(kind: int, shape: tuple[int, ...], tables: Any) -> Layout:
     return Layout(int(kind), int(shape[0]), int(shape[1]), int(tables.face_size), tables.basis,
                   tables.origin, tables.axis_cell, tables.grid)
 
-
-@jit
-def sampling_layout(kind, height, width, face_size, basis, origin, axis_cell):
-    """The :class:`Layout` of an image that is only sampled, inside a kernel.
-
-    Parameters
-    ----------
-    kind, height, width, face_size : int
-    basis, origin, axis_cell : (6, 3, 3) float64, (6, 2) int64, (6,) int64
-        As the fields of :class:`Layout`; the grid is :data:`NO_GRID`.
-    """
-    return Layout(kind, height, width, face_size, basis, origin, axis_cell, NO_GRID)

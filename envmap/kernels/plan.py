@@ -121,14 +121,18 @@ def plan_directions(target, latlong_columns, latlong_rows, src_from_dst, row_fir
         texels whose centre is off the disk but which overlap it take the
         rim point nearest their centre.
     """
+    # the layout's fields, passed on one by one (see kernels.taps)
     dst_kind = target.kind
-    dst_face = target.face_size
+    dst_height = target.height
+    dst_width = target.width
+    dst_basis = target.basis
     dst_grid = target.grid
+    dst_face = target.face_size
     dst_disk = dst_kind == MIRRORBALL or dst_kind == ANGULAR
     n = 0
     for r in range(row_first, row_stop):
         row = r + 0.5
-        for c in range(target.width):
+        for c in range(dst_width):
             col = c + 0.5
             if dst_kind == LATLONG:
                 scale = latlong_rows[r, 2]
@@ -146,16 +150,17 @@ def plan_directions(target, latlong_columns, latlong_rows, src_from_dst, row_fir
                 if ok:
                     x, y, z, ok = cube_face_direction(cell, (col - cell_column * dst_face) / dst_face,
                                                       (row - cell_row * dst_face) / dst_face,
-                                                      target.basis)
+                                                      dst_basis)
                 else:
                     x = y = z = 0.0
             else:
-                x, y, z, ok = texel_direction(target, col, row)
+                x, y, z, ok = texel_direction(dst_kind, col, row, dst_height, dst_width,
+                                              dst_basis, dst_grid, dst_face)
                 if not ok and dst_disk:
-                    rim_col, rim_row, touches = disk_rim_point(col, row, target.height,
-                                                               target.width)
+                    rim_col, rim_row, touches = disk_rim_point(col, row, dst_height, dst_width)
                     if touches:
-                        x, y, z, ok = texel_direction(target, rim_col, rim_row)
+                        x, y, z, ok = texel_direction(dst_kind, rim_col, rim_row, dst_height,
+                                                      dst_width, dst_basis, dst_grid, dst_face)
             if ok:
                 xyz[n, 0] = src_from_dst[0, 0] * x + src_from_dst[0, 1] * y + src_from_dst[0, 2] * z
                 xyz[n, 1] = src_from_dst[1, 0] * x + src_from_dst[1, 1] * y + src_from_dst[1, 2] * z
@@ -168,12 +173,14 @@ def plan_directions(target, latlong_columns, latlong_rows, src_from_dst, row_fir
 
 
 @jit
-def store_tap(source, scol, srow, cell, taps, fractions, b, c):
+def store_tap(src_kind, src_height, src_width, src_origin, src_face, scol, srow, cell,
+              taps, fractions, b, c):
     """Write the plan entry of a sample at source texel coordinates (scol, srow).
 
-    ``source`` is the source's :class:`~envmap.kernels.layout.Layout`,
-    ``cell`` the cube cell of the point; the entry goes to ``taps[b, c]``
-    and ``fractions[b, c]``.
+    ``src_kind``, ``src_height``, ``src_width``, ``src_origin`` (6, 2) int64
+    and ``src_face`` are the source's layout fields (one by one: this runs
+    per texel, see :mod:`envmap.kernels.taps`), ``cell`` the cube cell of
+    the point; the entry goes to ``taps[b, c]`` and ``fractions[b, c]``.
 
     The sample sits at (i0 + 0.5 + fx, j0 + 0.5 + fy), with (i0, j0) its
     top-left bilinear tap and (fx, fy) in [0, 1) stored as multiples of
@@ -183,10 +190,6 @@ def store_tap(source, scol, srow, cell, taps, fractions, b, c):
     the sampled cell (cube), so the gather reads them directly; elsewhere
     :func:`encode_general` of (i0, j0).
     """
-    src_kind = source.kind
-    src_width = source.width
-    src_origin = source.origin
-    src_face = source.face_size
     i0, j0, tx, ty = sample_cell(scol, srow)
     step_x = min(int(tx * FRACTION_SCALE + 0.5), LAST_STEP)
     step_y = min(int(ty * FRACTION_SCALE + 0.5), LAST_STEP)
@@ -204,7 +207,7 @@ def store_tap(source, scol, srow, cell, taps, fractions, b, c):
     fractions[b, c, 0] = step_x
     fractions[b, c, 1] = step_y
     if src_kind == LATLONG:
-        low_i, high_i, low_j, high_j = 0, src_width - 1, 0, source.height - 1
+        low_i, high_i, low_j, high_j = 0, src_width - 1, 0, src_height - 1
     elif src_kind == CUBE:
         low_i = src_origin[cell, 1]
         low_j = src_origin[cell, 0]
@@ -232,6 +235,13 @@ def plan_taps(source, xyz, row_first, row_stop, taps, fractions):
     taps, fractions : (B, Wd) int32, (B, Wd, 2) uint16
         The band's plan.
     """
+    src_kind = source.kind
+    src_height = source.height
+    src_width = source.width
+    src_basis = source.basis
+    src_origin = source.origin
+    src_axis_cell = source.axis_cell
+    src_face = source.face_size
     width = taps.shape[1]
     n = 0
     for b in range(row_first, row_stop):
@@ -245,14 +255,16 @@ def plan_taps(source, xyz, row_first, row_stop, taps, fractions):
                 fractions[b, c, 0] = 0
                 fractions[b, c, 1] = 0
                 continue
-            if source.kind == CUBE:
+            if src_kind == CUBE:
                 # image_point's cube branch, spelled out (see plan_directions)
-                cell, u, v = cube_face_uv(x, y, z, source.basis, source.axis_cell)
-                scol = source.origin[cell, 1] + min(u, FACE_EDGE_INSIDE) * source.face_size
-                srow = source.origin[cell, 0] + min(v, FACE_EDGE_INSIDE) * source.face_size
+                cell, u, v = cube_face_uv(x, y, z, src_basis, src_axis_cell)
+                scol = src_origin[cell, 1] + min(u, FACE_EDGE_INSIDE) * src_face
+                srow = src_origin[cell, 0] + min(v, FACE_EDGE_INSIDE) * src_face
             else:
-                scol, srow, cell = image_point(source, x, y, z)
-            store_tap(source, scol, srow, cell, taps, fractions, b, c)
+                scol, srow, cell = image_point(src_kind, x, y, z, src_height, src_width,
+                                               src_basis, src_origin, src_axis_cell, src_face)
+            store_tap(src_kind, src_height, src_width, src_origin, src_face, scol, srow, cell,
+                      taps, fractions, b, c)
 
 
 @jit
@@ -270,6 +282,9 @@ def plan_taps_from_angles(source, lon, lat, row_first, row_stop, taps, fractions
     row_first, row_stop, taps, fractions
         As for :func:`plan_taps`.
     """
+    src_height = source.height
+    src_width = source.width
+    src_origin = source.origin
     width = taps.shape[1]
     n = 0
     for b in range(row_first, row_stop):
@@ -280,8 +295,8 @@ def plan_taps_from_angles(source, lon, lat, row_first, row_stop, taps, fractions
                 fractions[b, c, 1] = 0
             else:
                 u, v = latlong_uv_of_angles(lon[n], lat[n])
-                store_tap(source, u * source.width, v * source.height, NO_CELL, taps, fractions,
-                          b, c)
+                store_tap(LATLONG, src_height, src_width, src_origin, 1, u * src_width,
+                          v * src_height, NO_CELL, taps, fractions, b, c)
             n += 1
 
 
@@ -385,14 +400,14 @@ def gather_tile_count(rows: int, columns: int) -> int:
 
 
 @jit
-def sample_planned(src, source, tap, fraction_x, fraction_y, filter_code, alpha_channel, fill,
-                   r, c, out):
+def sample_planned(src, src_kind, src_basis, src_origin, src_axis_cell, src_grid, src_face,
+                   tap, fraction_x, fraction_y, filter_code, alpha_channel, fill, r, c, out):
     """Sample one destination texel (r, c) from its plan entry, through the seamless filters.
 
-    ``src`` is the source image, ``source`` its
-    :class:`~envmap.kernels.layout.Layout`.  Texels with tap code
-    :data:`NO_DIRECTION` get ``fill`` (0 in alpha); the others are sampled
-    with :func:`envmap.kernels.filters.sample_weighted`.
+    ``src`` is the source image and ``src_*`` its layout's fields (one by
+    one: this runs per texel, see :mod:`envmap.kernels.taps`).  Texels with
+    tap code :data:`NO_DIRECTION` get ``fill`` (0 in alpha); the others are
+    sampled with :func:`envmap.kernels.filters.sample_weighted`.
     """
     channels = src.shape[2]
     width = src.shape[1]
@@ -408,11 +423,12 @@ def sample_planned(src, source, tap, fraction_x, fraction_y, filter_code, alpha_
     col = i0 + 0.5 + fraction_x * (1.0 / FRACTION_SCALE)
     row = j0 + 0.5 + fraction_y * (1.0 / FRACTION_SCALE)
     cell = 0
-    if source.kind == CUBE:
-        cell = source.grid[int(row // source.face_size), int(col // source.face_size)]
+    if src_kind == CUBE:
+        cell = src_grid[int(row // src_face), int(col // src_face)]
     for ch in range(channels):
         out[r, c, ch] = 0.0
-    weight = sample_weighted(src, source, col, row, cell, filter_code, 1.0, out, r, c)
+    weight = sample_weighted(src, src_kind, col, row, cell, filter_code, src_basis,
+                             src_origin, src_axis_cell, src_face, 1.0, out, r, c)
     scale = 1.0 / weight
     for ch in range(channels):
         out[r, c, ch] *= scale
@@ -437,9 +453,16 @@ def gather_general(src, source, taps, fractions, filter_code, alpha_channel, fil
     fill : float
         Value of texels that see no direction (0 in alpha).
     """
+    src_kind = source.kind
+    src_basis = source.basis
+    src_origin = source.origin
+    src_axis_cell = source.axis_cell
+    src_grid = source.grid
+    src_face = source.face_size
     for b in prange(taps.shape[0]):
         for c in range(out.shape[1]):
-            sample_planned(src, source, taps[b, c], fractions[b, c, 0], fractions[b, c, 1],
+            sample_planned(src, src_kind, src_basis, src_origin, src_axis_cell, src_grid,
+                           src_face, taps[b, c], fractions[b, c, 0], fractions[b, c, 1],
                            filter_code, alpha_channel, fill, row_start + b, c, out)
 
 
@@ -453,10 +476,17 @@ def gather_leftovers(src, source, taps, fractions, leftovers, alpha_channel, fil
     ``envmap.sampling.plan.SamplingPlan``), so this pass costs nothing where the gather
     could read every sample directly.
     """
+    src_kind = source.kind
+    src_basis = source.basis
+    src_origin = source.origin
+    src_axis_cell = source.axis_cell
+    src_grid = source.grid
+    src_face = source.face_size
     width = out.shape[1]
     for k in prange(leftovers.shape[0]):
         b = leftovers[k] // width
         c = leftovers[k] % width
-        sample_planned(src, source, taps[b, c], fractions[b, c, 0], fractions[b, c, 1],
+        sample_planned(src, src_kind, src_basis, src_origin, src_axis_cell, src_grid,
+                       src_face, taps[b, c], fractions[b, c, 0], fractions[b, c, 1],
                        BILINEAR, alpha_channel, fill, row_start + b, c, out)
 

@@ -27,9 +27,16 @@ def directions_of_texels(layout, dirs, valid):
     valid : (H, W) bool
         False off a disk and in the empty cells of a cross.
     """
-    for r in prange(layout.height):
-        for c in range(layout.width):
-            x, y, z, ok = texel_direction(layout, c + 0.5, r + 0.5)
+    kind = layout.kind
+    height = layout.height
+    width = layout.width
+    basis = layout.basis
+    grid = layout.grid
+    face_size = layout.face_size
+    for r in prange(height):
+        for c in range(width):
+            x, y, z, ok = texel_direction(kind, c + 0.5, r + 0.5, height, width, basis, grid,
+                                          face_size)
             dirs[r, c, 0] = x
             dirs[r, c, 1] = y
             dirs[r, c, 2] = z
@@ -51,6 +58,13 @@ def points_of_directions(layout, dirs, points, valid):
         (column, row) of each direction; NaN where invalid.
     valid : (N,) bool
     """
+    kind = layout.kind
+    height = layout.height
+    width = layout.width
+    basis = layout.basis
+    origin = layout.origin
+    axis_cell = layout.axis_cell
+    face_size = layout.face_size
     for n in prange(dirs.shape[0]):
         x, y, z, ok = normalize_direction(dirs[n, 0], dirs[n, 1], dirs[n, 2])
         if not ok:
@@ -58,7 +72,8 @@ def points_of_directions(layout, dirs, points, valid):
             points[n, 1] = math.nan
             valid[n] = False
             continue
-        col, row, _ = image_point(layout, x, y, z)
+        col, row, _ = image_point(kind, x, y, z, height, width, basis, origin, axis_cell,
+                                  face_size)
         points[n, 0] = col
         points[n, 1] = row
         valid[n] = True
@@ -79,8 +94,15 @@ def directions_of_points(layout, points, dirs, valid):
     valid : (N,) bool
         False off a disk and in the empty cells of a cross.
     """
+    kind = layout.kind
+    height = layout.height
+    width = layout.width
+    basis = layout.basis
+    grid = layout.grid
+    face_size = layout.face_size
     for n in prange(points.shape[0]):
-        x, y, z, ok = texel_direction(layout, points[n, 0], points[n, 1])
+        x, y, z, ok = texel_direction(kind, points[n, 0], points[n, 1], height, width, basis,
+                                      grid, face_size)
         dirs[n, 0] = x
         dirs[n, 1] = y
         dirs[n, 2] = z

@@ -1,16 +1,16 @@
-"""Mip pyramids: building a level from the one below, and reading one back.
+"""Mip pyramids: building a level from the one below.
 
 A pyramid is held as four arrays (``envmap.sampling.mipmap.Pyramid``):
 ``levels`` (M,) float32, every level's pixels flattened one after another;
 ``offsets`` (L,) int64, the start of each level; ``dims`` (L, 3) int64, its
 (height, width, face size); ``origins`` (L, 6, 2) int64, its cube cell
-origins (zeros for other projections).
+origins (zeros for other projections).  The filters read them back
+(:func:`envmap.kernels.filters.sample_mip`).
 """
 
 from __future__ import annotations
 
-from .jit import jit, jit_parallel, prange
-from .layout import Layout
+from .jit import jit_parallel, prange
 
 
 @jit_parallel
@@ -46,31 +46,3 @@ def downsample(src, weights, out, out_weights):
                     value /= total
                 out[r, c, ch] = value
 
-
-@jit
-def pyramid_level(levels, offsets, dims, origins, source, level, channels):
-    """Level ``level`` of a pyramid: its pixels (H, W, C) and its :class:`Layout`.
-
-    Parameters
-    ----------
-    levels, offsets, dims, origins
-        The pyramid (see the module notes).
-    source : Layout
-        The layout of level 0, for its projection code and cube tables.
-    level : int
-    channels : int
-        C.
-
-    Returns
-    -------
-    pixels : (H, W, C) float32
-        A view of ``levels``.
-    layout : Layout
-        ``source`` with the level's size, face size and cell origins.
-    """
-    height = dims[level, 0]
-    width = dims[level, 1]
-    start = offsets[level]
-    pixels = levels[start:start + height * width * channels].reshape((height, width, channels))
-    return pixels, Layout(source.kind, height, width, dims[level, 2], source.basis,
-                          origins[level], source.axis_cell, source.grid)

@@ -28,7 +28,6 @@ from .footprint import adaptive_count, texel_solid_angle
 from .geometry import cube_face_direction, disk_rim_point, image_point, texel_direction
 from .geometry import normalize as normalize_direction
 from .jit import jit, jit_parallel, prange
-from .pyramid import pyramid_level
 from .taps import texel_cell
 
 
@@ -91,23 +90,33 @@ def resample(levels, offsets, dims, origins, source, out, target, src_from_dst, 
     value at the rim point nearest their centre, so their share of the
     sphere keeps its energy.
     """
-    width = out.shape[1]
-    channels = out.shape[2]
-    dst_face = target.face_size
+    height, width, channels = out.shape
+    # the layouts' fields, passed on one by one: the helpers run once or more
+    # per sample, and a call updates the reference count of every array it is
+    # passed (kernels.taps)
+    src_kind = source.kind
+    src_basis = source.basis
+    src_axis_cell = source.axis_cell
+    dst_kind = target.kind
     dst_basis = target.basis
-    dst_disk = target.kind == MIRRORBALL or target.kind == ANGULAR
-    density = adaptive[0]
-    fewest = int(adaptive[1])
-    most = int(adaptive[2])
+    dst_grid = target.grid
+    dst_origin = target.origin
+    dst_face = target.face_size
+    src_height = dims[0, 0]
+    src_width = dims[0, 1]
+    src_face = dims[0, 2]
+    level0 = levels[0:src_height * src_width * channels].reshape((src_height, src_width,
+                                                                  channels))
+    src_origin = origins[0]
     for r in prange(row_start, row_stop):
-        # level 0 and its layout (made in the loop: numba's parallel loops
-        # cannot capture a NamedTuple made before them)
-        level0, src = pyramid_level(levels, offsets, dims, origins, source, 0, channels)
         for c in range(width):
             count = supersample
             if supersample == 0:
-                count = adaptive_count(src, target, c + 0.5, r + 0.5, src_from_dst, density,
-                                       fewest, most)
+                count = adaptive_count(src_kind, dst_kind, c + 0.5, r + 0.5, height, width,
+                                       dst_basis, dst_grid, dst_origin, dst_face, src_from_dst,
+                                       src_height, src_width, src_basis, src_origin,
+                                       src_axis_cell, src_face, adaptive[0], int(adaptive[1]),
+                                       int(adaptive[2]))
             inv = 1.0 / count
             weight = 0.0
             # every sample of a texel lies in the texel's own cube cell: look it
@@ -115,18 +124,19 @@ def resample(levels, offsets, dims, origins, source, out, target, src_from_dst, 
             cell = 0
             cell_row = 0
             cell_column = 0
-            if target.kind == CUBE:
-                cell, cell_row, cell_column = texel_cell(target, r, c)
+            if dst_kind == CUBE:
+                cell, cell_row, cell_column = texel_cell(dst_grid, dst_face, r, c)
                 if cell == NO_CELL:
-                    finish_texel(out, r, c, 0.0, alpha_channel, fill)
+                    for ch in range(channels):
+                        out[r, c, ch] = 0.0 if ch == alpha_channel else fill
                     continue
             for sy in range(count + 1):
                 if sy == count:
                     # no sample saw a direction: a disk texel overlapping the rim
                     # takes the rim value, anything else keeps weight 0
-                    if weight > 0.0 or not dst_disk:
+                    if weight > 0.0 or not (dst_kind == MIRRORBALL or dst_kind == ANGULAR):
                         break
-                    col, row, touches = disk_rim_point(c + 0.5, r + 0.5, target.height, width)
+                    col, row, touches = disk_rim_point(c + 0.5, r + 0.5, height, width)
                     if not touches:
                         break
                     count_x = 1
@@ -136,62 +146,85 @@ def resample(levels, offsets, dims, origins, source, out, target, src_from_dst, 
                 for sx in range(count_x):
                     if sy < count:
                         col = c + (sx + 0.5) * inv
-                    if target.kind == CUBE:
+                    if dst_kind == CUBE:
                         x, y, z, ok = cube_face_direction(
                             cell, (col - cell_column * dst_face) / dst_face,
                             (row - cell_row * dst_face) / dst_face, dst_basis)
                     else:
-                        x, y, z, ok = texel_direction(target, col, row)
+                        x, y, z, ok = texel_direction(dst_kind, col, row, height, width,
+                                                      dst_basis, dst_grid, dst_face)
                         if not ok:
                             continue
                     tx = src_from_dst[0, 0] * x + src_from_dst[0, 1] * y + src_from_dst[0, 2] * z
                     ty = src_from_dst[1, 0] * x + src_from_dst[1, 1] * y + src_from_dst[1, 2] * z
                     tz = src_from_dst[2, 0] * x + src_from_dst[2, 1] * y + src_from_dst[2, 2] * z
-                    scol, srow, k = image_point(src, tx, ty, tz)
+                    scol, srow, k = image_point(src_kind, tx, ty, tz, src_height, src_width,
+                                                src_basis, src_origin, src_axis_cell, src_face)
                     share = 1.0
                     dst_omega = 0.0
                     if metric or use_mip:
-                        dst_omega = texel_solid_angle(target, col, row, cell)
+                        dst_omega = texel_solid_angle(dst_kind, col, row, height, width,
+                                                      dst_face, dst_origin, cell)
                     if metric:
                         share = dst_omega
                     lod = 0.0
                     if use_mip:
                         reach = dst_omega * inv * inv
-                        grain = texel_solid_angle(src, scol, srow, k)
+                        grain = texel_solid_angle(src_kind, scol, srow, src_height, src_width,
+                                                  src_face, src_origin, k)
                         lod = 0.5 * math.log2(max(reach / grain, 1e-30))
                         # the bias fades in over the first level of minification,
                         # so magnification and 1:1 conversions stay sharp
                         lod += lod_bias * min(max(lod, 0.0), 1.0)
                     if (lod <= 0.0 and filter_code == BILINEAR and not metric
-                            and add_interior_bilinear(level0, src, scol, srow, k, share, out,
-                                                      r, c)):
+                            and add_interior_bilinear(level0, src_kind, scol, srow, k,
+                                                      src_origin, src_face, share, out, r, c)):
                         # the common case without the dispatch: four taps inside the
                         # image or the cube cell, blended as sample_mip / sample_bilinear
                         # would at level 0 (measured: a balanced lat-long 2048 -> 512²
                         # faces went from 1066 to 790 ns a texel on one thread)
                         weight += share
                     elif use_mip and not (metric and filter_code == BILINEAR and lod <= 0.0):
-                        weight += sample_mip(levels, offsets, dims, origins, source, scol, srow,
-                                             k, lod, filter_code, share, metric, out, r, c)
+                        weight += sample_mip(levels, offsets, dims, origins, src_kind, scol,
+                                             srow, k, lod, filter_code, src_basis,
+                                             src_axis_cell, out, r, c, share, metric)
                     elif metric and filter_code == BILINEAR:
-                        weight += sample_bilinear_metric(level0, src, scol, srow, k, share, out,
-                                                         r, c)
+                        weight += sample_bilinear_metric(level0, src_kind, scol, srow, k,
+                                                         src_basis, src_origin, src_axis_cell,
+                                                         src_face, share, out, r, c)
                     else:
-                        weight += sample_weighted(level0, src, scol, srow, k, filter_code, share,
-                                                  out, r, c)
+                        weight += sample_weighted(level0, src_kind, scol, srow, k, filter_code,
+                                                  src_basis, src_origin, src_axis_cell,
+                                                  src_face, share, out, r, c)
             finish_texel(out, r, c, weight, alpha_channel, fill)
 
 
 @jit
-def sample_direction(src, layout, x, y, z, filter_code, out, r, c):
+def sample_direction(src, kind, basis, origin, axis_cell, face_size, x, y, z, filter_code,
+                     out, r, c):
     """Add the filtered value seen along the unit direction (x, y, z) to out[r, c].
 
     For use inside other kernels (the renderer): the caller zero-fills
-    out[r, c] and divides by the returned weight.  ``src`` (H, W, C) float32
-    is the image of :class:`~envmap.kernels.layout.Layout` ``layout``.
+    out[r, c] and divides by the returned weight.
+
+    Parameters
+    ----------
+    src : (H, W, C) float32
+        The environment image.
+    kind, basis, origin, axis_cell, face_size
+        Its projection code and cube tables (a
+        :class:`~envmap.kernels.layout.Layout`'s fields: this runs per sample).
+    x, y, z : float
+        A unit direction.
+    filter_code : int
+    out : (N, M, C) float32
+        Accumulator; ``out[r, c]`` is added to.
+    r, c : int
     """
-    col, row, k = image_point(layout, x, y, z)
-    return sample_point(src, layout, col, row, k, filter_code, out, r, c)
+    col, row, k = image_point(kind, x, y, z, src.shape[0], src.shape[1], basis, origin,
+                              axis_cell, face_size)
+    return sample_point(src, kind, col, row, k, filter_code, basis, origin, axis_cell,
+                        face_size, out, r, c)
 
 
 @jit_parallel
@@ -210,10 +243,16 @@ def sample_directions(src, layout, dirs, filter_code, out):
     out : (N, 1, C) float32
         Zero-filled on entry.
     """
+    kind = layout.kind
+    basis = layout.basis
+    origin = layout.origin
+    axis_cell = layout.axis_cell
+    face_size = layout.face_size
     for n in prange(dirs.shape[0]):
         x, y, z, ok = normalize_direction(dirs[n, 0], dirs[n, 1], dirs[n, 2])
         if not ok:
             continue
-        weight = sample_direction(src, layout, x, y, z, filter_code, out, n, 0)
+        weight = sample_direction(src, kind, basis, origin, axis_cell, face_size, x, y, z,
+                                  filter_code, out, n, 0)
         for ch in range(out.shape[2]):
             out[n, 0, ch] /= weight

@@ -73,37 +73,66 @@ def sample_counts_of_points(source, target, xyz, lon, lat, texels, density, fewe
     counts : (n,) uint16
         Gets the counts.
     """
+    # the layouts' fields, passed on one by one (see kernels.taps)
+    src_kind = source.kind
+    src_height = source.height
+    src_width = source.width
+    src_basis = source.basis
+    src_origin = source.origin
+    src_axis_cell = source.axis_cell
+    src_face = source.face_size
+    dst_kind = target.kind
+    height = target.height
     width = target.width
+    dst_grid = target.grid
+    dst_origin = target.origin
+    dst_face = target.face_size
     for i in range(texels.shape[0]):
         if math.isnan(xyz[i, 0]):
             counts[i] = fewest
             continue
         r = texels[i] // width
         c = texels[i] % width
-        if source.kind == LATLONG:
+        if src_kind == LATLONG:
             u, v = latlong_uv_of_angles(lon[i], lat[i])
-            scol = u * source.width
-            srow = v * source.height
+            scol = u * src_width
+            srow = v * src_height
             cell = NO_CELL
         else:
-            scol, srow, cell = image_point(source, xyz[i, 0], xyz[i, 1], xyz[i, 2])
+            scol, srow, cell = image_point(src_kind, xyz[i, 0], xyz[i, 1], xyz[i, 2], src_height,
+                                           src_width, src_basis, src_origin, src_axis_cell,
+                                           src_face)
         kd = 0
-        if target.kind == CUBE:
-            kd = target.grid[r // target.face_size, c // target.face_size]
-        counts[i] = samples_per_axis(texel_solid_angle(target, c + 0.5, r + 0.5, kd),
-                                     texel_solid_angle(source, scol, srow, cell), density,
-                                     fewest, most)
+        if dst_kind == CUBE:
+            kd = dst_grid[r // dst_face, c // dst_face]
+        counts[i] = samples_per_axis(
+            texel_solid_angle(dst_kind, c + 0.5, r + 0.5, height, width, dst_face, dst_origin,
+                              kd),
+            texel_solid_angle(src_kind, scol, srow, src_height, src_width, src_face, src_origin,
+                              cell),
+            density, fewest, most)
 
 
 @jit
 def latlong_subsample_terms(height, width, count, columns, rows):
     """Sine and cosine of the longitude of each lat-long sub-column and latitude of each sub-row.
 
-    ``columns`` (Wd * k, 2) gets (sin, cos) of the longitude at column
-    ``c + (sx + 0.5) / k`` in row ``c * k + sx``, ``rows`` (Hd * k, 2) those
-    of the latitude at row ``r + (sy + 0.5) / k``: the factors
-    :func:`envmap.kernels.geometry.latlong_direction` multiplies, once per
-    sub-column and sub-row.
+    Parameters
+    ----------
+    height, width : int
+        The lat-long destination's size Hd x Wd.
+    count : int
+        Samples per axis k.
+    columns : (Wd * k, 2) float64
+        Gets (sin, cos) of the longitude at column ``c + (sx + 0.5) / k`` in
+        row ``c * k + sx``.
+    rows : (Hd * k, 2) float64
+        Gets those of the latitude at row ``r + (sy + 0.5) / k``.
+
+    Notes
+    -----
+    These are the factors :func:`envmap.kernels.geometry.latlong_direction`
+    multiplies, taken once per sub-column and sub-row.
     """
     inv = 1.0 / count
     for c in range(width):
@@ -143,9 +172,11 @@ def subsample_directions(target, src_from_dst, texels, count, rim, latlong_colum
         whose samples sees one but which overlaps the disk gets the rim point
         nearest its centre as its first sample (as in the one-pass kernel).
     """
+    # the layout's fields, passed on one by one (see kernels.taps)
     dst_kind = target.kind
     dst_face = target.face_size
     dst_basis = target.basis
+    dst_grid = target.grid
     height = target.height
     width = target.width
     inv = 1.0 / count
@@ -158,7 +189,7 @@ def subsample_directions(target, src_from_dst, texels, count, rim, latlong_colum
         cell_row = 0
         cell_column = 0
         if dst_kind == CUBE:
-            cell, cell_row, cell_column = texel_cell(target, r, c)
+            cell, cell_row, cell_column = texel_cell(dst_grid, dst_face, r, c)
         seen = False
         for sy in range(count):
             row = r + (sy + 0.5) * inv
@@ -178,7 +209,8 @@ def subsample_directions(target, src_from_dst, texels, count, rim, latlong_colum
                     z = latlong_columns[c * count + sx, 1] * cos_lat
                     ok = True
                 else:
-                    x, y, z, ok = texel_direction(target, col, row)
+                    x, y, z, ok = texel_direction(dst_kind, col, row, height, width, dst_basis,
+                                                  dst_grid, dst_face)
                 n = base + sy * count + sx
                 if ok:
                     seen = True
@@ -190,7 +222,8 @@ def subsample_directions(target, src_from_dst, texels, count, rim, latlong_colum
         if rim and not seen and (dst_kind == MIRRORBALL or dst_kind == ANGULAR):
             col, row, touches = disk_rim_point(c + 0.5, r + 0.5, height, width)
             if touches:
-                x, y, z, ok = texel_direction(target, col, row)
+                x, y, z, ok = texel_direction(dst_kind, col, row, height, width, dst_basis,
+                                              dst_grid, dst_face)
                 if ok:
                     store_rotated(src_from_dst, x, y, z, xyz, base)
 
@@ -249,11 +282,17 @@ def average_subsamples(src, source, taps, fractions, count, texels, alpha_channe
     :func:`~envmap.kernels.filters.sample_bilinear_metric`, whose tap
     weights an inside sample takes from ``tap_roots``.
     """
+    # the layouts' fields, passed on one by one (see kernels.taps)
     src_kind = source.kind
-    src_face = source.face_size
+    src_basis = source.basis
     src_origin = source.origin
+    src_axis_cell = source.axis_cell
     src_grid = source.grid
+    src_face = source.face_size
     dst_kind = target.kind
+    dst_origin = target.origin
+    dst_grid = target.grid
+    dst_face = target.face_size
     width = src.shape[1]
     out_width = out.shape[1]
     per_texel = count * count
@@ -271,7 +310,7 @@ def average_subsamples(src, source, taps, fractions, count, texels, alpha_channe
         c = texels[i] % out_width
         dst_cell = 0
         if metric and dst_kind == CUBE:
-            dst_cell = texel_cell(target, r, c)[0]
+            dst_cell = texel_cell(dst_grid, dst_face, r, c)[0]
         weight = 0.0
         for s in range(i * per_texel, (i + 1) * per_texel):
             tap = taps[s]
@@ -289,8 +328,9 @@ def average_subsamples(src, source, taps, fractions, count, texels, alpha_channe
                     share = dst_scale * max(dst_latlong_rows[r * count + q // count, 1],
                                             dst_floor)
                 else:
-                    share = texel_solid_angle(target, c + (q % count + 0.5) * inv,
-                                              r + (q // count + 0.5) * inv, dst_cell)
+                    share = texel_solid_angle(dst_kind, c + (q % count + 0.5) * inv,
+                                              r + (q // count + 0.5) * inv, out_height,
+                                              out_width, dst_face, dst_origin, dst_cell)
             if tap < 0:
                 # seams, cube edges, disks: through the seamless samplers
                 i0, j0 = decode_general(tap, width)
@@ -300,10 +340,12 @@ def average_subsamples(src, source, taps, fractions, count, texels, alpha_channe
                 if src_kind == CUBE:
                     cell = src_grid[int(row // src_face), int(col // src_face)]
                 if metric:
-                    weight += sample_bilinear_metric(src, source, col, row, cell, share, out,
-                                                     r, c)
+                    weight += sample_bilinear_metric(src, src_kind, col, row, cell, src_basis,
+                                                     src_origin, src_axis_cell, src_face, share,
+                                                     out, r, c)
                 else:
-                    weight += sample_weighted(src, source, col, row, cell, BILINEAR, 1.0, out,
+                    weight += sample_weighted(src, src_kind, col, row, cell, BILINEAR, src_basis,
+                                              src_origin, src_axis_cell, src_face, 1.0, out,
                                               r, c)
                 continue
             # four taps inside the image or cell: blended here

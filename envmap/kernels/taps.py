@@ -14,6 +14,12 @@ outside the sampled cell are made seamless:
 The helpers here find a sample's taps (:func:`sample_cell`), say when the
 rules are not needed (:func:`inside_image_or_cell`) and what the rules do at
 cube corners and disk rims (:func:`past_cube_corner`, :func:`disk_fallback`).
+
+They run once or more per tap, so they take a layout's fields one by one
+rather than a :class:`~envmap.kernels.layout.Layout`: a call of a compiled
+function updates the reference count of every array it is passed (measured:
+passing the four arrays of a layout made the plan 1.5 times, bilinear
+samples 1.1-1.3 times as slow).
 """
 
 from __future__ import annotations
@@ -26,17 +32,22 @@ from .jit import jit
 
 
 @jit
-def resolve_tap(layout, i, j, k):
+def resolve_tap(kind, i, j, height, width, k, cell_basis, cell_origin, axis_cell, face_size):
     """Stored texel of the integer tap (i, j): (row, column, valid).
 
     Parameters
     ----------
-    layout : Layout
-        The source's :class:`~envmap.kernels.layout.Layout`.
+    kind : int
+        The source's projection code.
     i, j : int
         Tap column and row; may lie outside the image or the cell.
+    height, width : int
+        The source's size.
     k : int
         The cube cell the sample point lies in (ignored for other projections).
+    cell_basis, cell_origin, axis_cell : (6, 3, 3) float64, (6, 2) int64, (6,) int64
+        The source's cube tables.
+    face_size : int
 
     Returns
     -------
@@ -45,9 +56,7 @@ def resolve_tap(layout, i, j, k):
     valid : bool
         False for a disk tap whose centre is off the disk.
     """
-    height = layout.height
-    width = layout.width
-    if layout.kind == LATLONG:
+    if kind == LATLONG:
         if j < 0:
             j = -1 - j
             i += width // 2
@@ -56,28 +65,25 @@ def resolve_tap(layout, i, j, k):
             i += width // 2
         j = min(max(j, 0), height - 1)
         return j, i % width, True
-    if layout.kind == MIRRORBALL or layout.kind == ANGULAR:
+    if kind == MIRRORBALL or kind == ANGULAR:
         if i < 0 or j < 0 or i >= width or j >= height:
             return 0, 0, False
         p = 2.0 * (i + 0.5) / width - 1.0
         q = 1.0 - 2.0 * (j + 0.5) / height
         return j, i, p * p + q * q <= 1.0
-    face_size = layout.face_size
-    origin = layout.origin
-    li = i - origin[k, 1]
-    lj = j - origin[k, 0]
+    li = i - cell_origin[k, 1]
+    lj = j - cell_origin[k, 0]
     if 0 <= li < face_size and 0 <= lj < face_size:
         return j, i, True
-    x, y, z, _ = cube_face_direction(k, (li + 0.5) / face_size, (lj + 0.5) / face_size,
-                                     layout.basis)
-    k2, u2, v2 = cube_face_uv(x, y, z, layout.basis, layout.axis_cell)
+    x, y, z, _ = cube_face_direction(k, (li + 0.5) / face_size, (lj + 0.5) / face_size, cell_basis)
+    k2, u2, v2 = cube_face_uv(x, y, z, cell_basis, axis_cell)
     ii = min(max(int(math.floor(u2 * face_size)), 0), face_size - 1)
     jj = min(max(int(math.floor(v2 * face_size)), 0), face_size - 1)
-    return origin[k2, 0] + jj, origin[k2, 1] + ii, True
+    return cell_origin[k2, 0] + jj, cell_origin[k2, 1] + ii, True
 
 
 @jit
-def past_cube_corner(layout, i, j, k):
+def past_cube_corner(kind, i, j, k, cell_origin, face_size):
     """True for a tap of cube cell k that lies past both of its edges at a corner.
 
     Three faces meet at a cube corner, so a bilinear footprint there has three
@@ -87,30 +93,28 @@ def past_cube_corner(layout, i, j, k):
     +1.8 % of their flux.  The bilinear samplers skip it and renormalise over
     the three.
     """
-    if layout.kind != CUBE:
+    if kind != CUBE:
         return False
-    li = i - layout.origin[k, 1]
-    lj = j - layout.origin[k, 0]
-    face_size = layout.face_size
+    li = i - cell_origin[k, 1]
+    lj = j - cell_origin[k, 0]
     return (li < 0 or li >= face_size) and (lj < 0 or lj >= face_size)
 
 
 @jit
-def texel_cell(layout, r, c):
-    """(cell, grid row, grid column) of cube-layout texel (r, c); cell ``NO_CELL`` where empty.
+def texel_cell(grid, face_size, r, c):
+    """(cell, grid row, grid column) of cube-layout texel (r, c); ``NO_CELL`` where empty.
 
+    ``grid`` (GR, GC) int64 is the layout's cell index at each grid position.
     Every point of the texel, supersamples included, lies in that cell.
     """
-    cell_row = r // layout.face_size
-    cell_column = c // layout.face_size
-    return layout.grid[cell_row, cell_column], cell_row, cell_column
+    cell_row = r // face_size
+    cell_column = c // face_size
+    return grid[cell_row, cell_column], cell_row, cell_column
 
 
 @jit
-def disk_fallback(layout, col, row):
+def disk_fallback(col, row, height, width):
     """Nearest texel (row, column) whose centre is inside the disk, for a point near the rim."""
-    height = layout.height
-    width = layout.width
     p = 2.0 * col / width - 1.0
     q = 1.0 - 2.0 * row / height
     radius = math.hypot(p, q)
@@ -135,17 +139,16 @@ def sample_cell(col, row):
 
 
 @jit
-def inside_image_or_cell(layout, i0, j0, k):
+def inside_image_or_cell(kind, i0, j0, height, width, k, cell_origin, face_size):
     """Whether the 2 x 2 taps from (i0, j0) lie inside a lat-long image or cube cell ``k``.
 
     Such taps need none of the seamless tap rules (False for disks).
     """
-    if layout.kind == LATLONG:
-        return 0 <= i0 and i0 < layout.width - 1 and 0 <= j0 and j0 < layout.height - 1
-    if layout.kind == CUBE:
-        low_i = layout.origin[k, 1]
-        low_j = layout.origin[k, 0]
-        face_size = layout.face_size
+    if kind == LATLONG:
+        return 0 <= i0 and i0 < width - 1 and 0 <= j0 and j0 < height - 1
+    if kind == CUBE:
+        low_i = cell_origin[k, 1]
+        low_j = cell_origin[k, 0]
         return (low_i <= i0 and i0 < low_i + face_size - 1
                 and low_j <= j0 and j0 < low_j + face_size - 1)
     return False

@@ -46,7 +46,6 @@ import numpy as np
 from ..kernels.filters import sample_point
 from ..kernels.geometry import normalize
 from ..kernels.jit import jit, jit_parallel, prange
-from ..kernels.layout import sampling_layout
 from ..kernels.resample import sample_direction
 from ._latlong import latlong_points
 from ._raster_kernels import raster_band
@@ -229,12 +228,6 @@ def render_bands(slots, band_px, spp, bins, offsets, tri_fixed, tri_q, tri_src, 
     env_height = env.shape[0]
     env_width = env.shape[1]
     for slot in prange(slots):
-        # the lookups' layouts (made in the loop: numba's parallel loops cannot
-        # capture a NamedTuple made before them)
-        env_layout = sampling_layout(kind, env_height, env_width, face_size, basis, origin,
-                                     axis_cell)
-        ball_layout = sampling_layout(MIRRORBALL_KIND, ball_size, ball.shape[1], 0, ball_basis,
-                                      ball_origin, ball_axis_cell)
         depth = depth_scratch[slot]
         ids = id_scratch[slot]
         # one sample row's lookups, packed: direction (0:3), lat-long texel point
@@ -370,8 +363,9 @@ def render_bands(slots, band_px, spp, bins, offsets, tri_fixed, tri_q, tri_src, 
                             t = 1.0 - t
                         for ch in range(channels):
                             acc[slot, 0, ch] = 0.0
-                        weight = sample_point(ball, ball_layout, s * ball_size,
-                                              (1.0 - t) * ball_size, -1, filter_code, acc,
+                        weight = sample_point(ball, MIRRORBALL_KIND, s * ball_size,
+                                              (1.0 - t) * ball_size, -1, filter_code,
+                                              ball_basis, ball_origin, ball_axis_cell, 0, acc,
                                               slot, 0)
                         scale = filtered_scale(acc, slot, weight, alpha_index, scale)
                         sums[0, c] += acc[slot, 0, red_ch] * scale * tint_r
@@ -429,8 +423,13 @@ def render_bands(slots, band_px, spp, bins, offsets, tri_fixed, tri_q, tri_src, 
                                 continue
                         for ch in range(channels):
                             acc[slot, 0, ch] = 0.0
-                        weight = sample_direction(env, env_layout, qx[n], qy[n], qz[n],
-                                                  filter_code, acc, slot, 0)
+                        if latlong_bilinear:
+                            weight = sample_direction(env, 0, basis, origin, axis_cell, 0,
+                                                      qx[n], qy[n], qz[n], 1, acc, slot, 0)
+                        else:
+                            weight = sample_direction(env, kind, basis, origin, axis_cell,
+                                                      face_size, qx[n], qy[n], qz[n],
+                                                      filter_code, acc, slot, 0)
                         scale = filtered_scale(acc, slot, weight, alpha_index, 1.0)
                         sums[0, c] += acc[slot, 0, red_ch] * scale * mul_r[n]
                         sums[1, c] += acc[slot, 0, green_ch] * scale * mul_g[n]
