@@ -2,11 +2,13 @@
 
 from __future__ import annotations
 
+import gc
 import logging
 import math
 import signal
 import sys
 import time
+import warnings
 from pathlib import Path
 
 import click
@@ -268,8 +270,26 @@ def render(ctx, mesh_path, env_path, out_path, from_layout, from_preset, resolut
         # temporary files, so no output is left half written
         status = 128 + int(getattr(error, "signum", signal.SIGINT))
         name = signal.Signals(status - 128).name
+        _release_quietly(error)
         click.echo(f"{options.PROG}: interrupted ({name})", err=True)
         ctx.exit(status)
+
+
+def _release_quietly(error: BaseException) -> None:
+    """Free what the interrupted frames held, without their ResourceWarnings.
+
+    A Ctrl-C in the middle of an import leaves the module file it was
+    reading open in the frame; freeing the traceback closes it, with an
+    "unclosed file" warning that would otherwise be the command's second
+    line of output.
+    """
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", ResourceWarning)
+        seen: BaseException | None = error
+        while seen is not None:
+            seen.__traceback__ = None
+            seen = seen.__context__
+        gc.collect()
 
 
 def _render(ctx, mesh_path, env_path, out_path, from_layout, from_preset, resolution, eye,

@@ -56,7 +56,19 @@ class Grid(NamedTuple):
 
 def build_grid(positions: NDArray[np.float64], faces: NDArray[np.int64],
                cells_per_triangle: float = 2.0) -> Grid:
-    """A uniform grid over the mesh with about ``cells_per_triangle`` cells per triangle."""
+    """A uniform grid over the mesh with about ``cells_per_triangle`` cells per triangle.
+
+    Parameters
+    ----------
+    positions : (V, 3) float64
+    faces : (F, 3) int64
+    cells_per_triangle : float
+
+    Returns
+    -------
+    Grid
+        Its triangles per cell, for :func:`envmap.render._trace_kernels.any_hit`.
+    """
     corners = positions[faces]                                             # (F, 3, 3)
     tri_low = corners.min(axis=1)
     tri_high = corners.max(axis=1)

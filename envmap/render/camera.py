@@ -74,6 +74,15 @@ def orbit_direction(azimuth: float, elevation: float) -> NDArray[np.float64]:
     Azimuth 0 puts the eye on the +Z side (looking towards -Z, at the
     lat-long centre's opposite); positive azimuth turns it towards +X, as a
     positive yaw does. Positive elevation raises it towards +Y.
+
+    Parameters
+    ----------
+    azimuth, elevation : float
+        Degrees.
+
+    Returns
+    -------
+    (3,) float64
     """
     az, el = math.radians(azimuth), math.radians(elevation)
     return np.array([math.cos(el) * math.sin(az), math.sin(el), math.cos(el) * math.cos(az)])
@@ -143,8 +152,12 @@ class Camera:
         Raises
         ------
         CameraError
-            ``eye == target``, ``up`` parallel to the view, a bad size, or
-            both ``fov`` and ``ortho``.
+            ``eye == target``, ``up`` parallel to the view, a bad
+            resolution, or both ``fov`` and ``ortho``.
+
+        Returns
+        -------
+        Camera
         """
         eye = _vector(eye, "eye")
         target = _vector(target, "target")
@@ -171,8 +184,22 @@ class Camera:
 
         The up hint is the direction of increasing elevation, so the view
         stays upright with +Y up and is defined straight above or below the
-        target too. ``resolution``, ``fov``, ``ortho`` and the deprecated
-        ``size`` are as for :meth:`look_at`.
+        target too.
+
+        Parameters
+        ----------
+        target : (3,) array_like
+            The point looked at.
+        azimuth, elevation : float
+            Degrees (see :func:`orbit_direction`).
+        distance : float
+            Of the eye from ``target``, positive.
+        resolution, fov, ortho, size
+            As for :meth:`look_at`.
+
+        Returns
+        -------
+        Camera
         """
         resolution = _resolution(resolution, size)
         target = _vector(target, "target")
@@ -220,6 +247,10 @@ class Camera:
         resolution, fov, ortho, size
             As for :meth:`look_at`. With ``ortho=None`` and ``fov=None`` the
             camera is perspective with :data:`DEFAULT_FOV`.
+
+        Returns
+        -------
+        Camera
         """
         radius = float(radius)
         if not (math.isfinite(radius) and radius > 0.0):
@@ -283,6 +314,15 @@ class Camera:
 
         ``(H scale / 2) / tan(fov / 2)`` for a perspective camera and
         ``(H scale / 2) / ortho`` for an orthographic one.
+
+        Parameters
+        ----------
+        scale : int
+            Samples per pixel along each axis (the sample grid's scale).
+
+        Returns
+        -------
+        float
         """
         half = 0.5 * self.height * scale
         if self.ortho is None:
@@ -299,12 +339,30 @@ class Camera:
         return np.stack([self.right, self.up, -self.forward])
 
     def with_resolution(self, resolution: tuple[int, int]) -> Camera:
-        """The same view at another image resolution (width, height)."""
+        """The same view at another image resolution.
+
+        Parameters
+        ----------
+        resolution : (width, height)
+
+        Returns
+        -------
+        Camera
+        """
         width, height = check_resolution(resolution)
         return replace(self, width=width, height=height)
 
     def with_size(self, size: tuple[int, int]) -> Camera:
-        """Deprecated name of :meth:`with_resolution`."""
+        """Deprecated name of :meth:`with_resolution`.
+
+        Parameters
+        ----------
+        size : (width, height)
+
+        Returns
+        -------
+        Camera
+        """
         warnings.warn("`Camera.with_size` is deprecated; use `Camera.with_resolution`",
                       DeprecationWarning, stacklevel=2)
         return self.with_resolution(size)
@@ -314,6 +372,17 @@ class Camera:
 
         Used for turntables: the eye orbits ``centre`` about ``axis`` and the
         frame turns with it.
+
+        Parameters
+        ----------
+        angle : float
+            Degrees.
+        centre, axis : (3,) array_like
+            A point on the line, and its direction.
+
+        Returns
+        -------
+        Camera
         """
         centre = _vector(centre, "centre")
         axis = _unit(_vector(axis, "axis"), "axis")
@@ -360,6 +429,12 @@ class Camera:
 
     def project(self, points: ArrayLike, scale: int = 1):
         """Pixel coordinates (column, row) and depth along ``forward`` of points.
+
+        Parameters
+        ----------
+        points : (..., 3) array_like of float
+        scale : int
+            Project onto the image ``scale`` times larger (the sample grid).
 
         Returns
         -------

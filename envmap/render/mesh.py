@@ -131,6 +131,10 @@ class Mesh:
         source : str, optional
             Name used in messages.
 
+        Returns
+        -------
+        Mesh
+
         Raises
         ------
         MeshError
@@ -209,12 +213,31 @@ class Mesh:
     # --- frames ----------------------------------------------------------------
 
     def to_unit(self, points: ArrayLike) -> NDArray[np.float64]:
-        """(..., 3) world points in the unit frame."""
+        """World points in the unit frame.
+
+        Parameters
+        ----------
+        points : (..., 3) array_like of float
+
+        Returns
+        -------
+        (..., 3) float64
+        """
         points = np.asarray(points, dtype=np.float64)
         return (points / self.magnitude - self.centre) / self.radius
 
     def from_unit(self, points: ArrayLike) -> NDArray[np.float64]:
-        """(..., 3) unit-frame points in world coordinates."""
+        """Unit-frame points in world coordinates.
+
+        Parameters
+        ----------
+        points : (..., 3) array_like of float
+
+        Returns
+        -------
+        (..., 3) float64
+            Infinite where world coordinates overflow.
+        """
         points = np.asarray(points, dtype=np.float64)
         with np.errstate(over="ignore"):
             return (points * self.radius + self.centre) * self.magnitude
@@ -394,7 +417,17 @@ def load_mesh(path: str | os.PathLike[str]) -> Mesh:
 
     Scenes (glTF, multi-object OBJ) are flattened with their node transforms
     applied to positions and normals. Vertex normals stored in the file are
-    used; see :class:`Mesh` for the rest.
+    used; see :class:`Mesh` for the rest. Text parts of the file that are
+    not UTF-8 are read as Latin-1 (see :func:`_utf8_bytes`).
+
+    Parameters
+    ----------
+    path : path
+        One of :data:`MESH_EXTENSIONS`.
+
+    Returns
+    -------
+    Mesh
 
     Raises
     ------
@@ -615,7 +648,22 @@ def _mesh_parts(loaded: Any, trimesh: Any) -> list[tuple[np.ndarray, np.ndarray,
 
 
 def as_mesh(mesh: Any) -> Mesh:
-    """A :class:`Mesh` from a Mesh, a path, a trimesh.Trimesh or a (vertices, faces) pair."""
+    """A :class:`Mesh` from a Mesh, a path, a trimesh.Trimesh or a (vertices, faces) pair.
+
+    Parameters
+    ----------
+    mesh : Mesh, path, trimesh.Trimesh or ((V, 3), (F, 3)[, (V, 3)]) tuple
+        Anything with ``vertices`` and ``faces`` works as a trimesh does.
+
+    Returns
+    -------
+    Mesh
+
+    Raises
+    ------
+    MeshError
+        For anything else, or a mesh that cannot be drawn.
+    """
     if isinstance(mesh, Mesh):
         return mesh
     if isinstance(mesh, (str, os.PathLike)):

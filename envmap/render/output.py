@@ -89,6 +89,14 @@ def stores_alpha(path: str | os.PathLike[str]) -> bool:
     A format's ``channel_counts`` of None means any number of channels
     (OpenEXR, TIFF).
 
+    Parameters
+    ----------
+    path : path
+
+    Returns
+    -------
+    bool
+
     Raises
     ------
     ImageIOError
@@ -102,6 +110,12 @@ def stores_alpha(path: str | os.PathLike[str]) -> bool:
 
 def check_output(path: str | os.PathLike[str], *, transparent: bool) -> None:
     """Refuse an output that cannot hold the render: a transparent image needs alpha.
+
+    Parameters
+    ----------
+    path : path
+    transparent : bool
+        Whether the image has an alpha channel.
 
     Raises
     ------
@@ -127,10 +141,27 @@ def write_result(result: RenderResult, path: str | os.PathLike[str], *, exposure
                  overwrite: bool = False, shown: NDArray[np.float32] | None = None) -> Path:
     """Write a rendered image: linear for EXR/HDR, tone-mapped sRGB for PNG/JPEG/TIFF.
 
-    ``shown`` is ``display(result.image, exposure)`` when the caller has it
-    already (a turntable computes it once for the frame and the GIF).
-    Returns the path written. Raises :class:`envmap.ImageIOError` (or
-    :class:`envmap.OutputExistsError`) when the file cannot be written.
+    Parameters
+    ----------
+    result : RenderResult
+    path : path
+        Its extension picks the format.
+    exposure : float
+        Stops, for PNG/JPEG/TIFF.
+    overwrite : bool
+    shown : (H, W, C) float32, optional
+        ``display(result.image, exposure)`` when the caller has it already
+        (a turntable computes it once for the frame and the GIF).
+
+    Returns
+    -------
+    Path
+        The file written.
+
+    Raises
+    ------
+    ImageIOError
+        (or :class:`envmap.OutputExistsError`) when the file cannot be written.
     """
     from ..io import write_image
 
@@ -209,6 +240,16 @@ def frame_paths(pattern: str | os.PathLike[str], frames: int) -> list[Path]:
     ``{frame}`` pads to at least 3 digits (more if ``frames`` needs them); a
     run of ``#`` pads to its length.
 
+    Parameters
+    ----------
+    pattern : path
+    frames : int
+
+    Returns
+    -------
+    list of Path
+        ``frames`` paths.
+
     Raises
     ------
     RenderError
@@ -236,6 +277,14 @@ def animation_path(pattern: str | os.PathLike[str]) -> Path:
 
     ``out/knot_{frame}.exr`` gives ``out/knot.gif``; ``{frame}.png`` gives
     ``turntable.gif``.
+
+    Parameters
+    ----------
+    pattern : path
+
+    Returns
+    -------
+    Path
     """
     path = Path(str(pattern))
     stem = path.name[: -len(path.suffix)] if path.suffix else path.name

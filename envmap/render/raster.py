@@ -91,7 +91,20 @@ class Scratch:
         self._buffers: dict[str, np.ndarray] = {}
 
     def take(self, name: str, shape: tuple[int, ...], dtype=np.float64) -> np.ndarray:
-        """An uninitialised (shape) array of ``dtype``, the same one as last time if it fits."""
+        """An uninitialised array of ``shape`` and ``dtype``, the same memory as last time if it fits.
+
+        Parameters
+        ----------
+        name : str
+            The buffer's name (one buffer per name).
+        shape : tuple of int
+        dtype : numpy dtype
+
+        Returns
+        -------
+        ndarray
+            Of ``shape``; contents left as they were.
+        """
         shape = tuple(int(n) for n in shape)
         size = int(np.prod(shape))
         buffer = self._buffers.get(name)
@@ -107,7 +120,23 @@ def _zeros(name: str, shape: tuple[int, ...], dtype=np.float64) -> np.ndarray:
 
 
 def unit_camera(mesh: Mesh, camera: Camera) -> Camera:
-    """The camera moved into the mesh's unit frame (same image, same directions)."""
+    """The camera moved into the mesh's unit frame (same image, same directions).
+
+    Parameters
+    ----------
+    mesh : Mesh
+    camera : Camera
+        In world coordinates.
+
+    Returns
+    -------
+    Camera
+
+    Raises
+    ------
+    CameraError
+        When the eye or the orthographic height cannot be represented there.
+    """
     eye = mesh.to_unit(camera.eye)
     if not np.all(np.isfinite(eye)):
         raise CameraError(f"the camera eye {camera.eye.tolist()} is too far from the mesh to "
@@ -119,7 +148,20 @@ def unit_camera(mesh: Mesh, camera: Camera) -> Camera:
 
 
 def view_array(camera: Camera, k: int) -> NDArray[np.float64]:
-    """(16,) float64 camera array of the kernels, for the k x k sample grid."""
+    """The camera array of the kernels, for the k x k sample grid.
+
+    Parameters
+    ----------
+    camera : Camera
+    k : int
+        Samples per pixel along each axis.
+
+    Returns
+    -------
+    (16,) float64
+        Eye (0:3), right (3:6), up (6:9), forward (9:12), focal length (12)
+        and image centre (13:15) on the sample grid, 1.0 if perspective (15).
+    """
     view = np.zeros(16)
     view[0:3] = camera.eye
     view[3:6] = camera.right
@@ -150,6 +192,10 @@ def prepare(mesh: Mesh, camera: Camera, k: int = 1, *, backfaces: str = "shade",
         Where to take the per-vertex and per-triangle buffers from; the
         result then shares them (and is only valid until the scratch's next
         use). By default they are new arrays.
+
+    Returns
+    -------
+    RasterSetup
     """
     from ._raster_kernels import (
         FAN_SLOTS,

@@ -125,7 +125,22 @@ class RenderResult:
 def as_environment(env: Any, layout: str | None = None) -> EnvironmentMap:
     """An :class:`EnvironmentMap` from a map, a path or an (H, W, C) array.
 
-    An array's layout is ``layout`` or, failing that, its aspect ratio.
+    Parameters
+    ----------
+    env : EnvironmentMap, path or (H, W, C) / (6, N, N, C) array_like
+        The environment.
+    layout : str, optional
+        The layout of a path or an array; an array's layout is otherwise
+        told by its aspect ratio.
+
+    Returns
+    -------
+    EnvironmentMap
+
+    Raises
+    ------
+    RenderError
+        For a map whose layout contradicts ``layout``, or an array that is no image.
     """
     if isinstance(env, EnvironmentMap):
         if layout is not None and layout != env.layout:
@@ -318,6 +333,13 @@ def ball_size_for_view(camera: Camera, supersample: int) -> int:
     ``camera`` is in the unit frame, where the bounding sphere has radius 1
     about the origin.
 
+    Parameters
+    ----------
+    camera : Camera
+        In the mesh's unit frame.
+    supersample : int
+        k.
+
     Returns
     -------
     int
@@ -347,6 +369,17 @@ def sphere_map_inputs(env: EnvironmentMap, mesh: Mesh, camera: Camera, supersamp
     rotation), at :func:`ball_size_for_view`; it is prefiltered (convert's
     ``balanced`` quality) only when smaller than the map's natural mirror-ball
     size, where single bilinear taps would alias.
+
+    Parameters
+    ----------
+    env : EnvironmentMap
+    mesh : Mesh
+    camera : Camera
+        In the mesh's unit frame.
+    supersample : int
+        k (the ball's size is measured on the k x k sample grid).
+    ball_size : int, optional
+        The ball's edge instead of :func:`ball_size_for_view`.
 
     Returns
     -------
@@ -552,6 +585,11 @@ def check_options(*, mode: str = "reflect", filter: str = "bilinear", backfaces:
 
     ``spp`` is the deprecated form of ``supersample`` (k^2 rather than k).
 
+    Parameters
+    ----------
+    mode, filter, backfaces, supersample, background, tint, fresnel, spp
+        As for :func:`render`.
+
     Returns
     -------
     ShadingOptions
@@ -594,7 +632,22 @@ _CHECKED: weakref.WeakKeyDictionary[EnvironmentMap, bool] = weakref.WeakKeyDicti
 
 
 def checked_environment(env: EnvironmentMap) -> EnvironmentMap:
-    """``env``, after refusing NaN or infinite values (which would spread into the image)."""
+    """``env``, after refusing NaN or infinite values (which would spread into the image).
+
+    Parameters
+    ----------
+    env : EnvironmentMap
+
+    Returns
+    -------
+    EnvironmentMap
+        ``env`` itself (checked once per map: maps are immutable).
+
+    Raises
+    ------
+    RenderError
+        Counting the values that are NaN or infinite.
+    """
     if _CHECKED.get(env):
         return env
     finite = np.isfinite(env.image)
@@ -613,6 +666,24 @@ def draw(mesh: Mesh, env: EnvironmentMap, unit: Camera, world: Camera, options: 
 
     ``world`` is only reported in the result. Work buffers are kept with the
     mesh between calls (:func:`_scratch_for`); the result shares none of them.
+
+    Parameters
+    ----------
+    mesh : Mesh
+    env : EnvironmentMap
+        Checked (:func:`checked_environment`).
+    unit, world : Camera
+        The camera in the mesh's unit frame, and in world coordinates.
+    options : ShadingOptions
+        From :func:`check_options`.
+    ball_size : int, optional
+        The mirror ball's edge in ``spheremap`` mode.
+
+    Returns
+    -------
+    RenderResult
+        ``image`` (H, W, 3 or 4) and ``coverage`` (H, W) float32 for the
+        camera's (W, H).
     """
     start = time.perf_counter()
     with _scratch_for(mesh) as scratch:

@@ -29,6 +29,14 @@ def roll_off(values: ArrayLike) -> NDArray[np.float32]:
     """The highlight curve: identity up to :data:`KNEE`, then a smooth approach to 1.
 
     Negative values become 0.
+
+    Parameters
+    ----------
+    values : array_like of float
+
+    Returns
+    -------
+    float32 array of the same shape
     """
     x = np.maximum(np.asarray(values, dtype=np.float32), 0.0)
     span = np.float32(1.0 - KNEE)
