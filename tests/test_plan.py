@@ -162,7 +162,8 @@ def test_plans_are_reused_and_bounded():
     assert len(envmap.sampling.plan._CACHE) == 1
     envmap.convert(env, "hcross", size=8, quality="fast", rotate=(10, 0, 0))
     assert len(envmap.sampling.plan._CACHE) == 2
-    assert sum(p.nbytes for p in envmap.sampling.plan._CACHE.values()) <= envmap.sampling.plan.PLAN_CACHE_BYTES
+    cached = sum(p.nbytes for p in envmap.sampling.plan._CACHE.values())
+    assert cached <= envmap.sampling.plan.PLAN_CACHE_BYTES
 
 
 def test_small_work_runs_on_one_thread_and_restores_the_count():
