@@ -305,9 +305,15 @@ def _resample_image(env, image, *, same_image, target, size, rotation, filter_co
     output is a copy of ``image``.
     """
     if same_image:
+        out = image.copy()
+        # texels that see no direction get the fill, as every conversion gives them
+        outside = ~target.support_mask(image.shape[:2])
+        out[outside] = fill
+        if env.alpha_channel is not None:
+            out[outside, env.alpha_channel] = 0.0
         if progress is not None:
             progress(image.shape[0], image.shape[0])
-        return image.copy(), _all_finite(image)
+        return out, _all_finite(out)
     from .kernels.jit import NS_PER_GATHER, NS_PER_SAMPLE, threads_for
     from .kernels.layout import layout_of
     from .kernels.resample import resample
@@ -342,10 +348,13 @@ def _resample_image(env, image, *, same_image, target, size, rotation, filter_co
                                         adaptive, alpha, fill, bands, report,
                                         numba.get_num_threads(), metric)
         return out, _all_finite(out)
+    # a lat-long read into square texels: rows filtered along their length (the
+    # kernel then picks levels by the rows' height)
+    isotropic = source.kind == LATLONG and target.kind != LATLONG
     if use_mip and image is env.image:
-        pyramid = env.pyramid
+        pyramid = env.isotropic_pyramid if isotropic else env.pyramid
     elif use_mip:
-        pyramid = build_pyramid(source, image)
+        pyramid = build_pyramid(source, image, isotropic=isotropic)
     else:
         pyramid = single_level(source, image)
     source_tables = source.tables(image.shape[:2])

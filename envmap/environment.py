@@ -173,6 +173,17 @@ class EnvironmentMap:
 
         return build_pyramid(self.projection, self.image)
 
+    @cached_property
+    def isotropic_pyramid(self):
+        """The pyramid with a lat-long's rows filtered along their length (built once).
+
+        For conversions of a lat-long to layouts whose texels are square on
+        the sphere; see :func:`envmap.sampling.mipmap.latlong_isotropic`.
+        """
+        from .sampling.mipmap import build_pyramid
+
+        return build_pyramid(self.projection, self.image, isotropic=True)
+
     def flux(self) -> np.ndarray:
         """(C,) float64 total flux per channel: the sum of value x solid angle.
 

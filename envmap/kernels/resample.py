@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import math
 
-from .codes import ANGULAR, BILINEAR, CUBE, MIRRORBALL, NO_CELL
+from .codes import ANGULAR, BILINEAR, CUBE, LATLONG, MIRRORBALL, NO_CELL
 from .filters import (
     add_interior_bilinear,
     finish_texel,
@@ -25,7 +25,14 @@ from .filters import (
     sample_weighted,
 )
 from .footprint import adaptive_count, texel_solid_angle
-from .geometry import cube_face_direction, disk_rim_point, image_point, texel_direction
+from .geometry import (
+    PI,
+    TWO_PI,
+    cube_face_direction,
+    disk_rim_point,
+    image_point,
+    texel_direction,
+)
 from .geometry import normalize as normalize_direction
 from .jit import jit, jit_parallel, prange
 from .taps import texel_cell
@@ -172,6 +179,16 @@ def resample(levels, offsets, dims, origins, source, out, target, src_from_dst, 
                         reach = dst_omega * inv * inv
                         grain = texel_solid_angle(src_kind, scol, srow, src_height, src_width,
                                                   src_face, src_origin, k)
+                        if src_kind == LATLONG and dst_kind != LATLONG:
+                            # the level follows the rows' height, not the texels'
+                            # area: near a pole a texel is 1 / cos(lat) times
+                            # narrower than tall, and a level picked by area
+                            # blurred latitudes and moved them to the equator
+                            # (the pyramid's rows integrate longitude alike:
+                            # envmap.sampling.mipmap.latlong_isotropic); a
+                            # lat-long target's texels are as narrow as the
+                            # source's, and keep the level picked by area
+                            grain = (TWO_PI / src_width) * (PI / src_height)
                         lod = 0.5 * math.log2(max(reach / grain, 1e-30))
                         # the bias fades in over the first level of minification,
                         # so magnification and 1:1 conversions stay sharp

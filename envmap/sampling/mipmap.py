@@ -14,6 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..conventions import LATLONG
 from ..projections import Projection
 
 __all__ = ["Pyramid", "build_pyramid", "single_level"]
@@ -77,7 +78,7 @@ def single_level(projection: Projection, image: np.ndarray) -> Pyramid:
 
 
 def build_pyramid(projection: Projection, image: np.ndarray,
-                  weights: np.ndarray | None = None) -> Pyramid:
+                  weights: np.ndarray | None = None, *, isotropic: bool = False) -> Pyramid:
     """Build every level of ``image`` down to the smallest exact halving.
 
     Parameters
@@ -87,6 +88,10 @@ def build_pyramid(projection: Projection, image: np.ndarray,
     image : (H, W, C) float32
     weights : (H, W) float64, optional
         Texel weights of level 0; default: solid angle times validity.
+    isotropic : bool
+        For a lat-long: filter each level's rows along their length
+        (:func:`latlong_isotropic`), for targets whose texels are square on
+        the sphere (cubes, disks), read at the rows' resolution.
 
     Returns
     -------
@@ -111,6 +116,8 @@ def build_pyramid(projection: Projection, image: np.ndarray,
         weights = out_weights
         dims.append((height // 2, width // 2, face // 2))
         origins.append(origins[-1] // 2)
+    if isotropic and projection.kind == LATLONG:
+        levels = levels[:1] + [latlong_isotropic(level) for level in levels[1:]]
     sizes = [level.size for level in levels]
     offsets = np.concatenate([[0], np.cumsum(sizes)[:-1]]).astype(np.int64)
     return Pyramid(
@@ -119,6 +126,48 @@ def build_pyramid(projection: Projection, image: np.ndarray,
         dims=np.array(dims, dtype=np.int64),
         origins=np.stack(origins).astype(np.int64),
     )
+
+
+def latlong_isotropic(image: np.ndarray) -> np.ndarray:
+    """A lat-long level whose texels each integrate a square patch of the sphere.
+
+    A lat-long texel at latitude phi is 1 / cos(phi) times narrower than it is
+    tall. Each row is box-filtered along its length over 1 / cos(phi) texels
+    (at most the whole row; exactly, piecewise constant, wrapping around the
+    seam), so a level read at its rows' resolution integrates longitude as
+    far as latitude; a row's mean, hence the flux, is unchanged.
+
+    Parameters
+    ----------
+    image : (H, W, C) float32
+
+    Returns
+    -------
+    (H, W, C) float32
+    """
+    height, width, _ = image.shape
+    latitude = np.pi * (0.5 - (np.arange(height) + 0.5) / height)
+    box = np.minimum(1.0 / np.cos(latitude), width)                 # texels, per row
+    out = np.empty_like(image)
+    columns = np.arange(width) + 0.5                                 # texel centres
+    for row in np.flatnonzero(box > 1.0 + 1e-9):
+        values = image[row].astype(np.float64)                       # (W, C)
+        # prefix integral over three periods, so the box may wrap the seam
+        tripled = np.concatenate([values, values, values])
+        integral = np.concatenate([np.zeros((1, values.shape[1])), np.cumsum(tripled, axis=0)])
+        half = box[row] / 2
+        upper = _row_integral(integral, tripled, columns + half + width)
+        lower = _row_integral(integral, tripled, columns - half + width)
+        out[row] = ((upper - lower) / box[row]).astype(np.float32)
+    plain = box <= 1.0 + 1e-9
+    out[plain] = image[plain]
+    return out
+
+
+def _row_integral(integral: np.ndarray, values: np.ndarray, x: np.ndarray) -> np.ndarray:
+    """The integral of piecewise-constant ``values`` from 0 to each ``x`` (texel units)."""
+    whole = np.floor(x).astype(np.int64)
+    return integral[whole] + (x - whole)[:, None] * values[np.minimum(whole, len(values) - 1)]
 
 
 def _halves(dims: tuple[int, int, int]) -> bool:
