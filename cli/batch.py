@@ -180,6 +180,7 @@ def _print_plan(result) -> None:
 
 
 @click.command(short_help="Convert many maps by a recipe, resumably, locally or on Dask.")
+@options.verbosity_options
 @click.argument("inputs", metavar="INPUTS...", nargs=-1, required=True)
 @click.option("-o", "--outdir", required=True, metavar="OUTDIR",
               help="Folder for the outputs (created).")

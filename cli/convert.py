@@ -125,6 +125,7 @@ def _progress_bar(ctx, env, to_layout, size, preset):
 
 
 @click.command(short_help="Convert an environment map to another layout.")
+@options.verbosity_options
 @options.input_arg
 @options.output_arg
 @options.to_opt
@@ -190,7 +191,7 @@ def convert(ctx, in_path, out_path, to_layout, from_layout, from_preset, size, q
 
     also = () if preview_path is None else (preview_path,)
     check = dict(dtype=dtype, compression=compression, overwrite=overwrite, faces=faces,
-                 also=also)
+                 also=also, overwrite_hint=options.OVERWRITE_HINT)
     check_output(out_path, to_layout, preset or "openexr", None, **check)  # before reading
     start = time.perf_counter()
     env = envmap.read(in_path, layout=from_layout, preset=from_preset,

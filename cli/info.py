@@ -96,6 +96,7 @@ def format_report(report: dict[str, Any]) -> str:
 
 
 @click.command(short_help="Describe environment maps: layout, size, range, flux.")
+@options.verbosity_options
 @options.inputs_arg
 @options.from_opt
 @options.from_preset_opt

@@ -69,8 +69,7 @@ from .render import render  # noqa: E402
 
 __all__ = ["cli", "configure_logging", "Interrupted", "main"]
 
-_LOGGERS = ("envmap", "envmap_cli")
-"""Loggers whose messages the command line shows on stderr."""
+_LOGGERS = options.LOGGERS
 
 
 class _EchoHandler(logging.Handler):
@@ -102,7 +101,7 @@ def configure_logging(verbosity: int):
     Returns a function that puts the loggers back as they were, so that
     running the command inside another program (or a test) leaves no trace.
     """
-    level = min(max(logging.INFO - 10 * verbosity, logging.DEBUG), logging.CRITICAL)
+    level = options.log_level(verbosity)
     handler = _EchoHandler()
     handler.setFormatter(_Formatter())
     saved = []

@@ -73,6 +73,9 @@ WRITE_DTYPES: tuple[str, ...] = tuple(dict.fromkeys(
     dtype for file_format in FILE_FORMATS.values() for dtype in file_format.dtypes))
 """Sample types ``--dtype`` accepts (the output format decides which apply)."""
 
+OVERWRITE_HINT = "use --overwrite to replace it"
+"""How to replace an existing output, on the command line."""
+
 DEFAULT_QUALITY = "balanced"
 """The quality level every user gets unless they ask for another."""
 
@@ -130,12 +133,15 @@ def error_boundary() -> Iterator[None]:
     Anything else is a bug and propagates with its traceback.
 
     Warnings raised meanwhile (lossy writes...) are reported as
-    ``envmap: warning: ...`` lines through logging, so ``-qq`` hides them.
+    ``envmap: warning: ...`` lines through logging, so ``-qq`` hides them;
+    when the command fails, only its error is shown.
     """
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
+        failed = True
         try:
             yield
+            failed = False
         except _PASS_THROUGH:
             raise
         except EnvmapError as error:
@@ -145,7 +151,8 @@ def error_boundary() -> Iterator[None]:
         except click.ClickException as error:
             raise CliError(_one_line(error.format_message())) from error
         finally:
-            for warning in caught:
+            # a failed command says one thing, its error; warnings are for results
+            for warning in () if failed else caught:
                 log.warning("%s", _one_line(str(warning.message)))
 
 
@@ -306,6 +313,35 @@ quiet_opt = click.option(
     "-q", "--quiet", count=True,
     help="Fewer messages on stderr: -q hides progress, -qq warnings too.",
 )
+
+LOGGERS = ("envmap", "envmap_cli")
+"""Loggers whose messages the command line shows on stderr."""
+
+
+def log_level(verbosity: int) -> int:
+    """The logging level of a verbosity: 0 info, -1 warnings, -2 errors, 1 debug."""
+    return min(max(logging.INFO - 10 * verbosity, logging.DEBUG), logging.CRITICAL)
+
+
+def _more_or_less(ctx: click.Context, param: click.Parameter, value: int) -> int:
+    """Callback of a command's own -v / -q: the same as before the command's name."""
+    if value:
+        root = ctx.find_root()
+        root.ensure_object(dict)
+        step = value if param.name == "verbose" else -value
+        root.obj["verbosity"] = root.obj.get("verbosity", 0) + step
+        ctx.ensure_object(dict)
+        for name in LOGGERS:
+            logging.getLogger(name).setLevel(log_level(root.obj["verbosity"]))
+    return value
+
+
+def verbosity_options(command):
+    """-v and -q after the command's name too (``envmap convert ... -q``)."""
+    command = click.option("-q", "--quiet", count=True, expose_value=False, is_eager=True,
+                           callback=_more_or_less, help="As envmap -q.")(command)
+    return click.option("-v", "--verbose", count=True, expose_value=False, is_eager=True,
+                        callback=_more_or_less, help="As envmap -v.")(command)
 
 
 def cube_container(path: str) -> bool:

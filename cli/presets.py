@@ -32,6 +32,7 @@ def _strip(preset) -> str:
 
 
 @click.command(short_help="List the cube-face presets: engines' frames and how they are verified.")
+@options.verbosity_options
 @click.argument("name", required=False, type=click.Choice(tuple(options.PRESET_NAMES)))
 @click.option("--picture", "picture_path", default=None, metavar="OUT.png",
               help="With NAME: write the orientation pattern as an hstrip of that preset.")

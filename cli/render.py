@@ -178,6 +178,7 @@ def _output_targets(out_path: str, turntable: int | None, background: str) -> li
 
 
 @click.command(short_help="Preview a mesh as a mirror under an environment map.")
+@options.verbosity_options
 @click.argument("mesh_path", metavar="MESH")
 @click.argument("env_path", metavar="ENV")
 @click.option("-o", "--output", "out_path", required=True, metavar="OUT",

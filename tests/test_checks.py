@@ -277,3 +277,31 @@ def test_every_error_lives_in_envmap_errors_and_argument_errors_are_value_errors
                or d.startswith("cli" + os.sep)]
     assert defined == allowed
     assert inspect.isclass(options.CliError)
+
+
+def test_quiet_and_verbose_work_after_the_command_too(tmp_path):
+    after = run_cli("convert", LATLONG, "a.exr", "--to", "hcross", "--size", "8", "-q",
+                    cwd=tmp_path)
+    before = run_cli("-q", "convert", LATLONG, "b.exr", "--to", "hcross", "--size", "8",
+                     cwd=tmp_path)
+    assert after.returncode == before.returncode == 0
+    assert after.stderr == before.stderr == ""
+    loud = run_cli("convert", LATLONG, "c.exr", "--to", "hcross", "--size", "8", "-v",
+                   cwd=tmp_path)
+    assert "debug:" in loud.stderr
+
+
+def test_a_render_into_a_cube_container_is_refused_before_the_work(tmp_path):
+    done = run_cli("render", str(ROOT / "samples" / "torus_knot.ply"), LATLONG, "-o",
+                   "knot.ktx2", "--resolution", "32x32", cwd=tmp_path)
+    assert_refused(done, "knot.ktx2", "cube maps")
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_a_failed_command_shows_its_error_alone(tmp_path):
+    """Warnings raised before a failure are not shown: the error is the one line."""
+    (tmp_path / "taken.png").write_bytes(b"")
+    done = run_cli("convert", LATLONG, "taken.png", "--to", "hcross", "--size", "8",
+                   cwd=tmp_path)
+    assert_refused(done, "taken.png", "use --overwrite")
+    assert "overwrite=True" not in done.stderr

@@ -12,7 +12,7 @@ from ..conventions import FACE_TOKEN, LAYOUT_ATTRIBUTE, PRESET_ATTRIBUTE
 from ..errors import ImageIOError
 from ..projections import CUBE_LAYOUTS, get_layout, get_projection
 from ..projections.presets import get_preset
-from ._atomic import check_targets
+from ._atomic import OVERWRITE_HINT, check_targets
 from ._formats import CUBE_EXTENSIONS, format_for_path
 from ._write import write_image, write_images
 
@@ -213,6 +213,7 @@ def check_output(
     overwrite: bool = False,
     faces: Sequence[str] | None = None,
     also: Sequence[str | Path] = (),
+    overwrite_hint: str = OVERWRITE_HINT,
 ) -> list[Path]:
     """Check, before any work, that a map can be written where and how it is asked.
 
@@ -240,6 +241,8 @@ def check_output(
         The faces of a ``faces`` output that will be written.
     also : sequence of path
         Further files the same command writes (a preview), checked with these.
+    overwrite_hint : str
+        How to replace an existing file, in the caller's words.
 
     Returns
     -------
@@ -280,7 +283,7 @@ def check_output(
                 f"expected one of {', '.join(file_format.compressions)}")
     for extra in extras:
         format_for_path(extra, "write")
-    check_targets(targets + extras, overwrite=overwrite)
+    check_targets(targets + extras, overwrite=overwrite, overwrite_hint=overwrite_hint)
     return targets
 
 

@@ -102,10 +102,9 @@ def stores_alpha(path: str | os.PathLike[str]) -> bool:
     ImageIOError
         When no format writes files of that extension.
     """
-    from ..io._formats import format_for_path
+    from ..io import format_for_path
 
-    counts = format_for_path(Path(path), "write").channel_counts
-    return counts is None or 4 in counts
+    return format_for_path(Path(path), "write").stores_alpha
 
 
 def check_output(path: str | os.PathLike[str], *, transparent: bool) -> None:
@@ -122,8 +121,12 @@ def check_output(path: str | os.PathLike[str], *, transparent: bool) -> None:
     ImageIOError
         When the format has no alpha channel (JPEG, HDR) or is unknown.
     """
-    from ..io._formats import format_for_path
+    from ..io import format_for_path
 
+    file_format = format_for_path(Path(path), "write")
+    if file_format.cube:
+        raise ImageIOError(f"{path}: a render is one image; {file_format.label} files hold cube "
+                           "maps: write PNG, JPEG, EXR, HDR or TIFF")
     if transparent and not stores_alpha(path):
         label = format_for_path(Path(path), "write").label
         raise ImageIOError(f"{path}: {label} has no alpha channel for a transparent "
@@ -131,7 +134,7 @@ def check_output(path: str | os.PathLike[str], *, transparent: bool) -> None:
 
 
 def _check_target(path: Path, overwrite: bool, transparent: bool) -> None:
-    from ..io._atomic import check_targets
+    from ..io import check_targets
 
     check_output(path, transparent=transparent)
     check_targets([path], overwrite=overwrite)
@@ -356,7 +359,7 @@ def render_turntable(mesh_path: Any, env_path: Any, pattern: str | os.PathLike[s
     _check_memory(options, shading)
     paths = frame_paths(pattern, frames)
     gif_path = animation_path(pattern) if gif else None
-    from ..io._atomic import check_targets
+    from ..io import check_targets
 
     for path in paths:
         _check_target(path, overwrite, shading.transparent)
@@ -414,7 +417,7 @@ def write_gif(path: Path, frames: list[NDArray[np.uint8]], *, overwrite: bool = 
     """Write 8-bit RGB frames as a looping animated GIF, atomically (Pillow)."""
     from PIL import Image
 
-    from ..io._atomic import check_targets, staged_files
+    from ..io import check_targets, staged_files
 
     check_targets([path], overwrite=overwrite)
     images = [Image.fromarray(frame, "RGB") for frame in frames]
