@@ -1,7 +1,7 @@
 """Square images whose disk holds the whole sphere: mirror ball and angular map.
 
 Both look along -Z from a camera on +Z, image right +X, image up +Y: the centre
-shows +Z and the rim shows the single direction -Z (SPEC §2).  Disk
+shows +Z and the rim shows the single direction -Z (docs/conventions.md §3).  Disk
 coordinates are ``p = 2u - 1``, ``q = 1 - 2v``.
 
 * mirror ball: ``n = (p, q, sqrt(1 - p^2 - q^2))`` and ``d = w - 2 (w.n) n``
