@@ -173,9 +173,9 @@ def test_density_is_the_jacobian_of_each_projection():
         rng = np.random.default_rng(3)
         points = rng.uniform(0.05, 0.95, size=(200, 2)) * (shape[1], shape[0])
         step = 1e-5
-        def direction(p):
+        def direction(p, projection=projection, shape=shape):
             return projection.to_direction(p / (shape[1], shape[0]), shape)[0]
-        d0, valid = projection.to_direction(points / (shape[1], shape[0]), shape)
+        _, valid = projection.to_direction(points / (shape[1], shape[0]), shape)
         du = (direction(points + [step, 0]) - direction(points - [step, 0])) / (2 * step)
         dv = (direction(points + [0, step]) - direction(points - [0, step])) / (2 * step)
         numeric = np.linalg.norm(np.cross(du, dv), axis=-1)

@@ -53,7 +53,7 @@ def test_every_shared_edge_in_the_image_is_continuous_where_the_cross_says_so(la
     n = 16
     proj = get_projection(layout, preset)
     shape = proj.image_shape(n)
-    dirs, valid = proj.texel_directions(shape)
+    dirs, _ = proj.texel_directions(shape)
     grid = proj.tables(shape).grid
     rows, cols = grid.shape
     crosses = layout in ("hcross", "vcross")

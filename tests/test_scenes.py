@@ -491,7 +491,7 @@ SAMPLE_NAMES = [
 def latlong_sub_texel_mean(
     scene, rows: np.ndarray, cols: np.ndarray, shape: tuple[int, int], k: int
 ) -> np.ndarray:
-    """Mean of `scene` over k x k stratified points of chosen texels, from the formula of docs/conventions.md."""
+    """Mean of `scene` over k x k stratified points of chosen texels (docs/conventions.md)."""
     height, width = shape
     offsets = (np.arange(k) + 0.5) / k
     u = (cols[:, None, None] + offsets[None, None, :]) / width                # (N, 1, k)

@@ -48,7 +48,7 @@ def test_reflection_form_matches_the_mirror_ball_projection():
     n = rng.normal(size=(500, 3))
     view = rng.normal(size=(500, 3))
     view[:, 2] = -np.abs(view[:, 2]) - 0.5
-    st, ok = envmap.sphere_map_uv_reflect(n, view)
+    st, _ = envmap.sphere_map_uv_reflect(n, view)
     v = view / np.linalg.norm(view, axis=1, keepdims=True)
     nn = n / np.linalg.norm(n, axis=1, keepdims=True)
     r = v - 2 * np.sum(v * nn, axis=1, keepdims=True) * nn

@@ -202,7 +202,7 @@ def plan_is_cacheable(target_shape) -> bool:
 def plan_for(source: Projection, source_shape, target: Projection, target_shape,
              src_from_dst: np.ndarray) -> SamplingPlan | None:
     """The cached plan of a geometry, computing it if needed; None if too large to cache."""
-    height, width = target_shape[:2]
+    height = target_shape[0]
     if not plan_is_cacheable(target_shape):
         return None
     key = _key(source, source_shape, target, target_shape, src_from_dst)

@@ -96,7 +96,9 @@ def resample_supersampled(image: np.ndarray, source: Projection, target: Project
     def count_batch(batch: tuple[np.ndarray, np.ndarray]) -> None:
         texels, counts = batch
         xyz, angles, _, _ = scratch_for(texels.size)
-        kernels.subsample_directions(dst_layout, src_from_dst, texels, 1, False, *terms[1], xyz)
+        columns, rows = terms[1]
+        kernels.subsample_directions(dst_layout, src_from_dst, texels, 1, False, columns, rows,
+                                     xyz)
         if source.kind == LATLONG:
             latlong_angles(xyz, angles)
         kernels.sample_counts_of_points(
@@ -106,8 +108,9 @@ def resample_supersampled(image: np.ndarray, source: Projection, target: Project
     def run_batch(batch: tuple[int, np.ndarray]) -> None:
         count, texels = batch
         xyz, angles, taps, fractions = scratch_for(texels.size * count * count)
-        kernels.subsample_directions(dst_layout, src_from_dst, texels, count, True,
-                                     *terms[count], xyz)
+        columns, rows = terms[count]
+        kernels.subsample_directions(dst_layout, src_from_dst, texels, count, True, columns,
+                                     rows, xyz)
         plan_entries(source, image.shape, src_tables, xyz, angles, 0, 1, taps, fractions)
         kernels.average_subsamples(image, src_layout, taps[0], fractions[0], count, texels,
                                    alpha, fill, out, metric, tap_roots, dst_layout,
