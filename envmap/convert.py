@@ -10,7 +10,7 @@ from typing import TYPE_CHECKING, Any, Literal, NamedTuple
 
 import numpy as np
 
-from .conventions import CUBE, FILTER_CODES, LATLONG
+from .conventions import ANGULAR, CUBE, FILTER_CODES, LATLONG, MIRRORBALL
 from .errors import ArgumentError, EnvmapError, LayoutError
 from .limits import check_memory, check_supersample
 from .projections import LAYOUT_NAMES, get_layout, get_projection
@@ -604,9 +604,9 @@ def _non_finite_values(env: EnvironmentMap) -> tuple[int, str]:
 def _sphere_texels(projection, shape: tuple[int, int]) -> float:
     """How many texels of an image of ``shape`` hold the sphere (about)."""
     height, width = shape[0], shape[1]
-    if projection.kind == 3:
+    if projection.kind == CUBE:
         return 6.0 * projection.size_of(shape) ** 2
-    if projection.kind in (1, 2):
+    if projection.kind in (MIRRORBALL, ANGULAR):
         return 0.25 * np.pi * height * width
     return float(height * width)
 
