@@ -179,6 +179,19 @@ def _fail(path: Path, expected: str, found: str) -> ImageIOError:
     return ImageIOError(f"{path}: cannot read DDS: expected {expected}; found {found}")
 
 
+def container_bytes(path: Path, label: str) -> bytes:
+    """A cube container's bytes; a missing or unreadable file said in one line."""
+    try:
+        return path.read_bytes()
+    except FileNotFoundError:
+        raise ImageIOError(f"{path}: cannot read {label}: no such file") from None
+    except IsADirectoryError:
+        raise ImageIOError(f"{path}: cannot read {label}: expected a file, found a directory"
+                           ) from None
+    except OSError as error:
+        raise ImageIOError(f"{path}: cannot read {label}: {error.strerror or error}") from None
+
+
 def read_dds(path: str | Path) -> DdsCube:
     """Read a float cube map from a DDS file (DX10 or legacy FourCC, with mips).
 
@@ -190,12 +203,7 @@ def read_dds(path: str | Path) -> DdsCube:
         formats, forged sizes).
     """
     path = Path(path)
-    try:
-        data = path.read_bytes()
-    except FileNotFoundError:
-        raise ImageIOError(f"{path}: cannot read DDS: no such file") from None
-    except OSError as error:
-        raise ImageIOError(f"{path}: cannot read DDS: {error.strerror or error}") from None
+    data = container_bytes(path, "DDS")
     if len(data) < 4 + HEADER_SIZE or data[:4] != MAGIC:
         raise _fail(path, "a DDS file (magic 'DDS ' and a 124-byte header)",
                     f"{len(data)} bytes starting {data[:4]!r}")

@@ -32,7 +32,7 @@ from numpy.typing import NDArray
 
 from ..errors import ImageIOError
 from ._atomic import staged_files
-from .dds import check_levels
+from .dds import check_levels, container_bytes
 
 __all__ = ["Ktx2Cube", "KTX2_FORMATS", "write_ktx2", "read_ktx2", "encode_packed",
            "decode_packed"]
@@ -391,12 +391,7 @@ def read_ktx2(path: str | Path) -> Ktx2Cube:
         or forged files).
     """
     path = Path(path)
-    try:
-        data = path.read_bytes()
-    except FileNotFoundError:
-        raise ImageIOError(f"{path}: cannot read KTX2: no such file") from None
-    except OSError as error:
-        raise ImageIOError(f"{path}: cannot read KTX2: {error.strerror or error}") from None
+    data = container_bytes(path, "KTX2")
     if len(data) < HEADER_BYTES or data[:12] != IDENTIFIER:
         raise _fail(path, "a KTX 2.0 identifier and an 80-byte header",
                     f"{len(data)} bytes starting {data[:12]!r}")
