@@ -182,9 +182,17 @@ def test_every_imported_third_party_module_is_declared():
     assert missing == []
 
 
+NEEDED_BY_A_DEPENDENCY = {
+    "networkx": "trimesh repairs a mesh's face winding with it (envmap.render.mesh), and "
+                "trimesh does not declare it",
+}
+"""Declared runtime dependencies envmap does not import itself, and why they are declared."""
+
+
 def test_every_declared_runtime_dependency_is_imported():
     imported = _third_party(_imported_top_levels())
     unused = [name for name, requirement in _declared().items()
               if "python_version" not in requirement  # backports are imported on old Pythons
+              and name not in NEEDED_BY_A_DEPENDENCY
               and not _modules_of(name) & imported]
     assert unused == []
