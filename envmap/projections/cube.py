@@ -10,6 +10,8 @@ A face is a view from the cube's centre: for face coordinates ``a = 2u - 1``
 
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 
 from ..conventions import CUBE
@@ -78,6 +80,7 @@ class CubeLayout(Projection):
         return f"CubeLayout({self.name!r}, preset={self.preset!r})"
 
 
+@functools.lru_cache(maxsize=8)
 def rearrangement(source: str, source_preset: str, target: str, target_preset: str,
                   face_size: int) -> tuple[np.ndarray, np.ndarray]:
     """Where each texel of one cube layout comes from in another: a pure rearrangement.
@@ -102,6 +105,8 @@ def rearrangement(source: str, source_preset: str, target: str, target_preset: s
         every target texel; 0 where ``valid`` is False.
     valid : (H, W) bool
         False in the empty cells of crosses.
+
+    Both are cached per geometry and read-only.
     """
     source_projection = CubeLayout(source, source_preset)
     target_projection = CubeLayout(target, target_preset)
@@ -111,4 +116,7 @@ def rearrangement(source: str, source_preset: str, target: str, target_preset: s
     column = np.clip(np.floor(uv[..., 0] * width).astype(np.int64), 0, width - 1)
     row = np.clip(np.floor(uv[..., 1] * height).astype(np.int64), 0, height - 1)
     valid = valid & seen
-    return np.where(valid, row * width + column, 0), valid
+    index = np.where(valid, row * width + column, 0)
+    index.flags.writeable = False
+    valid.flags.writeable = False
+    return index, valid

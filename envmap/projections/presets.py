@@ -23,6 +23,7 @@ import numpy as np
 
 from ..conventions import AXES, FACE_NAMES
 from ..errors import LayoutError
+from .registry import registry_entry
 
 __all__ = ["Preset", "PRESETS", "get_preset", "load_preset", "USER_PRESET_SUFFIX"]
 
@@ -320,12 +321,7 @@ def get_preset(name: str) -> Preset:
     """
     if isinstance(name, str) and name.endswith(USER_PRESET_SUFFIX):
         return _user_preset(name)
-    try:
-        return PRESETS[name]
-    except (KeyError, TypeError):
-        raise LayoutError(
-            f"unknown preset {name!r}; expected one of {', '.join(PRESETS)} or a .toml file"
-        ) from None
+    return registry_entry(PRESETS, name, "preset", also=" or a .toml file")
 
 
 def _user_preset(path: str) -> Preset:

@@ -9,13 +9,16 @@ layout is one entry here plus its projection class.
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass
-from typing import Literal
+from typing import Literal, TypeVar
 
 from ..errors import LayoutError
 
 __all__ = ["Layout", "LAYOUTS", "LAYOUT_NAMES", "CUBE_LAYOUTS", "LayoutName", "ProjectionKind",
-           "get_layout", "layout_for_aspect", "layout_help"]
+           "get_layout", "registry_entry", "layout_for_aspect", "layout_help"]
+
+T = TypeVar("T")
 
 LayoutName = Literal["latlong", "mirrorball", "angular", "faces", "hcross", "vcross", "hstrip",
                      "vstrip"]
@@ -94,6 +97,19 @@ CUBE_LAYOUTS: tuple[str, ...] = tuple(name for name, layout in LAYOUTS.items() i
 """Names of the layouts made of cube faces."""
 
 
+def registry_entry(table: Mapping[str, T], name: str, what: str,
+                   error: type[Exception] = LayoutError, also: str = "") -> T:
+    """The entry of ``table`` called ``name``, or ``error`` listing the known names.
+
+    The one look-up of every registry (layouts, presets, quality levels...).
+    """
+    try:
+        return table[name]
+    except (KeyError, TypeError):
+        raise error(f"unknown {what} {name!r}; expected one of {', '.join(table)}{also}"
+                    ) from None
+
+
 def get_layout(name: str) -> Layout:
     """The registry entry of a layout name.
 
@@ -102,11 +118,7 @@ def get_layout(name: str) -> Layout:
     LayoutError
         For an unknown name; the message lists the known ones.
     """
-    try:
-        return LAYOUTS[name]
-    except (KeyError, TypeError):
-        raise LayoutError(
-            f"unknown layout {name!r}; expected one of {', '.join(LAYOUT_NAMES)}") from None
+    return registry_entry(LAYOUTS, name, "layout")
 
 
 def layout_for_aspect(width: int, height: int) -> str | None:

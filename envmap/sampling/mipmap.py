@@ -187,9 +187,9 @@ def cube_mip_chain(faces: np.ndarray, count: int | None = None) -> list[np.ndarr
     """A box-filtered, solid-angle-weighted mip chain of six cube faces.
 
     Each texel of level k + 1 is the mean of the 2 x 2 texels under it,
-    weighted by their solid angles, so every level keeps the flux of the one
-    above it exactly (a cube texel's solid angle is the sum of its four
-    children's).
+    weighted by their solid angles (:func:`build_pyramid` of the faces as a
+    strip), so every level keeps the flux of the one above it (a cube
+    texel's solid angle is the sum of its four children's).
 
     Parameters
     ----------
@@ -209,7 +209,7 @@ def cube_mip_chain(faces: np.ndarray, count: int | None = None) -> list[np.ndarr
         For a face size that is not a power of two, or a count beyond the chain.
     """
     from ..errors import ArgumentError
-    from ..projections.cube import cube_texel_solid_angles
+    from ..projections import get_projection
 
     level = np.asarray(faces, dtype=np.float32)
     size = level.shape[1]
@@ -221,12 +221,7 @@ def cube_mip_chain(faces: np.ndarray, count: int | None = None) -> list[np.ndarr
     count = full if count is None else count
     if not 1 <= count <= full:
         raise ArgumentError(f"a {size}-texel face has 1 to {full} mip levels; got {count}")
-    chain = [level]
-    for _ in range(count - 1):
-        n = level.shape[1]
-        omega = cube_texel_solid_angles(n)[None, :, :, None]
-        weighted = (level.astype(np.float64) * omega).reshape(6, n // 2, 2, n // 2, 2, -1)
-        weight = omega.reshape(1, n // 2, 2, n // 2, 2, 1).sum(axis=(2, 4))
-        level = (weighted.sum(axis=(2, 4)) / weight).astype(np.float32)
-        chain.append(level)
-    return chain
+    # the faces are a vstrip in memory: its pyramid is the chain, level by level
+    pyramid = build_pyramid(get_projection("faces", "gl"),
+                            np.ascontiguousarray(level.reshape(6 * size, size, -1)))
+    return [pyramid.level(k).reshape(6, size >> k, size >> k, -1).copy() for k in range(count)]

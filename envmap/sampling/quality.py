@@ -13,6 +13,7 @@ from typing import Literal
 
 from ..conventions import BICUBIC, BILINEAR, NEAREST
 from ..errors import ArgumentError
+from ..projections.registry import registry_entry
 
 __all__ = ["QualityLevel", "QUALITY_LEVELS", "QualityName", "Filter", "FILTERS", "FilterName",
            "NanPolicy", "NAN_POLICIES", "NanPolicyName", "ADAPTIVE_DEFAULT", "get_quality",
@@ -166,11 +167,7 @@ def get_quality(name: str) -> QualityLevel:
     ArgumentError
         For an unknown name; the message lists the known ones.
     """
-    try:
-        return QUALITY_LEVELS[name]
-    except (KeyError, TypeError):
-        raise ArgumentError(
-            f"unknown quality {name!r}; expected one of {', '.join(QUALITY_LEVELS)}") from None
+    return registry_entry(QUALITY_LEVELS, name, "quality", ArgumentError)
 
 
 def choice_help(registry: dict[str, Filter] | dict[str, NanPolicy] | dict[str, QualityLevel]
