@@ -16,6 +16,7 @@ Hierarchy::
     │   ├── CameraError                 a camera that cannot see the mesh
     │   ├── MeshError                   a mesh that cannot be rendered
     │   ├── RenderError                 render options that do not fit together
+    │   ├── PhotoError                  a photograph the capture steps cannot use
     │   └── PipelineError               a batch that cannot start
     │       ├── RecipeError             an invalid recipe (FILE:LINE: key ...)
     │       ├── ManifestError           an unusable manifest
@@ -39,6 +40,7 @@ __all__ = [
     "CameraError",
     "MeshError",
     "RenderError",
+    "PhotoError",
     "PipelineError",
     "RecipeError",
     "ManifestError",
@@ -77,6 +79,10 @@ class MeshError(ArgumentError):
 
 class RenderError(ArgumentError):
     """Render options that do not fit together or do not fit the inputs."""
+
+
+class PhotoError(ArgumentError):
+    """A photograph of a mirror ball cannot be used (no ball, a ball cut by the frame, a bracket)."""
 
 
 class PipelineError(ArgumentError):
