@@ -30,7 +30,6 @@ side by side.  Writes ``benchmarks/results/startup.json``.
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import shutil
 import statistics
@@ -264,7 +263,7 @@ def main(argv: list[str] | None = None) -> int:
 
         for name, make in commands.items():
             pairs: dict[str, list[dict[str, float]]] = {t.label: [] for t in trees}
-            for n in range(cold_runs):
+            for _ in range(cold_runs):
                 for tree in trees:
                     cache = tree.cold_cache()
                     cold = wall(tree.cli(make(tree.out)), tree.environ(cache))
