@@ -66,6 +66,7 @@ from .convert import convert  # noqa: E402
 from .info import info  # noqa: E402
 from .presets import presets  # noqa: E402
 from .render import render  # noqa: E402
+from .warmup import warm_up_command  # noqa: E402
 
 __all__ = ["cli", "configure_logging", "Interrupted", "main"]
 
@@ -251,6 +252,7 @@ cli.add_command(info)
 cli.add_command(batch)
 cli.add_command(render)
 cli.add_command(presets)
+cli.add_command(warm_up_command)
 
 
 def main() -> None:

@@ -3,17 +3,89 @@
 Kernels elsewhere are written as plain Python and decorated with :func:`jit`
 or :func:`jit_parallel`.  Setting ``NUMBA_DISABLE_JIT=1`` runs every kernel as
 plain Python (slow, but useful for coverage and debugging).
+
+Where compiled kernels are cached (docs/startup.md): in ``NUMBA_CACHE_DIR``
+when it is set; otherwise beside the sources, in the ``__pycache__``
+directories of ``envmap/kernels`` and ``envmap/render``, when the package
+directory is writable; otherwise (a read-only installation) importing this
+module sets ``NUMBA_CACHE_DIR`` to :func:`user_cache_dir`,
+``$XDG_CACHE_HOME/envmap/numba`` (``~/.cache/envmap/numba``), so that the
+cache is in one known place.  ``envmap warm-up`` fills the cache and
+``envmap warm-up --print-cache-dir`` prints where it is.
 """
 
 from __future__ import annotations
 
 import os
-from collections.abc import Callable, Iterator
+import sys
+import tempfile
+from collections.abc import Callable, Iterator, Mapping, MutableMapping
 from contextlib import contextmanager
 from pathlib import Path
 from typing import Any, TypedDict, TypeVar, cast
 
-import numba
+CACHE_DIR_VARIABLE = "NUMBA_CACHE_DIR"
+"""numba's setting of the directory its caches go to (read when numba is imported)."""
+
+PACKAGE_DIR = Path(__file__).resolve().parent.parent
+"""The ``envmap`` package directory, whose ``__pycache__`` directories hold the cache by default."""
+
+
+def user_cache_dir(environ: Mapping[str, str] = os.environ) -> Path:
+    """The per-user cache directory of envmap's kernels: ``$XDG_CACHE_HOME/envmap/numba``.
+
+    ``~/.cache/envmap/numba`` when ``XDG_CACHE_HOME`` is unset or empty.
+    """
+    base = environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
+    return Path(base) / "envmap" / "numba"
+
+
+def writable_cache_beside(source_dir: Path) -> bool:
+    """Whether numba can cache beside sources in ``source_dir`` (its ``__pycache__``).
+
+    Tested as numba tests it: create the directory and a temporary file in it.
+    """
+    try:
+        cache = source_dir / "__pycache__"
+        cache.mkdir(parents=True, exist_ok=True)
+        tempfile.TemporaryFile(dir=cache).close()
+    except OSError:
+        return False
+    return True
+
+
+def choose_cache_dir(environ: MutableMapping[str, str] = os.environ,
+                     package_dir: Path = PACKAGE_DIR,
+                     numba_imported: bool | None = None) -> Path | None:
+    """Set ``NUMBA_CACHE_DIR`` to :func:`user_cache_dir` when the package is read-only.
+
+    Only when the variable is unset and numba has not been imported yet
+    (numba reads it once, at import).  Returns the directory set, or None
+    when nothing was changed.
+
+    Parameters
+    ----------
+    environ : mutable mapping
+        The environment to read and change (``os.environ``).
+    package_dir : Path
+        The package whose kernel modules' ``__pycache__`` would hold the cache.
+    numba_imported : bool, optional
+        Whether numba is already imported (default: look in ``sys.modules``).
+    """
+    if numba_imported is None:
+        numba_imported = "numba" in sys.modules
+    if environ.get(CACHE_DIR_VARIABLE) or numba_imported:
+        return None
+    if all(writable_cache_beside(package_dir / sub) for sub in ("kernels", "render")):
+        return None
+    chosen = user_cache_dir(environ)
+    environ[CACHE_DIR_VARIABLE] = str(chosen)
+    return chosen
+
+
+choose_cache_dir()
+
+import numba  # noqa: E402 - after the cache directory is chosen
 
 F = TypeVar("F", bound=Callable[..., Any])
 
@@ -114,17 +186,26 @@ def threads_for(work_ns: float) -> Iterator[None]:
         numba.set_num_threads(threads)
 
 
+def cache_path(function: Any) -> Path | None:
+    """The directory numba caches a compiled kernel in (None when it cannot cache it).
+
+    Asked of numba itself (the dispatcher's ``stats``), so it is right
+    whichever rule chose the place (see the module notes).
+    """
+    stats = getattr(function, "stats", None)
+    path = getattr(stats, "cache_path", None)
+    return Path(path) if path else None
+
+
 def cache_is_warm(function: Any) -> bool:
     """Whether a compiled kernel's on-disk cache already holds an entry.
 
     False on the first run after installing (or after an upgrade), when the
     first call must compile: callers use it to tell the user why they wait.
     """
+    place = cache_path(function)
+    if place is None or not place.is_dir():
+        return False
     source = Path(function.py_func.__code__.co_filename)
     pattern = f"{source.stem}.{function.py_func.__name__}-*.nbi"
-    if os.environ.get("NUMBA_CACHE_DIR"):
-        places = [Path(os.environ["NUMBA_CACHE_DIR"])]
-    else:
-        places = [source.parent / "__pycache__"]
-    return any(next(place.rglob(pattern), None) is not None
-               for place in places if place.is_dir())
+    return next(place.glob(pattern), None) is not None
