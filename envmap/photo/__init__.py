@@ -17,7 +17,9 @@ from __future__ import annotations
 
 from .ball import Circle, find_ball
 from .camera import Camera, camera_from_focal, camera_from_fov, camera_from_metadata
+from .exposure import RESPONSES, MergedExposures, merge_exposures, recover_response, srgb_response
 from .unwrap import Unwrapped, ball_distance, unwrap
+from .views import MergedViews, merge_views, view_weights
 
 __all__ = [
     "Circle",
@@ -29,4 +31,12 @@ __all__ = [
     "Unwrapped",
     "unwrap",
     "ball_distance",
+    "MergedExposures",
+    "merge_exposures",
+    "recover_response",
+    "srgb_response",
+    "RESPONSES",
+    "MergedViews",
+    "merge_views",
+    "view_weights",
 ]

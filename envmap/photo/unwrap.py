@@ -36,7 +36,13 @@ RIM_PX = 1.0
 """Width inside the silhouette, in pixels, left unseen: those pixels mix ball and backdrop."""
 
 BISECTION_STEPS = 52
-"""Halvings of the angle interval: float64 precision for any distance."""
+"""Halvings of an angle interval: float64 precision for any distance."""
+
+TABLE_SIZE = 4097
+"""Samples of the reflected angle tabulated against the normal's angle, for one distance."""
+
+NEWTON_STEPS = 2
+"""Newton steps polishing the tabulated inverse (float64 precision from the table's start)."""
 
 
 @dataclass(frozen=True, eq=False)
@@ -103,18 +109,23 @@ def _reflected_angle(a: np.ndarray, distance: float) -> np.ndarray:
 
 
 def _normal_angle(phi: np.ndarray, distance: float) -> tuple[np.ndarray, float]:
-    """The normal's angle ``a`` from +Z that reflects into ``phi``; and the visible limit of a."""
+    """The normal's angle ``a`` from +Z that reflects into ``phi``; and the visible limit of a.
+
+    The reflected angle grows monotonically with ``a`` for one distance, so it is
+    tabulated once, inverted by interpolation, then polished by two Newton steps.
+    """
     if math.isinf(distance):
         return 0.5 * phi, 0.5 * math.pi
     a_max = math.acos(1.0 / distance)
-    low = np.zeros_like(phi)
-    high = np.full_like(phi, a_max)
-    for _ in range(BISECTION_STEPS):
-        middle = 0.5 * (low + high)
-        below = _reflected_angle(middle, distance) < phi
-        low = np.where(below, middle, low)
-        high = np.where(below, high, middle)
-    return 0.5 * (low + high), a_max
+    grid = np.linspace(0.0, a_max, TABLE_SIZE)
+    a = np.interp(phi, _reflected_angle(grid, distance), grid)
+    step = 1e-7 * a_max
+    for _ in range(NEWTON_STEPS):
+        inner = np.clip(a, step, a_max - step)
+        slope = (_reflected_angle(inner + step, distance)
+                 - _reflected_angle(inner - step, distance)) / (2.0 * step)
+        a = np.clip(a - (_reflected_angle(a, distance) - phi) / slope, 0.0, a_max)
+    return a, a_max
 
 
 def _seen_limit(circle: Circle, camera: Camera, distance: float) -> float:
@@ -220,7 +231,7 @@ def unwrap(photo: np.ndarray, circle: Circle, camera: Camera | None = None, *,
     with np.errstate(divide="ignore", invalid="ignore"):
         ex = np.where(across > 0, d[..., 0] / across, 1.0)
         ey = np.where(across > 0, d[..., 1] / across, 0.0)
-    a, a_max = _normal_angle(phi, distance)
+    a, _ = _normal_angle(phi, distance)
     seen = valid & (a <= _seen_limit(circle, camera, distance))
     point = np.stack([np.sin(a) * ex, np.sin(a) * ey, np.cos(a)], axis=-1)
     if camera.orthographic:
