@@ -28,7 +28,8 @@ from typing import Literal
 
 import OpenImageIO as oiio
 
-__all__ = ["EnvmapKind", "ENVMAP_KINDS", "envmap_kind_of", "mark_envmap"]
+__all__ = ["EnvmapKind", "ENVMAP_KINDS", "envmap_kind_of", "mark_envmap", "mark_mipmapped",
+           "exr_level_shapes", "MIP_TILE"]
 
 EnvmapKind = Literal["latlong", "cube"]
 """The values of OpenEXR's ``envmap`` attribute, by envmap's names."""
@@ -44,6 +45,18 @@ TEXTUREFORMAT = "textureformat"
 
 SINGLE_LEVEL_HINT = ("openexr:levelmode", 0)
 """OpenImageIO hint that keeps an environment-map EXR a single-level file."""
+
+MIPMAP_LEVELS = 1
+"""OpenEXR's ``LevelMode`` MIPMAP_LEVELS (ImfTileDescription.h)."""
+
+ROUND_DOWN = 0
+"""OpenEXR's ``LevelRoundingMode`` ROUND_DOWN: level k is max(1, floor(size / 2^k))."""
+
+MIP_TILE = 64
+"""Tile edge of tiled, mip-mapped OpenEXR files."""
+
+PLAIN_TEXTURE = "Plain Texture"
+"""OpenImageIO's ``textureformat`` of a mip-mapped image that is not an environment map."""
 
 
 def envmap_kind_of(spec: oiio.ImageSpec) -> EnvmapKind | None:
@@ -80,3 +93,29 @@ def mark_envmap(spec: oiio.ImageSpec, kind: EnvmapKind) -> None:
     """
     spec.attribute(TEXTUREFORMAT, ENVMAP_KINDS[kind])
     spec.attribute(*SINGLE_LEVEL_HINT)
+
+
+def mark_mipmapped(spec: oiio.ImageSpec, kind: EnvmapKind | None) -> None:
+    """Make an OpenEXR write tiled, with OpenEXR's full chain of mip levels (rounded down).
+
+    Parameters
+    ----------
+    spec : oiio.ImageSpec
+        The spec of level 0; modified in place.
+    kind : {"latlong", "cube"} or None
+        The ``envmap`` attribute to store with it, if any.
+    """
+    spec.tile_width = spec.tile_height = MIP_TILE
+    spec.attribute(TEXTUREFORMAT, ENVMAP_KINDS[kind] if kind is not None else PLAIN_TEXTURE)
+    spec.attribute("openexr:levelmode", MIPMAP_LEVELS)
+    spec.attribute("openexr:roundingmode", ROUND_DOWN)
+
+
+def exr_level_shapes(height: int, width: int) -> list[tuple[int, int]]:
+    """(height, width) of every level of OpenEXR's MIPMAP_LEVELS, ROUND_DOWN chain.
+
+    Level k is max(1, floor(edge / 2^k)) on each axis, down to 1 x 1
+    (ImfTiledMisc.cpp ``calculateNumXLevels``: floor(log2(max edge)) + 1 levels).
+    """
+    count = max(height, width).bit_length()
+    return [(max(1, height >> k), max(1, width >> k)) for k in range(count)]

@@ -14,7 +14,7 @@ import os
 import sys
 import tempfile
 import threading
-from collections.abc import Iterator
+from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -268,6 +268,7 @@ def write_raw(
     spec: oiio.ImageSpec,
     pixels: NDArray[np.generic],
     target: str | os.PathLike[str],
+    levels: Sequence[NDArray[np.generic]] = (),
 ) -> None:
     """Write `pixels` to `path` in `file_format`, whatever its extension.
 
@@ -289,6 +290,9 @@ def write_raw(
         Values in the type of ``spec.format`` (codes) or float32.
     target : str or PathLike
         The file the user asked for, named in error messages.
+    levels : sequence of (h, w, C) ndarray
+        Mip levels after level 0 (``spec`` must ask for a mip-mapped file),
+        each appended with OpenImageIO's ``AppendMIPLevel``.
 
     Raises
     ------
@@ -307,6 +311,14 @@ def write_raw(
             raise _failed_write(path, target, "cannot create the file", image_output.geterror())
         if not image_output.write_image(pixels) or image_output.has_error:
             raise _failed_write(path, target, "cannot write the pixels", image_output.geterror())
+        for level in levels:
+            level_spec = oiio.ImageSpec(spec)
+            level_spec.width, level_spec.height = int(level.shape[1]), int(level.shape[0])
+            level_spec.full_width, level_spec.full_height = level_spec.width, level_spec.height
+            if (not image_output.open(os.fspath(path), level_spec, "AppendMIPLevel")
+                    or not image_output.write_image(level) or image_output.has_error):
+                raise _failed_write(path, target, "cannot write a mip level",
+                                    image_output.geterror())
         closed = image_output.close()
         message = image_output.geterror() if image_output.has_error else ""
         if not closed or _real_trouble(message, path):

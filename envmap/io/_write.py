@@ -22,7 +22,13 @@ from numpy.typing import ArrayLike, NDArray
 from envmap.errors import EnvmapWarning, ImageIOError
 from envmap.io._atomic import check_targets, staged_files
 from envmap.io._colour import MAX_CODE, dissociate_alpha, encode_codes
-from envmap.io._exr_attributes import ENVMAP_KINDS, EnvmapKind, mark_envmap
+from envmap.io._exr_attributes import (
+    ENVMAP_KINDS,
+    EnvmapKind,
+    exr_level_shapes,
+    mark_envmap,
+    mark_mipmapped,
+)
 from envmap.io._formats import FileFormat, format_for_path
 from envmap.io._metadata import MetadataValue, add_metadata
 from envmap.io._oiio import UNASSOCIATED_ALPHA, write_raw
@@ -77,6 +83,7 @@ class _EncodedImage:
     pixels: NDArray[np.generic]
     clamped_count: int
     clipped: _Clipped
+    levels: tuple[NDArray[np.generic], ...] = ()
 
 
 def _choice(target: Path, what: str, given: str | None, allowed: Sequence[str], label: str) -> str:
@@ -222,8 +229,9 @@ def _image_spec(
     return spec
 
 
-def _encode(target: Path, pixels: ArrayLike, options: _WriteOptions) -> _EncodedImage:
-    """Validate one image against its target's format and encode it in memory."""
+def _encode(target: Path, pixels: ArrayLike, options: _WriteOptions,
+            mip_levels: Sequence[ArrayLike] | None = None) -> _EncodedImage:
+    """Validate one image (and its mip levels) against its target's format; encode it."""
     if target.is_dir():
         raise ImageIOError(f"{target}: cannot write image: expected a file path, found a directory")
     file_format = format_for_path(target, "write")
@@ -237,9 +245,29 @@ def _encode(target: Path, pixels: ArrayLike, options: _WriteOptions) -> _Encoded
                                                     srgb=not options.linear)
     spec = _image_spec(stored, dtype, names, alpha_channel, compression)
     add_metadata(spec, options.metadata or {}, target)
-    if envmap_kind is not None and file_format.name == "openexr":
+    levels: list[NDArray[np.generic]] = []
+    if mip_levels:
+        if file_format.name != "openexr":
+            raise ImageIOError(f"{target}: cannot write mip levels into {file_format.label}; "
+                               "tiled mip-mapped files are OpenEXR (.exr)")
+        shapes = exr_level_shapes(*values.shape[:2])
+        if len(mip_levels) != len(shapes) - 1:
+            raise ImageIOError(f"{target}: a {values.shape[1]}x{values.shape[0]} OpenEXR has "
+                               f"{len(shapes) - 1} mip levels below level 0; got "
+                               f"{len(mip_levels)}")
+        for level, shape in zip(mip_levels, shapes[1:]):
+            array = _pixel_array(target, level, file_format)
+            if array.shape != (*shape, values.shape[2]):
+                raise ImageIOError(f"{target}: expected a mip level of {shape[1]}x{shape[0]} "
+                                   f"with {values.shape[2]} channels; got shape {array.shape}")
+            level_stored, level_clamped, _ = _stored_values(  # float: nothing clips
+                array, dtype, alpha_channel, srgb=not options.linear)
+            clamped_count += level_clamped
+            levels.append(level_stored)
+        mark_mipmapped(spec, envmap_kind)
+    elif envmap_kind is not None and file_format.name == "openexr":
         mark_envmap(spec, envmap_kind)
-    return _EncodedImage(target, file_format, spec, stored, clamped_count, clipped)
+    return _EncodedImage(target, file_format, spec, stored, clamped_count, clipped, tuple(levels))
 
 
 def _clip_message(image: _EncodedImage) -> str:
@@ -278,10 +306,11 @@ def _warn_about_lost_values(images: Sequence[_EncodedImage]) -> None:
             warnings.warn(_clip_message(image), EnvmapWarning, stacklevel=3)
 
 
-def _prepare(items: ImageItems, options: _WriteOptions, overwrite: bool) -> list[_EncodedImage]:
+def _prepare(items: ImageItems, options: _WriteOptions, overwrite: bool,
+             mip_levels: Sequence[ArrayLike] | None = None) -> list[_EncodedImage]:
     """Encode every item and check every target, before anything is written."""
     pairs = items.items() if isinstance(items, Mapping) else items
-    images = [_encode(Path(path), pixels, options) for path, pixels in pairs]
+    images = [_encode(Path(path), pixels, options, mip_levels) for path, pixels in pairs]
     check_targets([image.target for image in images], overwrite=overwrite)
     return images
 
@@ -289,7 +318,8 @@ def _prepare(items: ImageItems, options: _WriteOptions, overwrite: bool) -> list
 def _write_staged(temporaries: Sequence[Path], images: Sequence[_EncodedImage]) -> None:
     """Write every encoded image to its temporary file."""
     for temporary, image in zip(temporaries, images):
-        write_raw(temporary, image.file_format.name, image.spec, image.pixels, image.target)
+        write_raw(temporary, image.file_format.name, image.spec, image.pixels, image.target,
+                  image.levels)
 
 
 def write_image(
@@ -304,6 +334,7 @@ def write_image(
     envmap_attribute: EnvmapKind | None = None,
     linear: bool | None = None,
     overwrite: bool = False,
+    mip_levels: Sequence[ArrayLike] | None = None,
 ) -> None:
     """Write linear pixels to an image file, atomically.
 
@@ -351,6 +382,11 @@ def write_image(
         Radiance HDR, float TIFF) always store linear values.
     overwrite : bool, default False
         Replace `path` if it exists.
+    mip_levels : sequence of (h, w, C) array_like, optional
+        OpenEXR only: the levels below level 0 of OpenEXR's mip chain
+        (``MIPMAP_LEVELS``, rounded down: level k is max(1, floor(edge / 2^k))
+        on each axis, down to 1 x 1). The file is then tiled (64 x 64) and
+        mip-mapped, and keeps `envmap_attribute`.
 
     Warns
     -----
@@ -381,7 +417,7 @@ def write_image(
     options = _WriteOptions(
         channel_names, alpha_channel, metadata, dtype, compression, envmap_attribute, linear
     )
-    images = _prepare({path: pixels}, options, overwrite)
+    images = _prepare({path: pixels}, options, overwrite, mip_levels)
     # Warnings once the temporary file exists (a name too long, a folder that
     # is read-only: one error, no warning about a file never written), and
     # before any pixel is (a warning turned into an error writes nothing).

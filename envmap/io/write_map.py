@@ -59,10 +59,13 @@ def write(
     drop_alpha : bool
         Leave the alpha channel out (colour stays associated: composited
         over black), for formats that store no alpha (.hdr, .jpg).
-    mip_levels : sequence of (6, n, n, C) arrays, optional
-        For a cube container: the mip levels below level 0, GL faces, each
-        half the one before (``envmap.sampling.mipmap.cube_mip_chain`` makes
-        them; ``EnvironmentMap.write(mips=True)`` does it for you).
+    mip_levels : sequence of arrays, optional
+        The mip levels below level 0.  For a cube container: (6, n, n, C) GL
+        faces, each half the one before (``envmap.sampling.mipmap.cube_mip_chain``
+        makes them).  For OpenEXR: (h, w, C) images of the map's layout, the
+        whole rounded-down chain down to 1 x 1; the file is then tiled and
+        mip-mapped.  :func:`envmap.io.mipmaps.write` with ``mips=True`` makes
+        either.
 
     Returns
     -------
@@ -74,15 +77,19 @@ def write(
     if drop_alpha and alpha_channel is not None:
         keep = [k for k in range(len(names)) if k != alpha_channel]
         pixels, names, alpha_channel = pixels[..., keep], tuple(names[k] for k in keep), None
+        if mip_levels:
+            mip_levels = [np.asarray(level)[..., keep] for level in mip_levels]
     metadata = {**env.metadata, LAYOUT_ATTRIBUTE: env.layout, PRESET_ATTRIBUTE: env.preset}
     output_paths(path_text, env.layout, env.preset)      # refuses a misplaced {face} token
     file_format = format_for_path(Path(path_text), "write")
     if file_format.cube:
         return [_write_cube(Path(path_text), env, pixels, alpha_channel, file_format, dtype,
                             mip_levels, overwrite)]
-    if mip_levels:
+    if mip_levels and (file_format.name != "openexr" or env.layout == "faces"):
         raise ImageIOError(f"{path_text}: mip levels are written into cube containers "
-                           f"({', '.join(CUBE_EXTENSIONS)}); {file_format.label} holds one image")
+                           f"({', '.join(CUBE_EXTENSIONS)}) and single OpenEXR images; "
+                           f"{'six face files' if env.layout == 'faces' else file_format.label} "
+                           "cannot hold them")
     if env.layout == "faces":
         face_names = get_preset(env.preset).face_names
         chosen = range(6) if env.face_subset is None else env.face_subset
@@ -98,7 +105,7 @@ def write(
         attribute = "cube"
     write_image(Path(path_text), pixels, channel_names=names, alpha_channel=alpha_channel,
                 metadata=metadata, dtype=dtype, compression=compression, linear=linear,
-                envmap_attribute=attribute, overwrite=overwrite)
+                envmap_attribute=attribute, overwrite=overwrite, mip_levels=mip_levels or None)
     return [Path(path_text)]
 
 

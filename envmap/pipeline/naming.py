@@ -146,8 +146,11 @@ def safe_target(outdir: Path, name: str) -> Path:
     return target
 
 
-def check_template(template: str, *, layout: str, ext: str) -> None:
+def check_template(template: str, *, layout: str, ext: str, single_file: bool = False) -> None:
     """Check a template once, before any input is seen.
+
+    ``single_file``: the output is one file whatever its layout (a cube
+    container holding six faces), so ``{face}`` is refused even for ``faces``.
 
     Raises
     ------
@@ -157,7 +160,10 @@ def check_template(template: str, *, layout: str, ext: str) -> None:
     """
     fields = _fields(template)
     names = {field.name for field in fields}
-    if layout == "faces" and "face" not in names:
+    if single_file and "face" in names:
+        raise TemplateError(f"a .{ext} file holds all six faces; its name has no {FACE_TOKEN} "
+                            f"token: {template!r}")
+    if layout == "faces" and "face" not in names and not single_file:
         raise TemplateError(f"a 'faces' output is six files; its name needs a {FACE_TOKEN} token, "
                          f"e.g. '{{stem}}_{FACE_TOKEN}.{{ext}}'; got {template!r}")
     if layout != "faces" and "face" in names:

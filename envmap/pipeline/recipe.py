@@ -21,8 +21,15 @@ A recipe lists outputs, and optionally per-input rules and defaults::
     format = "png"
 
 Output keys: ``layout`` (required), ``name``, ``format``, ``size``, ``dtype``,
-``compression``, ``linear``, ``quality``, ``filter``, ``supersample``,
+``compression``, ``linear``, ``drop_alpha``, ``mips``, ``quality``, ``filter``,
+``supersample``,
 ``prefilter``, ``lod_bias``, ``rotate``, ``preset``, ``fill``, ``nan``.
+The choices of ``layout``, ``format``, ``dtype``, ``compression``, ``quality``,
+``filter``, ``nan`` and ``preset`` come from envmap's registries.  A cube
+container (``format = "dds"`` or ``"ktx2"``) holds any cube layout in one file,
+so its name has no ``{face}``; ``mips = true`` adds the mip chain to a cube
+container or writes a tiled OpenEXR with mip levels (lat-longs and cube
+layouts).
 Input-rule keys: ``glob`` (required), ``from``, ``from_preset``, ``linear``,
 ``skip``.  Every input rule whose glob matches applies, in order, a later
 one's keys overriding an earlier one's.  A glob without ``/`` matches the
@@ -52,8 +59,11 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from envmap.environment import FACE_TOKEN
-from envmap.projections import LAYOUT_NAMES
+from envmap.io import FILE_FORMATS
+from envmap.projections import LAYOUT_NAMES, get_layout
 from envmap.projections.presets import PRESETS
+from envmap.sampling.quality import NAN_POLICIES as _NAN_REGISTRY
+from envmap.sampling.quality import QUALITY_LEVELS
 
 from .errors import RecipeError
 from .naming import DEFAULT_NAME, TemplateError, check_template, render_name
@@ -67,21 +77,38 @@ else:  # pragma: no cover - exercised on Python 3.10 only
     import tomli as tomllib
 
 __all__ = ["Recipe", "OutputSpec", "InputRule", "InputOptions", "load_recipe", "FORMATS",
-           "QUALITIES", "NAN_POLICIES"]
+           "QUALITIES", "NAN_POLICIES", "MIP_FORMATS"]
 
-FORMATS: dict[str, str] = {"exr": "exr", "hdr": "hdr", "png": "png", "jpg": "jpg",
-                           "jpeg": "jpg", "tif": "tif", "tiff": "tif"}
-"""Output ``format`` names -> the extension written (``{ext}``)."""
 
-QUALITIES = ("fast", "balanced", "best")
-"""Values of ``quality`` (see :func:`envmap.convert`)."""
+def _format_names() -> dict[str, str]:
+    """Every extension of the format registry -> the first extension of its format."""
+    first: dict[str, str] = {}
+    names: dict[str, str] = {}
+    for extension, file_format in FILE_FORMATS.items():
+        first.setdefault(file_format.name, extension.lstrip("."))
+        names[extension.lstrip(".")] = first[file_format.name]
+    return names
 
-NAN_POLICIES = ("error", "zero", "keep")
-"""Values of ``nan`` (see :func:`envmap.convert`)."""
 
-_OUTPUT_KEYS = ("layout", "name", "format", "size", "dtype", "compression", "linear", "quality",
-                "filter", "supersample", "prefilter", "lod_bias", "rotate", "preset", "fill",
-                "nan")
+FORMATS: dict[str, str] = _format_names()
+"""Output ``format`` names -> the extension written (``{ext}``), from the format registry
+(``jpeg`` writes ``.jpg``, ``tiff`` writes ``.tif``)."""
+
+QUALITIES: tuple[str, ...] = tuple(QUALITY_LEVELS)
+"""Values of ``quality`` (the keys of :data:`envmap.sampling.quality.QUALITY_LEVELS`)."""
+
+NAN_POLICIES: tuple[str, ...] = tuple(_NAN_REGISTRY)
+"""Values of ``nan`` (the keys of :data:`envmap.sampling.quality.NAN_POLICIES`)."""
+
+MIP_FORMATS: tuple[str, ...] = tuple(
+    name for name, ext in FORMATS.items()
+    if name == ext and (FILE_FORMATS["." + ext].cube or FILE_FORMATS["." + ext].name == "openexr"))
+"""Formats an output with ``mips = true`` can be written in: the cube containers and OpenEXR
+(tiled, with mip levels)."""
+
+_OUTPUT_KEYS = ("layout", "name", "format", "size", "dtype", "compression", "linear",
+                "drop_alpha", "mips", "quality", "filter", "supersample", "prefilter", "lod_bias",
+                "rotate", "preset", "fill", "nan")
 _INPUT_KEYS = ("glob", "from", "from_preset", "linear", "skip")
 _TOP_KEYS = ("version", "defaults", "inputs", "outputs")
 _CONVERT_KEYS = ("quality", "filter", "supersample", "prefilter", "lod_bias", "rotate", "fill",
@@ -109,6 +136,10 @@ class OutputSpec:
         Face convention of faces and strips.
     convert : dict
         The options passed to :func:`envmap.convert` (only those set).
+    mips : bool
+        Write the mip chain (cube containers) or a tiled OpenEXR with mip levels.
+    drop_alpha : bool
+        Leave alpha out (colour composited over black), for formats without it.
     """
 
     layout: str
@@ -120,10 +151,24 @@ class OutputSpec:
     linear: bool | None = None
     preset: str = "openexr"
     convert: Mapping[str, Any] = field(default_factory=dict)
+    mips: bool = False
+    drop_alpha: bool = False
+
+    @property
+    def container(self) -> bool:
+        """Whether the output is a cube container (one file holding six faces)."""
+        return FILE_FORMATS["." + self.format].cube
 
     def settings(self) -> dict[str, Any]:
-        """Everything that decides the output's content and name, JSON-ready."""
+        """Everything that decides the output's content and name, JSON-ready.
+
+        ``mips`` and ``drop_alpha`` are recorded only when set, so outputs of
+        recipes written before they existed keep their settings hash.
+        """
         data = asdict(self)
+        for key in ("mips", "drop_alpha"):
+            if not data[key]:
+                del data[key]
         data["convert"] = {key: (list(value) if isinstance(value, tuple) else value)
                            for key, value in sorted(self.convert.items())}
         return data
@@ -262,7 +307,8 @@ class Recipe:
         for output in self.outputs:
             if output.name == DEFAULT_NAME:
                 try:
-                    check_template(name, layout=output.layout, ext=output.format)
+                    check_template(name, layout=output.layout, ext=output.format,
+                                   single_file=output.container)
                 except TemplateError as error:
                     raise RecipeError(f"--name: {error}") from None
                 output = replace(output, name=name)
@@ -455,11 +501,21 @@ class _Checker:
             if layout == "latlong" and size % 2:
                 raise self.fail(f"`size` of a lat-long is its width and must be even; got {size}",
                                 *where("size"))
+        spec = _file_format(file_format)
+        if spec.cube and not get_layout(layout).is_cube:
+            raise self.fail(f"`format` {file_format!r} holds a cube map; this output's `layout` "
+                            f"is {layout!r} (use a cube layout: "
+                            f"{', '.join(n for n in LAYOUT_NAMES if get_layout(n).is_cube)})",
+                            *where("format"))
         try:
-            check_template(name, layout=layout, ext=file_format)
+            check_template(name, layout=layout, ext=file_format, single_file=spec.cube)
         except TemplateError as error:
             raise self.fail(f"`name`: {error}", *where("name")) from None
-        spec = _file_format(file_format)
+        mips = bool(self.boolean(merged.get("mips"), "mips", where("mips")))
+        drop_alpha = bool(self.boolean(merged.get("drop_alpha"), "drop_alpha",
+                                       where("drop_alpha")))
+        if mips:
+            self.check_mips(layout, file_format, size, where)
         dtype = merged.get("dtype")
         if dtype is not None:
             dtype = self.choice(dtype, spec.dtypes, "dtype", where("dtype"),
@@ -476,7 +532,25 @@ class _Checker:
                              where("preset"))
         convert = self.convert_options(merged, where)
         return OutputSpec(layout, name, file_format, size, dtype, compression, linear, preset,
-                          convert)
+                          convert, mips, drop_alpha)
+
+    def check_mips(self, layout: str, file_format: str, size: int | None, where) -> None:
+        """Refuse ``mips = true`` where no mip levels can be written."""
+        if file_format not in MIP_FORMATS:
+            raise self.fail(f"`mips` needs a format that holds mip levels "
+                            f"({', '.join(MIP_FORMATS)}); this output is {file_format!r}",
+                            *where("mips"))
+        cube = get_layout(layout).is_cube
+        if not cube and layout != "latlong":
+            raise self.fail(f"`mips` is for lat-longs and cube layouts; this output is {layout!r}",
+                            *where("mips"))
+        if layout == "faces" and not FILE_FORMATS["." + file_format].cube:
+            raise self.fail("`mips` with six face files: write a cube container "
+                            "(format = \"dds\" or \"ktx2\") or a strip instead",
+                            *where("mips"))
+        if cube and size is not None and size & (size - 1):
+            raise self.fail(f"`mips` halves the faces down to 1 texel: `size` must be a power "
+                            f"of two; got {size}", *where("size"))
 
     def output_format(self, merged, name: str, where) -> str:
         """The output's extension, from ``format`` or from the name's own extension."""
@@ -559,7 +633,7 @@ class _Checker:
             rendered = render_name(output.name, stem="x", layout=output.layout,
                                    size=output.size, ext=output.format)
             names = [rendered]
-            if FACE_TOKEN in rendered:
+            if FACE_TOKEN in rendered and not output.container:
                 names = [rendered.replace(FACE_TOKEN, face)
                          for face in PRESETS[output.preset].face_names]
             for name in names:

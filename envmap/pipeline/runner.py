@@ -400,7 +400,7 @@ def _check_collisions(plan: list[Job], outdir: str) -> None:
             except TemplateError as error:
                 raise PipelineError(f"{item.path}: {error}") from None
             names = [name]
-            if output.layout == "faces":
+            if output.layout == "faces" and not output.container:
                 names = [name.replace(FACE_TOKEN, f) for f in PRESETS[output.preset].face_names]
             for each in names:
                 target = os.path.normcase(os.path.normpath(os.path.join(outdir, each)))

@@ -256,6 +256,7 @@ def _make_output(job: Job, env, output: OutputSpec, settings: dict[str, Any],
                  key: str) -> OutputRecord:
     """Convert and write one output; failures become a record with the error."""
     import envmap
+    from envmap.io.mipmaps import write as write_with_mips
 
     item = job.item
     size = output.size if output.size is not None else envmap.natural_size(env, output.layout)
@@ -280,8 +281,9 @@ def _make_output(job: Job, env, output: OutputSpec, settings: dict[str, Any],
         target.parent.mkdir(parents=True, exist_ok=True)
         with warnings.catch_warnings(record=True) as caught:
             warnings.simplefilter("always")
-            written = converted.write(target, overwrite=True, dtype=output.dtype,
-                                      compression=output.compression, linear=output.linear)
+            written = write_with_mips(converted, target, mips=output.mips, overwrite=True,
+                                      dtype=output.dtype, compression=output.compression,
+                                      linear=output.linear, drop_alpha=output.drop_alpha)
         timings["write"] = time.perf_counter() - clock
     except (EnvmapError, OSError) as error:
         return OutputRecord(name=name, status="failed", files=files, timings=timings,
@@ -312,7 +314,7 @@ def _note(text: str, outdir: str, name: str) -> str:
 
 
 def _file_names(name: str, output: OutputSpec) -> tuple[str, ...]:
-    if output.layout != "faces":
+    if output.layout != "faces" or output.container:
         return (name,)
     from envmap.projections.presets import PRESETS
 
