@@ -11,7 +11,7 @@ import envmap
 from envmap.projections import get_projection
 from envmap.projections.layouts import GRID_SHAPES, cells_of
 
-CUBE_LAYOUTS = ("faces", "hcross", "vcross", "hstrip", "vstrip")
+CUBE_LAYOUTS = ("faces", "hcross", "vcross", "hstrip", "vstrip", "grid2x3", "grid3x2")
 PRESETS = ("openexr", "gl")
 
 
@@ -41,7 +41,7 @@ def test_cube_layouts_are_exact_rearrangements(source, target, preset):
 
 
 @pytest.mark.parametrize("preset", PRESETS)
-@pytest.mark.parametrize("layout", ["hcross", "vcross", "hstrip", "vstrip"])
+@pytest.mark.parametrize("layout", ["hcross", "vcross", "hstrip", "vstrip", "grid2x3", "grid3x2"])
 def test_every_shared_edge_in_the_image_is_continuous_where_the_cross_says_so(layout, preset):
     """Texels touching across a cell edge inside a cross show neighbouring directions.
 
@@ -160,3 +160,61 @@ def test_cube_layouts_convert_by_copying_texels(layout, preset, quality):
     # and back, bit for bit (the faces' preset named: by default a cube keeps its own)
     back = envmap.convert(out, "faces", preset="openexr", quality=quality)
     np.testing.assert_array_equal(back.pixels, source.pixels)
+
+
+# Godot 4, editor/import/resource_importer_layered_texture.cpp: CUBEMAP_FORMAT_2X3 is
+# hslices = 2, vslices = 3 (3X2: 3 and 2); slices are cut row by row
+# (`for i < vslices: for j < hslices: get_region(slice_w * j, slice_h * i, ...)`) and
+# become the layers X+, X-, Y+, Y-, Z+, Z- with no turn.
+GODOT_SLICES = {"grid2x3": (2, 3), "grid3x2": (3, 2), "hstrip": (6, 1), "vstrip": (1, 6)}
+
+# The GL / KTX cube-map table (KTX 2.0 specification, "Cubemap Orientation"): face axis,
+# then the directions of image right (+s) and image down (+t).
+GL_FACES = ((+0, (1, 0, 0), (0, 0, -1), (0, -1, 0)), (1, (-1, 0, 0), (0, 0, 1), (0, -1, 0)),
+            (2, (0, 1, 0), (1, 0, 0), (0, 0, 1)), (3, (0, -1, 0), (1, 0, 0), (0, 0, -1)),
+            (4, (0, 0, 1), (1, 0, 0), (0, -1, 0)), (5, (0, 0, -1), (-1, 0, 0), (0, -1, 0)))
+
+
+@pytest.mark.parametrize("layout", sorted(GODOT_SLICES))
+def test_godot_slices_of_a_grid_are_its_gl_faces(layout):
+    """Cut an image the way Godot's cube import does; each slice is the GL face Godot samples.
+
+    Godot's frame is envmap's (the godot preset's M is I), so the slice for layer k,
+    texel (i, j), must hold the direction the GL table gives there: F + a S + b T with
+    a, b the texel centre's coordinates in [-1, 1] (right and down).
+    """
+    n = 8
+    dirs, _ = envmap.texel_directions("faces", n, preset="godot")
+    source = envmap.EnvironmentMap.from_array(dirs.astype(np.float32), "faces", preset="godot")
+    image = source.convert(layout, preset="godot").pixels
+    hslices, vslices = GODOT_SLICES[layout]
+    assert image.shape[:2] == (vslices * n, hslices * n)
+    slices = [image[n * i:n * (i + 1), n * j:n * (j + 1)]
+              for i in range(vslices) for j in range(hslices)]
+    centres = (np.arange(n) + 0.5) / n * 2 - 1
+    b, a = np.meshgrid(centres, centres, indexing="ij")
+    for k, axis, right, down in GL_FACES:
+        expected = (np.asarray(axis) + a[..., None] * np.asarray(right)
+                    + b[..., None] * np.asarray(down))
+        expected /= np.linalg.norm(expected, axis=-1, keepdims=True)
+        np.testing.assert_allclose(slices[k], expected, atol=1e-6, err_msg=f"layer {k}")
+
+
+@pytest.mark.parametrize("layout, aspect", [("grid2x3", (2, 3)), ("grid3x2", (3, 2))])
+def test_grids_are_found_by_their_aspect_and_read_back(layout, aspect, tmp_path):
+    from envmap.projections.registry import layout_for_aspect
+
+    assert layout_for_aspect(8 * aspect[0], 8 * aspect[1]) == layout
+    n = 4
+    pixels = _random_faces(n)
+    env = envmap.EnvironmentMap.from_array(pixels, "faces").convert(layout, preset="godot")
+    path = tmp_path / "grid.exr"
+    env.write(path, dtype="float")
+    back = envmap.read(path)
+    assert (back.layout, back.preset) == (layout, "godot")
+    np.testing.assert_array_equal(back.pixels, env.pixels)
+    import OpenImageIO as oiio
+
+    plain = tmp_path / "plain.exr"              # no envmap attributes: the aspect decides
+    assert oiio.ImageBuf(np.ascontiguousarray(env.pixels)).write(str(plain))
+    assert envmap.read(plain).layout == layout

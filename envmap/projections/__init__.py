@@ -2,7 +2,7 @@
 
 ``get_projection(name, preset)`` returns the object for any layout name:
 ``latlong``, ``mirrorball``, ``angular``, ``faces``, ``hcross``, ``vcross``,
-``hstrip`` or ``vstrip``.
+``hstrip``, ``vstrip``, ``grid2x3`` or ``grid3x2``.
 """
 
 from __future__ import annotations

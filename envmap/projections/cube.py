@@ -35,7 +35,8 @@ def cube_texel_solid_angles(face_size: int) -> np.ndarray:
 
 
 class CubeLayout(Projection):
-    """A cube layout (``hcross``, ``vcross``, ``hstrip``, ``vstrip`` or ``faces``).
+    """A cube layout (``hcross``, ``vcross``, ``hstrip``, ``vstrip``, ``grid2x3``, ``grid3x2``
+    or ``faces``).
 
     Parameters
     ----------

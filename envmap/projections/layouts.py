@@ -11,10 +11,13 @@ front cell showing +Z (the lat-long centre)::
           [down]                  [down]
                                   [back]   <- rotated 180 degrees
 
-``hstrip`` (6:1) and ``vstrip`` (1:6) hold the faces in storage order
-+X -X +Y -Y +Z -Z, each oriented as the preset says; ``faces`` is six files
-(or an array of shape (6, N, N, C)) in the same order and orientation.
-``vstrip`` with the ``openexr`` preset is OpenEXR's cube.
+``hstrip`` (6:1), ``vstrip`` (1:6), ``grid2x3`` (2 columns, 3 rows) and
+``grid3x2`` (3 columns, 2 rows) hold the faces in storage order
++X -X +Y -Y +Z -Z, read row by row, each oriented as the preset says;
+``faces`` is six files (or an array of shape (6, N, N, C)) in the same order
+and orientation.  ``vstrip`` with the ``openexr`` preset is OpenEXR's cube;
+the grids are the slices Godot's cube import reads (``2x3``, ``3x2``: columns
+x rows, row by row).
 """
 
 from __future__ import annotations
@@ -86,15 +89,13 @@ def cells_of(layout: str, preset: str = "openexr") -> tuple[Cell, ...]:
     layout : str
         One of :data:`CUBE_LAYOUTS`.
     preset : str
-        Face convention for strips and faces (crosses ignore it).
+        Face convention for strips, grids and faces (crosses ignore it).
     """
     if layout in CROSS_CELLS:
         return CROSS_CELLS[layout]
     axes = get_preset(preset).face_axes()
-    horizontal = layout == "hstrip"
-    return tuple(
-        Cell(0 if horizontal else k, k if horizontal else 0, *map(int, axes[k])) for k in range(6)
-    )
+    columns = GRID_SHAPES[layout][1]        # strips and grids: storage order, row by row
+    return tuple(Cell(k // columns, k % columns, *map(int, axes[k])) for k in range(6))
 
 
 @dataclass(frozen=True)

@@ -21,7 +21,7 @@ __all__ = ["Layout", "LAYOUTS", "LAYOUT_NAMES", "CUBE_LAYOUTS", "LayoutName", "P
 T = TypeVar("T")
 
 LayoutName = Literal["latlong", "mirrorball", "angular", "faces", "hcross", "vcross", "hstrip",
-                     "vstrip"]
+                     "vstrip", "grid2x3", "grid3x2"]
 """Type of a layout name (the keys of :data:`LAYOUTS`)."""
 
 ProjectionKind = Literal["latlong", "mirrorball", "angular", "cube"]
@@ -86,6 +86,10 @@ LAYOUTS: dict[str, Layout] = {
                "the six faces side by side, 6:1"),
         Layout("vstrip", "cube", (1, 6), (6, 1), 4.0, "the face edge",
                "the six faces stacked, 1:6 (OpenEXR's cube with the openexr preset)"),
+        Layout("grid2x3", "cube", (2, 3), (3, 2), 4.0, "the face edge",
+               "the six faces in 2 columns and 3 rows, read row by row, 2:3 (Godot's 2x3)"),
+        Layout("grid3x2", "cube", (3, 2), (2, 3), 4.0, "the face edge",
+               "the six faces in 3 columns and 2 rows, read row by row, 3:2 (Godot's 3x2)"),
     )
 }
 """Every layout, by name, in the order they are listed to users."""
