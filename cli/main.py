@@ -61,6 +61,7 @@ import logging  # noqa: E402 - after the start-up handlers, so a signal during i
 import click  # noqa: E402
 
 from . import options  # noqa: E402
+from .ball import ball  # noqa: E402
 from .batch import INTERRUPT_REPORTED, batch  # noqa: E402
 from .convert import convert  # noqa: E402
 from .info import info  # noqa: E402
@@ -252,6 +253,7 @@ cli.add_command(info)
 cli.add_command(batch)
 cli.add_command(render)
 cli.add_command(presets)
+cli.add_command(ball)
 cli.add_command(warm_up_command)
 
 
