@@ -111,8 +111,11 @@ def yaw_matrix(yaw: float) -> NDArray[np.float64]:
     return np.array([[c, 0.0, s], [0.0, 1.0, 0.0], [-s, 0.0, c]])
 
 
-def backdrop(height: int, width: int, seed: int = 1) -> NDArray[np.float64]:
-    """(H, W, 3) linear clutter: a gradient, 60 random rectangles, bars and pixel noise."""
+def backdrop(height: int, width: int, seed: int = 1, grain: float = 0.15) -> NDArray[np.float64]:
+    """(H, W, 3) linear clutter: a gradient, 60 random rectangles, bars and pixel noise.
+
+    ``grain`` is the relative amplitude of the per-pixel noise.
+    """
     rng = np.random.default_rng(seed)
     rows = np.linspace(0.0, 1.0, height)[:, None, None]
     image = np.broadcast_to(0.15 + 0.2 * rows * np.array([1.0, 0.9, 0.7]), (height, width, 3)).copy()
@@ -123,7 +126,7 @@ def backdrop(height: int, width: int, seed: int = 1) -> NDArray[np.float64]:
     for _ in range(12):
         column = rng.integers(0, width - 3)
         image[:, column:column + 2] = rng.uniform(0.0, 0.6, 3)
-    image *= rng.uniform(0.85, 1.15, (height, width, 1))
+    image *= rng.uniform(1.0 - grain, 1.0 + grain, (height, width, 1))
     return image
 
 
@@ -184,7 +187,7 @@ def _camera_to_world(b: NDArray[np.float64]) -> NDArray[np.float64]:
 
 
 def take_photograph(scene: Scene, shot: Shot, *, supersample: int = 3, seed: int = 1,
-                    clutter: bool = True) -> SyntheticPhoto:
+                    clutter: bool = True, grain: float = 0.15) -> SyntheticPhoto:
     """Ray trace a photograph of a mirror ball of radius 1 reflecting ``scene``.
 
     Each pixel averages ``supersample`` x ``supersample`` rays on a regular grid.
@@ -194,7 +197,7 @@ def take_photograph(scene: Scene, shot: Shot, *, supersample: int = 3, seed: int
     b = _unit(np.array([cx - shot.width / 2.0, shot.height / 2.0 - cy, -f]))
     ball = shot.distance * b
     to_world = yaw_matrix(shot.yaw) @ _camera_to_world(b)
-    back = backdrop(shot.height, shot.width, seed) if clutter else \
+    back = backdrop(shot.height, shot.width, seed, grain) if clutter else \
         np.full((shot.height, shot.width, 3), 0.3)
     k = supersample
     radiance = np.zeros((shot.height, shot.width, 3))
