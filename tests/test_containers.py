@@ -349,3 +349,119 @@ def test_independent_parsers_read_the_same_texels(tmp_path, node_readers, dtype)
             offset, length, width = next(images)
             assert width == level.shape[1]
             assert raw[offset:offset + length] == level[face].astype("<f4").tobytes()
+
+
+# --- tiled OpenEXR with mip levels ------------------------------------------------------
+
+
+def _latlong_row_solid_angles(height: int, width: int) -> np.ndarray:
+    """(H,) solid angle of a texel of each lat-long row: (2 pi / W)(sin top - sin bottom)."""
+    edges = np.pi / 2 - np.pi * np.arange(height + 1) / height
+    return 2 * np.pi / width * (np.sin(edges[:-1]) - np.sin(edges[1:]))
+
+
+def _face_solid_angles(n: int) -> np.ndarray:
+    """(n, n) solid angle of each texel of a cube face (Girard-style corner sums)."""
+    edges = np.linspace(-1, 1, n + 1)
+    x, y = np.meshgrid(edges, edges)
+    corner = np.arctan2(x * y, np.sqrt(x * x + y * y + 1))
+    return corner[1:, 1:] - corner[:-1, 1:] - corner[1:, :-1] + corner[:-1, :-1]
+
+
+def _exr_levels(path):
+    """Every mip level of a file, as OpenImageIO reads it (float32)."""
+    import OpenImageIO as oiio
+
+    image = oiio.ImageInput.open(str(path))
+    levels, level = [], 0
+    while image.seek_subimage(0, level):
+        levels.append(image.read_image("float"))
+        level += 1
+    image.close()
+    return levels
+
+
+def _tiles(path):
+    import OpenEXR
+
+    with OpenEXR.File(str(path)) as exr_file:        # the header lives while the file is open
+        header = exr_file.parts[0].header
+        return header["tiles"], header.get("envmap")
+
+
+@pytest.mark.parametrize("width", [64, 48])
+def test_a_lat_long_writes_as_a_tiled_openexr_with_openexrs_mip_chain(tmp_path, width):
+    import OpenEXR
+
+    from envmap.io.mipmaps import write as write_with_mips
+
+    height = width // 2
+    rng = np.random.default_rng(3)
+    pixels = rng.uniform(0, 20, (height, width, 3)).astype(np.float32)
+    env = envmap.EnvironmentMap.from_array(pixels, "latlong")
+    path = tmp_path / "sky.exr"
+    write_with_mips(env, path, mips=True, dtype="float")
+    tiles, kind = _tiles(path)                     # the OpenEXR library's own reading
+    assert tiles.mode == OpenEXR.MIPMAP_LEVELS and tiles.roundingMode == OpenEXR.ROUND_DOWN
+    assert kind == OpenEXR.ENVMAP_LATLONG
+    levels = _exr_levels(path)
+    # ImfTiledMisc: floor(log2(max edge)) + 1 levels, each edge max(1, floor(edge / 2^k))
+    count = int(np.floor(np.log2(width))) + 1
+    assert [level.shape[:2] for level in levels] == [
+        (max(1, height >> k), max(1, width >> k)) for k in range(count)]
+    np.testing.assert_array_equal(levels[0], pixels)
+    omega = _latlong_row_solid_angles(height, width)[:, None, None]
+    # level 1: the solid-angle-weighted mean of each 2 x 2 block
+    blocks = (pixels * omega).reshape(height // 2, 2, width // 2, 2, 3).sum(axis=(1, 3))
+    weight = np.broadcast_to(omega, (height, width, 1)).reshape(
+        height // 2, 2, width // 2, 2, 1).sum(axis=(1, 3))
+    np.testing.assert_allclose(levels[1], blocks / weight, rtol=1e-5)
+    # the last level is the mean over the sphere: the flux over 4 pi
+    mean = (pixels * omega).sum(axis=(0, 1)) / (4 * np.pi)
+    np.testing.assert_allclose(levels[-1][0, 0], mean, rtol=1e-5)
+    back = envmap.read(path)                       # level 0, as any other lat-long
+    assert back.layout == "latlong"
+    np.testing.assert_array_equal(back.pixels, pixels)
+
+
+def test_an_openexr_cube_writes_tiled_with_mip_levels_that_keep_each_face(tmp_path):
+    import OpenEXR
+
+    from envmap.io.mipmaps import write as write_with_mips
+
+    n = 8
+    rng = np.random.default_rng(4)
+    faces = rng.uniform(0, 20, (6, n, n, 3)).astype(np.float32)
+    env = envmap.EnvironmentMap.from_array(faces, "faces").convert("vstrip", preset="openexr")
+    path = tmp_path / "cube.exr"
+    write_with_mips(env, path, mips=True, dtype="float")
+    tiles, kind = _tiles(path)
+    assert tiles.mode == OpenEXR.MIPMAP_LEVELS and kind == OpenEXR.ENVMAP_CUBE
+    levels = _exr_levels(path)
+    assert [level.shape[:2] for level in levels] == [(48, 8), (24, 4), (12, 2), (6, 1), (3, 1),
+                                                     (1, 1)]
+    omega = _face_solid_angles(n)[None, ..., None]
+    strip = env.pixels.reshape(6, n, n, 3)
+    # the 1-texel faces: each face's solid-angle-weighted mean, the faces in their places
+    per_face = (strip * omega).sum(axis=(1, 2)) / omega.sum()
+    np.testing.assert_allclose(levels[3][:, 0], per_face, rtol=1e-5)
+    np.testing.assert_allclose(levels[-1][0, 0], (strip * omega).sum(axis=(0, 1, 2)) / (4 * np.pi),
+                               rtol=1e-5)
+    back = envmap.read(path)
+    assert (back.layout, back.preset) == ("vstrip", "openexr")
+    np.testing.assert_array_equal(back.pixels, env.pixels)
+
+
+def test_mip_levels_are_refused_where_they_cannot_go(tmp_path):
+    from envmap.io.mipmaps import write as write_with_mips
+
+    ball = envmap.EnvironmentMap.from_array(np.ones((8, 8, 3), np.float32), "mirrorball")
+    with pytest.raises(ImageIOError, match=r"ball\.exr: .*lat-long or one cube image"):
+        write_with_mips(ball, tmp_path / "ball.exr", mips=True)
+    sky = envmap.EnvironmentMap.from_array(np.ones((8, 16, 3), np.float32), "latlong")
+    with pytest.raises(ImageIOError, match=r"sky\.png: .*PNG holds one image"):
+        write_with_mips(sky, tmp_path / "sky.png", mips=True)
+    cube = envmap.EnvironmentMap.from_array(np.ones((6, 6, 6, 3), np.float32), "faces")
+    with pytest.raises(ImageIOError, match=r"power of two, got 6"):
+        write_with_mips(cube.convert("hstrip"), tmp_path / "cube.exr", mips=True)
+    assert not list(tmp_path.iterdir())

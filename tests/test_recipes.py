@@ -1,0 +1,198 @@
+"""The engine recipes of samples/recipes/: each runs on the samples and writes what its engine imports.
+
+The quick tests run every shipped recipe on the sample maps at small sizes (the
+recipe's own layouts, formats, presets, mips and names) and read every file back:
+its layout and preset, its pixel type, its mip levels.  ``test_every_recipe_runs_as_is``
+(slow) runs each through ``envmap batch`` exactly as shipped.
+"""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+import OpenImageIO as oiio
+import pytest
+
+import envmap
+from envmap import pipeline
+from envmap.io.dds import read_dds
+from envmap.io.ktx2 import read_ktx2
+from envmap.pipeline import RecipeError, load_recipe
+from envmap.pipeline.recipe import FORMATS, NAN_POLICIES, QUALITIES, Recipe
+
+REPO = Path(__file__).resolve().parent.parent
+SAMPLES = REPO / "samples"
+RECIPES = sorted((SAMPLES / "recipes").glob("*.toml"))
+ENGINES = ("blender", "filament", "gltf", "godot", "threejs", "unity", "unreal", "usd")
+SAMPLE_INPUTS = ("orientation_latlong", "sky_hcross", "sky_latlong", "sky_mirrorball")
+
+SMALL_FACE = 16
+"""Face edge of the cube outputs in the quick runs (a power of two, for the mips)."""
+
+SMALL_WIDTH = 64
+"""Lat-long width of the quick runs."""
+
+
+def test_there_is_a_recipe_per_engine():
+    assert tuple(path.stem for path in RECIPES) == ENGINES
+
+
+def _small(recipe: Recipe) -> Recipe:
+    outputs = tuple(replace(output, size=SMALL_WIDTH if output.layout == "latlong"
+                            else SMALL_FACE) for output in recipe.outputs)
+    return replace(recipe, outputs=outputs)
+
+
+def _mip_levels(path: Path) -> list[tuple[int, int]]:
+    """(height, width) of every mip level of a file, as OpenImageIO reads it."""
+    image = oiio.ImageInput.open(str(path))
+    assert image is not None, oiio.geterror()
+    try:
+        shapes, level = [], 0
+        while image.seek_subimage(0, level):
+            shapes.append((image.spec().height, image.spec().width))
+            level += 1
+    finally:
+        image.close()
+    return shapes
+
+
+@pytest.mark.parametrize("path", RECIPES, ids=[path.stem for path in RECIPES])
+def test_each_recipe_runs_on_the_samples(path, tmp_path):
+    recipe = load_recipe(path)
+    assert any(output.layout == "latlong" for output in recipe.outputs)       # a skybox
+    small = _small(recipe)
+    result = pipeline.run(small, [SAMPLES], tmp_path)
+    assert not result.failed, [record.reason for record in result.failed]
+    converted = [record for record in result.records if record.status == "converted"]
+    assert {Path(record.path).stem for record in converted} == set(SAMPLE_INPUTS)
+    for record in converted:
+        assert len(record.outputs) == len(small.outputs)
+        for output, spec in zip(record.outputs, small.outputs):
+            assert output.status == "written"
+            files = [tmp_path / name for name in output.files]
+            assert all(file.is_file() for file in files)
+            _check_output(files, spec)
+
+
+def _check_output(files, spec) -> None:
+    """One output's files hold the layout, preset, size and mip levels the recipe asked for."""
+    first = files[0]
+    if spec.container:
+        cube = (read_dds if spec.format == "dds" else read_ktx2)(first)
+        assert cube.levels[0].shape[:3] == (6, SMALL_FACE, SMALL_FACE)
+        expected_levels = SMALL_FACE.bit_length() if spec.mips else 1
+        assert [level.shape[1] for level in cube.levels] == [
+            SMALL_FACE >> k for k in range(expected_levels)]
+        env = envmap.read(first)
+        assert env.layout == "faces" and env.size == SMALL_FACE
+        return
+    if spec.layout == "faces":
+        assert len(files) == 6
+        env = envmap.read(str(first).replace("_px.", "_{face}."), preset=spec.preset)
+    else:
+        assert len(files) == 1
+        env = envmap.read(first)
+    assert env.layout == spec.layout
+    size = SMALL_WIDTH if spec.layout == "latlong" else SMALL_FACE
+    assert env.size == size
+    if envmap.LAYOUTS[spec.layout].is_cube and spec.format == "exr":
+        assert env.preset == spec.preset
+    if spec.format == "exr":
+        shapes = _mip_levels(first)
+        height, width = env.pixels.shape[:2]
+        if spec.mips:
+            assert shapes[0] == (height, width) and shapes[-1] == (1, 1)
+            assert len(shapes) == max(height, width).bit_length()
+        else:
+            assert shapes == [(height, width)]
+
+
+def test_the_godot_recipe_makes_the_slices_godot_cuts(tmp_path):
+    """Godot's default cube import (2x3): 2 columns x 3 rows of faces in the godot preset."""
+    recipe = _small(load_recipe(SAMPLES / "recipes" / "godot.toml"))
+    pipeline.run(recipe, [SAMPLES / "sky_latlong.exr"], tmp_path)
+    grid = envmap.read(tmp_path / "godot" / "sky_latlong_cube_2x3.exr")
+    assert (grid.layout, grid.preset, grid.pixels.shape[:2]) == (
+        "grid2x3", "godot", (3 * SMALL_FACE, 2 * SMALL_FACE))
+    faces = envmap.read(SAMPLES / "sky_latlong.exr").convert(
+        "faces", size=SMALL_FACE, preset="godot", quality="balanced")
+    n = SMALL_FACE
+    for k in range(6):                    # row by row: X+ X- / Y+ Y- / Z+ Z-
+        row, col = divmod(k, 2)
+        np.testing.assert_allclose(grid.pixels[row * n:(row + 1) * n, col * n:(col + 1) * n],
+                                   faces.pixels[k], rtol=1e-3, atol=1e-3)   # half floats
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("path", RECIPES, ids=[path.stem for path in RECIPES])
+def test_every_recipe_runs_as_is(path, tmp_path):
+    """``envmap batch samples/ -o OUT --recipe samples/recipes/ENGINE.toml``, as shipped."""
+    done = subprocess.run([sys.executable, "-m", "envmap_cli", "batch", str(SAMPLES), "-o",
+                           str(tmp_path), "--recipe", str(path)],
+                          capture_output=True, text=True, timeout=900)
+    assert done.returncode == 0, done.stderr
+    assert "0 failed" in done.stderr
+
+
+# --- the parser reads the registries -------------------------------------------------------
+
+
+def test_recipe_choices_come_from_the_registries():
+    from envmap.io import FILE_FORMATS
+    from envmap.sampling.quality import NAN_POLICIES as NAN_REGISTRY
+    from envmap.sampling.quality import QUALITY_LEVELS
+
+    assert set(FORMATS) == {extension.lstrip(".") for extension in FILE_FORMATS}
+    assert FORMATS["jpeg"] == "jpg" and FORMATS["tiff"] == "tif" and FORMATS["ktx2"] == "ktx2"
+    assert QUALITIES == tuple(QUALITY_LEVELS)
+    assert NAN_POLICIES == tuple(NAN_REGISTRY)
+
+
+def test_containers_take_any_cube_layout_in_one_file_and_mips():
+    recipe = Recipe.from_toml(
+        "[[outputs]]\nlayout = 'faces'\nformat = 'ktx2'\nmips = true\nsize = 64\n"
+        "[[outputs]]\nlayout = 'hcross'\nname = '{stem}.dds'\nmips = true\n"
+        "[[outputs]]\nlayout = 'latlong'\nformat = 'exr'\nmips = true\n", source="r.toml")
+    ktx2, dds, exr = recipe.outputs
+    assert (ktx2.format, ktx2.container, ktx2.mips) == ("ktx2", True, True)
+    assert (dds.format, dds.container, dds.mips) == ("dds", True, True)
+    assert (exr.format, exr.container, exr.mips) == ("exr", False, True)
+    assert ktx2.settings()["mips"] is True
+    # an output without mips hashes as it did before the key existed
+    plain = Recipe.from_toml("[[outputs]]\nlayout = 'hcross'\n").outputs[0]
+    assert "mips" not in plain.settings() and "drop_alpha" not in plain.settings()
+
+
+@pytest.mark.parametrize("text, line, key, fragment", [
+    ("[[outputs]]\nlayout = 'hcross'\nformat = 'png'\nmips = true\n", 4, "outputs.1.mips",
+     "exr, dds, ktx2"),
+    ("[[outputs]]\nlayout = 'mirrorball'\nformat = 'exr'\nmips = true\n", 4, "outputs.1.mips",
+     "lat-longs and cube layouts"),
+    ("[[outputs]]\nlayout = 'faces'\nname = '{stem}_{face}.exr'\nmips = true\n", 4,
+     "outputs.1.mips", "cube container"),
+    ("[[outputs]]\nlayout = 'hcross'\nformat = 'dds'\nsize = 48\nmips = true\n", 4,
+     "outputs.1.size", "power of two"),
+    ("[[outputs]]\nlayout = 'hcross'\nmips = 'yes'\n", 3, "outputs.1.mips", "true or false"),
+    ("[[outputs]]\nlayout = 'latlong'\nformat = 'ktx2'\n", 3, "outputs.1.format",
+     "holds a cube map"),
+    ("[[outputs]]\nlayout = 'faces'\nname = '{stem}_{face}.dds'\n", 3, "outputs.1.name",
+     "all six faces"),
+    ("[[outputs]]\nlayout = 'faces'\nformat = 'ktx2'\ndtype = 'uint8'\n", 4, "outputs.1.dtype",
+     "rgb9e5"),
+    ("[[outputs]]\nlayout = 'hcross'\ndrop_alpha = 1\n", 3, "outputs.1.drop_alpha",
+     "true or false"),
+    ("[defaults]\nmips = true\n[[outputs]]\nlayout = 'latlong'\nformat = 'hdr'\n", 2,
+     "defaults.mips", "exr"),
+    ("[[outputs]]\nlayout = 'grid2x3'\nnan = 'ignore'\n", 3, "outputs.1.nan", "zero"),
+])
+def test_recipe_mistakes_name_the_key(text, line, key, fragment):
+    with pytest.raises(RecipeError) as caught:
+        Recipe.from_toml(text, source="r.toml")
+    error = caught.value
+    assert (error.line, error.key) == (line, key), str(error)
+    assert fragment in str(error) and str(error).startswith(f"r.toml:{line}: ")
