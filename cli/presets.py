@@ -16,6 +16,14 @@ def _matrix_text(matrix) -> str:
                            for row in matrix) + "]"
 
 
+def _pixel_text(preset) -> str:
+    """The preset's pixel-centre rule: its name and where texel i of N sits."""
+    rule = preset.pixel_rule
+    if rule.across == rule.down.replace("j", "i"):
+        return f"{rule.name}, texel i of N at {rule.across}"
+    return f"{rule.name}, texel i at {rule.across} across, row j at {rule.down} down"
+
+
 def _strip(preset) -> str:
     """The six stored faces as a strip of boxes: the file token, then the envmap axes."""
     axes = preset.face_axes()
@@ -63,6 +71,7 @@ def presets(name, picture_path, overwrite):
             click.echo(f"{'':<{width}}  {preset.description}")
             click.echo(f"{'':<{width}}  source: {preset.source}")
             click.echo(f"{'':<{width}}  verified: {preset.verified}")
+            click.echo(f"{'':<{width}}  pixel centres: {_pixel_text(preset)}")
         return
     preset = PRESETS[name]
     click.echo(f"{preset.name}: {preset.description}")
@@ -70,6 +79,9 @@ def presets(name, picture_path, overwrite):
     click.echo(f"M = {_matrix_text(preset.matrix)}  (d_envmap = M d_engine), det {det}")
     click.echo(f"source: {preset.source}")
     click.echo(f"verified: {preset.verified}")
+    click.echo(f"pixel centres: {_pixel_text(preset)} ({preset.pixel_source})")
+    if preset.pixel_centres != "centre":
+        click.echo("  recorded only: envmap converts with texel centres (i + 0.5) / N")
     click.echo("stored faces (hstrip, faces files and DDS/KTX2 order):")
     click.echo(_strip(preset))
     if picture_path is not None:

@@ -200,6 +200,7 @@ def test_a_studio_preset_from_a_toml_file_works_like_a_built_in_one(tmp_path):
     ("faces = 'dx'", "faces"),
     ("face_names = ['a', 'a', 'b', 'c', 'd', 'e']", "face_names"),
     ("rotate = { px = 45 }", "rotate.px"),
+    ("pixel_centres = 'middle'", "pixel_centres"),
     ("colour = 'red'", "colour"),
 ])
 def test_a_bad_studio_preset_names_the_key(tmp_path, text, key):
@@ -208,3 +209,36 @@ def test_a_bad_studio_preset_names_the_key(tmp_path, text, key):
     with pytest.raises(envmap.LayoutError, match=f"bad.toml: key '{key}'"):
         envmap.convert(envmap.read("samples/sky_latlong.exr"), "vstrip", size=4,
                        preset=str(path))
+
+
+def test_every_preset_records_its_programs_pixel_centre_rule():
+    """The rule is data (conversions use texel centres); the listing shows it for each preset."""
+    from click.testing import CliRunner
+    from envmap_cli.main import cli
+
+    from envmap.projections.presets import PIXEL_RULES
+
+    assert {preset.pixel_centres for preset in PRESETS.values()} <= set(PIXEL_RULES)
+    # ENGINES.md: OpenEXR's ImfEnvmap, cmft's imageLatLongFromCubemap and cmgen's
+    # equirectangularToCubemap are edge-inclusive; Unreal's importer reads texel i at i / W;
+    # Mitsuba 3 shifts half a texel across and puts rows on the poles; Blender measured centres.
+    expected = {"openexr": "edge", "cmft": "edge", "filament": "edge", "unreal": "corner",
+                "mitsuba": "centre-edge", "blender": "centre", "threejs": "centre"}
+    assert {name: PRESETS[name].pixel_centres for name in expected} == expected
+    assert PIXEL_RULES["edge"].across == "i / (N - 1)"
+    assert PIXEL_RULES["centre"].across == "(i + 0.5) / N"
+    listing = CliRunner().invoke(cli, ["presets"]).output
+    assert listing.count("pixel centres: ") == len(PRESETS)
+    shown = CliRunner().invoke(cli, ["presets", "openexr"]).output
+    assert "pixel centres: edge, texel i of N at i / (N - 1)" in shown
+    assert "recorded only" in shown
+
+
+def test_a_studio_preset_names_its_pixel_rule(tmp_path):
+    from envmap.projections.presets import load_preset
+
+    path = tmp_path / "studio.toml"
+    path.write_text(STUDIO + "pixel_centres = 'edge'\n")
+    assert load_preset(str(path)).pixel_centres == "edge"
+    path.write_text(STUDIO)
+    assert load_preset(str(path)).pixel_centres == "centre"

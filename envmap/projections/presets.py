@@ -25,9 +25,48 @@ from ..conventions import AXES, FACE_NAMES
 from ..errors import LayoutError
 from .registry import registry_entry
 
-__all__ = ["Preset", "PRESETS", "get_preset", "load_preset", "USER_PRESET_SUFFIX"]
+__all__ = ["Preset", "PRESETS", "PixelRule", "PIXEL_RULES", "get_preset", "load_preset",
+           "USER_PRESET_SUFFIX"]
 
 _AXIS = {"+x": 0, "-x": 1, "+y": 2, "-y": 3, "+z": 4, "-z": 5}
+
+
+@dataclass(frozen=True)
+class PixelRule:
+    """Where a program puts texel i of N along an image axis, as a fraction of the image.
+
+    Attributes
+    ----------
+    name : str
+        As presets and preset files name it.
+    across, down : str
+        The rule along the image's width and its height (``(i + 0.5) / N``...).
+    description : str
+        One line for listings.
+    """
+
+    name: str
+    across: str
+    down: str
+    description: str
+
+
+PIXEL_RULES: dict[str, PixelRule] = {
+    rule.name: rule
+    for rule in (
+        PixelRule("centre", "(i + 0.5) / N", "(j + 0.5) / N",
+                  "texel centres, as GPUs sample and OpenImageIO reads by default"),
+        PixelRule("edge", "i / (N - 1)", "j / (N - 1)",
+                  "edge-inclusive: the first and last texels on the image's edges "
+                  "(OpenEXR's ImfEnvmap, OpenImageIO's oiio:sampleborder)"),
+        PixelRule("corner", "i / N", "j / N",
+                  "texel i at its top-left corner, half a texel before the centres"),
+        PixelRule("centre-edge", "(i + 0.5) / N", "j / (N - 1)",
+                  "centres across, edge-inclusive down (rows on the poles)"),
+    )
+}
+"""Every pixel-centre rule, by name.  envmap itself converts with ``centre``; a
+preset records the rule its program uses, which conversions do not apply yet."""
 
 
 @dataclass(frozen=True)
@@ -54,6 +93,11 @@ class Preset:
         Where the convention was read.
     verified : str
         How it is checked.
+    pixel_centres : str
+        The program's pixel-centre rule (a key of :data:`PIXEL_RULES`), recorded
+        for listings; envmap converts with texel centres whatever it is.
+    pixel_source : str
+        Where the rule was read.
     """
 
     name: str
@@ -63,6 +107,13 @@ class Preset:
     face_names: tuple[str, ...] = FACE_NAMES
     source: str = ""
     verified: str = ""
+    pixel_centres: str = "centre"
+    pixel_source: str = "GPU texture sampling (texel centres)"
+
+    @property
+    def pixel_rule(self) -> PixelRule:
+        """The :class:`PixelRule` of :attr:`pixel_centres`."""
+        return PIXEL_RULES[self.pixel_centres]
 
     @property
     def matrix(self) -> np.ndarray:
@@ -118,9 +169,13 @@ _GL_FACES: tuple[tuple[str, str, str], ...] = (
 up = -tc; faces +X -X +Y -Y +Z -Z, rows from the top."""
 
 
-def _gl_preset(name: str, description: str, matrix, source: str, verified: str) -> Preset:
+def _gl_preset(name: str, description: str, matrix, source: str, verified: str,
+               pixels: tuple[str, str] | None = None) -> Preset:
+    if pixels is None:
+        pixels = ("centre", "GPU texture sampling (texel centres)")
     return Preset(name=name, description=description, faces=_GL_FACES, to_envmap=matrix,
-                  source=source, verified=verified)
+                  source=source, verified=verified, pixel_centres=pixels[0],
+                  pixel_source=pixels[1])
 
 
 _IDENTITY = ((1, 0, 0), (0, 1, 0), (0, 0, 1))
@@ -133,7 +188,9 @@ PRESETS: dict[str, Preset] = {
         Preset(name="openexr", description="OpenEXR's cube (ImfEnvmap), envmap's own frame",
                faces=_OPENEXR_FACES,
                source="openexr src/lib/OpenEXR/ImfEnvmap.{h,cpp}",
-               verified="the OpenEXR library reads envmap's cube attribute (tests/test_io.py)"),
+               verified="the OpenEXR library reads envmap's cube attribute (tests/test_io.py)",
+               pixel_centres="edge",
+               pixel_source="ImfEnvmap.cpp: (x - min.x) / (max.x - min.x), faces by (sof - 1)"),
         _gl_preset("gl", "OpenGL / Direct3D / Vulkan / KTX / DDS faces of envmap's directions "
                    "seen in a left-handed frame (a GL face labelled L holds diag(-1, 1, 1) L)",
                    _MIRROR_X, "KTX 2.0 specification, faceCount and Cubemap Orientation",
@@ -149,7 +206,9 @@ PRESETS: dict[str, Preset] = {
                    ((-1, 0, 0), (0, 0, 1), (0, -1, 0)),
                    "Unreal TextureCompressorModule.cpp (LookupLongLat, TransformSideToWorldSpace)",
                    "the importer's long-lat formula and the GL look-up (tests/test_presets.py); "
-                   "assumes shaders sample with the world vector"),
+                   "assumes shaders sample with the world vector",
+                   ("corner", "the long-lat importer's LookupFiltered: texel floor(u W) at u = i / W "
+                    "(read from the code)")),
         _gl_preset("godot", "Godot 4: the GL table in Godot's right-handed Y-up world, as its "
                    "panorama sky shows a lat-long (the OpenEXR convention)", _IDENTITY,
                    "Godot servers/rendering/renderer_rd/shaders/environment/sky.glsl",
@@ -170,16 +229,19 @@ PRESETS: dict[str, Preset] = {
                    "Filament's world vector", _IDENTITY,
                    "google/filament libs/ibl/src/CubemapUtils.cpp, tools/cmgen/src/cmgen.cpp",
                    "cmgen's equirect formula after its default mirror and the GL look-up "
-                   "(tests/test_presets.py)"),
+                   "(tests/test_presets.py)",
+                   ("edge", "CubemapUtils.cpp equirectangularToCubemap: u scaled by (W - 1)")),
         _gl_preset("blender", "Blender / Cycles (Z up; it reads lat-longs, not cubes): the GL "
                    "table in Blender's world, as Cycles shows a lat-long (centre at +X)",
                    ((0, 1, 0), (0, 0, 1), (1, 0, 0)),
                    "blender intern/cycles/kernel/camera/projection.h (direction_to_equirectangular)",
-                   "Cycles' equirect formula and the GL look-up (tests/test_presets.py)"),
+                   "Cycles' equirect formula and the GL look-up (tests/test_presets.py)",
+                   ("centre", "measured in Blender 3.4.1: texel centres (i + 0.5) / W")),
         _gl_preset("cmft", "cmft: the GL table with its lat-long centre on the +Z face (as gl)",
                    _MIRROR_X, "dariomanesku/cmft src/cmft/cubemaputils.h (latLongFromVec)",
                    "latLongFromVec and the GL look-up (tests/test_presets.py); cmft reads "
-                   "envmap's DDS files (tests/test_containers.py)"),
+                   "envmap's DDS files (tests/test_containers.py)",
+                   ("edge", "image.cpp imageLatLongFromCubemap: xx / (W - 1)")),
         _gl_preset("py360convert", "py360convert (1.0 and later): the GL table in its "
                    "left-handed frame (as gl)", _MIRROR_X,
                    "sunset1995/py360convert py360convert/utils.py (xyz2uv), after PR #28",
@@ -194,7 +256,9 @@ PRESETS: dict[str, Preset] = {
                verified="the schema quotes OpenEXR's convention (identity)"),
         Preset(name="mitsuba", description="Mitsuba 3 envmap: the OpenEXR convention (as openexr)",
                faces=_OPENEXR_FACES, source="mitsuba-renderer/mitsuba3 src/emitters/envmap.cpp",
-               verified="direction_to_uv and the OpenEXR convention (tests/test_presets.py)"),
+               verified="direction_to_uv and the OpenEXR convention (tests/test_presets.py)",
+               pixel_centres="centre-edge",
+               pixel_source="envmap.cpp: a half-texel shift across, v (H - 1) down"),
     )
 }
 """Every known preset, by name."""
@@ -230,7 +294,8 @@ def load_preset(path: str) -> Preset:
     ``d_envmap = M d_program`` (default the identity); ``face_names``: six
     file tokens; ``rotate``: per stored face token, 0, 90, 180 or 270 degrees
     clockwise; ``flip``: per token, ``"horizontal"`` or ``"vertical"``;
-    ``source``: where the convention comes from.
+    ``pixel_centres``: a key of :data:`PIXEL_RULES` (recorded, default
+    ``"centre"``); ``source``: where the convention comes from.
 
     Raises
     ------
@@ -252,7 +317,8 @@ def load_preset(path: str) -> Preset:
         raise LayoutError(f"{path}: cannot read preset: no such file") from None
     except (OSError, tomllib.TOMLDecodeError) as error:
         raise LayoutError(f"{path}: cannot read preset: {error}") from None
-    known = {"name", "description", "faces", "matrix", "face_names", "rotate", "flip", "source"}
+    known = {"name", "description", "faces", "matrix", "face_names", "rotate", "flip", "source",
+             "pixel_centres"}
     for key in data:
         if key not in known:
             raise fail(key, f"one of {', '.join(sorted(known))}", key)
@@ -282,6 +348,9 @@ def load_preset(path: str) -> Preset:
     if (not isinstance(face_names, list) or len(face_names) != 6 or len(set(face_names)) != 6
             or not all(isinstance(n, str) and n and "/" not in n for n in face_names)):
         raise fail("face_names", "six different file tokens", face_names)
+    pixel_centres = data.get("pixel_centres", "centre")
+    if pixel_centres not in PIXEL_RULES:
+        raise fail("pixel_centres", "one of " + ", ".join(PIXEL_RULES), pixel_centres)
     turned = list(faces)
     for key, table, allowed in (("rotate", data.get("rotate", {}), tuple(_ROTATIONS)),
                                 ("flip", data.get("flip", {}), ("horizontal", "vertical"))):
@@ -304,7 +373,8 @@ def load_preset(path: str) -> Preset:
                     faces=tuple(turned), to_envmap=tuple(
                         (float(row[0]), float(row[1]), float(row[2])) for row in matrix),
                     face_names=tuple(face_names), source=str(data.get("source", path)),
-                    verified="user preset (not verified by envmap)")
+                    verified="user preset (not verified by envmap)",
+                    pixel_centres=pixel_centres, pixel_source=f"{path} (pixel_centres)")
     seen = sorted(int(axis) for axis in preset.face_axes()[:, 0])
     if seen != list(range(6)):
         raise fail("faces", "the six faces looking along six different axes", faces_value)
