@@ -3,7 +3,8 @@
 Three steps, coarse to fine:
 
 1. a Hough transform for circles on a reduced copy (Canny edges), which gives the
-   first guess and the score (the share of the circle's pixels that are edges);
+   first guess: the circle with the largest share of its pixels on edges times the
+   square root of its radius (a small circle fits into a corner of clutter easily);
 2. radial profiles at full resolution across the guessed rim: along each of many
    spokes from the centre, the steepest change of brightness, located to a fraction
    of a pixel by a parabola through the three largest gradient samples;
@@ -30,8 +31,8 @@ from .camera import Camera
 
 __all__ = ["Circle", "find_ball", "MIN_SCORE", "luminance"]
 
-MIN_SCORE = 0.3
-"""Least share of the guessed circle's pixels on an edge for the circle to count as a ball."""
+MIN_SCORE = 0.15
+"""Least share of the guessed circle's pixels on an edge for the search to go on."""
 
 COARSE_EDGE = 192
 """Shorter side of the reduced copy the Hough transform runs on, in pixels."""
@@ -39,14 +40,23 @@ COARSE_EDGE = 192
 MIN_RADIUS_SHARE = 0.06
 """Default least radius, as a share of the photograph's shorter side."""
 
+CANNY_LOW, CANNY_HIGH = 0.03, 0.08
+"""Canny's hysteresis thresholds on the gradient of the compressed luminance (low-contrast rims)."""
+
 PROFILE_STEP = 0.25
 """Spacing of the samples along a radial profile, in pixels."""
 
 INLIER_PX = 0.75
-"""RANSAC's residual threshold for an edge point on the rim, in pixels."""
+"""Residual threshold of the final fit for an edge point on the rim, in pixels."""
 
-MIN_INLIERS = 0.4
-"""Least share of the spokes on the fitted rim for the fit to be trusted."""
+LOOSE_PX = 2.5
+"""RANSAC's residual threshold in the first pass, where a circle stands in for an ellipse."""
+
+NARROW_PX = 3.0
+"""Half-width of the second pass's window around the fitted rim, in pixels."""
+
+MIN_INLIERS = 0.5
+"""Least share of the spokes on the fitted rim for the fit to be trusted (a ball, not clutter)."""
 
 
 class Circle(NamedTuple):
@@ -101,13 +111,16 @@ def _first_guess(grey: np.ndarray, min_radius: float, max_radius: float) -> Circ
     from skimage.transform import hough_circle
 
     small, factor = _reduced(grey)
-    edges = canny(small, sigma=1.5)
+    edges = canny(small, sigma=1.5, low_threshold=CANNY_LOW, high_threshold=CANNY_HIGH)
     low = max(3, int(math.floor(min_radius / factor)))
     high = max(low + 1, int(math.ceil(max_radius / factor)))
     step = max(1, (high - low) // 64)
     radii = np.arange(low, high + 1, step)
     votes = hough_circle(edges, radii, normalize=True)
-    index, y, x = np.unravel_index(int(np.argmax(votes)), votes.shape)
+    # the share of a circle on edges, ranked in favour of larger circles: a small circle
+    # fits into a corner of the backdrop's clutter more easily than a large one
+    rank = votes * np.sqrt(radii.astype(np.float64))[:, None, None]
+    index, y, x = np.unravel_index(int(np.argmax(rank)), votes.shape)
     score = float(votes[index, y, x])
     # back to full resolution: a reduced pixel k covers [k f, (k + 1) f)
     return Circle((x + 0.5) * factor, (y + 0.5) * factor, float(radii[index] * factor), score)
@@ -125,33 +138,44 @@ def _bilinear(grey: np.ndarray, x: np.ndarray, y: np.ndarray) -> np.ndarray:
     return top * (1 - b) + bottom * b
 
 
-def _rim_points(grey: np.ndarray, guess: Circle, half_width: float) -> tuple[np.ndarray, np.ndarray]:
-    """Sub-pixel edge points along spokes across the guessed rim; (N, 2) points and strengths."""
-    spokes = max(360, int(2.0 * math.pi * guess.r / 1.5))
-    theta = (np.arange(spokes) + 0.5) * (2.0 * math.pi / spokes)
+def _spokes(guess: Circle) -> np.ndarray:
+    """Angles of the spokes across a rim: one every 1.5 pixels of circumference, at least 360."""
+    count = max(360, int(2.0 * math.pi * guess.r / 1.5))
+    return (np.arange(count) + 0.5) * (2.0 * math.pi / count)
+
+
+def _rim_points(grey: np.ndarray, cx: float, cy: float, theta: np.ndarray, radius: np.ndarray,
+                half_width: float) -> np.ndarray:
+    """Sub-pixel edge points along spokes from ``(cx, cy)``, near the expected ``radius`` of each.
+
+    Returns
+    -------
+    (N, 2) float64
+        On each spoke, the steepest change of brightness within ``half_width``
+        pixels of the expected rim, refined by a parabola.
+    """
     offsets = np.arange(-half_width, half_width + PROFILE_STEP / 2, PROFILE_STEP)
-    radius = guess.r + offsets[None, :]
-    x = guess.cx + radius * np.cos(theta)[:, None]
-    y = guess.cy + radius * np.sin(theta)[:, None]
+    along = radius[:, None] + offsets[None, :]
+    x = cx + along * np.cos(theta)[:, None]
+    y = cy + along * np.sin(theta)[:, None]
     profile = _bilinear(grey, x, y)
     gradient = np.abs(np.gradient(profile, PROFILE_STEP, axis=1))
     best = np.clip(np.argmax(gradient[:, 1:-1], axis=1) + 1, 1, len(offsets) - 2)
-    rows = np.arange(spokes)
+    rows = np.arange(len(theta))
     g0, g1, g2 = gradient[rows, best - 1], gradient[rows, best], gradient[rows, best + 1]
     curvature = g0 - 2.0 * g1 + g2
     with np.errstate(divide="ignore", invalid="ignore"):
         shift = np.where(curvature < 0, 0.5 * (g0 - g2) / curvature, 0.0)
-    at = guess.r + offsets[best] + np.clip(shift, -0.5, 0.5) * PROFILE_STEP
-    points = np.stack([guess.cx + at * np.cos(theta), guess.cy + at * np.sin(theta)], axis=1)
-    return points, g1
+    at = radius + offsets[best] + np.clip(np.nan_to_num(shift), -0.5, 0.5) * PROFILE_STEP
+    return np.stack([cx + at * np.cos(theta), cy + at * np.sin(theta)], axis=1)
 
 
-def _fit_circle(points: np.ndarray, seed: int) -> tuple[Circle, np.ndarray]:
+def _fit_circle(points: np.ndarray, threshold: float, seed: int) -> tuple[Circle, np.ndarray]:
     """RANSAC then least squares on the inliers; the circle and the inlier mask."""
     from skimage.measure import CircleModel, ransac
 
-    model, inliers = ransac(points, CircleModel, min_samples=3, residual_threshold=INLIER_PX,
-                            max_trials=200, rng=seed)
+    model, inliers = ransac(points, CircleModel, min_samples=3, residual_threshold=threshold,
+                            max_trials=300, rng=seed)
     if model is None or inliers is None or inliers.sum() < 3:
         return Circle(0.0, 0.0, 0.0, 0.0), np.zeros(len(points), dtype=bool)
     final = CircleModel.from_estimate(points[inliers])
@@ -161,20 +185,55 @@ def _fit_circle(points: np.ndarray, seed: int) -> tuple[Circle, np.ndarray]:
     return Circle(cx, cy, r, float(inliers.mean())), inliers
 
 
-def _fit_cone(points: np.ndarray, camera: Camera) -> Circle:
-    """The cone of rays tangent to a sphere through rim points: ``r . b = cos(alpha)``.
+class _Cone(NamedTuple):
+    """The silhouette of a sphere seen by a pinhole: rays at ``alpha`` from the axis ``b``."""
 
-    Solved linearly for ``w = b / cos(alpha)`` (``R w = 1``); returned as the
-    ball's centre's image and ``f tan(alpha)``.
+    axis: np.ndarray
+    alpha: float
+
+
+def _fit_cone(points: np.ndarray, camera: Camera) -> tuple[_Cone, np.ndarray]:
+    """Rays tangent to a sphere through rim points, ``r . b = cos(alpha)``; robustly.
+
+    Solved linearly for ``w = b / cos(alpha)`` (``R w = 1``), then again without
+    the points more than :data:`INLIER_PX` (in pixels at the ball) from the cone,
+    until none is dropped.  Returns the cone and the inlier mask.
     """
     rays = camera.rays(points[:, 0], points[:, 1])
-    w, *_ = np.linalg.lstsq(rays, np.ones(len(rays)), rcond=None)
-    length = float(np.linalg.norm(w))
-    axis = w / length
-    cos_alpha = min(1.0 / length, 1.0)
-    x, y = camera.project(axis)
+    keep = np.ones(len(rays), dtype=bool)
     focal = float(camera.focal_px or 0.0)
-    return Circle(float(x), float(y), focal * math.tan(math.acos(cos_alpha)))
+    cone = _Cone(np.array([0.0, 0.0, -1.0]), 0.0)
+    for _ in range(10):
+        w, *_ = np.linalg.lstsq(rays[keep], np.ones(int(keep.sum())), rcond=None)
+        length = float(np.linalg.norm(w))
+        cone = _Cone(w / length, math.acos(min(1.0 / length, 1.0)))
+        residual = focal * np.abs(np.arccos(np.clip(rays @ cone.axis, -1.0, 1.0)) - cone.alpha)
+        again = residual <= INLIER_PX
+        if again.sum() < 3 or np.array_equal(again, keep):
+            break
+        keep = again
+    return cone, keep
+
+
+def _cone_radius(cone: _Cone, camera: Camera, cx: float, cy: float, theta: np.ndarray,
+                 reach: float) -> np.ndarray:
+    """Distance along each spoke from ``(cx, cy)`` to the cone's silhouette (bisection)."""
+    low = np.zeros_like(theta)
+    high = np.full_like(theta, reach)
+    cos_alpha = math.cos(cone.alpha)
+    for _ in range(40):
+        middle = 0.5 * (low + high)
+        rays = camera.rays(cx + middle * np.cos(theta), cy + middle * np.sin(theta))
+        inside = rays @ cone.axis > cos_alpha
+        low = np.where(inside, middle, low)
+        high = np.where(inside, high, middle)
+    return 0.5 * (low + high)
+
+
+def _cone_circle(cone: _Cone, camera: Camera, score: float) -> Circle:
+    """The cone as a Circle: the image of its axis and ``f tan(alpha)``."""
+    x, y = camera.project(cone.axis)
+    return Circle(float(x), float(y), float(camera.focal_px or 0.0) * math.tan(cone.alpha), score)
 
 
 def _check_in_frame(circle: Circle, shape: tuple[int, int], source: str) -> None:
@@ -234,16 +293,31 @@ def find_ball(image: np.ndarray, *, camera: Camera | None = None, min_radius: fl
     from skimage.filters import gaussian
 
     smooth = gaussian(grey, sigma=1.0)
-    circle = guess
-    for half_width in (max(4.0, 2.0 * shorter / COARSE_EDGE + 2.0), 3.0):
-        points, _ = _rim_points(smooth, circle, half_width)
-        circle, inliers = _fit_circle(points, seed)
-        if circle.score < MIN_INLIERS:
-            raise PhotoError(
-                f"{source}: found no clean rim (only {circle.score:.0%} of it on one circle; "
-                f"expected at least {MIN_INLIERS:.0%}); give the ball with --circle CX,CY,R")
+    theta = _spokes(guess)
+    # pass 1: a wide window around the guess; a loose circle (under a pinhole the rim is an ellipse)
+    wide = max(6.0, 3.0 * shorter / COARSE_EDGE + 3.0)
+    points = _rim_points(smooth, guess.cx, guess.cy, theta, np.full_like(theta, guess.r), wide)
+    circle, inliers = _fit_circle(points, LOOSE_PX, seed)
+    _check_score(circle.score, source)
     _check_in_frame(circle, (height, width), source)
-    if camera is not None and not camera.orthographic:
-        cone = _fit_cone(points[inliers], camera)
-        circle = cone._replace(score=circle.score)
-    return circle
+    # pass 2: a narrow window around the fitted rim
+    if camera is None or camera.orthographic:
+        points = _rim_points(smooth, circle.cx, circle.cy, theta, np.full_like(theta, circle.r),
+                             NARROW_PX)
+        circle, inliers = _fit_circle(points, INLIER_PX, seed)
+        _check_score(circle.score, source)
+        return circle
+    cone, _ = _fit_cone(points[inliers], camera)
+    cx, cy = camera.project(cone.axis)
+    radius = _cone_radius(cone, camera, float(cx), float(cy), theta, 2.0 * circle.r + wide)
+    points = _rim_points(smooth, float(cx), float(cy), theta, radius, NARROW_PX)
+    cone, keep = _fit_cone(points, camera)
+    _check_score(float(keep.mean()), source)
+    return _cone_circle(cone, camera, float(keep.mean()))
+
+
+def _check_score(score: float, source: str) -> None:
+    if score < MIN_INLIERS:
+        raise PhotoError(
+            f"{source}: found no clean rim (only {score:.0%} of it on one circle; expected at "
+            f"least {MIN_INLIERS:.0%}); give the ball with --circle CX,CY,R")
