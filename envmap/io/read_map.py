@@ -134,7 +134,8 @@ def _read_cube(path: Path, layout: str | None, preset: str | None) -> Environmen
     if np.all(alpha == 1.0):
         pixels, names, alpha_channel = rgba[..., :3], ("R", "G", "B"), None
     else:  # associated in memory, as every map envmap holds
-        pixels = np.concatenate([rgba[..., :3] * alpha, alpha], axis=-1)
+        with np.errstate(invalid="ignore", over="ignore"):    # inf x 0 is NaN, as stored
+            pixels = np.concatenate([rgba[..., :3] * alpha, alpha], axis=-1)
         names, alpha_channel = ("R", "G", "B", "A"), 3
     metadata = {"envmap:mip_levels": len(cube.levels)}
     return EnvironmentMap(np.ascontiguousarray(pixels), "faces", preset, names, alpha_channel,

@@ -11,6 +11,11 @@ Every supported format (.exr .hdr .png .jpg .tif) gets:
 - flipped bytes at seeded random places, in the header and in the data;
 - forged headers that declare giant sizes (2^30 and more texels a side);
 
+the cube-map containers (.dds .ktx2) get valid cubes (DX10 and legacy DDS
+headers, half and float texels, with and without mip levels), written here
+byte by byte from the DDS and KTX 2.0 specifications' header tables, and the
+same truncations, flips and forged sizes;
+
 and the corpus has files with hostile names (spaces, unicode, a leading dash,
 names close to the 255-byte limit, ``{face}``-like braces).  ``--long`` adds
 more variants and one large image.  Nothing here is committed: the tests make
@@ -32,10 +37,14 @@ from pathlib import Path
 
 import numpy as np
 
-__all__ = ["Case", "make_corpus", "flip_bytes", "truncate", "EXTENSIONS"]
+__all__ = ["Case", "make_corpus", "flip_bytes", "truncate", "EXTENSIONS", "CONTAINER_EXTENSIONS",
+           "dds_cube", "ktx2_cube"]
 
 EXTENSIONS = (".exr", ".hdr", ".png", ".jpg", ".tif")
-"""The formats envmap reads and writes."""
+"""The image formats envmap reads and writes through OpenImageIO."""
+
+CONTAINER_EXTENSIONS = (".dds", ".ktx2")
+"""The cube-map containers envmap reads and writes itself."""
 
 GIANT = 1 << 30
 """A side length no image of this corpus really has."""
@@ -187,9 +196,92 @@ def _forge_tiff(data: bytes, width: int, height: int) -> bytes:
     return bytes(damaged)
 
 
+
+# --- cube-map containers, byte by byte from the specifications -------------------------
+
+_DXGI = {"half": 10, "float": 2}
+"""DXGI_FORMAT_R16G16B16A16_FLOAT and DXGI_FORMAT_R32G32B32A32_FLOAT."""
+
+_D3DFMT = {"half": 113, "float": 116}
+"""D3DFMT_A16B16G16R16F and D3DFMT_A32B32G32R32F, the legacy FourCCs."""
+
+_VK = {"half": 97, "float": 109}
+"""VK_FORMAT_R16G16B16A16_SFLOAT and VK_FORMAT_R32G32B32A32_SFLOAT."""
+
+
+def _cube_levels(size: int, levels: int, dtype: str, seed: int) -> list[np.ndarray]:
+    rng = np.random.default_rng(seed)
+    kind = np.float16 if dtype == "half" else np.float32
+    return [rng.uniform(0, 4, (6, size >> k, size >> k, 4)).astype(kind) for k in range(levels)]
+
+
+def dds_cube(size: int, levels: int, dtype: str, *, legacy: bool = False, seed: int = 0) -> bytes:
+    """A DDS cube map: "DDS ", DDS_HEADER (124 bytes), the DX10 header unless `legacy`,
+    then each face with its mip chain (Microsoft, "DDS file layout for cubic environment maps")."""
+    flags = 0x1 | 0x2 | 0x4 | 0x1000 | 0x20000            # CAPS HEIGHT WIDTH PIXELFORMAT MIPMAPCOUNT
+    four_cc = _D3DFMT[dtype] if legacy else struct.unpack("<I", b"DX10")[0]
+    pixel_format = struct.pack("<8I", 32, 0x4, four_cc, 0, 0, 0, 0, 0)   # DDPF_FOURCC
+    caps = 0x8 | 0x1000 | (0x400000 if levels > 1 else 0)  # COMPLEX TEXTURE MIPMAP
+    caps2 = 0x200 | 0xFC00                                   # CUBEMAP, all six faces
+    header = struct.pack("<7I", 124, flags, size, size, 0, 0, levels) + bytes(44)
+    header += pixel_format + struct.pack("<5I", caps, caps2, 0, 0, 0)
+    data = b"DDS " + header
+    if not legacy:
+        data += struct.pack("<5I", _DXGI[dtype], 3, 0x4, 1, 0)   # TEXTURE2D, TEXTURECUBE
+    chain = _cube_levels(size, levels, dtype, seed)
+    for face in range(6):
+        for level in chain:
+            data += level[face].astype("<" + level.dtype.str[1:]).tobytes()
+    return data
+
+
+def ktx2_cube(size: int, levels: int, dtype: str, *, seed: int = 0) -> bytes:
+    """A KTX 2.0 cube map: identifier, header, index, level index, then the levels from the
+    smallest up (KTX 2.0 specification, section 3); no descriptor, key/values or supercompression."""
+    identifier = b"\xabKTX 20\xbb\r\n\x1a\n"
+    type_size = 2 if dtype == "half" else 4
+    chain = _cube_levels(size, levels, dtype, seed)
+    header_end = 12 + 9 * 4 + 4 * 4 + 2 * 8
+    data_start = header_end + 24 * levels
+    payloads = [level.astype("<" + level.dtype.str[1:]).tobytes() for level in chain]
+    offsets, at = [0] * levels, data_start
+    for index in reversed(range(levels)):                   # mip level levels-1 first
+        offsets[index] = at
+        at += len(payloads[index])
+    data = identifier + struct.pack("<9I", _VK[dtype], type_size, size, size, 0, 0, 6, levels, 0)
+    data += struct.pack("<4I2Q", 0, 0, 0, 0, 0, 0)
+    for index in range(levels):
+        data += struct.pack("<3Q", offsets[index], len(payloads[index]), len(payloads[index]))
+    for index in reversed(range(levels)):
+        data += payloads[index]
+    return data
+
+
+def _forge_levels(extension: str, data: bytes) -> bytes:
+    """A mip level count far beyond what the faces have."""
+    damaged = bytearray(data)
+    at = 28 if extension == ".dds" else 40                  # dwMipMapCount, levelCount
+    damaged[at:at + 4] = struct.pack("<I", 0xFFFFFFF0)
+    return bytes(damaged)
+
+
+def _forge_dds(data: bytes, width: int, height: int) -> bytes:
+    """dwHeight and dwWidth of the DDS_HEADER."""
+    damaged = bytearray(data)
+    damaged[12:20] = struct.pack("<II", height & 0xFFFFFFFF, width & 0xFFFFFFFF)
+    return bytes(damaged)
+
+
+def _forge_ktx2(data: bytes, width: int, height: int) -> bytes:
+    """pixelWidth and pixelHeight of the KTX2 header."""
+    damaged = bytearray(data)
+    damaged[20:28] = struct.pack("<II", width & 0xFFFFFFFF, height & 0xFFFFFFFF)
+    return bytes(damaged)
+
+
 _FORGERS: dict[str, Callable[[bytes, int, int], bytes]] = {
     ".exr": _forge_exr, ".hdr": _forge_hdr, ".png": _forge_png, ".jpg": _forge_jpeg,
-    ".tif": _forge_tiff,
+    ".tif": _forge_tiff, ".dds": _forge_dds, ".ktx2": _forge_ktx2,
 }
 
 HOSTILE_STEMS = (
@@ -203,6 +295,33 @@ HOSTILE_STEMS = (
     "x" * 230,
 )
 """Awkward file names (stems); the last leaves little room under the 255-byte limit."""
+
+
+def _damage(add: Callable[[str, str, str, bytes], None], extension: str, data: bytes,
+            rng: random.Random, long: bool) -> None:
+    """Truncations, byte flips, forged sizes, an empty file and noise, made from `data`."""
+    offsets = sorted({0, 1, 4, 8, 16, 64, len(data) // 3, len(data) // 2, len(data) - 1})
+    if long:
+        offsets = sorted(set(offsets) | {2, 32, 128, 256, 512, 2 * len(data) // 3,
+                                          len(data) - 16})
+    for offset in offsets:
+        if 0 <= offset < len(data):
+            add("truncated", extension, f"at{offset}", truncate(data, offset))
+    for number in range(6 if long else 3):
+        add("flipped", extension, f"head{number}",
+            flip_bytes(data, rng, 1 + number, start=0)[:] if len(data) > 64 else data)
+    for number in range(6 if long else 2):
+        add("flipped", extension, f"data{number}",
+            flip_bytes(data, rng, 4 * (number + 1), start=len(data) // 4))
+    add("forged", extension, "giant", _FORGERS[extension](data, 2 * GIANT - 1, GIANT))
+    add("forged", extension, "big", _FORGERS[extension](data, *BIG))
+    add("forged", extension, "wide", _FORGERS[extension](data, BIG[0], 1))
+    if extension in CONTAINER_EXTENSIONS:                   # cubes: square faces, so
+        add("forged", extension, "square", _FORGERS[extension](data, GIANT, GIANT))
+        add("forged", extension, "levels", _forge_levels(extension, data))
+    # An almost-empty file and one of pure noise under the right name.
+    add("truncated", extension, "empty", b"")
+    add("flipped", extension, "noise", bytes(rng.randrange(256) for _ in range(512)))
 
 
 def make_corpus(directory: str | Path, *, long: bool = False, seed: int = 2024) -> list[Case]:
@@ -235,26 +354,16 @@ def make_corpus(directory: str | Path, *, long: bool = False, seed: int = 2024) 
         dtype = _DTYPES[extension][0]
         _write(source, _pixels(32, 64, 3, dtype, 7), dtype,
                "none" if extension in (".exr", ".tif") else None)
-        data = source.read_bytes()
-        offsets = sorted({0, 1, 4, 8, 16, 64, len(data) // 3, len(data) // 2, len(data) - 1})
-        if long:
-            offsets = sorted(set(offsets) | {2, 32, 128, 256, 512, 2 * len(data) // 3,
-                                              len(data) - 16})
-        for offset in offsets:
-            if 0 <= offset < len(data):
-                add("truncated", extension, f"at{offset}", truncate(data, offset))
-        for number in range(6 if long else 3):
-            add("flipped", extension, f"head{number}",
-                flip_bytes(data, rng, 1 + number, start=0)[:] if len(data) > 64 else data)
-        for number in range(6 if long else 2):
-            add("flipped", extension, f"data{number}",
-                flip_bytes(data, rng, 4 * (number + 1), start=len(data) // 4))
-        add("forged", extension, "giant", _FORGERS[extension](data, 2 * GIANT - 1, GIANT))
-        add("forged", extension, "big", _FORGERS[extension](data, *BIG))
-        add("forged", extension, "wide", _FORGERS[extension](data, BIG[0], 1))
-        # An almost-empty file and one of pure noise under the right name.
-        add("truncated", extension, "empty", b"")
-        add("flipped", extension, "noise", bytes(rng.randrange(256) for _ in range(512)))
+        _damage(add, extension, source.read_bytes(), rng, long)
+    for extension, write in ((".dds", dds_cube), (".ktx2", ktx2_cube)):
+        for dtype in ("half", "float"):
+            for size, levels in ((1, 1), (4, 3)):
+                add("valid", extension, f"{dtype}_cube{size}_mips{levels}",
+                    write(size, levels, dtype, seed=len(cases)))
+        if extension == ".dds":
+            add("valid", extension, "legacy_half_cube4_mips3",
+                dds_cube(4, 3, "half", legacy=True, seed=len(cases)))
+        _damage(add, extension, write(8, 4, "half", seed=7), rng, long)
     # Hostile names on a valid lat-long (2:1) file, and a cube cross (4:3).
     source = scratch / "named.exr"
     _write(source, _pixels(8, 16, 3, "half", 99), "half")

@@ -22,7 +22,7 @@ from hypothesis import strategies as st
 from envmap.pipeline import load_manifest
 
 from ._run import FAILED, OK, USAGE, check, listing, run
-from .make_corpus import EXTENSIONS, Case, flip_bytes, make_corpus, truncate
+from .make_corpus import CONTAINER_EXTENSIONS, EXTENSIONS, Case, flip_bytes, make_corpus, truncate
 
 RECIPE = """\
 [[outputs]]
@@ -55,7 +55,7 @@ CONVERSIONS = [
 """Layouts and output formats of the long lane's conversions."""
 
 
-SHORT_SAMPLE = [(kind, extension, note) for extension in EXTENSIONS
+SHORT_SAMPLE = [(kind, extension, note) for extension in EXTENSIONS + CONTAINER_EXTENSIONS
                 for kind, note in (("truncated", "at16"), ("flipped", "data0"), ("forged", "big"))]
 """The cases the short lane converts one by one: a truncation, flips, a forged size per format."""
 
