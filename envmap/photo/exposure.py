@@ -2,8 +2,9 @@
 
 Linear inputs (float arrays from OpenEXR or float TIFF, or 16-bit codes of a linear
 TIFF) are divided by their exposure times and averaged with weights proportional to the
-time (the estimate that shot noise favours), leaving out every pixel that is clipped in
-that exposure (any channel at or above :data:`CLIP_LEVEL` of white) or lost in the
+square of the time (the inverse variance of ``z / t`` under a sensor's read noise, which
+keeps the nearly black short exposures from biasing the result), leaving out every pixel
+that is clipped in that exposure (any channel at or above :data:`CLIP_LEVEL` of white) or lost in the
 noise (below :data:`NOISE_LEVEL`).  A pixel clipped in every exposure keeps the
 shortest one's value, a lower bound, and is counted as saturated.
 
@@ -43,10 +44,10 @@ CODE_NOISE = 5
 RESPONSES = ("recover", "srgb")
 """How 8-bit brackets are linearised: a response recovered from the bracket, or the sRGB curve."""
 
-SMOOTHNESS = 40.0
+SMOOTHNESS = 200.0
 """Weight of the second-difference term in the response's least squares."""
 
-RESPONSE_SAMPLES = 200
+RESPONSE_SAMPLES = 400
 """Pixels the response is recovered from."""
 
 MID_CODE = 128
@@ -239,33 +240,30 @@ def merge_exposures(images: Sequence[np.ndarray], times: Sequence[float] | None 
             if curve.shape != (256, stack.shape[-1]):
                 raise PhotoError(f"a response table must have shape (256, {stack.shape[-1]}); "
                                  f"got {curve.shape}")
-        peak = stack.max(axis=-1)
-        usable = (peak < CODE_CLIP) & (stack.min(axis=-1) > CODE_NOISE)
-        clipped = peak >= CODE_CLIP
+        clipped = stack.max(axis=-1) >= CODE_CLIP
         linear = curve[stack.astype(np.intp), np.arange(stack.shape[-1])]
-        weight = _hat(stack).min(axis=-1)
+        weight = _hat(stack)  # per channel: zero at the noisy and clipped ends
     else:
         scale = 65535.0 if stack.dtype == np.uint16 else 1.0
         linear = stack.astype(np.float64) / scale
         level = white if scale == 1.0 else 1.0
-        peak = linear.max(axis=-1)
-        clipped = peak >= CLIP_LEVEL * level
-        usable = ~clipped & (linear.min(axis=-1) > NOISE_LEVEL * level)
-        weight = np.ones(peak.shape)
-    t = np.asarray(times_, dtype=np.float64).reshape(-1, 1, 1)
-    weight = np.where(usable, weight * t, 0.0)
+        clipped = linear.max(axis=-1) >= CLIP_LEVEL * level
+        weight = (linear > NOISE_LEVEL * level).astype(np.float64)
+    # a pixel clipped in any channel is left out of that exposure, so colours stay true
+    t = np.asarray(times_, dtype=np.float64).reshape(-1, 1, 1, 1)
+    weight = np.where(clipped[..., None], 0.0, weight * (t if eight_bit else t * t))
     total = weight.sum(axis=0)
     with np.errstate(divide="ignore", invalid="ignore"):
-        merged = (weight[..., None] * linear / t[..., None]).sum(axis=0) / total[..., None]
+        merged = (weight * linear / t).sum(axis=0) / total
     none = total <= 0
-    all_clipped = none & clipped.all(axis=0)
+    all_clipped = clipped.all(axis=0)
     # no usable exposure: the longest unclipped one (noisy), else the shortest (a lower bound)
     order = np.argsort(np.asarray(times_))
-    pick = np.full(none.shape, order[0])
+    pick = np.full(all_clipped.shape, order[0])
     for index in order[1:]:
         pick = np.where(clipped[index], pick, index)
-    fallback = np.take_along_axis(linear / t[..., None], pick[None, ..., None], axis=0)[0]
-    merged = np.where(none[..., None], fallback, merged)
-    dark = none & ~clipped.any(axis=0)
+    fallback = np.take_along_axis(linear / t, pick[None, ..., None], axis=0)[0]
+    merged = np.where(none, fallback, merged)
+    dark = none.all(axis=-1) & ~clipped.any(axis=0)
     return MergedExposures(np.ascontiguousarray(merged, dtype=np.float32), times_,
                            int(all_clipped.sum()), int(dark.sum()), curve, response_name)
