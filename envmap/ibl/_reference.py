@@ -1,0 +1,78 @@
+"""Plain NumPy references of the kernels in :mod:`envmap.kernels.ibl` (for the tests)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+__all__ = ["lobe_sums_reference", "prefilter_level0_reference", "dfg_reference"]
+
+
+def lobe_sums_reference(out_dirs: np.ndarray, src_dirs: np.ndarray, values: np.ndarray,
+                        omega: np.ndarray, alpha: float, ggx: bool) -> np.ndarray:
+    """(N, C) float64: :func:`~envmap.kernels.ibl.lobe_sums`, vectorised."""
+    c = out_dirs @ src_dirs.T                                          # (N, M)
+    positive = np.maximum(c, 0.0)
+    if not ggx:
+        return (positive * omega) @ values / np.pi
+    a2 = alpha * alpha
+    cos_h2 = 0.5 * (1.0 + c)
+    d = a2 / (np.pi * ((a2 - 1.0) * cos_h2 + 1.0) ** 2)
+    weights = d * positive * omega
+    return weights @ values / weights.sum(axis=1, keepdims=True)
+
+
+def _frame(r: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    sign = np.where(r[:, 2] >= 0.0, 1.0, -1.0)
+    a = -1.0 / (sign + r[:, 2])
+    b = r[:, 0] * r[:, 1] * a
+    t = np.stack([1.0 + sign * r[:, 0] ** 2 * a, sign * b, -sign * r[:, 0]], axis=1)
+    s = np.stack([b, sign + r[:, 1] ** 2 * a, -r[:, 1]], axis=1)
+    return t, s
+
+
+def prefilter_level0_reference(env, out_dirs: np.ndarray, samples: np.ndarray,
+                               jitter: bool) -> np.ndarray:
+    """(N, C): :func:`~envmap.kernels.ibl.prefilter_gather` with every sample read at level 0.
+
+    ``env`` is the source cube; each sample is a bilinear look-up through
+    :func:`envmap.sample` (the seamless sampler), weighted by its n.l.
+    """
+    from ..convert import sample
+
+    golden = 0.6180339887498949
+    n = np.arange(out_dirs.shape[0])
+    turn = 2.0 * np.pi * ((n * golden) % 1.0) if jitter else np.zeros(out_dirs.shape[0])
+    cos_t, sin_t = np.cos(turn)[:, None], np.sin(turn)[:, None]
+    u = samples[None, :, 0] * cos_t - samples[None, :, 1] * sin_t       # (N, S)
+    v = samples[None, :, 0] * sin_t + samples[None, :, 1] * cos_t
+    t, s = _frame(out_dirs)
+    light = (t[:, None] * u[..., None] + s[:, None] * v[..., None]
+             + out_dirs[:, None] * samples[None, :, 2, None])
+    values = sample(env, light).astype(np.float64)                       # (N, S, C)
+    weights = samples[:, 3]
+    return (values * weights[None, :, None]).sum(axis=1) / weights.sum()
+
+
+def dfg_reference(cos_v: np.ndarray, alpha: np.ndarray, points: np.ndarray,
+                  multiscatter: bool) -> np.ndarray:
+    """(J, I, 2) float64: :func:`~envmap.kernels.ibl.dfg_integrate`, vectorised."""
+    a2 = (alpha ** 2)[:, None, None]
+    nv = cos_v[None, :, None]
+    u1 = points[None, None, :, 0]
+    phi = 2.0 * np.pi * points[None, None, :, 1]
+    nh = np.sqrt((1.0 - u1) / (1.0 + (a2 - 1.0) * u1))
+    sh = np.sqrt(np.maximum(0.0, 1.0 - nh * nh))
+    vh = np.sqrt(1.0 - nv * nv) * sh * np.cos(phi) + nv * nh
+    nl = 2.0 * vh * nh - nv
+    ok = (nl > 0) & (vh > 0)
+    nl_c = np.where(ok, nl, 1.0)
+    vis = 0.5 / (nl_c * np.sqrt(nv * nv * (1.0 - a2) + a2)
+                 + nv * np.sqrt(nl_c * nl_c * (1.0 - a2) + a2))
+    w = np.where(ok, 4.0 * vis * nl_c * vh / nh, 0.0)
+    fc = (1.0 - np.clip(vh, 0, 1)) ** 5
+    if multiscatter:
+        first, second = fc * w, w
+    else:
+        first, second = (1.0 - fc) * w, fc * w
+    count = points.shape[0]
+    return np.stack([first.sum(-1) / count, second.sum(-1) / count], axis=-1)

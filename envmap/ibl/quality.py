@@ -1,0 +1,78 @@
+"""What each ``quality`` means for image-based lighting: one table.
+
+The names are those of :data:`envmap.QUALITY_LEVELS` with the same meaning
+(``fast`` for previews, ``balanced`` the default, ``best`` for final assets;
+the error of each is measured by ``benchmarks/ibl.py``), plus ``exact``: the
+float64 brute-force sums over every source texel that the others are scored
+against (small sizes only).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from ..errors import ArgumentError
+
+__all__ = ["IblQuality", "IBL_QUALITY", "get_ibl_quality"]
+
+
+@dataclass(frozen=True)
+class IblQuality:
+    """One quality level of the IBL outputs.
+
+    Attributes
+    ----------
+    name : str
+    convert : str
+        The conversion quality of level 0 and of the source cube.
+    samples : int
+        GGX samples per texel of every blurred specular level (0: brute force).
+    irradiance_face : int
+        Face edge of the prefiltered cube the irradiance is summed over
+        (0: every source texel).
+    sum_pairs : float
+        A blurred level is summed exactly over a mip of the source (instead
+        of sampled) when (output texels) x (mip texels) is at most this.
+    lod_bias : float
+        Added to each sample's mip level: 0.5 log2 K of Krivanek & Colbert's
+        footprint factor K (Filament and Babylon use K = 4, bias 1; measured
+        here against the exact mode, K = 1/2 gives the least error: a larger
+        K blurs the lobe, a smaller one brings back noise).
+    description : str
+    """
+
+    name: str
+    convert: str
+    samples: int
+    irradiance_face: int
+    sum_pairs: float
+    lod_bias: float
+    description: str
+
+
+IBL_QUALITY: dict[str, IblQuality] = {
+    level.name: level for level in (
+        IblQuality("fast", "fast", 64, 8, 1e7, 0.0,
+                   "64 GGX samples a texel, irradiance from an 8x8-face cube: previews"),
+        IblQuality("balanced", "balanced", 256, 16, 5e7, -0.5,
+                   "256 GGX samples a texel, irradiance from a 16x16-face cube: the default"),
+        IblQuality("best", "best", 1024, 32, 2e8, -0.5,
+                   "1024 GGX samples a texel, irradiance from a 32x32-face cube: final assets"),
+        IblQuality("exact", "best", 0, 0, 0.0, 0.0,
+                   "float64 sums over every source texel (small sizes only): the reference"),
+    )
+}
+"""Every IBL quality level, by name (``balanced`` is the default)."""
+
+
+def get_ibl_quality(name: str) -> IblQuality:
+    """The table entry of a quality level.
+
+    Raises
+    ------
+    ArgumentError
+        For an unknown name; the message lists the known ones.
+    """
+    if name not in IBL_QUALITY:
+        raise ArgumentError(f"unknown quality {name!r}; expected one of {', '.join(IBL_QUALITY)}")
+    return IBL_QUALITY[name]

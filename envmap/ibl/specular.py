@@ -1,0 +1,424 @@
+"""The specular mip chain: the map blurred by GGX lobes of growing roughness (split sum).
+
+Level k of a chain of ``levels`` has faces of edge ``max(1, size >> k)`` and
+perceptual roughness rho_k (from a mapping, or given), and holds, for each
+texel-centre direction r (with n = v = r),
+``LD(r) = int L(l) D(h) max(0, r.l) dl / int D(h) max(0, r.l) dl``.
+A level of roughness 0 is the map itself (a conversion).
+
+The other levels are computed by GGX importance sampling with filtered
+importance sampling: light directions l are drawn from pdf(l) = D(h) / 4
+(a Hammersley set, the same for every texel, turned about r by a fixed
+per-texel angle), and each reads the source cube's solid-angle-weighted
+pyramid at the level whose texel covers the sample's solid angle
+1 / (S pdf) times K = 4 (Krivanek & Colbert; Filament's K); the estimate is
+``sum L(l) n.l / sum n.l``.  Samples read through the seamless sampler, so
+there are no edge fix-ups and no special directions.
+"""
+
+from __future__ import annotations
+
+import math
+import weakref
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..environment import EnvironmentMap
+from ..errors import ArgumentError
+from ..projections.cube import cube_texel_solid_angles
+from ._sequence import hammersley
+from ._source import check_size, cube_directions, output_preset, source_cube
+from .mapping import get_mapping, level_roughness
+from .quality import get_ibl_quality
+
+__all__ = ["specular", "ggx_samples", "default_levels", "prepared_source",
+           "ROUGHNESS_ATTRIBUTE", "LEVEL_ATTRIBUTE", "MAPPING_ATTRIBUTE", "SAMPLES_ATTRIBUTE"]
+
+ROUGHNESS_ATTRIBUTE = "envmap:roughness"
+"""Metadata key of a specular level's perceptual roughness."""
+LEVEL_ATTRIBUTE = "envmap:ibl_level"
+"""Metadata key of a specular level's index in its chain."""
+MAPPING_ATTRIBUTE = "envmap:roughness_mapping"
+"""Metadata key of the mapping that gave the roughness (``given`` when given)."""
+SAMPLES_ATTRIBUTE = "envmap:ibl_samples"
+"""Metadata key of the GGX samples per texel (0: a conversion or the exact sums)."""
+
+CORE_TEXELS = 4.0
+"""A rough level is summed exactly over a mip whose texel is at most 1/4 of its lobe's core
+(2 alpha radians across): then the sum is as good as one over the full map."""
+
+MIN_SUM_FACE = 16
+"""Smallest mip face summed over (the clamped cosine needs a few texels per face)."""
+
+SMALLEST_FACE = 8
+"""The default chain stops at 8 x 8 faces (Filament stops at 16)."""
+
+NS_PER_GGX_SAMPLE = 60.0
+"""Serial cost of one importance sample (trilinear, two levels; measured 40-70 ns)."""
+
+_SOURCES: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
+
+
+def default_levels(size: int) -> int:
+    """Levels of a chain whose level 0 has faces of ``size``: down to 8 x 8 faces."""
+    count = 1
+    while (size >> count) >= SMALLEST_FACE:
+        count += 1
+    return count
+
+
+BRIGHT_FACTOR = 8.0
+"""Values above this many times the map's mean (per channel) are summed exactly, not sampled."""
+
+BRIGHT_MAX = 4096
+"""Most source texels summed exactly per level (the threshold rises to keep to it)."""
+
+
+@dataclass(frozen=True)
+class BorderedPyramid:
+    """A cube's mip chain, each face with a one-texel seamless border, for the sampler.
+
+    Attributes
+    ----------
+    levels : (M,) float32
+        Level l is (6, s_l + 2, s_l + 2, C), flattened, one after another.
+    offsets : (L,) int64
+    sizes : (L,) int64
+        Face edge of each level without its border (halving down to 1).
+    """
+
+    levels: np.ndarray
+    offsets: np.ndarray
+    sizes: np.ndarray
+
+
+def bordered_pyramid(cube: EnvironmentMap) -> BorderedPyramid:
+    """The solid-angle-weighted mip chain of a power-of-two ``faces`` cube, with borders.
+
+    A border texel holds the map seen along its centre's direction on the
+    face's extended plane, read by the seamless bilinear sampler
+    (:func:`envmap.convert.sample`) from the same level.
+    """
+    from ..convert import sample
+    from ..sampling.mipmap import cube_mip_chain
+
+    basis = cube.projection.tables(cube.image.shape[:2]).basis
+    parts, sizes = [], []
+    for level in cube_mip_chain(cube.pixels):
+        size = level.shape[1]
+        edge = size + 2
+        bordered = np.zeros((6, edge, edge, level.shape[-1]), dtype=np.float32)
+        bordered[:, 1:-1, 1:-1] = level
+        ring = np.ones((edge, edge), dtype=bool)
+        ring[1:-1, 1:-1] = False
+        rows, cols = np.nonzero(ring)
+        a = 2.0 * (cols - 0.5) / size - 1.0
+        b = 2.0 * (rows - 0.5) / size - 1.0
+        dirs = (basis[:, None, 0] + a[None, :, None] * basis[:, None, 1]
+                - b[None, :, None] * basis[:, None, 2])                 # (6, R, 3)
+        level_map = EnvironmentMap(level, "faces", cube.preset)
+        bordered[:, rows, cols] = sample(level_map, dirs)
+        parts.append(bordered.reshape(-1))
+        sizes.append(size)
+    lengths = [part.size for part in parts]
+    offsets = np.concatenate([[0], np.cumsum(lengths)[:-1]]).astype(np.int64)
+    return BorderedPyramid(np.concatenate(parts), offsets, np.asarray(sizes, dtype=np.int64))
+
+
+@dataclass(frozen=True)
+class Split:
+    """A source cube split into a clamped part (sampled) and its bright remainder (summed).
+
+    Attributes
+    ----------
+    cube : EnvironmentMap
+        The map as a power-of-two cube, every value at most ``threshold``.
+    dirs : (K, 3) float64
+        Centres of the texels that were above it.
+    values : (K, C) float64
+        What was taken off them.
+    omega : (K,) float64
+        Their solid angles.
+    threshold : float
+    pyramid : BorderedPyramid
+        Of ``cube``.
+    """
+
+    cube: EnvironmentMap
+    dirs: np.ndarray
+    values: np.ndarray
+    omega: np.ndarray
+    threshold: float
+    pyramid: BorderedPyramid
+
+
+def prepared_source(env: EnvironmentMap, quality: str) -> EnvironmentMap:
+    """The map as a power-of-two cube (:func:`envmap.ibl._source.source_cube`), made once per map."""
+    cached = _SOURCES.get(env)
+    if cached is not None and quality in cached:
+        return cached[quality]
+    cube = source_cube(env, quality)
+    _SOURCES.setdefault(env, {})[quality] = cube
+    return cube
+
+
+def split_bright(cube: EnvironmentMap) -> Split:
+    """Split off the texels above :data:`BRIGHT_FACTOR` x the mean (at most :data:`BRIGHT_MAX`).
+
+    A sun of 1e4 over a few texels would make the importance samples that hit
+    it fireflies and those that miss it lose its energy; summed exactly over
+    its texels, it does neither, and the clamped rest has a small variance.
+    """
+    pixels = cube.pixels
+    omega = cube.solid_angles()
+    flux = (pixels.astype(np.float64) * omega[..., None]).reshape(-1, cube.channels).sum(0)
+    mean = float(np.max(flux)) / (4.0 * math.pi)
+    peak = pixels.reshape(-1, cube.channels).max(axis=1)
+    threshold = BRIGHT_FACTOR * mean
+    if np.count_nonzero(peak > threshold) > BRIGHT_MAX:
+        threshold = float(np.partition(peak, peak.size - BRIGHT_MAX - 1)[peak.size - BRIGHT_MAX - 1])
+    bright = np.flatnonzero(peak > threshold)
+    if threshold <= 0.0 or bright.size == 0:
+        empty = np.zeros((0, 3)), np.zeros((0, cube.channels)), np.zeros(0)
+        return Split(cube, *empty, threshold, bordered_pyramid(cube))
+    flat = pixels.reshape(-1, cube.channels)
+    clamped = np.minimum(flat, np.float32(threshold))
+    dirs, _ = cube.directions()
+    dirs = dirs.reshape(-1, 3)[bright].astype(np.float64)
+    dirs /= np.linalg.norm(dirs, axis=1, keepdims=True)
+    values = (flat[bright].astype(np.float64) - clamped[bright])
+    rest = cube.with_pixels(clamped.reshape(pixels.shape), "faces", cube.preset)
+    return Split(rest, np.ascontiguousarray(dirs), np.ascontiguousarray(values),
+                 np.ascontiguousarray(omega.reshape(-1)[bright], dtype=np.float64), threshold,
+                 bordered_pyramid(rest))
+
+
+def prepared_split(env: EnvironmentMap, quality: str) -> Split:
+    """:func:`split_bright` of :func:`prepared_source`, made once per map."""
+    cached = _SOURCES.get(env)
+    key = ("split", quality)
+    if cached is not None and key in cached:
+        return cached[key]
+    split = split_bright(prepared_source(env, quality))
+    _SOURCES.setdefault(env, {})[key] = split
+    return split
+
+
+def lobe_integral(roughness: float) -> float:
+    """W = int D_GGX(h) max(0, r.l) dl over the sphere, in closed form (4 at alpha -> 0, 1 at 1).
+
+    With c = r.l = 2 t - 1, t = (r.h)^2, dl = 2 pi dc = 4 pi dt:
+    ``W = 4 a^2 int_{1/2}^{1} (2t - 1) / ((a^2 - 1) t + 1)^2 dt``
+    ``= 4 a^2 / b^2 [2 ln u + (2 + b) / u]`` from u = (a^2 + 1) / 2 to a^2, b = a^2 - 1.
+    """
+    a2 = float(roughness) ** 4
+    b = a2 - 1.0
+    if abs(b) < 1e-4:
+        return 1.0 + (2.0 / 3.0) * b   # first-order expansion about alpha = 1
+    def primitive(u: float) -> float:
+        return 2.0 * math.log(u) + (2.0 + b) / u
+    return 4.0 * a2 / (b * b) * (primitive(a2) - primitive(0.5 * (a2 + 1.0)))
+
+
+def ggx_samples(roughness: float, count: int, lod_bias: float) -> np.ndarray:
+    """The importance samples of one level, in the frame whose z is r = n = v.
+
+    Parameters
+    ----------
+    roughness : float
+        Perceptual roughness (> 0); alpha = roughness^2.
+    count : int
+        Hammersley points drawn (those with n.l <= 0 are dropped).
+    lod_bias : float
+        Added to each sample's mip level.
+
+    Returns
+    -------
+    (S, 5) float64
+        lx, ly, lz, n.l, and 0.5 log2(1 / (count pdf(l))) + lod_bias, with
+        pdf(l) = D(h) / 4.
+    """
+    alpha2 = float(roughness) ** 4
+    points = hammersley(count)
+    first, phi = points[:, 0], 2.0 * np.pi * points[:, 1]
+    cos_h = np.sqrt((1.0 - first) / (1.0 + (alpha2 - 1.0) * first))
+    sin_h = np.sqrt(np.maximum(0.0, 1.0 - cos_h * cos_h))
+    cos_l = 2.0 * cos_h * cos_h - 1.0
+    denom = (alpha2 - 1.0) * cos_h * cos_h + 1.0
+    pdf = alpha2 / (np.pi * denom * denom) / 4.0
+    table = np.stack([2.0 * cos_h * sin_h * np.cos(phi), 2.0 * cos_h * sin_h * np.sin(phi),
+                      cos_l, cos_l, 0.5 * np.log2(1.0 / (count * pdf)) + lod_bias], axis=1)
+    return np.ascontiguousarray(table[cos_l > 0.0])
+
+
+def _prefilter(split: Split, dirs: np.ndarray, roughness: float, count: int,
+               lod_bias: float) -> np.ndarray:
+    """LD by importance sampling the clamped cube, plus the bright remainder summed."""
+    from ..kernels.ibl import prefilter_gather
+    from ..kernels.jit import threads_for
+
+    pyramid = split.pyramid
+    tables = split.cube.projection.tables(split.cube.image.shape[:2])
+    table = ggx_samples(roughness, count, lod_bias)
+    out = np.zeros((dirs.shape[0], split.cube.channels), dtype=np.float64)
+    with threads_for(dirs.shape[0] * table.shape[0] * NS_PER_GGX_SAMPLE):
+        prefilter_gather(pyramid.levels, pyramid.offsets, pyramid.sizes, tables.basis,
+                         tables.axis_cell, dirs, table, True, out)
+    return out + _bright_sums(split, dirs, roughness)
+
+
+def _level_zero(env: EnvironmentMap, face: int, preset: str, quality: str, exact: bool
+                ) -> np.ndarray:
+    """The map itself at ``face``: a mip of the source cube when one has that size, else a
+    conversion (always a conversion for the exact mode)."""
+    from ..sampling.mipmap import cube_mip_chain
+
+    if not exact:
+        cube = prepared_source(env, quality)
+        if face <= cube.size and not face & (face - 1):
+            count = cube.size.bit_length() - face.bit_length() + 1
+            level = cube_mip_chain(cube.pixels, count)[-1]
+            return EnvironmentMap(level, "faces", "openexr").convert(
+                "faces", preset=preset).pixels
+    return env.convert("faces", size=face, preset=preset, quality=quality, nan="zero").pixels
+
+
+def _mip_face(roughness: float, source_face: int) -> int:
+    """Face edge of the smallest mip whose texels are at most 1/:data:`CORE_TEXELS` of the lobe."""
+    alpha = float(roughness) ** 2
+    wanted = 0.5 * math.pi * CORE_TEXELS / (2.0 * alpha)
+    face = MIN_SUM_FACE
+    while face < wanted and face < source_face:
+        face *= 2
+    return min(face, source_face)
+
+
+def _summed(split: Split, dirs: np.ndarray, roughness: float, face: int) -> np.ndarray:
+    """LD by exact sums over every texel of the clamped cube's mip of edge ``face``,
+    plus the bright remainder summed at full resolution."""
+    from ..kernels.ibl import GGX_LOBE, lobe_sums
+    from ..kernels.jit import threads_for
+    from ..sampling.mipmap import cube_mip_chain
+
+    cube = split.cube
+    levels = cube.size.bit_length() - face.bit_length() + 1
+    small = cube_mip_chain(cube.pixels, levels)[-1] if levels > 1 else cube.pixels
+    src_dirs = cube_directions(face, "openexr")
+    omega = cube_texel_solid_angles(face)
+    omega = np.ascontiguousarray(np.broadcast_to(omega, (6, face, face)).reshape(-1),
+                                 dtype=np.float64)
+    values = np.ascontiguousarray(small.reshape(-1, small.shape[-1]), dtype=np.float64)
+    out = np.zeros((dirs.shape[0], values.shape[1]), dtype=np.float64)
+    with threads_for(float(dirs.shape[0]) * src_dirs.shape[0] * 4.0):
+        lobe_sums(dirs, src_dirs, values, omega, float(roughness) ** 2, GGX_LOBE, out)
+    return out + _bright_sums(split, dirs, roughness)
+
+
+def _bright_sums(split: Split, dirs: np.ndarray, roughness: float) -> np.ndarray:
+    """The bright remainder's share of LD: its exact sum over the lobe's integral."""
+    from ..kernels.ibl import GGX_SUM_LOBE, lobe_sums
+    from ..kernels.jit import threads_for
+
+    extra = np.zeros((dirs.shape[0], split.values.shape[1]), dtype=np.float64)
+    if split.dirs.shape[0]:
+        with threads_for(dirs.shape[0] * split.dirs.shape[0] * 4.0):
+            lobe_sums(dirs, split.dirs, split.values, split.omega, float(roughness) ** 2,
+                      GGX_SUM_LOBE, extra)
+    return extra / lobe_integral(roughness)
+
+
+def _roughness_list(levels: int | None, roughness: Sequence[float] | None, mapping: str,
+                    size: int) -> tuple[list[float], str]:
+    if roughness is not None:
+        values = [float(value) for value in roughness]
+        if not values or any(not 0.0 <= value <= 1.0 for value in values):
+            raise ArgumentError(f"`roughness` must be values in [0, 1]; got {list(roughness)}")
+        if levels is not None and levels != len(values):
+            raise ArgumentError(f"`levels` is {levels} but `roughness` gives {len(values)} values")
+        return values, "given"
+    get_mapping(mapping)
+    count = default_levels(size) if levels is None else check_size("levels", levels)
+    if count > size.bit_length():
+        raise ArgumentError(f"a chain with {size}-texel faces has at most {size.bit_length()} "
+                            f"levels; got {count}")
+    return level_roughness(mapping, count, size), mapping
+
+
+def specular(
+    env: EnvironmentMap,
+    size: int = 256,
+    levels: int | None = None,
+    roughness: Sequence[float] | None = None,
+    mapping: str = "filament",
+    quality: str = "balanced",
+    *,
+    preset: str | None = None,
+    samples: int | None = None,
+    progress: Callable[[int, int], None] | None = None,
+) -> list[EnvironmentMap]:
+    """The GGX-prefiltered specular mip chain of a map, one cube map per level.
+
+    Parameters
+    ----------
+    env : EnvironmentMap
+        Any layout.
+    size : int
+        Face edge of level 0; level k has ``max(1, size >> k)``.
+    levels : int, optional
+        Number of levels; default down to 8 x 8 faces (6 for 256).
+    roughness : sequence of float, optional
+        The perceptual roughness of each level, given directly (then
+        ``mapping`` is not used and ``levels`` is its length).
+    mapping : str
+        A key of :data:`envmap.ibl.MAPPINGS`: the roughness of each level.
+    quality : {"fast", "balanced", "best", "exact"}
+        :data:`envmap.ibl.IBL_QUALITY`.
+    preset : str, optional
+        Face convention of the output cubes (default: the input cube's, or
+        ``openexr``).
+    samples : int, optional
+        GGX samples per texel, overriding the quality level's.
+    progress : callable, optional
+        ``progress(levels_done, levels)``.
+
+    Returns
+    -------
+    list of EnvironmentMap
+        Layout ``faces``, pixels (6, n_k, n_k, C) float32; each level's
+        ``metadata`` records its roughness (``envmap:roughness``), index,
+        mapping and sample count.
+    """
+    size = check_size("size", size)
+    level = get_ibl_quality(quality)
+    preset = output_preset(env, preset)
+    values, mapping_used = _roughness_list(levels, roughness, mapping, size)
+    count = level.samples if samples is None else check_size("samples", samples)
+    chain = []
+    for index, rho in enumerate(values):
+        face = max(1, size >> index)
+        used = 0
+        if rho == 0.0:
+            pixels = _level_zero(env, face, preset, level.convert, level.name == "exact")
+        elif level.name == "exact":
+            from .exact import exact_specular
+
+            pixels = exact_specular(env, face, rho, preset).astype(np.float32)
+        else:
+            dirs = cube_directions(face, preset)
+            split = prepared_split(env, level.convert)
+            sum_face = _mip_face(rho, split.cube.size)
+            if dirs.shape[0] * 6.0 * sum_face ** 2 <= level.sum_pairs:
+                pixels = _summed(split, dirs, rho, sum_face).reshape(6, face, face, -1)
+            else:
+                pixels = _prefilter(split, dirs, rho, count, level.lod_bias).reshape(
+                    6, face, face, -1)
+                used = count
+        metadata = {**env.metadata, ROUGHNESS_ATTRIBUTE: float(rho), LEVEL_ATTRIBUTE: index,
+                    MAPPING_ATTRIBUTE: mapping_used, SAMPLES_ATTRIBUTE: used}
+        chain.append(EnvironmentMap(np.ascontiguousarray(pixels, dtype=np.float32), "faces",
+                                    preset, env.channel_names, env.alpha_channel, metadata))
+        if progress is not None:
+            progress(index + 1, len(values))
+    return chain

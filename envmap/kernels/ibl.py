@@ -1,0 +1,259 @@
+"""Kernels of image-based lighting: lobe sums over texels, importance-sampled
+prefiltering, and the split-sum DFG integral.
+
+* :func:`lobe_sums`: for each output direction, the sum over every source
+  texel of a lobe (clamped cosine, or GGX with n = v = r) times the texel's
+  value and solid angle, in float64 (the exact mode, and irradiance from a
+  small prefiltered cube);
+* :func:`prefilter_gather`: GGX importance sampling with filtered importance
+  sampling: each sample reads the source cube's pyramid (faces with a
+  one-texel seamless border) at the mip level whose texel matches the
+  sample's solid angle (Krivanek & Colbert);
+* :func:`dfg_integrate`: the scale and bias of F0 in the split sum.
+
+The NumPy references they are checked against are in
+``envmap.ibl._reference``.
+"""
+
+from __future__ import annotations
+
+import math
+
+from .geometry import cube_face_uv
+from .jit import jit, jit_parallel, prange
+
+COSINE_LOBE = 0
+"""Lobe code of :func:`lobe_sums`: max(0, n.l) / pi (irradiance as E / pi)."""
+GGX_LOBE = 1
+"""Lobe code of :func:`lobe_sums`: D_GGX(h) max(0, r.l), normalised by its own sum."""
+
+GGX_SUM_LOBE = 2
+"""Lobe code of :func:`lobe_sums`: sum L D_GGX(h) max(0, r.l) omega, not normalised."""
+
+GOLDEN_FRACTION = 0.6180339887498949
+"""Fractional part of the golden ratio: texel n's sample set turns by 2 pi frac(n x this)."""
+
+
+@jit
+def ggx_d(cos_h, alpha2):
+    """GGX normal distribution D(h) = a^2 / (pi ((a^2 - 1) cos^2 + 1)^2)."""
+    denom = (alpha2 - 1.0) * cos_h * cos_h + 1.0
+    return alpha2 / (math.pi * denom * denom)
+
+
+@jit
+def tangent_frame(x, y, z):
+    """Two unit vectors completing the unit (x, y, z) to a right-handed frame.
+
+    Duff et al. (2017): no division by a small number anywhere on the sphere.
+    """
+    sign = 1.0 if z >= 0.0 else -1.0
+    a = -1.0 / (sign + z)
+    b = x * y * a
+    return (1.0 + sign * x * x * a, sign * b, -sign * x), (b, sign + y * y * a, -y)
+
+
+@jit_parallel
+def lobe_sums(out_dirs, src_dirs, src_values, src_omega, alpha, lobe, out):
+    """Brute-force lobe integrals over every source texel, in float64.
+
+    Parameters
+    ----------
+    out_dirs : (N, 3) float64
+        Unit output directions (the normal n, or r = n = v).
+    src_dirs : (M, 3) float64
+        Unit directions of the source texels' centres.
+    src_values : (M, C) float64
+        Their values (non-finite ones must be removed by the caller).
+    src_omega : (M,) float64
+        Their solid angles (0 for texels off the sphere).
+    alpha : float
+        GGX alpha = roughness^2 (> 0; unused for the cosine lobe).
+    lobe : int
+        :data:`COSINE_LOBE` (out = sum L max(0, n.l) omega / pi) or
+        :data:`GGX_LOBE` (out = sum L D max(0, r.l) omega / sum D max(0, r.l) omega)
+        or :data:`GGX_SUM_LOBE` (the numerator alone).
+    out : (N, C) float64
+        Written.
+    """
+    alpha2 = alpha * alpha
+    channels = out.shape[1]
+    for n in prange(out_dirs.shape[0]):
+        x = out_dirs[n, 0]
+        y = out_dirs[n, 1]
+        z = out_dirs[n, 2]
+        for ch in range(channels):
+            out[n, ch] = 0.0
+        total = 0.0
+        for m in range(src_dirs.shape[0]):
+            c = x * src_dirs[m, 0] + y * src_dirs[m, 1] + z * src_dirs[m, 2]
+            if c <= 0.0:
+                continue
+            if lobe != COSINE_LOBE:
+                weight = ggx_d(math.sqrt(0.5 * (1.0 + c)), alpha2) * c * src_omega[m]
+            else:
+                weight = c * src_omega[m]
+            total += weight
+            for ch in range(channels):
+                out[n, ch] += weight * src_values[m, ch]
+        scale = 1.0
+        if lobe == COSINE_LOBE:
+            scale = 1.0 / math.pi
+        elif lobe == GGX_LOBE:
+            scale = 1.0 / total if total > 0.0 else 0.0
+        for ch in range(channels):
+            out[n, ch] *= scale
+
+
+@jit
+def add_bordered_bilinear(levels, offset, size, k, col, row, scale, out, n):
+    """Add scale x a bilinear sample of face k of one bordered level to out[n].
+
+    A bordered level is (6, size + 2, size + 2, C) flattened from ``offset``:
+    each face with a one-texel border holding what its neighbours show
+    there, so a sample anywhere on the face, (col, row) in [0, size], reads
+    four texels of one array.
+    """
+    channels = out.shape[1]
+    edge = size + 2
+    x = col + 0.5
+    y = row + 0.5
+    i0 = min(int(math.floor(x)), size)
+    j0 = min(int(math.floor(y)), size)
+    fx = x - i0
+    fy = y - j0
+    top = offset + ((k * edge + j0) * edge + i0) * channels
+    bottom = top + edge * channels
+    w00 = (1.0 - fx) * (1.0 - fy) * scale
+    w01 = fx * (1.0 - fy) * scale
+    w10 = (1.0 - fx) * fy * scale
+    w11 = fx * fy * scale
+    for ch in range(channels):
+        out[n, ch] += (w00 * levels[top + ch] + w01 * levels[top + channels + ch]
+                       + w10 * levels[bottom + ch] + w11 * levels[bottom + channels + ch])
+
+
+@jit_parallel
+def prefilter_gather(levels, offsets, sizes, basis, axis_cell, out_dirs, samples, jitter, out):
+    """GGX-prefiltered values by importance sampling from a bordered cube pyramid.
+
+    Parameters
+    ----------
+    levels : (M,) float32
+        Every level of the source cube, each (6, s + 2, s + 2, C) with a
+        one-texel seamless border, flattened one after another.
+    offsets, sizes : (L,) int64
+        Start and face edge (without border) of each level; sizes halve.
+    basis, axis_cell : (6, 3, 3) float64, (6,) int64
+        The cube's tables (``faces``, storage order).
+    out_dirs : (N, 3) float64
+        Unit output directions r (= n = v).
+    samples : (S, 5) float64
+        Per sample, in the frame whose z is r: the light direction (lx, ly,
+        lz), its weight n.l (> 0), and 0.5 log2 of its solid angle 1 / (S
+        pdf) plus the lod bias.  Its mip level takes off 0.5 log2 of the
+        level-0 texel's solid angle at the hit point, (2 / s0)^2 m^3 with m
+        the direction's largest |component|.
+    jitter : bool
+        Turn texel n's sample set about r by 2 pi frac(n x golden ratio).
+    out : (N, C) float64
+        Written: sum L(l) n.l / sum n.l.
+    """
+    channels = out.shape[1]
+    count = sizes.shape[0]
+    texel_lod = math.log2(sizes[0] / 2.0)
+    for n in prange(out_dirs.shape[0]):
+        x = out_dirs[n, 0]
+        y = out_dirs[n, 1]
+        z = out_dirs[n, 2]
+        t, b = tangent_frame(x, y, z)
+        cos_turn = 1.0
+        sin_turn = 0.0
+        if jitter:
+            turn = 2.0 * math.pi * ((n * GOLDEN_FRACTION) % 1.0)
+            cos_turn = math.cos(turn)
+            sin_turn = math.sin(turn)
+        for ch in range(channels):
+            out[n, ch] = 0.0
+        total = 0.0
+        for s in range(samples.shape[0]):
+            u = samples[s, 0] * cos_turn - samples[s, 1] * sin_turn
+            v = samples[s, 0] * sin_turn + samples[s, 1] * cos_turn
+            w = samples[s, 2]
+            lx = t[0] * u + b[0] * v + x * w
+            ly = t[1] * u + b[1] * v + y * w
+            lz = t[2] * u + b[2] * v + z * w
+            major = max(abs(lx), max(abs(ly), abs(lz)))
+            lod = samples[s, 4] + texel_lod - 1.5 * math.log2(major)
+            lod = min(max(lod, 0.0), count - 1.0)
+            k, fu, fv = cube_face_uv(lx, ly, lz, basis, axis_cell)
+            base = int(math.floor(lod))
+            frac = lod - base
+            weight = samples[s, 3]
+            size = sizes[base]
+            add_bordered_bilinear(levels, offsets[base], size, k, fu * size, fv * size,
+                                  weight * (1.0 - frac), out, n)
+            if frac > 0.0 and base + 1 < count:
+                size = sizes[base + 1]
+                add_bordered_bilinear(levels, offsets[base + 1], size, k, fu * size,
+                                      fv * size, weight * frac, out, n)
+            total += weight
+        if total > 0.0:
+            for ch in range(channels):
+                out[n, ch] /= total
+
+
+@jit_parallel
+def dfg_integrate(cos_v, alpha, hammersley, multiscatter, out):
+    """The split sum's DFG terms by GGX importance sampling, in float64.
+
+    With Smith's height-correlated visibility V = 0.5 / (n.l sqrt(n.v^2 (1 -
+    a^2) + a^2) + n.v sqrt(n.l^2 (1 - a^2) + a^2)) and Schlick's Fresnel
+    weight Fc = (1 - v.h)^5, each sample h ~ D(h) n.h gives
+    w = 4 V n.l v.h / n.h.
+
+    Parameters
+    ----------
+    cos_v : (I,) float64
+        n.v of each column.
+    alpha : (J,) float64
+        GGX alpha of each row.
+    hammersley : (S, 2) float64
+        Points in [0, 1)^2.
+    multiscatter : bool
+        False: channels (scale, bias) = mean((1 - Fc) w), mean(Fc w).
+        True: channels (bias, scale + bias) = mean(Fc w), mean(w), as
+        energy compensation reads them.
+    out : (J, I, 2) float64
+        Written.
+    """
+    count = hammersley.shape[0]
+    for j in prange(alpha.shape[0]):
+        a2 = alpha[j] * alpha[j]
+        for i in range(cos_v.shape[0]):
+            nv = cos_v[i]
+            vx = math.sqrt(1.0 - nv * nv)
+            first = 0.0
+            second = 0.0
+            for s in range(count):
+                u1 = hammersley[s, 0]
+                phi = 2.0 * math.pi * hammersley[s, 1]
+                nh = math.sqrt((1.0 - u1) / (1.0 + (a2 - 1.0) * u1))
+                sh = math.sqrt(max(0.0, 1.0 - nh * nh))
+                hx = sh * math.cos(phi)
+                vh = vx * hx + nv * nh
+                nl = 2.0 * vh * nh - nv
+                if nl <= 0.0 or vh <= 0.0:
+                    continue
+                vis = 0.5 / (nl * math.sqrt(nv * nv * (1.0 - a2) + a2)
+                             + nv * math.sqrt(nl * nl * (1.0 - a2) + a2))
+                w = 4.0 * vis * nl * vh / nh
+                fc = (1.0 - vh) ** 5
+                if multiscatter:
+                    first += fc * w
+                    second += w
+                else:
+                    first += (1.0 - fc) * w
+                    second += fc * w
+            out[j, i, 0] = first / count
+            out[j, i, 1] = second / count
