@@ -64,6 +64,7 @@ from . import options  # noqa: E402
 from .ball import ball  # noqa: E402
 from .batch import INTERRUPT_REPORTED, batch  # noqa: E402
 from .convert import convert  # noqa: E402
+from .ibl import ibl  # noqa: E402
 from .info import info  # noqa: E402
 from .presets import presets  # noqa: E402
 from .render import render  # noqa: E402
@@ -253,6 +254,7 @@ cli.add_command(info)
 cli.add_command(batch)
 cli.add_command(render)
 cli.add_command(presets)
+cli.add_command(ibl)
 cli.add_command(ball)
 cli.add_command(warm_up_command)
 
