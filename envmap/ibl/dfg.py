@@ -22,7 +22,7 @@ from ._source import check_size
 
 __all__ = ["dfg_table", "DFG_SAMPLES"]
 
-DFG_SAMPLES = 4096
+DFG_SAMPLES = 1024
 """Hammersley points per table entry."""
 
 NS_PER_DFG_SAMPLE = 25.0
