@@ -8,22 +8,25 @@ from typing import Any
 
 import click
 
+from envmap.io import FILE_FORMATS
+
 from . import options
 
 __all__ = ["batch"]
 
 log = logging.getLogger("envmap_cli")
 
-_FORMATS = ("exr", "hdr", "png", "jpg", "tif")
+_FORMATS = tuple(extension.lstrip(".") for extension in FILE_FORMATS)
+"""Output formats ({ext}): every extension of the format registry, without the dot."""
 
 _CONVERSION_OPTIONS = ("to_layout", "size", "quality", "filter_name", "supersample", "nan_policy",
-                       "rotate", "preset", "dtype", "compression", "linear", "out_format")
+                       "rotate", "preset", "dtype", "compression", "linear", "out_format", "mips")
 """Parameters that describe the one output of a batch without a recipe."""
 
 _KEY_FLAGS = {"size": "--size", "format": "--format", "dtype": "--dtype", "name": "--name",
               "compression": "--compression", "quality": "--quality", "filter": "--filter",
               "supersample": "--supersample", "rotate": "--rotate", "preset": "--preset",
-              "nan": "--nan", "linear": "--linear"}
+              "nan": "--nan", "linear": "--linear", "mips": "--mips"}
 """Recipe keys and the ``envmap batch`` options that set them, for messages."""
 
 EXIT_FAILED = 1
@@ -79,6 +82,7 @@ def _build_recipe(ctx: click.Context, params: dict):
             "linear": True if params["linear"] else None,
             "preset": params["preset"],
             "rotate": list(params["rotate"]) if params["rotate"] else None,
+            "mips": True if params["mips"] else None,
         }
         for key, name in (("quality", "quality"), ("filter", "filter_name"),
                           ("supersample", "supersample"), ("nan", "nan_policy")):
@@ -196,6 +200,9 @@ def _print_plan(result) -> None:
 @options.compression_opt
 @options.linear_opt
 @options.linear_input_opt
+@click.option("--mips", is_flag=True, default=False,
+              help="Write the mip chain: into a .dds or .ktx2 cube, or a tiled OpenEXR "
+                   "(lat-longs, strips and crosses).")
 @click.option("--name", default="{stem}_{layout}.{ext}", show_default=True, metavar="TEMPLATE",
               help="Output name inside OUTDIR, with {stem} {layout} {size} {face} {ext} {dir}. "
                    "With --recipe: for the outputs that do not name themselves.")
@@ -214,7 +221,8 @@ def _print_plan(result) -> None:
 @click.pass_context
 def batch(ctx, inputs, outdir, recipe_path, to_layout, from_layout, from_preset, size, quality,
           filter_name, supersample, nan_policy, rotate, preset, out_format, dtype, compression,
-          linear, linear_input, name, jobs, threads, scheduler, force, dry_run, manifest_path):
+          linear, linear_input, mips, name, jobs, threads, scheduler, force, dry_run,
+          manifest_path):
     """Convert every environment map in INPUTS into OUTDIR.
 
     INPUTS are files, folders (the files in them) and globs ('maps/**/*.exr'
@@ -235,6 +243,7 @@ def batch(ctx, inputs, outdir, recipe_path, to_layout, from_layout, from_preset,
     \b
     Examples:
       envmap batch samples/ -o out/ --recipe samples/recipe.toml --jobs 2
+      envmap batch samples/ -o out/ --recipe samples/recipes/godot.toml
       envmap batch 'maps/**/*.exr' -o cubes/ --to faces --size 512 \\
           --name '{dir}/{stem}_{face}.{ext}'
       envmap batch maps/ -o out/ --recipe recipe.toml --scheduler tcp://head:8786

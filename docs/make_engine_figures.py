@@ -1,4 +1,5 @@
-"""Draw docs/images/presets_hstrips.png: the orientation pattern in every preset's faces.
+"""Draw docs/images/presets_hstrips.png (the orientation pattern in every preset's faces)
+and docs/images/godot_grid2x3.png (the pattern as Godot's 2x3 cube import takes it).
 
 Each row is the shipped orientation pattern (``samples/orientation_latlong.png``)
 converted to an ``hstrip`` with one preset: the six faces in the order an
@@ -19,6 +20,7 @@ from envmap.io import linear_to_srgb
 
 DOCS = Path(__file__).resolve().parent
 OUT = DOCS / "images" / "presets_hstrips.png"
+GRID_OUT = DOCS / "images" / "godot_grid2x3.png"
 FACE = 64
 LABEL_WIDTH = 150
 
@@ -44,6 +46,20 @@ def main() -> None:
     OUT.parent.mkdir(parents=True, exist_ok=True)
     sheet.quantize(128).save(OUT, optimize=True)
     print(f"wrote {OUT} ({OUT.stat().st_size} bytes)")
+    godot_grid(pattern)
+
+
+def godot_grid(pattern: envmap.EnvironmentMap) -> None:
+    """The pattern as a grid2x3 with the godot preset, each slice labelled by Godot's layer."""
+    grid = envmap.convert(pattern, "grid2x3", size=FACE, preset="godot", quality="best")
+    pixels = (np.clip(linear_to_srgb(np.clip(grid.pixels[..., :3], 0, 1)), 0, 1) * 255)
+    image = Image.fromarray(pixels.round().astype(np.uint8))
+    draw = ImageDraw.Draw(image)
+    for k, layer in enumerate(("X+", "X-", "Y+", "Y-", "Z+", "Z-")):
+        row, col = divmod(k, 2)
+        draw.text((col * FACE + 3, row * FACE + 2), layer, fill="white")
+    image.quantize(128).save(GRID_OUT, optimize=True)
+    print(f"wrote {GRID_OUT} ({GRID_OUT.stat().st_size} bytes)")
 
 
 if __name__ == "__main__":

@@ -196,3 +196,19 @@ def test_recipe_mistakes_name_the_key(text, line, key, fragment):
     error = caught.value
     assert (error.line, error.key) == (line, key), str(error)
     assert fragment in str(error) and str(error).startswith(f"r.toml:{line}: ")
+
+
+def test_batch_without_a_recipe_writes_containers_and_mips(tmp_path):
+    from click.testing import CliRunner
+    from envmap_cli.main import cli
+
+    result = CliRunner().invoke(cli, ["batch", str(SAMPLES / "sky_latlong.exr"), "-o",
+                                      str(tmp_path), "--to", "faces", "--size", "8",
+                                      "--format", "ktx2", "--mips", "--preset", "gltf"])
+    assert result.exit_code == 0, result.output
+    cube = read_ktx2(tmp_path / "sky_latlong_faces.ktx2")
+    assert [level.shape[1] for level in cube.levels] == [8, 4, 2, 1]
+    result = CliRunner().invoke(cli, ["batch", str(SAMPLES / "sky_latlong.exr"), "-o",
+                                      str(tmp_path / "png"), "--to", "latlong", "--format",
+                                      "png", "--mips"])
+    assert result.exit_code == 2 and "--mips needs a format that holds mip levels" in result.output
