@@ -415,6 +415,10 @@ def _first_of_groups(vertices, index) -> NDArray[np.float64]:
 def load_mesh(path: str | os.PathLike[str]) -> Mesh:
     """Read a mesh file (OBJ, PLY, STL, OFF, glTF or GLB) through trimesh.
 
+    Binary PLY files of triangles are read without trimesh, with the same
+    result (:mod:`envmap.render._ply`): importing trimesh takes longer than
+    a preview's frame.
+
     Scenes (glTF, multi-object OBJ) are flattened with their node transforms
     applied to positions and normals. Vertex normals stored in the file are
     used; see :class:`Mesh` for the rest. Text parts of the file that are
@@ -445,6 +449,15 @@ def load_mesh(path: str | os.PathLike[str]) -> Mesh:
         found = f"extension {path.suffix!r}" if path.suffix else "no extension"
         raise MeshError(f"{name}: unsupported mesh type ({found}); expected one of "
                         f"{', '.join(MESH_EXTENSIONS)}")
+    if path.suffix.lower() == ".ply":
+        from ._ply import read_triangle_ply
+
+        try:
+            arrays = read_triangle_ply(path.read_bytes())
+        except OSError:
+            arrays = None                   # trimesh reports it below
+        if arrays is not None and len(arrays[1]):
+            return Mesh.from_arrays(*arrays, source=name)
     trimesh = _import_trimesh()
     try:
         with warnings.catch_warnings(), _signals_redelivered():
