@@ -238,3 +238,24 @@ def test_bad_unwrap_arguments_are_refused(off_centre):
         unwrap(photo, Circle(10.0, 10.0, 0.5))
     with pytest.raises(PhotoError, match="camera"):
         unwrap(photo, Circle(300.0, 200.0, 100.0), camera_from_fov(40.0, (10, 10)))
+
+
+def _direction_scene(d: np.ndarray) -> np.ndarray:
+    """Colour = the direction itself, (d + 1) / 2: the unwrap must give back each texel's own."""
+    return (d + 1.0) / 2.0
+
+
+@pytest.mark.parametrize("centre", [(320.0, 240.0), (250.0, 215.0)], ids=["centre", "off-centre"])
+def test_every_texel_shows_its_own_direction(centre):
+    # the frame: camera on +Z, photograph right +X and up +Y, turned with the least roll
+    shot = Shot(width=640, height=480, fov=40.0, centre=centre, radius_px=200.0, reflectance=1.0)
+    photo = take_photograph(_direction_scene, shot, supersample=1, clutter=False)
+    camera = camera_from_fov(40.0, photo.radiance.shape)
+    env = unwrap(photo.radiance, Circle(*centre, 200.0), camera, size=256, supersample=1).env
+    dirs, _ = envmap.texel_directions("latlong", 256)
+    seen = (env.pixels[..., 3] == 1.0) & (dirs[..., 2] > -math.cos(math.radians(GOOD_REGION_DEG)))
+    decoded = 2.0 * env.pixels[..., :3][seen] - 1.0
+    decoded /= np.linalg.norm(decoded, axis=-1, keepdims=True)
+    angle = np.degrees(np.arccos(np.clip(np.sum(decoded * dirs[seen], axis=-1), -1.0, 1.0)))
+    assert np.median(angle) < 0.05
+    assert np.percentile(angle, 99) < 0.5
