@@ -20,6 +20,7 @@ import time
 import warnings
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass
+from functools import partial
 from pathlib import Path
 from typing import Any
 
@@ -89,51 +90,59 @@ def _octahedron() -> tuple[Any, Any]:
     return vertices, faces
 
 
-def _convert_steps(sources: _Sources, scratch: Path) -> Iterator[Step]:
+def _convert(sources: _Sources, source: str, target: str, **settings: Any) -> None:
     import envmap
 
+    envmap.convert(sources[source], target, **settings)
+
+
+def _render(mesh: Any, sources: _Sources, layout: str, **settings: Any) -> None:
+    from envmap.render import render
+
+    render(mesh, sources[layout], resolution=RENDER_RESOLUTION, **settings)
+
+
+def _write_mips(sources: _Sources, scratch: Path) -> None:
+    sources["hcross"].write(scratch / "mips.dds", mips=True, overwrite=True)
+
+
+def _convert_steps(sources: _Sources, scratch: Path) -> Iterator[Step]:
     for source in SOURCE_LAYOUTS:
         for target in TARGET_LAYOUTS:
             for quality in QUALITIES:
                 for size in TARGET_SIZES[target]:
                     yield Step(f"convert {source} -> {target} {size} ({quality})", "convert",
-                               lambda s=source, t=target, q=quality, n=size:
-                               envmap.convert(sources[s], t, size=n, quality=q))
+                               partial(_convert, sources, source, target, size=size,
+                                       quality=quality))
     for source in ("latlong", "hcross", "mirrorball"):
         for name in OTHER_FILTERS:
             for size in TARGET_SIZES["hcross"]:
                 yield Step(f"convert {source} -> hcross {size} ({name})", "convert",
-                           lambda s=source, f=name, n=size:
-                           envmap.convert(sources[s], "hcross", size=n, filter=f))
+                           partial(_convert, sources, source, "hcross", size=size, filter=name))
     for source in ("latlong", "hcross"):
         for quality in QUALITIES:
             yield Step(f"convert {source} -> latlong, rotated ({quality})", "convert",
-                       lambda s=source, q=quality:
-                       envmap.convert(sources[s], "latlong", size=32, quality=q,
-                                      rotate=(30.0, 10.0, 5.0)))
-    yield Step("mip levels of a cube", "convert",
-               lambda: sources["hcross"].write(scratch / "mips.dds", mips=True, overwrite=True))
+                       partial(_convert, sources, source, "latlong", size=32, quality=quality,
+                               rotate=(30.0, 10.0, 5.0)))
+    yield Step("mip levels of a cube", "convert", partial(_write_mips, sources, scratch))
 
 
 def _render_steps(sources: _Sources) -> Iterator[Step]:
-    from envmap.render import Mesh, render
+    from envmap.render import Mesh
 
     mesh = Mesh.from_arrays(*_octahedron(), source="warm-up mesh")
     for layout in RENDER_ENV_LAYOUTS:
         for mode in ("reflect", "spheremap"):
             for supersample in (1, 2):
                 yield Step(f"render under a {layout} ({mode}, supersample {supersample})",
-                           "render",
-                           lambda e=layout, m=mode, k=supersample:
-                           render(mesh, sources[e], resolution=RENDER_RESOLUTION, mode=m,
-                                  supersample=k))
+                           "render", partial(_render, mesh, sources, layout, mode=mode,
+                                             supersample=supersample))
     for name in OTHER_FILTERS:
         yield Step(f"render under a latlong ({name})", "render",
-                   lambda f=name: render(mesh, sources["latlong"], resolution=RENDER_RESOLUTION,
-                                         filter=f))
+                   partial(_render, mesh, sources, "latlong", filter=name))
     yield Step("render, transparent background, orthographic", "render",
-               lambda: render(mesh, sources["latlong"], resolution=RENDER_RESOLUTION,
-                              background="transparent", ortho=1.5, fresnel=0.04))
+               partial(_render, mesh, sources, "latlong", background="transparent", ortho=1.5,
+                       fresnel=0.04))
 
 
 def warm_up_steps(parts: tuple[str, ...], scratch: Path) -> list[Step]:
@@ -196,7 +205,7 @@ def cache_dirs(parts: tuple[str, ...] = PARTS) -> list[Path]:
     from envmap.kernels.jit import cache_path
     from envmap.kernels.resample import resample
 
-    kernels = [resample]
+    kernels: list[Any] = [resample]
     if "render" in parts:
         from envmap.render._shade_kernels import render_bands
 
