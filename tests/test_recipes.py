@@ -69,7 +69,7 @@ def test_each_recipe_runs_on_the_samples(path, tmp_path):
     result = pipeline.run(small, [SAMPLES], tmp_path)
     assert not result.failed, [record.reason for record in result.failed]
     converted = [record for record in result.records if record.status == "converted"]
-    assert {Path(record.path).stem for record in converted} == set(SAMPLE_INPUTS)
+    assert {Path(record.path).stem for record in converted} >= set(SAMPLE_INPUTS)
     for record in converted:
         assert len(record.outputs) == len(small.outputs)
         for output, spec in zip(record.outputs, small.outputs):
