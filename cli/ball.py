@@ -9,8 +9,10 @@ merge the views, write.
 
 from __future__ import annotations
 
+import contextlib
 import logging
 import math
+import sys
 import time
 from pathlib import Path
 
@@ -126,6 +128,39 @@ def _camera(fov, focal_mm, sensor_mm, orthographic, metadata, shape, source):
         raise PhotoError(f"{source}: no focal length in its EXIF; expected --fov DEGREES (along the "
                          "longer side), --focal-mm with --sensor-mm, or --orthographic")
     return camera, f"EXIF, {camera.fov:.1f} deg"
+
+
+PROGRESS_STEPS = 100
+"""Steps of the unwrap's progress bar (a percentage)."""
+
+
+@contextlib.contextmanager
+def _progress_bar(ctx, texels: int, label: str):
+    """A click progress bar on stderr while a large map is unwrapped (None otherwise)."""
+    from .convert import PROGRESS_MIN_TEXELS
+
+    verbosity = (ctx.obj or {}).get("verbosity", 0)
+    if verbosity < 0 or texels < PROGRESS_MIN_TEXELS:
+        yield None
+        return
+    with click.progressbar(length=PROGRESS_STEPS, label=label, file=sys.stderr) as bar:
+        done = [0]
+
+        def report(rows_done: int, rows_total: int) -> None:
+            step = rows_done * PROGRESS_STEPS // max(rows_total, 1)
+            bar.update(step - done[0])
+            done[0] = step
+
+        yield report
+
+
+def _output_texels(layout: str, size: int | None, radius: float, preset: str) -> int:
+    """Texels of the unwrapped map (the default size follows the ball's radius)."""
+    from envmap import get_projection
+    from envmap.photo.unwrap import default_size
+
+    height, width = get_projection(layout, preset).image_shape(size or default_size(layout, radius))
+    return height * width
 
 
 def _describe_unseen(unwrapped) -> str:
@@ -246,9 +281,12 @@ def ball(ctx, photos, out_path, views, yaws, no_align, fov, focal_mm, sensor_mm,
             circle = find_ball(photo, camera=camera, source=name)
             log.info("%s: ball at %s (%.0f%% of the rim on the fit)", name, circle, 100 * circle.score)
         single = len(groups) == 1
-        result = unwrap(photo, circle, camera, layout=to_layout if single else DEFAULT_LAYOUT,
-                        size=size if single else None, preset=preset,
-                        rotate=rotate if single else None, reflectance=reflectance)
+        layout = to_layout if single else DEFAULT_LAYOUT
+        texels = _output_texels(layout, size if single else None, circle.r, preset)
+        with _progress_bar(ctx, texels, "unwrapping") as report:
+            result = unwrap(photo, circle, camera, layout=layout, size=size if single else None,
+                            preset=preset, rotate=rotate if single else None,
+                            reflectance=reflectance, progress=report)
         distance = "infinite (orthographic)" if math.isinf(result.distance) else \
             f"{result.distance:.2f} ball radii"
         log.info("%s: camera %s; distance %s", name, how, distance)

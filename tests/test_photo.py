@@ -259,3 +259,12 @@ def test_every_texel_shows_its_own_direction(centre):
     angle = np.degrees(np.arccos(np.clip(np.sum(decoded * dirs[seen], axis=-1), -1.0, 1.0)))
     assert np.median(angle) < 0.05
     assert np.percentile(angle, 99) < 0.5
+
+
+def test_unwrap_reports_progress_by_bands_of_rows(off_centre):
+    shot, photo = off_centre
+    calls = []
+    unwrap(photo, Circle(*shot.centre, shot.radius_px), camera_from_fov(40.0, photo.shape),
+           size=512, progress=lambda done, total: calls.append((done, total)))
+    assert len(calls) > 1 and calls[-1] == (256, 256)
+    assert [done for done, _ in calls] == sorted(done for done, _ in calls)

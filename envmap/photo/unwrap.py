@@ -21,16 +21,19 @@ pixel inside the rim, which mixes with the backdrop) gets alpha 0 and colour 0.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
 
 from ..environment import EnvironmentMap
 from ..errors import PhotoError
+from ..limits import MAX_SIZE, check_memory
 from .ball import Circle
 from .camera import Camera
 
-__all__ = ["Unwrapped", "unwrap", "ball_frame", "ball_distance", "RIM_PX", "BISECTION_STEPS"]
+__all__ = ["Unwrapped", "unwrap", "ball_frame", "ball_distance", "default_size", "RIM_PX",
+           "BISECTION_STEPS"]
 
 RIM_PX = 1.0
 """Width inside the silhouette, in pixels, left unseen: those pixels mix ball and backdrop."""
@@ -40,6 +43,15 @@ BISECTION_STEPS = 52
 
 TABLE_SIZE = 4097
 """Samples of the reflected angle tabulated against the normal's angle, for one distance."""
+
+MAX_UNWRAP_SUPERSAMPLE = 8
+"""Largest K of the K x K directions averaged per output texel."""
+
+CHUNK_SUB_TEXELS = 1 << 18
+"""Directions traced at a time (the band of output rows holding about this many)."""
+
+BYTES_PER_SUB_TEXEL = 16
+"""Memory held per traced direction: its float32 direction and validity, and the copy per K x K block."""
 
 NEWTON_STEPS = 2
 """Newton steps polishing the tabulated inverse (float64 precision from the table's start)."""
@@ -175,7 +187,8 @@ def _sub_texel_directions(layout: str, size: int, supersample: int, preset: str)
 
 def unwrap(photo: np.ndarray, circle: Circle, camera: Camera | None = None, *,
            layout: str = "latlong", size: int | None = None, preset: str = "openexr",
-           rotate=None, reflectance: float = 1.0, supersample: int = 2) -> Unwrapped:
+           rotate=None, reflectance: float = 1.0, supersample: int = 2,
+           progress: Callable[[int, int], None] | None = None) -> Unwrapped:
     """Unwrap a photograph of a mirror ball into an environment map.
 
     Parameters
@@ -197,6 +210,8 @@ def unwrap(photo: np.ndarray, circle: Circle, camera: Camera | None = None, *,
         The ball's reflectance; the colour is divided by it.
     supersample : int
         K x K directions averaged per output texel.
+    progress : callable, optional
+        ``progress(rows_done, rows_total)`` after each band of output rows.
 
     Returns
     -------
@@ -219,33 +234,35 @@ def unwrap(photo: np.ndarray, circle: Circle, camera: Camera | None = None, *,
     if not (math.isfinite(reflectance) and reflectance > 0):
         raise PhotoError(f"reflectance: expected a number > 0; got {reflectance!r}")
     if size is None:
-        size = _default_size(layout, circle.r)
+        size = default_size(layout, circle.r)
+    k = int(supersample)
+    if not 1 <= k <= MAX_UNWRAP_SUPERSAMPLE:
+        raise PhotoError(f"supersample: expected 1 to {MAX_UNWRAP_SUPERSAMPLE}; got {supersample!r}")
+    if not 1 <= int(size) <= MAX_SIZE:
+        raise PhotoError(f"size: expected 1 to {MAX_SIZE}; got {size!r}")
+    from .. import get_projection
+
+    height, width = get_projection(layout, preset).image_shape(int(size))
+    check_memory(height * width * k * k * BYTES_PER_SUB_TEXEL, "unwrapping the ball")
     colour = photo[..., : min(3, photo.shape[-1])]
     distance = ball_distance(circle, camera)
     frame = ball_frame(circle, camera)
     rotation = as_rotation(rotate)
-    dirs, valid = _sub_texel_directions(layout, size, max(1, int(supersample)), preset)
-    d = dirs @ rotation  # R^T d, as rows
-    phi = np.arctan2(np.hypot(d[..., 0], d[..., 1]), d[..., 2])
-    across = np.hypot(d[..., 0], d[..., 1])
-    with np.errstate(divide="ignore", invalid="ignore"):
-        ex = np.where(across > 0, d[..., 0] / across, 1.0)
-        ey = np.where(across > 0, d[..., 1] / across, 0.0)
-    a, _ = _normal_angle(phi, distance)
-    seen = valid & (a <= _seen_limit(circle, camera, distance))
-    point = np.stack([np.sin(a) * ex, np.sin(a) * ey, np.cos(a)], axis=-1)
-    if camera.orthographic:
-        x = circle.cx + circle.r * point[..., 0]
-        y = circle.cy - circle.r * point[..., 1]
-    else:
-        centre = distance * camera.rays(np.array(circle.cx), np.array(circle.cy))
-        x, y = camera.project(point @ frame.T + centre)
-    values, inside = _sample(colour, x, y)
-    seen &= inside
-    weight = seen.astype(np.float32)
-    count = np.float32(weight.shape[-1])
-    rgb = (values * weight[..., None]).sum(axis=-2) / (count * np.float32(reflectance))
-    alpha = weight.sum(axis=-1) / count
+    limit = _seen_limit(circle, camera, distance)
+    centre = None if camera.orthographic else \
+        distance * camera.rays(np.array(circle.cx), np.array(circle.cy))
+    dirs, valid = _sub_texel_directions(layout, size, k, preset)
+    rgb = np.zeros(dirs.shape[:2] + (colour.shape[-1],), dtype=np.float32)
+    alpha = np.zeros(dirs.shape[:2], dtype=np.float32)
+    rows = max(1, CHUNK_SUB_TEXELS // (dirs.shape[1] * k * k))
+    for top in range(0, dirs.shape[0], rows):
+        part = slice(top, min(top + rows, dirs.shape[0]))
+        rgb[part], alpha[part] = _unwrap_rows(colour, circle, camera, distance, frame, centre,
+                                              limit, dirs[part].astype(np.float64) @ rotation,
+                                              valid[part])
+        if progress is not None:
+            progress(part.stop, dirs.shape[0])
+    rgb /= np.float32(reflectance)
     pixels = np.concatenate([rgb, alpha[..., None]], axis=-1).astype(np.float32)
     names = ("R", "G", "B")[: rgb.shape[-1]] + ("A",)
     if layout == "faces":
@@ -256,14 +273,42 @@ def unwrap(photo: np.ndarray, circle: Circle, camera: Camera | None = None, *,
 
     omega = solid_angles(layout, size, preset).reshape(alpha.shape)
     seen_share = float((omega * alpha).sum() / (4.0 * math.pi))
-    limit = _seen_limit(circle, camera, distance)
     unseen = 180.0 - math.degrees(float(_reflected_angle(np.array(limit), distance))) \
         if not math.isinf(distance) else 180.0 - math.degrees(2.0 * limit)
     return Unwrapped(env, distance, unseen, seen_share)
 
 
-def _default_size(layout: str, radius: float) -> int:
-    """About one texel per photograph pixel across the ball's front."""
+def _unwrap_rows(colour: np.ndarray, circle: Circle, camera: Camera, distance: float,
+                 frame: np.ndarray, centre: np.ndarray | None, limit: float, d: np.ndarray,
+                 valid: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """One band of output rows: (h, w, C) colour sums / K^2 and (h, w) alpha.
+
+    ``d`` is (h, w, K*K, 3) float64, already turned into the ball's frame.
+    """
+    phi = np.arctan2(np.hypot(d[..., 0], d[..., 1]), d[..., 2])
+    across = np.hypot(d[..., 0], d[..., 1])
+    with np.errstate(divide="ignore", invalid="ignore"):
+        ex = np.where(across > 0, d[..., 0] / across, 1.0)
+        ey = np.where(across > 0, d[..., 1] / across, 0.0)
+    a, _ = _normal_angle(phi, distance)
+    seen = valid & (a <= limit)
+    point = np.stack([np.sin(a) * ex, np.sin(a) * ey, np.cos(a)], axis=-1)
+    if centre is None:
+        x = circle.cx + circle.r * point[..., 0]
+        y = circle.cy - circle.r * point[..., 1]
+    else:
+        x, y = camera.project(point @ frame.T + centre)
+    values, inside = _sample(colour, x, y)
+    weight = (seen & inside).astype(np.float32)
+    count = np.float32(weight.shape[-1])
+    return (values * weight[..., None]).sum(axis=-2) / count, weight.sum(axis=-1) / count
+
+
+def default_size(layout: str, radius: float) -> int:
+    """The size unwrap picks: about one texel per photograph pixel across the ball's front.
+
+    ``4 r`` for a lat-long's width, ``r`` for a cube's face, ``2 r`` for a disk.
+    """
     from ..projections import CUBE_LAYOUTS
 
     if layout == "latlong":
