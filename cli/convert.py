@@ -100,7 +100,7 @@ def _announce_first_compile(env, to_layout, size, quality, filter_name, supersam
     kernel = conversion_kernel(env, to_layout, size, filter_name, quality=quality,
                                supersample=supersample, rotate=rotate)
     if not cache_is_warm(kernel):
-        log.info("compiling envmap's kernels (first run only; cached for later runs)...")
+        log.info(options.FIRST_COMPILE_MESSAGE)
 
 
 @contextlib.contextmanager

@@ -354,6 +354,11 @@ def faces_pattern(path: str) -> bool:
     return FACE_TOKEN in path
 
 
+FIRST_COMPILE_MESSAGE = ("compiling envmap's kernels (first run only; cached for later runs; "
+                         "`envmap warm-up` compiles them ahead, e.g. in a container image)...")
+"""What a command says before its first run compiles (docs/startup.md)."""
+
+
 def resampling_options(command):
     """The options shared by every command that resamples maps (convert, batch).
 

@@ -302,8 +302,12 @@ def _render(ctx, mesh_path, env_path, out_path, from_layout, from_preset, resolu
     targets = _output_targets(out_path, turntable, background)
     options.check_output_targets(targets, overwrite)
 
+    from envmap.kernels.jit import cache_is_warm
     from envmap.render.output import render_file, render_turntable
+    from envmap.render.renderer import render_kernel
 
+    if not cache_is_warm(render_kernel()):
+        log.info(options.FIRST_COMPILE_MESSAGE)
     start = time.perf_counter()
     common = dict(layout=from_layout, exposure=exposure, overwrite=overwrite,
                   resolution=resolution, eye=eye, target=target, up=up, orbit=orbit, fov=fov,

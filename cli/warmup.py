@@ -207,9 +207,9 @@ def cache_dirs(parts: tuple[str, ...] = PARTS) -> list[Path]:
 
     kernels: list[Any] = [resample]
     if "render" in parts:
-        from envmap.render._shade_kernels import render_bands
+        from envmap.render.renderer import render_kernel
 
-        kernels.append(render_bands)
+        kernels.append(render_kernel())
     places = [cache_path(kernel) for kernel in kernels]
     return list(dict.fromkeys(place for place in places if place is not None))
 

@@ -61,7 +61,7 @@ from .raster import Scratch, prepare, unit_camera
 __all__ = ["render", "draw", "check_options", "checked_environment", "ShadingOptions",
            "RenderResult", "RenderError", "resolve_camera", "as_environment", "parse_background",
            "spp_grid", "MODES", "BACKGROUNDS", "sphere_map_inputs", "ball_size_for_view",
-           "check_render_memory"]
+           "check_render_memory", "render_kernel"]
 
 ACC_PAD = 16
 """Rows of float32 per worker in the shading kernel's accumulator (>= 64 bytes apart)."""
@@ -408,6 +408,18 @@ def _slots() -> int:
     from numba import get_num_threads
 
     return max(1, int(get_num_threads()))
+
+
+def render_kernel() -> Any:
+    """The compiled kernel doing most of a render's work (it imports numba).
+
+    For telling a user, before a first render compiles it, why they wait
+    (``envmap.kernels.jit.cache_is_warm``), and for finding where the
+    renderer's kernels are cached.
+    """
+    from ._shade_kernels import render_bands
+
+    return render_bands
 
 
 def render(
