@@ -259,6 +259,7 @@ def ball(ctx, photos, out_path, views, yaws, no_align, fov, focal_mm, sensor_mm,
     import envmap
     from envmap.io.write_map import check_output
     from envmap.photo import Circle, find_ball, merge_exposures, merge_views, unwrap
+    from envmap.photo.ball import check_in_frame
 
     preset = preset or "openexr"
     also = () if preview_path is None else (preview_path,)
@@ -276,6 +277,7 @@ def ball(ctx, photos, out_path, views, yaws, no_align, fov, focal_mm, sensor_mm,
         camera, how = _camera(fov, focal_mm, sensor_mm, orthographic, metadata, photo.shape, name)
         if circles:
             circle = Circle(*circles[index])
+            check_in_frame(circle, photo.shape[:2], name)
             log.info("%s: ball given at %s", name, circle)
         else:
             circle = find_ball(photo, camera=camera, source=name)

@@ -72,6 +72,12 @@ def test_a_given_circle_and_another_layout(runner, tmp_path):
     assert envmap.read(out, layout="angular").pixels.shape == (128, 128, 4)
 
 
+def test_a_given_circle_outside_the_frame_is_refused(runner, tmp_path):
+    result = runner.invoke(cli, ["ball", str(BRACKET[0]), "-o", str(tmp_path / "o.exr"), "--fov", "40",
+                                 "--circle", "100,228,200"])
+    assert_one_line_error(result, BRACKET[0].name, "partly outside")
+
+
 def test_two_views_merge_on_the_command_line(runner, tmp_path):
     files = []
     for yaw in (0.0, 90.0):

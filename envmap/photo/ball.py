@@ -29,7 +29,7 @@ import numpy as np
 from ..errors import PhotoError
 from .camera import Camera
 
-__all__ = ["Circle", "find_ball", "MIN_SCORE", "luminance"]
+__all__ = ["Circle", "find_ball", "check_in_frame", "MIN_SCORE", "luminance"]
 
 MIN_SCORE = 0.15
 """Least share of the guessed circle's pixels on an edge for the search to go on."""
@@ -236,7 +236,8 @@ def _cone_circle(cone: _Cone, camera: Camera, score: float) -> Circle:
     return Circle(float(x), float(y), float(camera.focal_px or 0.0) * math.tan(cone.alpha), score)
 
 
-def _check_in_frame(circle: Circle, shape: tuple[int, int], source: str) -> None:
+def check_in_frame(circle: Circle, shape: tuple[int, int], source: str) -> None:
+    """Refuse a ball that is not wholly inside an (H, W) photograph (a :class:`PhotoError`)."""
     height, width = shape
     margin = min(circle.cx - circle.r, circle.cy - circle.r, width - circle.cx - circle.r,
                  height - circle.cy - circle.r)
@@ -288,7 +289,7 @@ def find_ball(image: np.ndarray, *, camera: Camera | None = None, min_radius: fl
         raise PhotoError(
             f"{source}: found no ball-like circle (best: {guess.score:.0%} of a circle's edge, "
             f"expected at least {MIN_SCORE:.0%}); give it with --circle CX,CY,R")
-    _check_in_frame(Circle(guess.cx, guess.cy, guess.r - 2.0 * shorter / COARSE_EDGE),
+    check_in_frame(Circle(guess.cx, guess.cy, guess.r - 2.0 * shorter / COARSE_EDGE),
                     (height, width), source)
     from skimage.filters import gaussian
 
@@ -299,7 +300,7 @@ def find_ball(image: np.ndarray, *, camera: Camera | None = None, min_radius: fl
     points = _rim_points(smooth, guess.cx, guess.cy, theta, np.full_like(theta, guess.r), wide)
     circle, inliers = _fit_circle(points, LOOSE_PX, seed)
     _check_score(circle.score, source)
-    _check_in_frame(circle, (height, width), source)
+    check_in_frame(circle, (height, width), source)
     # pass 2: a narrow window around the fitted rim
     if camera is None or camera.orthographic:
         points = _rim_points(smooth, circle.cx, circle.cy, theta, np.full_like(theta, circle.r),
