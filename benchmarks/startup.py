@@ -20,7 +20,9 @@ the same command.  The real cache is never touched.
   compile time (cold; numba's ``numba:compile`` events, outermost only, so a
   kernel's figure includes the helpers it compiles) and cache load time
   (warm), the rest of the command, the third-party modules it imported, and
-  for the render the frame alone (the same render again in that process).
+  for the render the frame alone (the same render again in that process);
+* ``envmap warm-up`` into a fresh cache, then the breakdown of each command's
+  first run from that cache (for trees that have the command).
 
 ``--before DIR`` measures a second source tree (a ``git worktree`` of an
 earlier commit) the same way, interleaved with this one, and prints the two
@@ -51,7 +53,8 @@ SUPERSAMPLE = 2
 LAUNCH = "import sys; from envmap_cli.main import cli; sys.exit(cli(prog_name='envmap'))"
 """How each tree's command line is started (the console script's entry point)."""
 
-HEAVY_MODULES = ("numba", "llvmlite", "trimesh", "scipy", "networkx", "OpenImageIO", "PIL")
+HEAVY_MODULES = ("numba", "llvmlite", "trimesh", "scipy", "networkx", "skimage", "dask", "OpenImageIO",
+                 "PIL")
 """Third-party modules whose presence after a command the breakdown reports."""
 
 
@@ -287,6 +290,19 @@ def main(argv: list[str] | None = None) -> int:
                 warm = common.run_worker(worker_args, env=tree.environ())
                 results["breakdown"].setdefault(name, {})[tree.label] = {"cold": cold,
                                                                          "warm": warm}
+
+        for tree in trees:
+            if not (tree.source / "cli" / "warmup.py").exists():
+                continue
+            print(f"envmap warm-up into a fresh cache, then each command ({tree.label}) ...",
+                  flush=True)
+            cache = tree.cold_cache()
+            seconds = wall(tree.cli(["warm-up"]), tree.environ(cache))
+            after = {"warm_up_s": seconds}
+            for name in commands:
+                worker_args = [str(Path(__file__).resolve()), "--worker", name, str(tree.out)]
+                after[name] = common.run_worker(worker_args, env=tree.environ(cache))
+            results.setdefault("after_warm_up", {})[tree.label] = after
     finally:
         shutil.rmtree(work, ignore_errors=True)
 
@@ -339,6 +355,13 @@ def report(results: dict[str, Any], labels: list[str]) -> str:
                 [[k, ms(v[0]), ms(v[1])] for k, v in sorted(kernels.items(),
                                                              key=lambda kv: -kv[1][0])]))
             lines.append("")
+    for label, after in results.get("after_warm_up", {}).items():
+        lines.append(f"after `envmap warm-up` into a fresh cache ({label}, "
+                     f"{after['warm_up_s']:.1f} s):")
+        lines.append(common.format_table(
+            ["first run", "whole process ms", "compile ms", "cache load ms"],
+            [[f"envmap {name}", ms(after[name]["child_wall_s"]), ms(after[name]["compile_s"]),
+              ms(after[name]["cache_load_s"])] for name in ("convert", "render")]))
     return "\n".join(lines)
 
 
