@@ -45,6 +45,8 @@ TARGET_SIZES = {"latlong": (16, 256), "hcross": (4, 64), "faces": (4, 64),
                 "mirrorball": (8, 128), "angular": (8, 128)}
 """A minifying and a magnifying size per target layout: they take different paths."""
 OTHER_FILTERS = ("nearest", "bicubic")
+OTHER_NAN_POLICIES = ("zero", "keep")
+"""NaN policies besides the default (``error``)."""
 RENDER_RESOLUTION = (24, 16)
 RENDER_ENV_LAYOUTS = ("latlong", "hcross", "mirrorball", "angular")
 
@@ -124,6 +126,13 @@ def _convert_steps(sources: _Sources, scratch: Path) -> Iterator[Step]:
             yield Step(f"convert {source} -> latlong, rotated ({quality})", "convert",
                        partial(_convert, sources, source, "latlong", size=32, quality=quality,
                                rotate=(30.0, 10.0, 5.0)))
+    for source, target in (("latlong", "hcross"), ("mirrorball", "latlong")):
+        for quality in ("fast", "balanced"):
+            for nan in OTHER_NAN_POLICIES:
+                yield Step(f"convert {source} -> {target} (nan {nan}, {quality})", "convert",
+                           partial(_convert, sources, source, target, quality=quality, nan=nan))
+        yield Step(f"convert {source} -> {target} (supersample 3)", "convert",
+                   partial(_convert, sources, source, target, supersample=3))
     yield Step("mip levels of a cube", "convert", partial(_write_mips, sources, scratch))
 
 
