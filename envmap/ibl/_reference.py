@@ -56,19 +56,32 @@ def prefilter_level0_reference(env, out_dirs: np.ndarray, samples: np.ndarray,
 def dfg_reference(cos_v: np.ndarray, alpha: np.ndarray, points: np.ndarray,
                   multiscatter: bool) -> np.ndarray:
     """(J, I, 2) float64: :func:`~envmap.kernels.ibl.dfg_integrate`, vectorised."""
-    a2 = (alpha ** 2)[:, None, None]
+    a = alpha[:, None, None]
+    a2 = a * a
     nv = cos_v[None, :, None]
+    vx = np.sqrt(1.0 - nv * nv)
     u1 = points[None, None, :, 0]
     phi = 2.0 * np.pi * points[None, None, :, 1]
-    nh = np.sqrt((1.0 - u1) / (1.0 + (a2 - 1.0) * u1))
-    sh = np.sqrt(np.maximum(0.0, 1.0 - nh * nh))
-    vh = np.sqrt(1.0 - nv * nv) * sh * np.cos(phi) + nv * nh
-    nl = 2.0 * vh * nh - nv
+    # visible normals (Heitz 2018) of v = (vx, 0, nv)
+    sx, sz = a * vx, nv + 0 * a
+    norm = np.sqrt(sx * sx + sz * sz)
+    sx, sz = sx / norm, sz / norm
+    p1 = np.sqrt(u1) * np.cos(phi)
+    p2 = np.sqrt(u1) * np.sin(phi)
+    blend = 0.5 * (1.0 + sz)
+    p2 = (1.0 - blend) * np.sqrt(np.maximum(0.0, 1.0 - p1 * p1)) + blend * p2
+    p3 = np.sqrt(np.maximum(0.0, 1.0 - p1 * p1 - p2 * p2))
+    hx, hy, hz = a * (-p2 * sz + p3 * sx), a * p1, np.maximum(0.0, p2 * sx + p3 * sz)
+    norm = np.sqrt(hx * hx + hy * hy + hz * hz)
+    hx, hz = hx / norm, hz / norm
+    vh = vx * hx + nv * hz
+    nl = 2.0 * vh * hz - nv
     ok = (nl > 0) & (vh > 0)
     nl_c = np.where(ok, nl, 1.0)
-    vis = 0.5 / (nl_c * np.sqrt(nv * nv * (1.0 - a2) + a2)
-                 + nv * np.sqrt(nl_c * nl_c * (1.0 - a2) + a2))
-    w = np.where(ok, 4.0 * vis * nl_c * vh / nh, 0.0)
+    lambda_v = np.sqrt(a2 + (1.0 - a2) * nv * nv)
+    g1 = 2.0 * nv / (nv + lambda_v)
+    vis = 0.5 / (nl_c * lambda_v + nv * np.sqrt(nl_c * nl_c * (1.0 - a2) + a2))
+    w = np.where(ok, 4.0 * vis * nl_c * nv / g1, 0.0)
     fc = (1.0 - np.clip(vh, 0, 1)) ** 5
     if multiscatter:
         first, second = fc * w, w

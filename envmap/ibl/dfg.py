@@ -9,8 +9,9 @@ Fc = (1 - v.h)^5, the specular integral ``int D V F n.l dl`` is
 (bias, scale + bias), which energy compensation reads
 (``1 + F0 (1 / (scale + bias) - 1)``).
 
-Integrated by GGX importance sampling (a Hammersley set of
-:data:`DFG_SAMPLES` points) in float64; stored as float32.
+Integrated by sampling GGX's visible normals (Heitz 2018), whose weights
+stay below 1 even at grazing n.v, over a Hammersley set of
+:data:`DFG_SAMPLES` points, in float64; stored as float32.
 """
 
 from __future__ import annotations
@@ -22,7 +23,7 @@ from ._source import check_size
 
 __all__ = ["dfg_table", "DFG_SAMPLES"]
 
-DFG_SAMPLES = 1024
+DFG_SAMPLES = 4096
 """Hammersley points per table entry."""
 
 NS_PER_DFG_SAMPLE = 25.0

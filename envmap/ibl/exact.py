@@ -42,15 +42,16 @@ def exact_sums(out_dirs: np.ndarray, env: EnvironmentMap, lobe: str, roughness: 
         Unit directions.
     env : EnvironmentMap
         The source, any layout.
-    lobe : {"cosine", "ggx"}
+    lobe : {"cosine", "ggx", "power"}
     roughness : float
-        Perceptual roughness of the GGX lobe (> 0).
+        Perceptual roughness of the GGX lobe (> 0), or the exponent p of the
+        ``power`` lobe max(0, r.l)^p (normalised), as Phong-type prefilters use.
 
     Returns
     -------
     (N, C) float64
     """
-    from ..kernels.ibl import COSINE_LOBE, GGX_LOBE, lobe_sums
+    from ..kernels.ibl import COSINE_LOBE, GGX_LOBE, POWER_LOBE, lobe_sums
     from ..kernels.jit import threads_for
 
     dirs = np.ascontiguousarray(np.asarray(out_dirs, dtype=np.float64).reshape(-1, 3))
@@ -64,10 +65,12 @@ def exact_sums(out_dirs: np.ndarray, env: EnvironmentMap, lobe: str, roughness: 
     if lobe == "ggx" and not roughness > 0:
         raise ArgumentError(f"the exact GGX lobe needs a roughness above 0; got {roughness}")
     out = np.zeros((dirs.shape[0], values.shape[1]), dtype=np.float64)
-    alpha = float(roughness) ** 2
+    codes = {"cosine": COSINE_LOBE, "ggx": GGX_LOBE, "power": POWER_LOBE}
+    if lobe not in codes:
+        raise ArgumentError(f"unknown lobe {lobe!r}; expected one of {', '.join(codes)}")
+    alpha = float(roughness) if lobe == "power" else float(roughness) ** 2
     with threads_for(pairs * NS_PER_PAIR):
-        lobe_sums(dirs, src_dirs, values, omega, alpha,
-                  GGX_LOBE if lobe == "ggx" else COSINE_LOBE, out)
+        lobe_sums(dirs, src_dirs, values, omega, alpha, codes[lobe], out)
     return out
 
 

@@ -52,7 +52,6 @@ def irradiance(env: EnvironmentMap, size: int = 32, quality: str = "balanced", *
     """
     from ..kernels.ibl import COSINE_LOBE, lobe_sums
     from ..kernels.jit import threads_for
-    from ..sampling.mipmap import cube_mip_chain
 
     size = check_size("size", size)
     level = get_ibl_quality(quality)
@@ -66,7 +65,7 @@ def irradiance(env: EnvironmentMap, size: int = 32, quality: str = "balanced", *
         split = prepared_split(env, level.convert)
         cube = split.cube
         face = min(level.irradiance_face, cube.size)
-        small = cube_mip_chain(cube.pixels, cube.size.bit_length() - face.bit_length() + 1)[-1]
+        small = split.chain[cube.size.bit_length() - face.bit_length()]
         src_dirs = cube_directions(face, "openexr")
         omega = np.broadcast_to(cube_texel_solid_angles(face), (6, face, face)).reshape(-1)
         values = np.ascontiguousarray(small.reshape(-1, small.shape[-1]), dtype=np.float64)

@@ -24,7 +24,8 @@ class IblQuality:
     ----------
     name : str
     convert : str
-        The conversion quality of level 0 and of the source cube.
+        The conversion quality of the source cube (a power-of-two cube at about
+        the input's resolution, whose mips are level 0 and the sampled source).
     samples : int
         GGX samples per texel of every blurred specular level (0: brute force).
     irradiance_face : int
@@ -52,12 +53,12 @@ class IblQuality:
 
 IBL_QUALITY: dict[str, IblQuality] = {
     level.name: level for level in (
-        IblQuality("fast", "fast", 64, 8, 1e7, 0.0,
-                   "64 GGX samples a texel, irradiance from an 8x8-face cube: previews"),
-        IblQuality("balanced", "balanced", 256, 16, 5e7, -0.5,
-                   "256 GGX samples a texel, irradiance from a 16x16-face cube: the default"),
-        IblQuality("best", "best", 1024, 32, 2e8, -0.5,
-                   "1024 GGX samples a texel, irradiance from a 32x32-face cube: final assets"),
+        IblQuality("fast", "fast", 64, 16, 1e7, 0.0,
+                   "64 GGX samples a texel, irradiance from a 16x16-face cube: previews"),
+        IblQuality("balanced", "fast", 256, 32, 5e7, -0.5,
+                   "256 GGX samples a texel, irradiance from a 32x32-face cube: the default"),
+        IblQuality("best", "balanced", 1024, 64, 2e8, -0.5,
+                   "1024 GGX samples a texel, irradiance from a 64x64-face cube: final assets"),
         IblQuality("exact", "best", 0, 0, 0.0, 0.0,
                    "float64 sums over every source texel (small sizes only): the reference"),
     )

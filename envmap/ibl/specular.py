@@ -33,7 +33,7 @@ from ._source import check_size, cube_directions, output_preset, source_cube
 from .mapping import get_mapping, level_roughness
 from .quality import get_ibl_quality
 
-__all__ = ["specular", "ggx_samples", "default_levels", "prepared_source",
+__all__ = ["specular", "ggx_samples", "default_levels", "prepared_split",
            "ROUGHNESS_ATTRIBUTE", "LEVEL_ATTRIBUTE", "MAPPING_ATTRIBUTE", "SAMPLES_ATTRIBUTE"]
 
 ROUGHNESS_ATTRIBUTE = "envmap:roughness"
@@ -94,19 +94,45 @@ class BorderedPyramid:
     sizes: np.ndarray
 
 
-def bordered_pyramid(cube: EnvironmentMap) -> BorderedPyramid:
-    """The solid-angle-weighted mip chain of a power-of-two ``faces`` cube, with borders.
+def face_chain(faces: np.ndarray) -> list[np.ndarray]:
+    """The box-filtered, solid-angle-weighted mip chain of six power-of-two faces, to 1 x 1.
+
+    As :func:`envmap.sampling.mipmap.cube_mip_chain` (each texel the
+    solid-angle-weighted mean of the four under it, so flux is kept), in
+    NumPy from the faces' solid angles alone.
+
+    Parameters
+    ----------
+    faces : (6, N, N, C) float32
+
+    Returns
+    -------
+    list of (6, N / 2^k, N / 2^k, C) float32, level 0 (``faces`` itself) first
+    """
+    levels = [faces]
+    size = faces.shape[1]
+    omega = cube_texel_solid_angles(size)
+    while size > 1:
+        half = size // 2
+        weighted = (levels[-1].astype(np.float64) * omega[None, ..., None]).reshape(
+            6, half, 2, half, 2, -1).sum(axis=(2, 4))
+        omega = omega.reshape(half, 2, half, 2).sum(axis=(1, 3))
+        levels.append((weighted / omega[None, ..., None]).astype(np.float32))
+        size = half
+    return levels
+
+
+def bordered_pyramid(chain: list[np.ndarray], basis: np.ndarray) -> BorderedPyramid:
+    """A cube's mip chain (``openexr`` faces) with a one-texel seamless border on each face.
 
     A border texel holds the map seen along its centre's direction on the
     face's extended plane, read by the seamless bilinear sampler
     (:func:`envmap.convert.sample`) from the same level.
     """
     from ..convert import sample
-    from ..sampling.mipmap import cube_mip_chain
 
-    basis = cube.projection.tables(cube.image.shape[:2]).basis
     parts, sizes = [], []
-    for level in cube_mip_chain(cube.pixels):
+    for level in chain:
         size = level.shape[1]
         edge = size + 2
         bordered = np.zeros((6, edge, edge, level.shape[-1]), dtype=np.float32)
@@ -118,7 +144,7 @@ def bordered_pyramid(cube: EnvironmentMap) -> BorderedPyramid:
         b = 2.0 * (rows - 0.5) / size - 1.0
         dirs = (basis[:, None, 0] + a[None, :, None] * basis[:, None, 1]
                 - b[None, :, None] * basis[:, None, 2])                 # (6, R, 3)
-        level_map = EnvironmentMap(level, "faces", cube.preset)
+        level_map = EnvironmentMap(level, "faces", "openexr")
         bordered[:, rows, cols] = sample(level_map, dirs)
         parts.append(bordered.reshape(-1))
         sizes.append(size)
@@ -134,9 +160,10 @@ class Split:
     Attributes
     ----------
     cube : EnvironmentMap
-        The map as a power-of-two cube, every value at most ``threshold``.
+        The map, every value clamped to at most ``threshold``, as a
+        power-of-two ``faces`` cube (``openexr``).
     dirs : (K, 3) float64
-        Centres of the texels that were above it.
+        Centres of the input's texels that were above it.
     values : (K, C) float64
         What was taken off them.
     omega : (K,) float64
@@ -144,6 +171,10 @@ class Split:
     threshold : float
     pyramid : BorderedPyramid
         Of ``cube``.
+    chain : list of (6, n, n, C) float32
+        The mip chain of ``cube`` (clamped).
+    full_chain : list of (6, n, n, C) float32
+        The mip chain of ``cube`` with the remainder added back.
     """
 
     cube: EnvironmentMap
@@ -152,57 +183,89 @@ class Split:
     omega: np.ndarray
     threshold: float
     pyramid: BorderedPyramid
+    chain: list
+    full_chain: list
 
 
-def prepared_source(env: EnvironmentMap, quality: str) -> EnvironmentMap:
-    """The map as a power-of-two cube (:func:`envmap.ibl._source.source_cube`), made once per map."""
-    cached = _SOURCES.get(env)
-    if cached is not None and quality in cached:
-        return cached[quality]
-    cube = source_cube(env, quality)
-    _SOURCES.setdefault(env, {})[quality] = cube
-    return cube
-
-
-def split_bright(cube: EnvironmentMap) -> Split:
-    """Split off the texels above :data:`BRIGHT_FACTOR` x the mean (at most :data:`BRIGHT_MAX`).
-
-    A sun of 1e4 over a few texels would make the importance samples that hit
-    it fireflies and those that miss it lose its energy; summed exactly over
-    its texels, it does neither, and the clamped rest has a small variance.
-    """
-    pixels = cube.pixels
-    omega = cube.solid_angles()
-    flux = (pixels.astype(np.float64) * omega[..., None]).reshape(-1, cube.channels).sum(0)
-    mean = float(np.max(flux)) / (4.0 * math.pi)
-    peak = pixels.reshape(-1, cube.channels).max(axis=1)
-    threshold = BRIGHT_FACTOR * mean
+def _bright_texels(env: EnvironmentMap) -> tuple[np.ndarray, float]:
+    """Flat indices of the input's texels above the threshold, and the threshold."""
+    flat = env.pixels.reshape(-1, env.channels)
+    peak = np.where(np.isfinite(flat), flat, 0.0).max(axis=1)
+    threshold = BRIGHT_FACTOR * float(np.max(env.flux())) / (4.0 * math.pi)
     if np.count_nonzero(peak > threshold) > BRIGHT_MAX:
         threshold = float(np.partition(peak, peak.size - BRIGHT_MAX - 1)[peak.size - BRIGHT_MAX - 1])
-    bright = np.flatnonzero(peak > threshold)
-    if threshold <= 0.0 or bright.size == 0:
-        empty = np.zeros((0, 3)), np.zeros((0, cube.channels)), np.zeros(0)
-        return Split(cube, *empty, threshold, bordered_pyramid(cube))
-    flat = pixels.reshape(-1, cube.channels)
-    clamped = np.minimum(flat, np.float32(threshold))
-    dirs, _ = cube.directions()
-    dirs = dirs.reshape(-1, 3)[bright].astype(np.float64)
-    dirs /= np.linalg.norm(dirs, axis=1, keepdims=True)
-    values = (flat[bright].astype(np.float64) - clamped[bright])
-    rest = cube.with_pixels(clamped.reshape(pixels.shape), "faces", cube.preset)
-    return Split(rest, np.ascontiguousarray(dirs), np.ascontiguousarray(values),
-                 np.ascontiguousarray(omega.reshape(-1)[bright], dtype=np.float64), threshold,
-                 bordered_pyramid(rest))
+    if not threshold > 0.0:
+        return np.zeros(0, np.int64), threshold
+    return np.flatnonzero(peak > threshold), threshold
+
+
+def _cube_texels(dirs: np.ndarray, basis: np.ndarray, axis_cell: np.ndarray, size: int
+                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(face, row, column) of the texels of a ``faces`` cube of edge ``size`` holding ``dirs``."""
+    major = np.argmax(np.abs(dirs), axis=1)
+    negative = dirs[np.arange(dirs.shape[0]), major] < 0
+    face = axis_cell[2 * major + negative]
+    frames = basis[face]                                               # (K, 3, 3)
+    along = np.einsum("kj,kj->k", dirs, frames[:, 0])
+    a = np.einsum("kj,kj->k", dirs, frames[:, 1]) / along
+    b = -np.einsum("kj,kj->k", dirs, frames[:, 2]) / along
+    col = np.clip(np.floor((a + 1) * 0.5 * size), 0, size - 1).astype(np.int64)
+    row = np.clip(np.floor((b + 1) * 0.5 * size), 0, size - 1).astype(np.int64)
+    return face, row, col
+
+
+def split_bright(env: EnvironmentMap, quality: str) -> Split:
+    """Split off the input's texels above :data:`BRIGHT_FACTOR` x its mean radiance.
+
+    A sun of 1e4 over a few texels would make the importance samples that hit
+    it fireflies and those that miss it lose its energy, and resampling it
+    into a cube would move its energy; taken off the input (at most
+    :data:`BRIGHT_MAX` texels, at their own directions and exact solid
+    angles) and summed exactly, it does neither, and the clamped rest, which
+    is resampled and sampled, has a small variance.  Level 0 gets the
+    remainder back, added to the cube texels that hold those directions
+    (flux kept).
+    """
+    bright, threshold = _bright_texels(env)
+    flat = env.pixels.reshape(-1, env.channels)
+    if bright.size:
+        height, width = env.image.shape[:2]
+        row, col = np.divmod(bright, width)
+        uv = np.stack([(col + 0.5) / width, (row + 0.5) / height], axis=1)
+        dirs, valid = env.projection.to_direction(uv, (height, width))
+        omega = env.solid_angles().reshape(-1)[bright]
+        keep = valid & (omega > 0)
+        bright, dirs, omega = bright[keep], dirs[keep], omega[keep]
+        values = flat[bright].astype(np.float64)
+        values = np.where(np.isfinite(values), values, 0.0) - np.minimum(values, threshold)
+        clamped = env.with_pixels(np.minimum(env.pixels, np.float32(threshold)), env.layout,
+                                  env.preset)
+    else:
+        dirs, values, omega = np.zeros((0, 3)), np.zeros((0, env.channels)), np.zeros(0)
+        clamped = env
+    cube = source_cube(clamped, quality)
+    tables = cube.projection.tables(cube.image.shape[:2])
+    chain = face_chain(cube.pixels)
+    full = cube.pixels.copy()
+    if bright.size:
+        face, row, col = _cube_texels(dirs, tables.basis, tables.axis_cell, cube.size)
+        texel_omega = cube_texel_solid_angles(cube.size)[row, col]
+        np.add.at(full, (face, row, col), (values * (omega / texel_omega)[:, None]).astype(
+            np.float32))
+    full_chain = face_chain(full) if bright.size else chain
+    return Split(cube, np.ascontiguousarray(dirs, dtype=np.float64),
+                 np.ascontiguousarray(values, dtype=np.float64),
+                 np.ascontiguousarray(omega, dtype=np.float64), threshold,
+                 bordered_pyramid(chain, tables.basis), chain, full_chain)
 
 
 def prepared_split(env: EnvironmentMap, quality: str) -> Split:
-    """:func:`split_bright` of :func:`prepared_source`, made once per map."""
+    """:func:`split_bright` of a map, made once per map and quality."""
     cached = _SOURCES.get(env)
-    key = ("split", quality)
-    if cached is not None and key in cached:
-        return cached[key]
-    split = split_bright(prepared_source(env, quality))
-    _SOURCES.setdefault(env, {})[key] = split
+    if cached is not None and quality in cached:
+        return cached[quality]
+    split = split_bright(env, quality)
+    _SOURCES.setdefault(env, {})[quality] = split
     return split
 
 
@@ -273,15 +336,18 @@ def _level_zero(env: EnvironmentMap, face: int, preset: str, quality: str, exact
                 ) -> np.ndarray:
     """The map itself at ``face``: a mip of the source cube when one has that size, else a
     conversion (always a conversion for the exact mode)."""
-    from ..sampling.mipmap import cube_mip_chain
+    from ..projections.cube import rearrangement
 
     if not exact:
-        cube = prepared_source(env, quality)
-        if face <= cube.size and not face & (face - 1):
-            count = cube.size.bit_length() - face.bit_length() + 1
-            level = cube_mip_chain(cube.pixels, count)[-1]
-            return EnvironmentMap(level, "faces", "openexr").convert(
-                "faces", preset=preset).pixels
+        split = prepared_split(env, quality)
+        size = split.cube.size
+        if face <= size and not face & (face - 1):
+            level = split.full_chain[size.bit_length() - face.bit_length()]
+            if preset == "openexr":
+                return level
+            index, _ = rearrangement("faces", "openexr", "faces", preset, face)
+            flat = level.reshape(-1, level.shape[-1])
+            return flat[index.ravel()].reshape(level.shape)
     return env.convert("faces", size=face, preset=preset, quality=quality, nan="zero").pixels
 
 
@@ -300,11 +366,8 @@ def _summed(split: Split, dirs: np.ndarray, roughness: float, face: int) -> np.n
     plus the bright remainder summed at full resolution."""
     from ..kernels.ibl import GGX_LOBE, lobe_sums
     from ..kernels.jit import threads_for
-    from ..sampling.mipmap import cube_mip_chain
 
-    cube = split.cube
-    levels = cube.size.bit_length() - face.bit_length() + 1
-    small = cube_mip_chain(cube.pixels, levels)[-1] if levels > 1 else cube.pixels
+    small = split.chain[split.cube.size.bit_length() - face.bit_length()]
     src_dirs = cube_directions(face, "openexr")
     omega = cube_texel_solid_angles(face)
     omega = np.ascontiguousarray(np.broadcast_to(omega, (6, face, face)).reshape(-1),

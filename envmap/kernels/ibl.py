@@ -30,6 +30,10 @@ GGX_LOBE = 1
 GGX_SUM_LOBE = 2
 """Lobe code of :func:`lobe_sums`: sum L D_GGX(h) max(0, r.l) omega, not normalised."""
 
+POWER_LOBE = 3
+"""Lobe code of :func:`lobe_sums`: max(0, r.l)^p normalised by its own sum (``alpha`` is p;
+the Phong-type lobes of other prefilters, to score them on their own terms)."""
+
 GOLDEN_FRACTION = 0.6180339887498949
 """Fractional part of the golden ratio: texel n's sample set turns by 2 pi frac(n x this)."""
 
@@ -72,7 +76,8 @@ def lobe_sums(out_dirs, src_dirs, src_values, src_omega, alpha, lobe, out):
     lobe : int
         :data:`COSINE_LOBE` (out = sum L max(0, n.l) omega / pi) or
         :data:`GGX_LOBE` (out = sum L D max(0, r.l) omega / sum D max(0, r.l) omega)
-        or :data:`GGX_SUM_LOBE` (the numerator alone).
+        or :data:`GGX_SUM_LOBE` (the numerator alone) or :data:`POWER_LOBE`
+        (out = sum L c^alpha omega / sum c^alpha omega, c = max(0, r.l)).
     out : (N, C) float64
         Written.
     """
@@ -89,7 +94,9 @@ def lobe_sums(out_dirs, src_dirs, src_values, src_omega, alpha, lobe, out):
             c = x * src_dirs[m, 0] + y * src_dirs[m, 1] + z * src_dirs[m, 2]
             if c <= 0.0:
                 continue
-            if lobe != COSINE_LOBE:
+            if lobe == POWER_LOBE:
+                weight = c ** alpha * src_omega[m]
+            elif lobe != COSINE_LOBE:
                 weight = ggx_d(math.sqrt(0.5 * (1.0 + c)), alpha2) * c * src_omega[m]
             else:
                 weight = c * src_omega[m]
@@ -99,7 +106,7 @@ def lobe_sums(out_dirs, src_dirs, src_values, src_omega, alpha, lobe, out):
         scale = 1.0
         if lobe == COSINE_LOBE:
             scale = 1.0 / math.pi
-        elif lobe == GGX_LOBE:
+        elif lobe == GGX_LOBE or lobe == POWER_LOBE:
             scale = 1.0 / total if total > 0.0 else 0.0
         for ch in range(channels):
             out[n, ch] *= scale
@@ -203,14 +210,46 @@ def prefilter_gather(levels, offsets, sizes, basis, axis_cell, out_dirs, samples
                 out[n, ch] /= total
 
 
+@jit
+def sample_visible_normal(vx, vz, alpha, u1, u2):
+    """A GGX half vector drawn from the visible normals of v = (vx, 0, vz) (Heitz 2018).
+
+    Returns (hx, hy, hz), unit, with pdf G1(v) max(0, v.h) D(h) / n.v.
+    """
+    sx = alpha * vx
+    sz = vz
+    norm = math.sqrt(sx * sx + sz * sz)
+    sx /= norm
+    sz /= norm
+    # T1 = (0, 1, 0) (v lies in the xz plane), T2 = cross(Vh, T1)
+    t2x = -sz
+    t2z = sx
+    radius = math.sqrt(u1)
+    phi = 2.0 * math.pi * u2
+    p1 = radius * math.cos(phi)
+    p2 = radius * math.sin(phi)
+    blend = 0.5 * (1.0 + sz)
+    p2 = (1.0 - blend) * math.sqrt(max(0.0, 1.0 - p1 * p1)) + blend * p2
+    p3 = math.sqrt(max(0.0, 1.0 - p1 * p1 - p2 * p2))
+    nx = p2 * t2x + p3 * sx
+    ny = p1
+    nz = p2 * t2z + p3 * sz
+    hx = alpha * nx
+    hy = alpha * ny
+    hz = max(0.0, nz)
+    norm = math.sqrt(hx * hx + hy * hy + hz * hz)
+    return hx / norm, hy / norm, hz / norm
+
+
 @jit_parallel
-def dfg_integrate(cos_v, alpha, hammersley, multiscatter, out):
-    """The split sum's DFG terms by GGX importance sampling, in float64.
+def dfg_integrate(cos_v, alpha, points, multiscatter, out):
+    """The split sum's DFG terms by sampling GGX's visible normals, in float64.
 
     With Smith's height-correlated visibility V = 0.5 / (n.l sqrt(n.v^2 (1 -
-    a^2) + a^2) + n.v sqrt(n.l^2 (1 - a^2) + a^2)) and Schlick's Fresnel
-    weight Fc = (1 - v.h)^5, each sample h ~ D(h) n.h gives
-    w = 4 V n.l v.h / n.h.
+    a^2) + a^2) + n.v sqrt(n.l^2 (1 - a^2) + a^2)), G1(v) = 2 n.v / (n.v +
+    sqrt(a^2 + (1 - a^2) n.v^2)) and Schlick's Fresnel weight
+    Fc = (1 - v.h)^5, each sample h drawn from the visible normals (pdf
+    G1(v) v.h D / n.v) gives the bounded weight w = 4 V n.l n.v / G1(v).
 
     Parameters
     ----------
@@ -218,7 +257,7 @@ def dfg_integrate(cos_v, alpha, hammersley, multiscatter, out):
         n.v of each column.
     alpha : (J,) float64
         GGX alpha of each row.
-    hammersley : (S, 2) float64
+    points : (S, 2) float64
         Points in [0, 1)^2.
     multiscatter : bool
         False: channels (scale, bias) = mean((1 - Fc) w), mean(Fc w).
@@ -227,27 +266,25 @@ def dfg_integrate(cos_v, alpha, hammersley, multiscatter, out):
     out : (J, I, 2) float64
         Written.
     """
-    count = hammersley.shape[0]
+    count = points.shape[0]
     for j in prange(alpha.shape[0]):
-        a2 = alpha[j] * alpha[j]
+        a = alpha[j]
+        a2 = a * a
         for i in range(cos_v.shape[0]):
             nv = cos_v[i]
             vx = math.sqrt(1.0 - nv * nv)
+            lambda_v = math.sqrt(a2 + (1.0 - a2) * nv * nv)
+            g1 = 2.0 * nv / (nv + lambda_v)
             first = 0.0
             second = 0.0
             for s in range(count):
-                u1 = hammersley[s, 0]
-                phi = 2.0 * math.pi * hammersley[s, 1]
-                nh = math.sqrt((1.0 - u1) / (1.0 + (a2 - 1.0) * u1))
-                sh = math.sqrt(max(0.0, 1.0 - nh * nh))
-                hx = sh * math.cos(phi)
-                vh = vx * hx + nv * nh
-                nl = 2.0 * vh * nh - nv
+                hx, _, hz = sample_visible_normal(vx, nv, a, points[s, 0], points[s, 1])
+                vh = vx * hx + nv * hz
+                nl = 2.0 * vh * hz - nv
                 if nl <= 0.0 or vh <= 0.0:
                     continue
-                vis = 0.5 / (nl * math.sqrt(nv * nv * (1.0 - a2) + a2)
-                             + nv * math.sqrt(nl * nl * (1.0 - a2) + a2))
-                w = 4.0 * vis * nl * vh / nh
+                vis = 0.5 / (nl * lambda_v + nv * math.sqrt(nl * nl * (1.0 - a2) + a2))
+                w = 4.0 * vis * nl * nv / g1
                 fc = (1.0 - vh) ** 5
                 if multiscatter:
                     first += fc * w
