@@ -19,7 +19,13 @@ from .projections.registry import LayoutName
 from .rotation import RotationLike, as_rotation
 from .sampling.buffers import output_buffer
 from .sampling.mipmap import build_pyramid, single_level
-from .sampling.plan import BAND_TEXELS, compute_plan_rows, plan_for, plan_is_cacheable
+from .sampling.plan import (
+    BAND_TEXELS,
+    PLAN_BYTES_PER_TEXEL,
+    compute_plan_rows,
+    plan_for,
+    plan_is_cacheable,
+)
 from .sampling.quality import (
     FILTERS,
     NAN_POLICIES,
@@ -30,7 +36,7 @@ from .sampling.quality import (
     QualityName,
     get_quality,
 )
-from .sampling.supersample import resample_supersampled
+from .sampling.supersample import STENCIL_BYTES_PER_TEXEL, resample_supersampled
 
 if TYPE_CHECKING:
     from .environment import EnvironmentMap
@@ -285,12 +291,14 @@ def check_convert(
 def _check_resources(env: EnvironmentMap, target, to: str, size: int, supersample: int) -> None:
     """Refuse, before anything is allocated, a conversion beyond memory or sample bounds.
 
-    The output (float32) and a sampling plan of 8 bytes a texel, or a
-    pyramid a third the size of the source, are what a conversion allocates.
+    The output (float32) and a sampling plan (8 bytes a texel for one tap,
+    about 20 for supersampled stencils), or a pyramid a third the size of
+    the source, are what a conversion allocates.
     """
     height, width = target.image_shape(size)
     texels = height * width
-    needed = texels * env.channels * 4 + max(texels * 8, env.pixels.nbytes // 3)
+    plan = texels * (PLAN_BYTES_PER_TEXEL if supersample == 1 else STENCIL_BYTES_PER_TEXEL)
+    needed = texels * env.channels * 4 + max(plan, env.pixels.nbytes // 3)
     check_memory(needed, f"a {to} of size {size} ({width}x{height}, {env.channels} channels)")
     check_supersample(supersample, texels)
 
@@ -346,7 +354,8 @@ def _resample_image(env, image, *, same_image, target, size, rotation, filter_co
             out = resample_supersampled(image, source, target, (height, width),
                                         np.ascontiguousarray(rotation.T), supersample,
                                         adaptive, alpha, fill, bands, report,
-                                        numba.get_num_threads(), metric)
+                                        numba.get_num_threads(), metric,
+                                        cache=subset is None)
         return out, _all_finite(out)
     # a lat-long read into square texels: rows filtered along their length (the
     # kernel then picks levels by the rows' height)

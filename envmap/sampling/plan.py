@@ -14,19 +14,21 @@ import threading
 from collections import OrderedDict
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
 from ..conventions import LATLONG
 from ..projections import Projection
 
-__all__ = ["SamplingPlan", "plan_for", "plan_is_cacheable", "clear_plans", "PLAN_CACHE_BYTES",
+__all__ = ["SamplingPlan", "plan_for", "cached_plan", "plan_is_cacheable", "clear_plans", "PLAN_CACHE_BYTES",
            "BAND_TEXELS"]
 
 PLAN_BYTES_PER_TEXEL = 8
 """An int32 tap code and two uint16 fractions (plus the short list of leftovers)."""
-PLAN_CACHE_BYTES = 256 * 2**20
-"""Most bytes that cached plans may hold together."""
+PLAN_CACHE_BYTES = 512 * 2**20
+"""Most bytes that cached plans may hold together: two supersampled plans of
+4096 x 2048 <-> 1024^2 faces (115-145 MB each), or many one-tap ones."""
 BAND_TEXELS = 2**20
 """Texels per band when a plan is too large to cache."""
 
@@ -67,7 +69,8 @@ class SamplingPlan:
                             self.leftovers[first:last] - start * width)
 
 
-_CACHE: OrderedDict[tuple, SamplingPlan] = OrderedDict()
+_CACHE: OrderedDict[tuple, Any] = OrderedDict()
+"""Plans by geometry: :class:`SamplingPlan` and the supersampled kinds' (``nbytes`` each)."""
 _LOCK = threading.Lock()
 
 
@@ -197,6 +200,32 @@ def plan_is_cacheable(target_shape) -> bool:
     """Whether the plan of a destination this large may be kept (half the cache at most)."""
     height, width = target_shape[:2]
     return PLAN_BYTES_PER_TEXEL * height * width <= PLAN_CACHE_BYTES // 2
+
+
+def cached_plan(source: Projection, source_shape, target: Projection, target_shape,
+                src_from_dst: np.ndarray, variant: tuple, bytes_per_texel: int, build):
+    """A geometry's plan of some kind from the cache, built by ``build()`` if needed.
+
+    ``variant`` tells plans of one geometry apart (their kind and settings);
+    ``bytes_per_texel`` estimates a plan's size: a plan that would take more
+    than half the cache is not kept (None: the caller plans in bands).  The
+    plan (any object with ``nbytes``) must not be changed once built.
+    """
+    height, width = target_shape[:2]
+    if bytes_per_texel * height * width > PLAN_CACHE_BYTES // 2:
+        return None
+    key = _key(source, source_shape, target, target_shape, src_from_dst) + variant
+    with _LOCK:
+        plan = _CACHE.get(key)
+        if plan is not None:
+            _CACHE.move_to_end(key)
+            return plan
+    plan = build()
+    with _LOCK:
+        _CACHE[key] = plan
+        while sum(p.nbytes for p in _CACHE.values()) > PLAN_CACHE_BYTES:
+            _CACHE.popitem(last=False)
+    return plan
 
 
 def plan_for(source: Projection, source_shape, target: Projection, target_shape,

@@ -14,11 +14,15 @@ from __future__ import annotations
 import threading
 from collections.abc import Callable, Sequence
 from concurrent.futures import ThreadPoolExecutor
+from dataclasses import dataclass
 
 import numpy as np
 
+from ..conventions import CUBE
+from ..kernels.codes import NO_CELL
 from ..projections import Projection
-from .plan import LATLONG, latlong_angles, plan_entries
+from .buffers import output_buffer
+from .plan import LATLONG, cached_plan, latlong_angles, plan_entries
 
 __all__ = ["resample_supersampled", "BATCH_SAMPLES"]
 
@@ -27,13 +31,26 @@ BATCH_SAMPLES = 2**15
 has more samples than that)."""
 PIECE_TEXELS = 2**18
 """Texels whose counts are taken and grouped at a time (a few bytes each)."""
+FOOTPRINT_TARGETS = (LATLONG, CUBE)
+"""Destinations whose texels are sampled through their corners' footprints
+(``envmap.kernels.footprints``); disks keep the staged samples (their rim rule)."""
+FOOTPRINT_MIN_WIDTH = 128
+"""Smallest destination (as the width of a lat-long of its texels' size: faces
+of 32) sampled through footprints: texels of at most 2.8 degrees, where the
+patch's positions are within 1e-3 texel of the exact ones (3e-3 at faces of 8;
+tests/test_footprints.py).  Smaller ones are cheap exactly."""
+STENCIL_BYTES_PER_TEXEL = 20
+"""About what a stencil plan holds per texel (a base, a shape, some 7 weights)."""
+FOOTPRINT_ROWS = 16
+"""Destination rows per footprint task (a thread's share of a piece)."""
 
 
 def resample_supersampled(image: np.ndarray, source: Projection, target: Projection,
                           shape: tuple[int, int], src_from_dst: np.ndarray, supersample: int,
                           adaptive: np.ndarray, alpha: int, fill: float,
                           bands: Sequence[tuple[int, int]], report: Callable[[int], None],
-                          threads: int, metric: bool = False) -> np.ndarray:
+                          threads: int, metric: bool = False, cache: bool = True
+                          ) -> np.ndarray:
     """Means of k x k bilinear samples per texel, without mip levels.
 
     Parameters
@@ -75,7 +92,14 @@ def resample_supersampled(image: np.ndarray, source: Projection, target: Project
     dst_tables = target.tables((height, width))
     src_layout = layout_of(source.kind, image.shape, src_tables)
     dst_layout = layout_of(target.kind, (height, width), dst_tables)
-    out = np.zeros((height, width, channels), dtype=np.float32)
+    equivalent_width = width if target.kind == LATLONG else 4 * dst_layout.face_size
+    footprints = target.kind in FOOTPRINT_TARGETS and equivalent_width >= FOOTPRINT_MIN_WIDTH
+    whole_output = sum(stop - start for start, stop in bands) == height
+    if footprints and whole_output:
+        # every texel is written (stencils, fills, the staged ones zeroed first)
+        out = output_buffer((height, width, channels))
+    else:
+        out = np.zeros((height, width, channels), dtype=np.float32)
     scratch = threading.local()
     terms = _latlong_terms(target, height, width, supersample, adaptive)
 
@@ -116,18 +140,39 @@ def resample_supersampled(image: np.ndarray, source: Projection, target: Project
                                    alpha, fill, out, metric, tap_roots, dst_layout,
                                    terms[count][1])
 
+    def stage(pool, texels: np.ndarray) -> None:
+        counts = np.full(texels.size, supersample, dtype=np.uint16)
+        if supersample == 0:
+            list(pool.map(count_batch, [
+                (texels[i:i + BATCH_SAMPLES], counts[i:i + BATCH_SAMPLES])
+                for i in range(0, texels.size, BATCH_SAMPLES)]))
+        list(pool.map(run_batch, _batches(counts, texels)))
+
+    footprints = _Footprints(image, source, target, shape, src_from_dst, supersample,
+                             adaptive, metric, tap_roots, src_layout,
+                             dst_layout) if footprints else None
     rows_per_piece = max(1, PIECE_TEXELS // width)
     with ThreadPoolExecutor(max_workers=max(1, threads)) as pool:
+        whole = None
+        if footprints is not None and cache:
+            key = ("stencils", supersample, tuple(adaptive), metric)
+            whole = cached_plan(source, image.shape, target, shape, src_from_dst, key,
+                                STENCIL_BYTES_PER_TEXEL,
+                                lambda: footprints.plan(pool, 0, height, max(1, threads)))
         for start, stop in bands:
             for first in range(start, stop, rows_per_piece):
                 last = min(first + rows_per_piece, stop)
-                texels = np.arange(first * width, last * width, dtype=np.int64)
-                counts = np.full(texels.size, supersample, dtype=np.uint16)
-                if supersample == 0:
-                    list(pool.map(count_batch, [
-                        (texels[i:i + BATCH_SAMPLES], counts[i:i + BATCH_SAMPLES])
-                        for i in range(0, texels.size, BATCH_SAMPLES)]))
-                list(pool.map(run_batch, _batches(counts, texels)))
+                if footprints is None:
+                    stage(pool, np.arange(first * width, last * width, dtype=np.int64))
+                    continue
+                if whole is not None:
+                    plan = whole.rows(first, last)
+                else:
+                    plan = footprints.plan(pool, first, last, max(1, threads))
+                footprints.apply(plan, first, out, alpha, fill)
+                if plan.staged.size:
+                    out.reshape(-1, channels)[plan.staged] = 0.0
+                    stage(pool, plan.staged)
             report(stop - start)
     return out
 
@@ -172,3 +217,164 @@ def _batches(counts: np.ndarray, texels: np.ndarray) -> list[tuple[int, np.ndarr
         batches += [(int(count), chosen[i:i + per_batch])
                     for i in range(0, chosen.size, per_batch)]
     return batches
+
+
+@dataclass(frozen=True)
+class StencilPlan:
+    """Where and with what weights each destination texel reads its source.
+
+    Attributes
+    ----------
+    bases : (H, W) int32
+        Flat index (row * Ws + column) of each texel's window's top-left
+        texel, or ``FILL_TEXEL`` / ``STAGED_TEXEL``
+        (``envmap.kernels.footprints``).
+    shapes : (H, W) uint8
+        (window height - 1) * 16 + (window width - 1).
+    weights : (m,) uint16
+        The windows' weights in steps of 1 / 65535, row by row.
+    tile_offsets : (H, ceil(W / TILE_COLUMNS)) int64
+        Where the weights of texel (row, t * TILE_COLUMNS) begin.
+    staged : (K,) int64
+        Flat indices of the texels the staged path computes.
+    """
+
+    bases: np.ndarray
+    shapes: np.ndarray
+    weights: np.ndarray
+    tile_offsets: np.ndarray
+    staged: np.ndarray
+
+    @property
+    def nbytes(self) -> int:
+        """Memory the plan holds."""
+        return int(sum(a.nbytes for a in (self.bases, self.shapes, self.weights,
+                                          self.tile_offsets, self.staged)))
+
+    def rows(self, first: int, last: int) -> StencilPlan:
+        """The plan of rows [first, last) of a whole plan (views; the weights whole)."""
+        width = self.bases.shape[1]
+        low, high = np.searchsorted(self.staged, [first * width, last * width])
+        return StencilPlan(self.bases[first:last], self.shapes[first:last], self.weights,
+                           self.tile_offsets[first:last], self.staged[low:high])
+
+
+class _Footprints:
+    """Stencil plans of a lat-long or cube destination, and their blend.
+
+    The stages of ``envmap.kernels.footprints``: the corners of a piece of
+    rows, their arc tangents on a lat-long source, then each texel's stencil;
+    the texels the stencils leave (beside lat-long poles, across seams and
+    cube edges) go to the staged path.
+    """
+
+    def __init__(self, image, source, target, shape, src_from_dst, supersample, adaptive,
+                 metric, tap_roots, src_layout, dst_layout) -> None:
+        height, width = shape
+        self.image, self.source, self.target = image, source, target
+        self.src_from_dst = src_from_dst
+        self.supersample, self.adaptive = supersample, adaptive
+        self.metric, self.tap_roots = metric, tap_roots
+        self.src_layout, self.dst_layout = src_layout, dst_layout
+        self.height, self.width = height, width
+        if target.kind == LATLONG:
+            self.face = height
+            self.columns = width + 1
+            self.corner_rows = height + 1
+            self.lon_table = _sin_cos(np.pi * (1.0 - 2.0 * np.arange(width + 1) / width))
+            self.lat_table = _sin_cos(np.pi * (0.5 - np.arange(height + 1) / height))
+        else:
+            self.face = dst_layout.face_size
+            self.columns = width + dst_layout.grid.shape[1]
+            self.corner_rows = height + dst_layout.grid.shape[0]
+            self.lon_table = self.lat_table = np.empty((1, 2))
+        self.src_sines = _sin_cos(np.pi * np.arange(image.shape[0] + 1) / image.shape[0])
+        self.dst_sines = _sin_cos(np.pi * np.arange(height + 1) / height)
+
+    def corner_row(self, row: int) -> int:
+        """The first corner row of destination row ``row``."""
+        return row + (row // self.face if self.target.kind == CUBE else 0)
+
+    def plan(self, pool, first: int, last: int, threads: int) -> StencilPlan:
+        """The stencils of destination rows [first, last) (rows and offsets from ``first``)."""
+        from ..kernels import footprints as kernels
+
+        # the corners of rows [first, last), and a row of them either side for
+        # the curvature (where the image has one)
+        low = max(self.corner_row(first) - 1, 0)
+        high = min(self.corner_row(last - 1) + 2, self.corner_rows - 1)
+        count = (high - low + 1) * self.columns
+        xyz = np.empty((count, 3))
+        angles = np.empty((2, count))
+        cols = np.empty(count)
+        rows_ = np.empty(count)
+        faces = np.zeros(count, dtype=np.int64)
+        latlong_source = self.source.kind == LATLONG
+        step = max(1, -(-(high - low + 1) // threads))
+
+        def corners(chunk: int) -> None:
+            stop = min(chunk + step, high - low + 1)
+            lo, hi = chunk * self.columns, stop * self.columns
+            kernels.corner_directions(self.dst_layout, self.src_from_dst, low + chunk,
+                                      self.columns, self.lon_table, self.lat_table, xyz[lo:hi])
+            if latlong_source:
+                lon, lat = latlong_angles(xyz[lo:hi], angles[:, lo:hi])
+                np.multiply(lon, -self.image.shape[1] / (2.0 * np.pi), out=cols[lo:hi])
+                cols[lo:hi] += 0.5 * self.image.shape[1]
+                np.multiply(lat, -self.image.shape[0] / np.pi, out=rows_[lo:hi])
+                rows_[lo:hi] += 0.5 * self.image.shape[0]
+                faces[lo:hi][np.isnan(lon)] = NO_CELL
+            else:
+                kernels.cube_corner_points(self.src_layout, xyz[lo:hi], cols[lo:hi],
+                                           rows_[lo:hi], faces[lo:hi])
+
+        list(pool.map(corners, range(0, high - low + 1, step)))
+        density, fewest, most = (float(self.adaptive[0]), int(self.adaptive[1]),
+                                 int(self.adaptive[2]))
+        rows = last - first
+        bases = np.empty((rows, self.width), dtype=np.int32)
+        shapes = np.empty((rows, self.width), dtype=np.uint8)
+        ends = np.empty(rows, dtype=np.int64)  # each task's, from its own start
+
+        def stencils(task: tuple[int, int]) -> np.ndarray:
+            start, stop = task
+            weights = np.empty((stop - start) * self.width * kernels.MAX_CELLS, dtype=np.uint16)
+            scratch = np.empty(kernels.MAX_CELLS)
+            used = kernels.footprint_stencils(
+                self.src_layout, self.dst_layout, cols, rows_, faces, low,
+                self.columns, start, stop, self.supersample, density, fewest, most,
+                self.metric, self.tap_roots, self.src_sines, self.dst_sines,
+                bases[start - first:stop - first], shapes[start - first:stop - first],
+                weights, ends[start - first:stop - first], scratch)
+            return weights[:used].copy()
+
+        tasks = [(a, min(a + FOOTPRINT_ROWS, last)) for a in range(first, last, FOOTPRINT_ROWS)]
+        pieces = list(pool.map(stencils, tasks))
+        weights = np.concatenate(pieces) if pieces else np.empty(0, dtype=np.uint16)
+        staged = np.flatnonzero(bases.reshape(-1) == kernels.STAGED_TEXEL) + first * self.width
+        return StencilPlan(bases, shapes, weights, _tile_offsets(bases, shapes), staged)
+
+    def apply(self, plan: StencilPlan, first: int, out: np.ndarray, alpha: int,
+              fill: float) -> None:
+        """Blend ``plan`` (of rows from ``first``) of the source into ``out``."""
+        from ..kernels import footprints as kernels
+
+        kernels.apply_stencils(self.image.reshape(-1), self.image.shape[1], plan.bases,
+                               plan.shapes, plan.weights, plan.tile_offsets, first, alpha,
+                               float(fill), out)
+
+
+def _tile_offsets(bases: np.ndarray, shapes: np.ndarray) -> np.ndarray:
+    """(H, ceil(W / TILE_COLUMNS)) int64: where each tile row's weights begin."""
+    from ..kernels.footprints import TILE_COLUMNS
+
+    cells = ((shapes & 15).astype(np.int64) + 1) * ((shapes >> 4).astype(np.int64) + 1)
+    cells[bases < 0] = 0
+    ends = np.cumsum(cells.reshape(-1)).reshape(cells.shape)
+    starts = ends - cells
+    return np.ascontiguousarray(starts[:, ::TILE_COLUMNS])
+
+
+def _sin_cos(angles: np.ndarray) -> np.ndarray:
+    """(n, 2) float64 of (sin, cos) of ``angles``."""
+    return np.ascontiguousarray(np.stack([np.sin(angles), np.cos(angles)], axis=1))
