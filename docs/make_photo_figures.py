@@ -66,10 +66,10 @@ def read_bracket():
 
 
 def figure_bracket(files, images, times) -> None:
-    fig, axes = plt.subplots(1, len(images), figsize=(3.2 * len(images), 2.7))
+    fig, axes = plt.subplots(1, len(images), figsize=(3.2 * len(images), 3.1))
     for ax, path, image, t in zip(axes, files, images, times):
         ax.imshow(image)
-        ax.set_title(f"{path.name}\n1/{round(1 / t)} s", fontsize=9)
+        ax.set_title(f"{path.name}\n{'1' if t >= 1 else f'1/{round(1 / t)}'} s", fontsize=9)
         ax.axis("off")
     fig.tight_layout()
     fig.savefig(IMAGES / "photo_bracket.png", dpi=80)
