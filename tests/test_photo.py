@@ -268,3 +268,33 @@ def test_unwrap_reports_progress_by_bands_of_rows(off_centre):
            size=512, progress=lambda done, total: calls.append((done, total)))
     assert len(calls) > 1 and calls[-1] == (256, 256)
     assert [done for done, _ in calls] == sorted(done for done, _ in calls)
+
+
+def test_exif_focal_plane_resolution_gives_the_focal_length_in_pixels():
+    # a 36 mm wide sensor imaged onto 800 pixels: 800 / 36 pixels per mm
+    metadata = {"Exif:FocalLength": 50.0, "Exif:FocalPlaneXResolution": 800 / 36.0,
+                "Exif:FocalPlaneResolutionUnit": 4}
+    camera = camera_from_metadata(metadata, (600, 800, 3))
+    assert camera is not None
+    assert camera.focal_px == pytest.approx(camera_from_focal(50.0, 36.0, (600, 800)).focal_px)
+
+
+@pytest.fixture(scope="module")
+def sunless():
+    shot = Shot(width=320, height=240, fov=40.0, centre=(150.0, 125.0), radius_px=100.0)
+    photo = take_photograph(lambda d: sky(d, sun=False), shot, supersample=2, clutter=False)
+    return shot, photo.radiance.astype(np.float32)
+
+
+@pytest.mark.parametrize("layout", ["faces", "hcross", "angular"])
+def test_unwrap_into_other_layouts_agrees_with_the_lat_long(sunless, layout):
+    shot, photo = sunless
+    camera = camera_from_fov(40.0, photo.shape)
+    circle = Circle(*shot.centre, shot.radius_px)
+    env = unwrap(photo, circle, camera, layout=layout, size=48, supersample=1).env
+    dirs, valid = envmap.texel_directions(layout, 48)
+    latlong = unwrap(photo, circle, camera, size=1024, supersample=1).env
+    looked_up = envmap.sample(latlong, dirs.reshape(-1, 3)).reshape(env.pixels.shape)
+    seen = valid & (env.pixels[..., 3] == 1.0) & (looked_up[..., 3] == 1.0)
+    assert seen.sum() > 0.6 * valid.sum()  # an angular map gives the unseen back a wide ring
+    np.testing.assert_allclose(env.pixels[seen], looked_up[seen], rtol=0.02, atol=1e-3)
