@@ -209,11 +209,13 @@ def _describe_unseen(unwrapped) -> str:
 @options.dtype_opt
 @click.option("--preview", "preview_path", default=None, metavar="PREVIEW.png",
               help="Also write a tone-mapped 8-bit sRGB preview of the result.")
+@click.option("--drop-alpha", is_flag=True, default=False,
+              help="Leave the alpha channel (what the ball could not see) out, for .hdr and .jpg.")
 @options.overwrite_opt
 @click.pass_context
 def ball(ctx, photos, out_path, views, yaws, no_align, fov, focal_mm, sensor_mm, orthographic,
          circles, times, response, reflectance, to_layout, size, rotate, preset, dtype,
-         preview_path, overwrite):
+         preview_path, drop_alpha, overwrite):
     """Unwrap photographs of a mirror ball into the environment map OUT.
 
     PHOTO... is one photograph or a bracket of exposures of one view (times from
@@ -263,8 +265,8 @@ def ball(ctx, photos, out_path, views, yaws, no_align, fov, focal_mm, sensor_mm,
 
     preset = preset or "openexr"
     also = () if preview_path is None else (preview_path,)
-    check_output(out_path, to_layout, preset, 4, alpha=True, dtype=dtype, overwrite=overwrite,
-                 also=also, overwrite_hint=options.OVERWRITE_HINT)
+    check_output(out_path, to_layout, preset, 3 if drop_alpha else 4, alpha=not drop_alpha,
+                 dtype=dtype, overwrite=overwrite, also=also, overwrite_hint=options.OVERWRITE_HINT)
     start = time.perf_counter()
     unwrapped = []
     for index, paths in enumerate(groups):
@@ -305,7 +307,7 @@ def ball(ctx, photos, out_path, views, yaws, no_align, fov, focal_mm, sensor_mm,
         env = views_merged.env
         if to_layout != env.layout or size is not None or rotate is not None:
             env = envmap.convert(env, to_layout, size=size, rotate=rotate, preset=preset)
-    env.write(out_path, overwrite=overwrite, dtype=dtype)
+    env.write(out_path, overwrite=overwrite, dtype=dtype, drop_alpha=drop_alpha)
     if preview_path is not None:
         from .convert import _write_preview
 

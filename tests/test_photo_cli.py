@@ -78,6 +78,16 @@ def test_a_given_circle_outside_the_frame_is_refused(runner, tmp_path):
     assert_one_line_error(result, BRACKET[0].name, "partly outside")
 
 
+def test_formats_without_alpha_need_drop_alpha(runner, tmp_path):
+    out = tmp_path / "probe.hdr"
+    refused = runner.invoke(cli, ["ball", str(BRACKET[0]), "-o", str(out), "--fov", "40"])
+    assert_one_line_error(refused, "probe.hdr", "--drop-alpha")
+    result = runner.invoke(cli, ["ball", str(BRACKET[0]), "-o", str(out), "--fov", "40",
+                                 "--size", "64", "--drop-alpha"])
+    assert result.exit_code == 0, result.output
+    assert envmap.read(out).pixels.shape == (32, 64, 3)
+
+
 def test_two_views_merge_on_the_command_line(runner, tmp_path):
     files = []
     for yaw in (0.0, 90.0):
