@@ -17,6 +17,7 @@ from envmap.photo import (
     recover_response,
     srgb_response,
     unwrap,
+    view_weights,
 )
 from envmap.testing.photograph import (
     SUN_RADIANCE,
@@ -219,3 +220,15 @@ def test_bad_views_are_refused(two_views):
         merge_views(maps[:1], (0.0,))
     with pytest.raises(PhotoError, match="one yaw per view"):
         merge_views(maps, (0.0,))
+
+
+def test_view_weights_drop_the_camera_and_the_rim():
+    angles = np.radians(np.arange(0.0, 180.01, 0.5))
+    dirs = np.stack([np.sin(angles), np.zeros_like(angles), np.cos(angles)], axis=-1)
+    weight = view_weights(dirs, camera_cone=20.0, rim_cone=30.0)
+    degrees = np.degrees(angles)
+    assert np.all(weight[degrees <= 20.0] == 0.0)
+    assert np.all(weight[degrees >= 150.0] == 0.0)
+    assert np.all(weight[(degrees > 20.0) & (degrees < 150.0)] > 0.0)
+    middle = (degrees >= 30.0) & (degrees <= 140.0)  # past the feathers: falls with the angle
+    assert np.all(np.diff(weight[middle]) < 0.0)
