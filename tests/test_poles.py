@@ -45,12 +45,40 @@ def round_trip_error(env, middle: str, size: int, quality: str) -> tuple[np.ndar
 
 
 @pytest.mark.parametrize("quality", ["fast", "balanced", "best"])
-@pytest.mark.parametrize("middle", ["vstrip", "hcross"])
-def test_a_cube_round_trip_keeps_every_direction_poles_included(direction_map, middle, quality):
-    error, latitude = round_trip_error(direction_map, middle, 128, quality)
+@pytest.mark.parametrize("middle, size", [("vstrip", 128), ("hcross", 128), ("faces", 256),
+                                          ("angular", 512)])
+def test_a_round_trip_keeps_every_direction_poles_included(direction_map, middle, size, quality):
+    error, latitude = round_trip_error(direction_map, middle, size, quality)
     near_poles = np.abs(latitude) > 68
     assert np.percentile(error, 99) < 0.1
     assert np.percentile(error[near_poles], 99) < 0.1
+
+
+def _angle_from_back() -> np.ndarray:
+    """Degrees between each output texel's direction and -Z (the mirror ball's rim)."""
+    height = BACK_WIDTH // 2
+    u = (np.arange(BACK_WIDTH) + 0.5) / BACK_WIDTH
+    v = (np.arange(height) + 0.5) / height
+    truth = reference.latlong_direction(*np.meshgrid(u, v))
+    return np.degrees(np.arccos(np.clip(-truth[..., 2], -1.0, 1.0)))
+
+
+@pytest.mark.parametrize("quality", ["fast", "balanced", "best"])
+def test_a_mirror_ball_round_trip_keeps_the_directions_it_resolves(direction_map, quality):
+    # a 512 ball holds the 20 degrees around -Z in its outer 4 pixels, where one
+    # pixel spans 3-10 degrees (28 output texels): elsewhere, a tenth of a texel
+    error, _ = round_trip_error(direction_map, "mirrorball", 512, quality)
+    resolved = _angle_from_back() > 20
+    assert np.percentile(error[resolved], 99) < 0.1
+
+
+@pytest.mark.xfail(strict=True, reason="known: within 20 degrees of -Z (the outer 4 pixels of "
+                   "a 512 ball) linear interpolation across the rim's stretch moves directions "
+                   "by 1-20 output texels (p99 0.21 fast, 0.30 balanced over the sphere); "
+                   "see docs/accuracy.md")
+def test_a_mirror_ball_round_trip_keeps_every_direction(direction_map):
+    error, _ = round_trip_error(direction_map, "mirrorball", 512, "balanced")
+    assert np.percentile(error, 99) < 0.1
 
 
 def test_a_latlong_to_latlong_minification_still_reads_levels_by_area(direction_map):
