@@ -1,27 +1,30 @@
-"""Supersampled conversions through texel footprints: the kernels.
+"""Supersampled conversions through texel footprints and stencils: the kernels.
 
 The staged path (:mod:`envmap.kernels.supersample`) takes every one of a
 texel's k x k samples from the destination to a direction, to a source point
 (two arc tangents on a lat-long source), to a blend: about 140 ns a sample.
-Here each destination texel is mapped once, by its four corners: corners are
-shared by neighbouring texels, so a texel costs one corner's projection maths,
-and its samples are points of the bilinear patch through its corners' source
-points.  The patch differs from the exact map of the texel by second-order
-terms (curvature over one texel; measured in tests/test_footprints.py against
-the staged samples), far below the tap spacing, except beside a lat-long
-source's poles, where longitudes fan out: texels whose footprint comes within
-:data:`POLE_FOOTPRINTS` footprints of a pole, or whose corners spread wider than
-:data:`MAX_SPREAD` of the source, are left to the staged path (a few per
-thousand).
+Here each destination texel is mapped once, by its four corners, which it
+shares with its neighbours, so a texel costs one corner's projection maths.
+Its samples lie on the bilinear patch through its corners' source points,
+less the curvature the edges' second differences show (within 1e-3 texel of
+the exact points for faces of 32 and more; tests/test_footprints.py).  Their
+bilinear taps and solid-angle weights are summed into a *stencil*: a window
+of source texels and uint16 weights summing to one, which a repeated
+conversion of the same geometry only blends.
 
 1. :func:`corner_directions`: the source-frame directions of the corners of
    a band of destination rows (lat-long or cube destination);
-2. on a lat-long source, NumPy's vectorised arc tangents of them
-   (``envmap.sampling.plan.latlong_angles``);
-3. :func:`average_footprints`: each texel's k (as the staged path counts it,
-   from the solid angles at its centre), its k x k samples on the corners'
-   patch, and their weighted mean, with the solid-angle weights of
-   ``metric``; texels it leaves to the staged path are listed.
+2. their source points: NumPy's vectorised arc tangents on a lat-long
+   source (``envmap.sampling.plan.latlong_angles``), :func:`cube_corner_points`
+   on a cube;
+3. :func:`footprint_stencils`: each texel's k (as the staged path counts it,
+   from the solid angles at its centre), its samples, and its stencil;
+4. :func:`apply_stencils`: the blend.
+
+Texels whose footprint comes within :data:`POLE_FOOTPRINTS` footprints of a
+lat-long source's pole, spreads wider than :data:`MAX_SPREAD` of it, crosses
+the source's seam or a cube edge, or reads more than :data:`MAX_CELLS`
+texels, are marked :data:`STAGED_TEXEL` and left to the staged path.
 
 Corner (R, C) of a cube destination lives in an array of (N + 1) x (N + 1)
 corners per cell: texel (r, c) of cell grid position (gr, gc) has corners
@@ -48,8 +51,6 @@ POLE_FOOTPRINTS = 16.0
 of that ratio's inverse (4e-3 of a smooth map's value at 3, 6e-5 elsewhere)."""
 MAX_SPREAD = 0.125
 """Widest footprint, as a fraction of a lat-long source's width, taken here."""
-MIN_FACE_COSINE = 0.5
-"""Smallest cosine between a corner and its texel's cube face axis taken here."""
 MAX_WINDOW = 16
 """Widest and tallest window of source texels a stencil holds."""
 MAX_CELLS = 64
@@ -574,7 +575,7 @@ def apply_tile_row(flat, bases, shapes, weights, offset, first_column, stop_colu
             s2 = np.float32(0.0)
             for dj in range(window_height):
                 tap = first + np.uint64(dj) * stride
-                for di in range(window_width):
+                for _ in range(window_width):
                     w = np.float32(weights[offset]) * step
                     offset += 1
                     s0 += w * flat[tap]
@@ -590,7 +591,7 @@ def apply_tile_row(flat, bases, shapes, weights, offset, first_column, stop_colu
             at = offset
             for dj in range(window_height):
                 tap = first + np.uint64(dj) * stride + np.uint64(ch)
-                for di in range(window_width):
+                for _ in range(window_width):
                     total += np.float32(weights[at]) * step * flat[tap]
                     at += 1
                     tap += texel_step

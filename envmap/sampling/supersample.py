@@ -93,9 +93,10 @@ def resample_supersampled(image: np.ndarray, source: Projection, target: Project
     src_layout = layout_of(source.kind, image.shape, src_tables)
     dst_layout = layout_of(target.kind, (height, width), dst_tables)
     equivalent_width = width if target.kind == LATLONG else 4 * dst_layout.face_size
-    footprints = target.kind in FOOTPRINT_TARGETS and equivalent_width >= FOOTPRINT_MIN_WIDTH
+    by_footprints = (target.kind in FOOTPRINT_TARGETS
+                     and equivalent_width >= FOOTPRINT_MIN_WIDTH)
     whole_output = sum(stop - start for start, stop in bands) == height
-    if footprints and whole_output:
+    if by_footprints and whole_output:
         # every texel is written (stencils, fills, the staged ones zeroed first)
         out = output_buffer((height, width, channels))
     else:
@@ -150,7 +151,7 @@ def resample_supersampled(image: np.ndarray, source: Projection, target: Project
 
     footprints = _Footprints(image, source, target, shape, src_from_dst, supersample,
                              adaptive, metric, tap_roots, src_layout,
-                             dst_layout) if footprints else None
+                             dst_layout) if by_footprints else None
     rows_per_piece = max(1, PIECE_TEXELS // width)
     with ThreadPoolExecutor(max_workers=max(1, threads)) as pool:
         whole = None
