@@ -212,3 +212,60 @@ def test_batch_without_a_recipe_writes_containers_and_mips(tmp_path):
                                       str(tmp_path / "png"), "--to", "latlong", "--format",
                                       "png", "--mips"])
     assert result.exit_code == 2 and "--mips needs a format that holds mip levels" in result.output
+
+
+# --- the three.js recipe's KTX2, through three.js's own formulas --------------------------
+
+
+def _openexr_latlong_direction(u, v):
+    """OpenEXR's ImfEnvmap LatLong direction at image point (u across, v down) in [0, 1]."""
+    longitude, latitude = -2 * np.pi * (u - 0.5), -np.pi * (v - 0.5)
+    return np.stack([np.sin(longitude) * np.cos(latitude), np.sin(latitude),
+                     np.cos(longitude) * np.cos(latitude)], axis=-1)
+
+
+def _gl_cube_texel(faces, r):
+    """The texel a GL cube sampler reads for direction r (OpenGL 4.6, table 8.19), nearest."""
+    n = faces.shape[1]
+    axis = np.argmax(np.abs(r), axis=-1)
+    x, y, z = r[..., 0], r[..., 1], r[..., 2]
+    positive = np.take_along_axis(r, axis[..., None], -1)[..., 0] > 0
+    face = 2 * axis + (~positive)
+    # (sc, tc, ma) per face: +X (-z, -y, x), -X (z, -y, x), +Y (x, z, y), -Y (x, -z, y),
+    # +Z (x, -y, z), -Z (-x, -y, z)
+    sc = np.choose(face, [-z, z, x, x, x, -x])
+    tc = np.choose(face, [-y, -y, z, -z, -y, -y])
+    ma = np.abs(np.choose(face, [x, x, y, y, z, z]))
+    s, t = (sc / ma + 1) / 2, (tc / ma + 1) / 2
+    column = np.clip(np.floor(s * n).astype(int), 0, n - 1)
+    row = np.clip(np.floor(t * n).astype(int), 0, n - 1)        # KTX2 rows from the top ("rd")
+    return faces[face, row, column]
+
+
+def test_the_threejs_recipes_ktx2_shows_what_threejs_shows_for_its_equirect(tmp_path):
+    """three.js shows an equirect at u = 0.5 + atan2(z, x) / 2 pi, v = 0.5 - asin(y) / pi
+    (measured in r187; ShaderChunk common.glsl.js equirectUv), and samples a cube texture that
+    is not a render target at (-x, y, z) (WebGLMaterials.js flipEnvMap; KTX2Loader's cubes are
+    CompressedCubeTexture, isCubeTexture = true).  The recipe's KTX2 must show, in every world
+    direction, what the equirect shows there: here, the direction a lat-long encodes.
+    """
+    size = 64
+    dirs, _ = envmap.texel_directions("latlong", 512)
+    sky = tmp_path / "maps" / "sky.exr"
+    sky.parent.mkdir()
+    envmap.EnvironmentMap.from_array(dirs.astype(np.float32), "latlong").write(sky,
+                                                                               dtype="float")
+    recipe = load_recipe(SAMPLES / "recipes" / "threejs.toml")
+    ktx2 = next(output for output in recipe.outputs if output.format == "ktx2")
+    small = replace(recipe, outputs=(replace(ktx2, size=size, dtype="float"),))
+    assert not pipeline.run(small, [sky], tmp_path / "out").failed
+    faces = read_ktx2(tmp_path / "out" / "threejs" / "sky_cube.ktx2").levels[0][..., :3]
+    world = np.random.default_rng(1).normal(size=(4000, 3))
+    world /= np.linalg.norm(world, axis=-1, keepdims=True)
+    u = 0.5 + np.arctan2(world[:, 2], world[:, 0]) / (2 * np.pi)
+    v = 0.5 - np.arcsin(world[:, 1]) / np.pi
+    shown_by_equirect = _openexr_latlong_direction(u % 1.0, v)
+    shown_by_cube = _gl_cube_texel(faces, world * np.array([-1.0, 1.0, 1.0]))
+    shown_by_cube /= np.linalg.norm(shown_by_cube, axis=-1, keepdims=True)
+    angle = np.arccos(np.clip(np.sum(shown_by_cube * shown_by_equirect, axis=-1), -1, 1))
+    assert angle.max() < 2.0 / size, f"{angle.max() * size / 2:.2f} face texels"   # one texel

@@ -217,8 +217,9 @@ PRESETS: dict[str, Preset] = {
                    "(lat-long centre at +X); also glTF viewers", _THREE,
                    "three.js src/renderers/shaders/ShaderChunk/common.glsl.js (equirectUv)",
                    "equirectUv and the GL look-up (tests/test_presets.py)"),
-        _gl_preset("threejs-cubetexture", "three.js CubeTexture from six images, which the "
-                   "shader samples at (-x, y, z)", ((0, 0, -1), (0, 1, 0), (-1, 0, 0)),
+        _gl_preset("threejs-cubetexture", "three.js cube textures that are not render targets "
+                   "(six images, KTX2 and DDS files), which the shader samples at (-x, y, z)",
+                   ((0, 0, -1), (0, 1, 0), (-1, 0, 0)),
                    "three.js src/renderers/webgl/WebGLMaterials.js (flipEnvMap)",
                    "equirectUv with flipEnvMap = -1 and the GL look-up (tests/test_presets.py)"),
         _gl_preset("gltf", "glTF viewers and KTX2 cubes for glTF (glTF-IBL-Sampler's output, "
