@@ -242,12 +242,56 @@ def _gl_cube_texel(faces, r):
     return faces[face, row, column]
 
 
-def test_the_threejs_recipes_ktx2_shows_what_threejs_shows_for_its_equirect(tmp_path):
-    """three.js shows an equirect at u = 0.5 + atan2(z, x) / 2 pi, v = 0.5 - asin(y) / pi
-    (measured in r187; ShaderChunk common.glsl.js equirectUv), and samples a cube texture that
-    is not a render target at (-x, y, z) (WebGLMaterials.js flipEnvMap; KTX2Loader's cubes are
-    CompressedCubeTexture, isCubeTexture = true).  The recipe's KTX2 must show, in every world
-    direction, what the equirect shows there: here, the direction a lat-long encodes.
+def _threejs(w):
+    # equirectUv (common.glsl.js), measured in r187; flipEnvMap = -1 for cube textures that
+    # are not render targets (WebGLMaterials.js), KTX2Loader's CompressedCubeTexture included
+    return (0.5 + np.arctan2(w[:, 2], w[:, 0]) / (2 * np.pi), 0.5 - np.arcsin(w[:, 1]) / np.pi,
+            w * np.array([-1.0, 1.0, 1.0]))
+
+
+def _unity(w):
+    # Skybox-Panoramic.shader: u = 0.5 - atan2(z, x) / 2 pi, v (up) = 1 - acos(y) / pi
+    return 0.5 - np.arctan2(w[:, 2], w[:, 0]) / (2 * np.pi), np.arccos(w[:, 1]) / np.pi, w
+
+
+def _unreal(w):
+    # TextureCompressorModule.cpp LookupLongLat: u = 0.5 + atan2(X, -Y) / 2 pi, v = acos(Z) / pi
+    return (0.5 + np.arctan2(w[:, 0], -w[:, 1]) / (2 * np.pi), np.arccos(w[:, 2]) / np.pi, w)
+
+
+def _godot(w):
+    # sky.glsl: uv = (atan(x, -z) / 2 pi wrapped, acos(y) / pi)
+    return np.arctan2(w[:, 0], -w[:, 2]) / (2 * np.pi), np.arccos(w[:, 1]) / np.pi, w
+
+
+def _gltf(w):
+    # glTF-IBL-Sampler filter.frag dirToUV with its y-flipped face table: centre +X, top +Y
+    return 0.5 + np.arctan2(w[:, 2], w[:, 0]) / (2 * np.pi), np.arccos(w[:, 1]) / np.pi, w
+
+
+def _cells(image, columns):
+    """Six square cells of an image, read row by row."""
+    n = image.shape[1] // columns
+    return np.stack([image[(k // columns) * n:(k // columns + 1) * n,
+                           (k % columns) * n:(k % columns + 1) * n] for k in range(6)])
+
+
+SHOWN = [("threejs", "ktx2", _threejs), ("unity", "dds", _unity), ("unity", "hstrip", _unity),
+         ("unreal", "dds", _unreal), ("godot", "grid2x3", _godot), ("gltf", "ktx2", _gltf)]
+
+
+@pytest.mark.parametrize("engine, output, display", SHOWN,
+                         ids=[f"{engine}-{output}" for engine, output, _ in SHOWN])
+def test_each_recipes_cube_shows_what_its_engine_shows_for_the_latlong(tmp_path, engine, output,
+                                                                      display):
+    """Read a recipe's cube file as its engine does and compare with the engine's lat-long.
+
+    For random world directions w, ``display(w)`` gives where the engine shows the source
+    lat-long (u, v from the top, transcribed from the cited source) and the vector its cube
+    sampler is given; the GL look-up (OpenGL 4.6, table 8.19) finds the texel in the file's
+    faces, cut as the engine cuts them (DDS / KTX2 faces in order, a 6:1 strip left to
+    right, Godot's 2x3 row by row).  The source lat-long encodes its own directions
+    (OpenEXR's formula), so both must show the same direction, within a face texel.
     """
     size = 64
     dirs, _ = envmap.texel_directions("latlong", 512)
@@ -255,17 +299,23 @@ def test_the_threejs_recipes_ktx2_shows_what_threejs_shows_for_its_equirect(tmp_
     sky.parent.mkdir()
     envmap.EnvironmentMap.from_array(dirs.astype(np.float32), "latlong").write(sky,
                                                                                dtype="float")
-    recipe = load_recipe(SAMPLES / "recipes" / "threejs.toml")
-    ktx2 = next(output for output in recipe.outputs if output.format == "ktx2")
-    small = replace(recipe, outputs=(replace(ktx2, size=size, dtype="float"),))
-    assert not pipeline.run(small, [sky], tmp_path / "out").failed
-    faces = read_ktx2(tmp_path / "out" / "threejs" / "sky_cube.ktx2").levels[0][..., :3]
+    recipe = load_recipe(SAMPLES / "recipes" / f"{engine}.toml")
+    spec = next(o for o in recipe.outputs if output in (o.format, o.layout))
+    small = replace(recipe, outputs=(replace(spec, size=size, dtype="float"),))
+    result = pipeline.run(small, [sky], tmp_path / "out")
+    assert not result.failed
+    (path,) = [tmp_path / "out" / name for name in result.records[0].outputs[0].files]
+    if spec.container:
+        faces = (read_dds if spec.format == "dds" else read_ktx2)(path).levels[0][..., :3]
+    else:
+        from envmap.io import read_image
+
+        faces = _cells(read_image(path).pixels, {"hstrip": 6, "grid2x3": 2}[spec.layout])
     world = np.random.default_rng(1).normal(size=(4000, 3))
     world /= np.linalg.norm(world, axis=-1, keepdims=True)
-    u = 0.5 + np.arctan2(world[:, 2], world[:, 0]) / (2 * np.pi)
-    v = 0.5 - np.arcsin(world[:, 1]) / np.pi
-    shown_by_equirect = _openexr_latlong_direction(u % 1.0, v)
-    shown_by_cube = _gl_cube_texel(faces, world * np.array([-1.0, 1.0, 1.0]))
+    u, v, sampled = display(world)
+    shown_by_latlong = _openexr_latlong_direction(u % 1.0, v)
+    shown_by_cube = _gl_cube_texel(faces, sampled)
     shown_by_cube /= np.linalg.norm(shown_by_cube, axis=-1, keepdims=True)
-    angle = np.arccos(np.clip(np.sum(shown_by_cube * shown_by_equirect, axis=-1), -1, 1))
+    angle = np.arccos(np.clip(np.sum(shown_by_cube * shown_by_latlong, axis=-1), -1, 1))
     assert angle.max() < 2.0 / size, f"{angle.max() * size / 2:.2f} face texels"   # one texel
