@@ -30,6 +30,9 @@ RECIPES = sorted((SAMPLES / "recipes").glob("*.toml"))
 ENGINES = ("blender", "filament", "gltf", "godot", "threejs", "unity", "unreal", "usd")
 SAMPLE_INPUTS = ("orientation_latlong", "sky_hcross", "sky_latlong", "sky_mirrorball")
 
+ENVMAP = [sys.executable, "-c", "from envmap_cli.main import cli; cli(prog_name='envmap')"]
+"""The installed command, run from this interpreter."""
+
 SMALL_FACE = 16
 """Face edge of the cube outputs in the quick runs (a power of two, for the mips)."""
 
@@ -132,8 +135,8 @@ def test_the_godot_recipe_makes_the_slices_godot_cuts(tmp_path):
 @pytest.mark.parametrize("path", RECIPES, ids=[path.stem for path in RECIPES])
 def test_every_recipe_runs_as_is(path, tmp_path):
     """``envmap batch samples/ -o OUT --recipe samples/recipes/ENGINE.toml``, as shipped."""
-    done = subprocess.run([sys.executable, "-m", "envmap_cli", "batch", str(SAMPLES), "-o",
-                           str(tmp_path), "--recipe", str(path)],
+    done = subprocess.run([*ENVMAP, "batch", str(SAMPLES), "-o", str(tmp_path), "--recipe",
+                           str(path)],
                           capture_output=True, text=True, timeout=900)
     assert done.returncode == 0, done.stderr
     assert "0 failed" in done.stderr
