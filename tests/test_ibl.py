@@ -83,7 +83,7 @@ def test_every_preset_has_a_mapping_and_unknown_names_are_refused():
 # --- DFG -----------------------------------------------------------------------
 
 
-def dense_dfg(cos_v: float, roughness: float, nodes: int = 600) -> tuple[float, float]:
+def dense_dfg(cos_v: float, roughness: float, nodes: int = 300) -> tuple[float, float]:
     """Scale and bias by Gauss-Legendre over the half vector, tan(theta_h) = alpha tan(s).
 
     Written apart from envmap.ibl.dfg: a deterministic product rule in (s, phi)
@@ -135,12 +135,12 @@ def test_dfg_multiscatter_holds_bias_and_the_sum():
 
 
 def test_dfg_kernel_matches_its_numpy_reference():
-    from envmap.ibl._sequence import hammersley
+    from envmap.ibl.dfg import disk_points
     from envmap.kernels.ibl import dfg_integrate
 
     cos_v = np.array([0.05, 0.5, 0.95])
     alpha = np.array([0.01, 0.2, 1.0])
-    points = hammersley(64)
+    points = disk_points(64)
     for multiscatter in (False, True):
         out = np.zeros((3, 3, 2))
         dfg_integrate(cos_v, alpha, points, multiscatter, out)

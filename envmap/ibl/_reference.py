@@ -60,14 +60,12 @@ def dfg_reference(cos_v: np.ndarray, alpha: np.ndarray, points: np.ndarray,
     a2 = a * a
     nv = cos_v[None, :, None]
     vx = np.sqrt(1.0 - nv * nv)
-    u1 = points[None, None, :, 0]
-    phi = 2.0 * np.pi * points[None, None, :, 1]
     # visible normals (Heitz 2018) of v = (vx, 0, nv)
     sx, sz = a * vx, nv + 0 * a
     norm = np.sqrt(sx * sx + sz * sz)
     sx, sz = sx / norm, sz / norm
-    p1 = np.sqrt(u1) * np.cos(phi)
-    p2 = np.sqrt(u1) * np.sin(phi)
+    p1 = points[None, None, :, 0]                                     # unit-disk points
+    p2 = points[None, None, :, 1]
     blend = 0.5 * (1.0 + sz)
     p2 = (1.0 - blend) * np.sqrt(np.maximum(0.0, 1.0 - p1 * p1)) + blend * p2
     p3 = np.sqrt(np.maximum(0.0, 1.0 - p1 * p1 - p2 * p2))

@@ -21,13 +21,21 @@ import numpy as np
 from ._sequence import hammersley
 from ._source import check_size
 
-__all__ = ["dfg_table", "DFG_SAMPLES"]
+__all__ = ["dfg_table", "disk_points", "DFG_SAMPLES"]
 
 DFG_SAMPLES = 4096
 """Hammersley points per table entry."""
 
 NS_PER_DFG_SAMPLE = 25.0
 """Serial cost of one sample of :func:`envmap.kernels.ibl.dfg_integrate`."""
+
+
+def disk_points(count: int) -> np.ndarray:
+    """(count, 2) float64: the Hammersley set mapped to the unit disk, sqrt(u1) (cos, sin)(2 pi u2)."""
+    points = hammersley(count)
+    radius = np.sqrt(points[:, 0])
+    phi = 2.0 * np.pi * points[:, 1]
+    return np.stack([radius * np.cos(phi), radius * np.sin(phi)], axis=1)
 
 
 def dfg_table(size: int = 128, multiscatter: bool = False, *, samples: int = DFG_SAMPLES
@@ -56,5 +64,5 @@ def dfg_table(size: int = 128, multiscatter: bool = False, *, samples: int = DFG
     centres = (np.arange(size, dtype=np.float64) + 0.5) / size
     out = np.zeros((size, size, 2), dtype=np.float64)
     with threads_for(size * size * samples * NS_PER_DFG_SAMPLE):
-        dfg_integrate(centres, centres ** 2, hammersley(samples), bool(multiscatter), out)
+        dfg_integrate(centres, centres ** 2, disk_points(samples), bool(multiscatter), out)
     return out.astype(np.float32)

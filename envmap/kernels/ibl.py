@@ -211,9 +211,10 @@ def prefilter_gather(levels, offsets, sizes, basis, axis_cell, out_dirs, samples
 
 
 @jit
-def sample_visible_normal(vx, vz, alpha, u1, u2):
+def sample_visible_normal(vx, vz, alpha, p1, p2):
     """A GGX half vector drawn from the visible normals of v = (vx, 0, vz) (Heitz 2018).
 
+    ``(p1, p2)`` is a point of the unit disk (sqrt(u1) (cos, sin)(2 pi u2)).
     Returns (hx, hy, hz), unit, with pdf G1(v) max(0, v.h) D(h) / n.v.
     """
     sx = alpha * vx
@@ -224,10 +225,6 @@ def sample_visible_normal(vx, vz, alpha, u1, u2):
     # T1 = (0, 1, 0) (v lies in the xz plane), T2 = cross(Vh, T1)
     t2x = -sz
     t2z = sx
-    radius = math.sqrt(u1)
-    phi = 2.0 * math.pi * u2
-    p1 = radius * math.cos(phi)
-    p2 = radius * math.sin(phi)
     blend = 0.5 * (1.0 + sz)
     p2 = (1.0 - blend) * math.sqrt(max(0.0, 1.0 - p1 * p1)) + blend * p2
     p3 = math.sqrt(max(0.0, 1.0 - p1 * p1 - p2 * p2))
@@ -258,7 +255,8 @@ def dfg_integrate(cos_v, alpha, points, multiscatter, out):
     alpha : (J,) float64
         GGX alpha of each row.
     points : (S, 2) float64
-        Points in [0, 1)^2.
+        Points of the unit disk, sqrt(u1) (cos, sin)(2 pi u2) of points
+        (u1, u2) in [0, 1)^2.
     multiscatter : bool
         False: channels (scale, bias) = mean((1 - Fc) w), mean(Fc w).
         True: channels (bias, scale + bias) = mean(Fc w), mean(w), as
