@@ -154,7 +154,13 @@ def worker(command: str, out_dir: str) -> None:
 
 
 class Tree:
-    """A source tree to measure: its import path and its own cache directories."""
+    """A source tree to measure: its import path and its own cache directories.
+
+    Every process runs in a directory of its own (``-c`` puts the working
+    directory first on ``sys.path``, where a source tree would shadow the
+    tree measured) and imports ``envmap`` and ``envmap_cli`` through links
+    to the tree, so its kernels are cached under one path.
+    """
 
     def __init__(self, label: str, source: Path, work: Path) -> None:
         self.label = label
@@ -184,13 +190,22 @@ class Tree:
     def environ(self, cache: Path | None = None) -> dict[str, str]:
         return dict(self.env, NUMBA_CACHE_DIR=str(cache or self.warm_cache))
 
+    def check_imports(self) -> None:
+        """Make sure a process started as the measured ones are imports this tree's code."""
+        code = "import envmap, envmap_cli; print(envmap.__file__); print(envmap_cli.__file__)"
+        found = subprocess.run([sys.executable, "-c", code], env=self.environ(), cwd=self.root,
+                               capture_output=True, text=True, check=True).stdout.split()
+        expected = [self.source / "envmap" / "__init__.py", self.source / "cli" / "__init__.py"]
+        if [Path(f).resolve() for f in found] != expected:
+            raise SystemExit(f"{self.label}: imports {found}, not {self.source}'s modules")
+
     def cli(self, args: list[str]) -> list[str]:
         return [sys.executable, "-c", LAUNCH, *args]
 
 
-def wall(command: list[str], env: dict[str, str]) -> float:
+def wall(command: list[str], env: dict[str, str], cwd: Path) -> float:
     start = time.perf_counter()
-    proc = subprocess.run(command, env=env, capture_output=True, text=True)
+    proc = subprocess.run(command, env=env, cwd=cwd, capture_output=True, text=True)
     seconds = time.perf_counter() - start
     if proc.returncode != 0:
         raise RuntimeError(f"{' '.join(command)} failed ({proc.returncode}):\n{proc.stderr}")
@@ -205,10 +220,10 @@ def interleaved(trees: list[Tree], command: Any, runs: int) -> dict[str, dict[st
     """``command(tree)`` (an argv and an environment) timed ``runs`` times per tree, in turn."""
     times: dict[str, list[float]] = {tree.label: [] for tree in trees}
     for tree in trees:                       # one run each not counted (file caches, pyc)
-        wall(*command(tree))
+        wall(*command(tree), cwd=tree.root)
     for _ in range(runs):
         for tree in trees:
-            times[tree.label].append(wall(*command(tree)))
+            times[tree.label].append(wall(*command(tree), cwd=tree.root))
     return {label: summary(values) for label, values in times.items()}
 
 
@@ -251,6 +266,8 @@ def main(argv: list[str] | None = None) -> int:
         trees.insert(0, Tree("before", args.before.resolve(), work))
     results: dict[str, Any] = {"imports": {}, "warm": {}, "cold_pairs": {}, "breakdown": {}}
     try:
+        for tree in trees:
+            tree.check_imports()
         print("imports ...", flush=True)
         for name, code in IMPORTS.items():
             results["imports"][name] = interleaved(
@@ -269,8 +286,8 @@ def main(argv: list[str] | None = None) -> int:
             for _ in range(cold_runs):
                 for tree in trees:
                     cache = tree.cold_cache()
-                    cold = wall(tree.cli(make(tree.out)), tree.environ(cache))
-                    warm = wall(tree.cli(make(tree.out)), tree.environ(cache))
+                    cold = wall(tree.cli(make(tree.out)), tree.environ(cache), tree.root)
+                    warm = wall(tree.cli(make(tree.out)), tree.environ(cache), tree.root)
                     pairs[tree.label].append({"cold_s": cold, "warm_s": warm,
                                               "ratio": cold / warm})
                     print(f"  {tree.label}: envmap {name} cold {cold:.2f} s, then warm "
@@ -297,7 +314,7 @@ def main(argv: list[str] | None = None) -> int:
             print(f"envmap warm-up into a fresh cache, then each command ({tree.label}) ...",
                   flush=True)
             cache = tree.cold_cache()
-            seconds = wall(tree.cli(["warm-up"]), tree.environ(cache))
+            seconds = wall(tree.cli(["warm-up"]), tree.environ(cache), tree.root)
             after = {"warm_up_s": seconds}
             for name in commands:
                 worker_args = [str(Path(__file__).resolve()), "--worker", name, str(tree.out)]
