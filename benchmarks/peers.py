@@ -27,6 +27,7 @@ from __future__ import annotations
 
 import argparse
 import gc
+import importlib.util
 import os
 import sys
 import time
@@ -230,35 +231,57 @@ def head_to_head(sizes: dict[str, Any], rounds: int, peer: str) -> dict[str, Any
     """
     inputs = Inputs(sizes["width"], sizes["face"])
     ours = dict(zip(("e2c", "c2e"), envmap_runner(inputs)))
+    default = dict(zip(("e2c", "c2e"), envmap_default_runner(inputs)))
     theirs = dict(zip(("e2c", "c2e"), py360_runner(inputs)))
     result: dict[str, Any] = {"rounds": rounds, "peer": peer}
     for name in ("e2c", "c2e"):
         ours[name]()
+        default[name]()
         theirs[name]()
-        pairs = []
+        triples = []
         for _ in range(rounds):
             mine, _ = common.once(ours[name])
+            balanced, _ = common.once(default[name])
             other, _ = common.once(theirs[name])
-            pairs.append((mine, other))
-        mine = np.array([p[0] for p in pairs])
-        other = np.array([p[1] for p in pairs])
+            triples.append((mine, other, balanced))
+            gc.collect()
+        mine, other, balanced = (np.array(column) for column in zip(*triples))
         ratios = other / mine
+        default_ratios = other / balanced
+        own_ratios = balanced / mine
         result[name] = {"envmap_median_s": float(np.median(mine)),
                         "peer_median_s": float(np.median(other)),
                         "ratio_median": float(np.median(ratios)),
-                        "ratio_min": float(ratios.min()), "ratio_max": float(ratios.max())}
+                        "ratio_min": float(ratios.min()), "ratio_max": float(ratios.max()),
+                        "default_median_s": float(np.median(balanced)),
+                        "default_ratio_median": float(np.median(default_ratios)),
+                        "default_ratio_min": float(default_ratios.min()),
+                        "default_ratio_max": float(default_ratios.max()),
+                        "default_over_fast_median": float(np.median(own_ratios)),
+                        "default_over_fast_max": float(own_ratios.max())}
         gc.collect()
     return result
 
 
 def head_to_head_table(data: dict[str, Any]) -> str:
     peer = data["peer"]
-    rows = [[name, common.ms(d["envmap_median_s"]), common.ms(d["peer_median_s"]),
-             f"{d['ratio_median']:.2f}", f"{d['ratio_min']:.2f}-{d['ratio_max']:.2f}"]
-            for name, d in data.items() if name in ("e2c", "c2e")]
+    rows = []
+    for name, d in data.items():
+        if name not in ("e2c", "c2e"):
+            continue
+        rows.append([f"{name} fast", common.ms(d["envmap_median_s"]),
+                     common.ms(d["peer_median_s"]), f"{d['ratio_median']:.2f}",
+                     f"{d['ratio_min']:.2f}-{d['ratio_max']:.2f}", "1"])
+        if "default_median_s" in d:
+            rows.append([f"{name} default (balanced)", common.ms(d["default_median_s"]),
+                         common.ms(d["peer_median_s"]), f"{d['default_ratio_median']:.2f}",
+                         f"{d['default_ratio_min']:.2f}-{d['default_ratio_max']:.2f}",
+                         f"{d['default_over_fast_median']:.2f}"])
     return (f"side by side with {peer}, {data['rounds']} rounds of alternating calls (ms; "
-            f"x = {peer} / envmap, per round)\n"
-            + common.format_table(["direction", "envmap", peer, "x median", "x range"], rows))
+            f"x = {peer} / envmap, per round; / fast = envmap's default over its fast, per "
+            "round)\n"
+            + common.format_table(["direction", "envmap", peer, "x median", "x range",
+                                   "/ fast"], rows))
 
 
 def accuracy(inputs: Inputs, e2c_out: np.ndarray, c2e_out: np.ndarray,
@@ -481,11 +504,16 @@ def main(argv: list[str] | None = None) -> int:
     acc["py360convert, scipy"] = answer["accuracy"]
     backends["py360convert, scipy"] = answer["backend"]
 
-    print("pyequilib (numpy) ...", flush=True)
-    timing["pyequilib numpy"] = measure("equilib", sizes, repeats, keep_outputs=True)
-    acc["pyequilib numpy"] = accuracy(main_inputs, timing["pyequilib numpy"]["e2c"].pop("output"),
-                                      timing["pyequilib numpy"]["c2e"].pop("output"), reference)
-    backends["pyequilib numpy"] = "numpy fancy indexing, class API"
+    if importlib.util.find_spec("equilib") is not None:
+        print("pyequilib (numpy) ...", flush=True)
+        timing["pyequilib numpy"] = measure("equilib", sizes, repeats, keep_outputs=True)
+        acc["pyequilib numpy"] = accuracy(main_inputs,
+                                          timing["pyequilib numpy"]["e2c"].pop("output"),
+                                          timing["pyequilib numpy"]["c2e"].pop("output"),
+                                          reference)
+        backends["pyequilib numpy"] = "numpy fancy indexing, class API"
+    else:
+        print("pyequilib: not installed, skipped", flush=True)
     del reference, main_inputs
     gc.collect()
 

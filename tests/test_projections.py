@@ -325,3 +325,19 @@ def test_cube_texel_solid_angle_matches_projected_area():
     density = (2 / (n * k)) ** 2 / (1 + a * a + b * b) ** 1.5
     numeric = density.reshape(n, k, n, k).sum(axis=(1, 3))
     np.testing.assert_allclose(omega, numeric, rtol=1e-4)
+
+
+@pytest.mark.parametrize("size", [1, 2, 3, 7, 16, 64])
+def test_mirror_ball_texels_hold_their_exact_share_of_the_disk(size):
+    # a mirror ball's solid angle is 4 x the disk area a texel covers: checked
+    # against a fine midpoint count of each texel (independent of the
+    # closed form), and the whole sphere to rounding
+    omega = envmap.get_projection("mirrorball").solid_angles((size, size))
+    assert abs(omega.sum() - 4 * np.pi) < 1e-12 * 4 * np.pi
+    fine = 64
+    centres = (np.arange(size * fine) + 0.5) / (size * fine)
+    p, q = np.meshgrid(2 * centres - 1, 1 - 2 * centres)
+    inside = (p * p + q * q <= 1.0).reshape(size, fine, size, fine).mean(axis=(1, 3))
+    texel_area = (2.0 / size) ** 2
+    # the midpoint count errs by about a fine cell's share of the rim per texel
+    np.testing.assert_allclose(omega, 4 * texel_area * inside, atol=4 * texel_area * 2.5 / fine)
