@@ -1,12 +1,20 @@
-"""Supersampled bilinear conversions through plan entries, a batch of texels at a time.
+"""Supersampled bilinear conversions: stencil plans, and staged samples where they do not apply.
 
-The stages are in :mod:`envmap.kernels.supersample`.  For each band of
-destination rows the texels are grouped by their sample count k, and each
-group is cut into batches of about :data:`BATCH_SAMPLES` samples that a pool
-of threads works through (the kernels and NumPy's arc tangents release the
-GIL): directions of the batch's samples, their plan entries, their means.
-Nothing is kept between calls: unlike one-tap plans, these would be k^2
-times the size of the output.
+Into a lat-long or cube layout (faces of :data:`FOOTPRINT_MIN_WIDTH` / 4 or
+more), each texel's k x k samples are planned once per geometry as a stencil
+(:class:`StencilPlan`, ``envmap.kernels.footprints``): the texel is mapped by
+its corners, its samples' taps and solid-angle weights summed into a window
+of source texels with uint16 weights.  The plan is cached like a one-tap
+plan (``envmap.sampling.plan.cached_plan``), or made and dropped band by band
+when too large; a conversion then blends the windows.
+
+The texels the stencils leave (beside lat-long poles, across seams and cube
+edges), and every texel of a disk or small destination, take the *staged*
+samples of :mod:`envmap.kernels.supersample`: the texels are grouped by their
+sample count k, and each group is cut into batches of about
+:data:`BATCH_SAMPLES` samples that a pool of threads works through (the
+kernels and NumPy's arc tangents release the GIL): directions of the batch's
+samples, their plan entries, their means.
 """
 
 from __future__ import annotations
