@@ -219,7 +219,12 @@ def ibl(ctx, in_path, outdir, preset, from_layout, from_preset, size, levels, ro
             cube = irradiance(env, irradiance_size, quality=quality, preset=preset)
             _write_cubes([cube], targets["irradiance"], file_format, overwrite)
             record["irradiance"] = {"file": targets["irradiance"][0].name,
-                                    "size": irradiance_size, "stores": "E/pi"}
+                                    "size": irradiance_size, "stores": "E/pi",
+                                    "method": "exact sums over every input texel"
+                                    if quality == "exact" else
+                                    f"exact sums over a {IBL_QUALITY[quality].irradiance_face}^2-"
+                                    "face mip of the clamped cube, bright texels at full "
+                                    "resolution"}
             bar.update(1)
         if "sh" in only:
             record["sh"] = _sh(env, sh_order, preset)
@@ -256,7 +261,8 @@ def _specular(env, size, count, roughness, mapping, quality, preset, paths, file
                       "alpha = roughness^2, n = v = r",
         "levels": [{"level": k, "size": int(level.pixels.shape[1]),
                     "roughness": level.metadata["envmap:roughness"],
-                    "samples": level.metadata["envmap:ibl_samples"]}
+                    "samples": level.metadata["envmap:ibl_samples"],
+                    "method": level.metadata["envmap:ibl_method"]}
                    for k, level in enumerate(chain)],
     }
 

@@ -378,6 +378,8 @@ def test_given_roughness_and_presets_are_recorded():
     assert [lv.pixels.shape[1] for lv in chain] == [8, 4, 2]
     assert [lv.metadata["envmap:roughness"] for lv in chain] == [0, 0.5, 1]
     assert {lv.metadata["envmap:roughness_mapping"] for lv in chain} == {"given"}
+    assert [lv.metadata["envmap:ibl_method"] for lv in chain] == ["map", "summed 16x16",
+                                                                  "summed 16x16"]
     assert {lv.preset for lv in chain} == {"gl"} and {lv.layout for lv in chain} == {"faces"}
 
 
@@ -390,4 +392,4 @@ def test_bad_arguments_are_refused():
     with pytest.raises(ArgumentError, match="quality"):
         ibl.irradiance(env, 8, quality="perfect")
     with pytest.raises(ArgumentError, match="exact"):
-        ibl.specular(linear_map(4096), 256, levels=2, quality="exact")
+        ibl.specular(linear_map(2048), 256, levels=2, quality="exact")

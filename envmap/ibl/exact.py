@@ -23,13 +23,24 @@ from ._source import cube_directions, texels
 if TYPE_CHECKING:
     from ..environment import EnvironmentMap
 
-__all__ = ["EXACT_MAX_PAIRS", "exact_sums", "exact_irradiance", "exact_specular"]
+__all__ = ["EXACT_MAX_PAIRS", "check_exact", "exact_sums", "exact_irradiance", "exact_specular"]
 
 EXACT_MAX_PAIRS = 2.0e10
 """Most (output texel, source texel) pairs the exact mode takes (about a minute here)."""
 
 NS_PER_PAIR = 4.0
 """Serial cost of one pair of :func:`envmap.kernels.ibl.lobe_sums` (measured 3-5 ns)."""
+
+
+def check_exact(outputs: int, env: EnvironmentMap) -> None:
+    """Refuse, before any work, exact sums for ``outputs`` texels beyond :data:`EXACT_MAX_PAIRS`."""
+    sources = int(np.count_nonzero(env.solid_angles() > 0))
+    pairs = float(outputs) * sources
+    if pairs > EXACT_MAX_PAIRS:
+        raise ArgumentError(
+            f"quality 'exact' sums every source texel for every output texel: "
+            f"{outputs} x {sources} = {pairs:.3g} pairs, more than its limit "
+            f"{EXACT_MAX_PAIRS:.3g}; use a smaller size or input, or quality 'best'")
 
 
 def exact_sums(out_dirs: np.ndarray, env: EnvironmentMap, lobe: str, roughness: float = 1.0
@@ -55,13 +66,9 @@ def exact_sums(out_dirs: np.ndarray, env: EnvironmentMap, lobe: str, roughness: 
     from ..kernels.jit import threads_for
 
     dirs = np.ascontiguousarray(np.asarray(out_dirs, dtype=np.float64).reshape(-1, 3))
+    check_exact(dirs.shape[0], env)
     src_dirs, values, omega = texels(env)
     pairs = float(dirs.shape[0]) * src_dirs.shape[0]
-    if pairs > EXACT_MAX_PAIRS:
-        raise ArgumentError(
-            f"quality 'exact' sums every source texel for every output texel: "
-            f"{dirs.shape[0]} x {src_dirs.shape[0]} = {pairs:.3g} pairs, more than its limit "
-            f"{EXACT_MAX_PAIRS:.3g}; use a smaller size or input, or quality 'best'")
     if lobe == "ggx" and not roughness > 0:
         raise ArgumentError(f"the exact GGX lobe needs a roughness above 0; got {roughness}")
     out = np.zeros((dirs.shape[0], values.shape[1]), dtype=np.float64)

@@ -34,7 +34,8 @@ from .mapping import get_mapping, level_roughness
 from .quality import get_ibl_quality
 
 __all__ = ["specular", "ggx_samples", "default_levels", "prepared_split",
-           "ROUGHNESS_ATTRIBUTE", "LEVEL_ATTRIBUTE", "MAPPING_ATTRIBUTE", "SAMPLES_ATTRIBUTE"]
+           "ROUGHNESS_ATTRIBUTE", "LEVEL_ATTRIBUTE", "MAPPING_ATTRIBUTE", "SAMPLES_ATTRIBUTE",
+           "METHOD_ATTRIBUTE"]
 
 ROUGHNESS_ATTRIBUTE = "envmap:roughness"
 """Metadata key of a specular level's perceptual roughness."""
@@ -44,6 +45,8 @@ MAPPING_ATTRIBUTE = "envmap:roughness_mapping"
 """Metadata key of the mapping that gave the roughness (``given`` when given)."""
 SAMPLES_ATTRIBUTE = "envmap:ibl_samples"
 """Metadata key of the GGX samples per texel (0: a conversion or the exact sums)."""
+METHOD_ATTRIBUTE = "envmap:ibl_method"
+"""Metadata key of how a level was made (``map``, ``summed NxN``, ``sampled``, ``exact``)."""
 
 CORE_TEXELS = 4.0
 """A rough level is summed exactly over a mip whose texel is at most 1/4 of its lobe's core
@@ -458,12 +461,19 @@ def specular(
     preset = output_preset(env, preset)
     values, mapping_used = _roughness_list(levels, roughness, mapping, size)
     count = level.samples if samples is None else check_size("samples", samples)
+    if level.name == "exact":
+        from .exact import check_exact
+
+        check_exact(6 * max((max(1, size >> k) ** 2 for k, rho in enumerate(values) if rho > 0),
+                            default=0), env)
     chain = []
     for index, rho in enumerate(values):
         face = max(1, size >> index)
         used = 0
+        method = "exact" if level.name == "exact" else "map"
         if rho == 0.0:
             pixels = _level_zero(env, face, preset, level.convert, level.name == "exact")
+            method = "map"
         elif level.name == "exact":
             from .exact import exact_specular
 
@@ -474,12 +484,15 @@ def specular(
             sum_face = _mip_face(rho, split.cube.size)
             if dirs.shape[0] * 6.0 * sum_face ** 2 <= level.sum_pairs:
                 pixels = _summed(split, dirs, rho, sum_face).reshape(6, face, face, -1)
+                method = f"summed {sum_face}x{sum_face}"
             else:
                 pixels = _prefilter(split, dirs, rho, count, level.lod_bias).reshape(
                     6, face, face, -1)
                 used = count
+                method = "sampled"
         metadata = {**env.metadata, ROUGHNESS_ATTRIBUTE: float(rho), LEVEL_ATTRIBUTE: index,
-                    MAPPING_ATTRIBUTE: mapping_used, SAMPLES_ATTRIBUTE: used}
+                    MAPPING_ATTRIBUTE: mapping_used, SAMPLES_ATTRIBUTE: used,
+                    METHOD_ATTRIBUTE: method}
         chain.append(EnvironmentMap(np.ascontiguousarray(pixels, dtype=np.float32), "faces",
                                     preset, env.channel_names, env.alpha_channel, metadata))
         if progress is not None:
