@@ -34,6 +34,7 @@ Writes ``benchmarks/results/ibl.json`` (``ibl-quick.json``) and
 from __future__ import annotations
 
 import argparse
+import resource
 import shutil
 import subprocess
 import sys
@@ -167,9 +168,12 @@ def _cmft(env, size: int, texels: int, rng) -> dict[str, Any]:
                    "--numCpuProcessingThreads", "3", "--useOpenCL", "false",
                    "--outputNum", "1", "--output0", str(work / "out"),
                    "--output0params", "dds,rgba32f,cubemap"]
+        before = resource.getrusage(resource.RUSAGE_CHILDREN)
         start = time.perf_counter()
         done = subprocess.run(command, capture_output=True, text=True)
         elapsed = time.perf_counter() - start
+        after = resource.getrusage(resource.RUSAGE_CHILDREN)
+        cpu = (after.ru_utime + after.ru_stime) - (before.ru_utime + before.ru_stime)
         if done.returncode != 0:
             return {"ran": False, "why": done.stderr[-400:] or done.stdout[-400:]}
         cube = read_dds(work / "out.dds")
@@ -185,7 +189,7 @@ def _cmft(env, size: int, texels: int, rng) -> dict[str, Any]:
             exact = exact_sums(dirs[pick], env, "power", power)
             got = faces.reshape(-1, 4)[pick, :env.channels]
             levels.append({"level": k, "size": face, "power": power, **_errors(got, exact)})
-        return {"ran": True, "time_s": elapsed, "command": " ".join(command[1:]),
+        return {"ran": True, "time_s": elapsed, "cpu_s": cpu, "command": " ".join(command[1:]),
                 "lobe": "blinnbrdf (max(0, r.l)^(2^(10 g + 1)/4 + 1))", "levels": levels}
     finally:
         shutil.rmtree(work, ignore_errors=True)
@@ -198,7 +202,7 @@ def _markdown(results: dict[str, Any]) -> str:
              f"in linear radiance over {results['texels']} random texels a level against the "
              "exact mode (level 0: against convert best). Machine load shown below.", ""]
     for name, scene in results["scenes"].items():
-        lines += [f"## {name}", "", "| quality | chain time (s) | " + " | ".join(
+        lines += [f"## {name}", "", "| quality | chain wall time (s) | " + " | ".join(
             f"L{k} rms / max" for k in range(LEVELS)) + " | worst flux error |",
                   "|---|---|" + "---|" * LEVELS + "---|"]
         for quality in QUALITIES:
@@ -214,7 +218,10 @@ def _markdown(results: dict[str, Any]) -> str:
                          + " | |")
             for quality in QUALITIES:
                 ratio = cmft["time_s"] / scene["specular"][quality]["time_s"]
-                lines.append(f"\n{quality}: {ratio:.1f}x faster than cmft in this run.")
+                cpu = cmft["cpu_s"] / scene["specular"][quality]["cpu_s"]
+                lines.append(f"\n{quality}: {ratio:.1f}x faster than cmft in this run "
+                             f"(wall time); {cpu:.1f}x less CPU time ({cmft['cpu_s']:.1f} s "
+                             f"against {scene['specular'][quality]['cpu_s']:.1f} s).")
         elif cmft:
             lines.append(f"\ncmft did not run: {cmft.get('why')}")
         irr = scene["irradiance"]
