@@ -374,8 +374,9 @@ def memory_cases(script: str, sizes: dict[str, Any], big: bool) -> list[dict[str
     w, f = sizes["width"], sizes["face"]
     cases = [("envmap", "e2c", w, f, False), ("envmap", "c2e", w, f, False),
              ("py360convert", "e2c", w, f, False), ("py360convert", "c2e", w, f, False),
-             ("py360convert", "e2c", w, f, True), ("py360convert", "c2e", w, f, True),
-             ("equilib", "e2c", w, f, False), ("equilib", "c2e", w, f, False)]
+             ("py360convert", "e2c", w, f, True), ("py360convert", "c2e", w, f, True)]
+    if importlib.util.find_spec("equilib") is not None:
+        cases += [("equilib", "e2c", w, f, False), ("equilib", "c2e", w, f, False)]
     if big:
         cases.append(("envmap", "e2c", 16384, 4096, False))
     for lib, direction, width, face, no_cv2 in cases:

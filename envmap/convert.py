@@ -18,6 +18,7 @@ from .projections.presets import PresetName, get_preset
 from .projections.registry import LayoutName
 from .rotation import RotationLike, as_rotation
 from .sampling.buffers import output_buffer
+from .sampling.flux import FLUX_MINIFICATION, MAX_SOURCE_TEXELS, resample_by_flux
 from .sampling.mipmap import build_pyramid, single_level
 from .sampling.plan import (
     BAND_TEXELS,
@@ -328,6 +329,15 @@ def _resample_image(env, image, *, same_image, target, size, rotation, filter_co
 
     source = env.projection
     height, width = target.image_shape(size)
+    if (metric and prefilter and filter_code == BILINEAR and subset is None
+            and _flux_minifies(env, target, size)
+            and image.shape[0] * image.shape[1] <= MAX_SOURCE_TEXELS):
+        # strong minification: every source texel split among the texels it overlaps
+        alpha = -1 if env.alpha_channel is None else env.alpha_channel
+        out = resample_by_flux(image, source, target, (height, width),
+                               np.ascontiguousarray(rotation.T), alpha, fill,
+                               _progress_reporter(progress, height))
+        return out, _all_finite(out)
     path = _path(source, image.shape, target, (height, width), supersample, prefilter, metric,
                  filter_code)
     use_mip = path == "one-pass, mip levels"
@@ -618,6 +628,13 @@ def _sphere_texels(projection, shape: tuple[int, int]) -> float:
     if projection.kind in (MIRRORBALL, ANGULAR):
         return 0.25 * np.pi * height * width
     return float(height * width)
+
+
+def _flux_minifies(env: EnvironmentMap, target, size: int) -> bool:
+    """True when output texels are :data:`~envmap.sampling.flux.FLUX_MINIFICATION` times
+    wider than the source's (sizes compared as equivalent lat-long widths)."""
+    source_width = env.size * get_layout(env.layout).width_per_size
+    return source_width >= FLUX_MINIFICATION * size * get_layout(target.name).width_per_size
 
 
 def _minifies(source, source_shape, target, target_shape) -> bool:
