@@ -124,6 +124,20 @@ def _progress_bar(ctx, env, to_layout, size, preset):
         yield report
 
 
+def _check_mips(ctx, out_path: str, to_layout: str) -> None:
+    """Refuse ``--mips`` where the output file cannot hold mip levels, before any work."""
+    if options.cube_container(out_path):
+        return
+    if not out_path.lower().endswith(".exr"):
+        raise click.BadParameter("--mips writes mip levels into a .dds or .ktx2 cube or a "
+                                 f"tiled .exr; got {out_path!r}", ctx=ctx,
+                                 param_hint="'--mips'")
+    if to_layout in ("faces", "mirrorball", "angular"):
+        raise click.BadParameter(f"--mips in a tiled .exr holds a lat-long or one cube image "
+                                 f"(a strip or cross); got --to {to_layout}", ctx=ctx,
+                                 param_hint="'--mips'")
+
+
 @click.command(short_help="Convert an environment map to another layout.")
 @options.verbosity_options
 @options.input_arg
@@ -143,8 +157,9 @@ def _progress_bar(ctx, env, to_layout, size, preset):
 @click.option("--drop-alpha", is_flag=True, default=False,
               help="Leave the alpha channel out (for .hdr and .jpg, which store none).")
 @click.option("--mips", is_flag=True, default=False,
-              help="With a .dds or .ktx2 OUT: also write the full mip chain (box-filtered, "
-                   "weighted by solid angle; power-of-two faces).")
+              help="Also write the mip chain (box-filtered, weighted by solid angle): into a "
+                   ".dds or .ktx2 cube (power-of-two faces), or a tiled .exr of a lat-long or "
+                   "one cube image.")
 @options.overwrite_opt
 @click.pass_context
 def convert(ctx, in_path, out_path, to_layout, from_layout, from_preset, size, quality,
@@ -168,11 +183,11 @@ def convert(ctx, in_path, out_path, to_layout, from_layout, from_preset, size, q
       envmap convert sky.exr sky_{face}.exr --to faces --faces px,nz
       envmap convert sky.exr cross.exr --to hcross --preview cross.png --exposure -1
       envmap convert sky.exr sky.ktx2 --to faces --size 512 --mips --dtype rgb9e5
+      envmap convert sky.exr sky_mips.exr --to latlong --mips
     """
     from_layout = _check_arguments(ctx, in_path, out_path, to_layout, from_layout, size)
-    if mips and not options.cube_container(out_path):
-        raise click.BadParameter("--mips writes mip levels into a .dds or .ktx2 cube; got "
-                                 f"{out_path!r}", ctx=ctx, param_hint="'--mips'")
+    if mips:
+        _check_mips(ctx, out_path, to_layout)
     if faces is not None:
         from envmap.projections.presets import get_preset
 

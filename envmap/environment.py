@@ -224,17 +224,16 @@ class EnvironmentMap:
         Parameters
         ----------
         mips : bool
-            For a cube container (``.dds``, ``.ktx2``): also write the full
-            box-filtered, solid-angle-weighted mip chain (each level keeps the
-            flux of the one above); the face size must be a power of two.
+            Also write the box-filtered, solid-angle-weighted mip chain (each
+            level keeps the flux of the one above): into a cube container
+            (``.dds``, ``.ktx2``; faces of a power-of-two edge, down to 1
+            texel), or a tiled OpenEXR (``.exr``; a lat-long or one cube
+            image, OpenEXR's own chain; :mod:`envmap.io.mipmaps`).
         """
-        from .io.write_map import gl_faces, write
+        from .io.mipmaps import mip_levels
+        from .io.write_map import write
 
-        levels = None
-        if mips:
-            from .sampling.mipmap import cube_mip_chain
-
-            levels = cube_mip_chain(gl_faces(self.pixels, self.layout, self.preset))[1:]
+        levels = mip_levels(self, path) if mips else None
         return write(self, path, overwrite=overwrite, dtype=dtype, compression=compression,
                      linear=linear, drop_alpha=drop_alpha, mip_levels=levels)
 

@@ -465,3 +465,32 @@ def test_mip_levels_are_refused_where_they_cannot_go(tmp_path):
     with pytest.raises(ImageIOError, match=r"power of two, got 6"):
         write_with_mips(cube.convert("hstrip"), tmp_path / "cube.exr", mips=True)
     assert not list(tmp_path.iterdir())
+
+
+def test_mips_into_a_tiled_exr_from_the_command_line_and_the_api(tmp_path):
+    import OpenImageIO as oiio
+    from click.testing import CliRunner
+    from envmap_cli.main import cli
+
+    sample = Path(__file__).resolve().parents[1] / "samples" / "sky_latlong.exr"
+    out = tmp_path / "sky_mips.exr"
+    result = CliRunner().invoke(cli, ["convert", str(sample), str(out), "--to", "latlong",
+                                      "--size", "64", "--mips"])
+    assert result.exit_code == 0, result.output
+    image = oiio.ImageInput.open(str(out))
+    shapes = []
+    level = 0
+    while image.seek_subimage(0, level):
+        shapes.append((image.spec().width, image.spec().height))
+        level += 1
+    image.close()
+    assert shapes == [(64, 32), (32, 16), (16, 8), (8, 4), (4, 2), (2, 1), (1, 1)]
+    # the API writes the same chain; a layout a tiled EXR cannot hold is refused first
+    env = envmap.read(str(sample))
+    small = envmap.convert(env, "hstrip", size=16)
+    written = small.write(tmp_path / "strip.exr", mips=True)
+    assert written
+    result = CliRunner().invoke(cli, ["convert", str(sample), str(tmp_path / "ball.exr"),
+                                      "--to", "mirrorball", "--mips"])
+    assert result.exit_code == 2 and "--mips" in result.output
+    assert not (tmp_path / "ball.exr").exists()
