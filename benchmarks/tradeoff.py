@@ -30,6 +30,7 @@ scene's definition and the quadrature's settings).
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import hashlib
 import importlib
 import inspect
@@ -100,7 +101,7 @@ def methods() -> list[dict[str, Any]]:
     if "quality" in parameters:
         for name, level in levels.items():
             found.append({"name": name, "kind": "quality", "options": {"quality": name},
-                          "level": {k: v for k, v in level.items()}})
+                          "level": dataclasses.asdict(level)})
     return found
 
 
