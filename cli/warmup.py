@@ -32,8 +32,9 @@ __all__ = ["warm_up", "warm_up_steps", "cache_dirs", "Step", "PARTS"]
 
 log = logging.getLogger("envmap_cli")
 
-PARTS = ("convert", "render")
-"""What can be warmed: ``convert`` (also ``batch`` and ``--mips``) and ``render``."""
+PARTS = ("convert", "render", "ibl")
+"""What can be warmed: ``convert`` (also ``batch``, ``--mips`` and the conversions
+``ball`` makes), ``render`` and ``ibl``."""
 
 SOURCE_LAYOUTS = ("latlong", "hcross", "faces", "mirrorball", "angular")
 """Source layouts: one of each projection kind, and ``faces`` (a 4-d array)."""
@@ -134,6 +135,23 @@ def _convert_steps(sources: _Sources, scratch: Path) -> Iterator[Step]:
         yield Step(f"convert {source} -> {target} (supersample 3)", "convert",
                    partial(_convert, sources, source, target, supersample=3))
     yield Step("mip levels of a cube", "convert", partial(_write_mips, sources, scratch))
+    # 16x minification splits source texels among the output's (projections, solid angles)
+    for target, size in (("latlong", 4), ("hcross", 1), ("mirrorball", 2), ("angular", 4)):
+        yield Step(f"convert latlong -> {target} {size}, 16x smaller", "convert",
+                   partial(_convert, sources, "latlong", target, size=size))
+
+
+def _ibl_steps(sources: _Sources) -> Iterator[Step]:
+    import envmap.ibl as ibl
+
+    for quality in QUALITIES:
+        yield Step(f"ibl specular ({quality})", "ibl",
+                   partial(ibl.specular, sources["latlong"], size=8, levels=3, quality=quality))
+        yield Step(f"ibl irradiance ({quality})", "ibl",
+                   partial(ibl.irradiance, sources["latlong"], size=4, quality=quality))
+    yield Step("ibl spherical harmonics", "ibl",
+               partial(ibl.sh_coefficients, sources["latlong"], order=2))
+    yield Step("ibl DFG table", "ibl", partial(ibl.dfg_table, size=4, samples=64))
 
 
 def _render_steps(sources: _Sources) -> Iterator[Step]:
@@ -170,6 +188,8 @@ def warm_up_steps(parts: tuple[str, ...], scratch: Path) -> list[Step]:
         steps += list(_convert_steps(sources, scratch))
     if "render" in parts:
         steps += list(_render_steps(sources))
+    if "ibl" in parts:
+        steps += list(_ibl_steps(sources))
     return steps
 
 

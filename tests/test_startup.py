@@ -151,6 +151,10 @@ def test_warm_up_steps_cover_every_layout_quality_and_render_mode(tmp_path):
         assert any(f"({mode}, supersample 2)" in n for n in names)
     only = warmup.warm_up_steps(("render",), tmp_path)
     assert {step.part for step in only} == {"render"}
+    # image-based lighting, and the 16x minifications that split source texels
+    ibl = [step.name for step in warmup.warm_up_steps(("ibl",), tmp_path)]
+    assert {"ibl specular (balanced)", "ibl irradiance (best)", "ibl DFG table"} <= set(ibl)
+    assert sum("16x smaller" in n for n in names) == 4
 
 
 def test_warm_up_command_runs_every_step_with_progress(runner, monkeypatch):
