@@ -61,7 +61,7 @@ def natural_size(source: EnvironmentMap, to: str) -> int:
     Sizes are matched through the equivalent lat-long width W: a cube face
     of W/4, a mirror ball of W/2 and an angular map of W.
     """
-    width = source.size * get_layout(source.layout).width_per_size
+    width = get_layout(source.layout).equivalent_width(source.size)
     size = max(1, int(round(width / get_layout(to).width_per_size)))
     return size + (size % 2) if to == "latlong" else size
 
@@ -633,8 +633,8 @@ def _sphere_texels(projection, shape: tuple[int, int]) -> float:
 def _flux_minifies(env: EnvironmentMap, target, size: int) -> bool:
     """True when output texels are :data:`~envmap.sampling.flux.FLUX_MINIFICATION` times
     wider than the source's (sizes compared as equivalent lat-long widths)."""
-    source_width = env.size * get_layout(env.layout).width_per_size
-    return source_width >= FLUX_MINIFICATION * size * get_layout(target.name).width_per_size
+    source_width = get_layout(env.layout).equivalent_width(env.size)
+    return source_width >= FLUX_MINIFICATION * get_layout(target.name).equivalent_width(size)
 
 
 def _minifies(source, source_shape, target, target_shape) -> bool:

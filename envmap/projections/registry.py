@@ -61,6 +61,10 @@ class Layout:
     size_means: str
     description: str
 
+    def equivalent_width(self, size: int) -> float:
+        """The width of the lat-long whose texels are the size of this layout's at ``size``."""
+        return size * self.width_per_size
+
     @property
     def is_cube(self) -> bool:
         """True for the layouts made of six cube faces."""

@@ -203,11 +203,9 @@ def _deposit_subsamples(fine, i, j, omega, chunk, to_output, src_width, src_heig
         points[..., 0] = (i[pick, None] + sub_u[None, :]) / src_width
         points[..., 1] = (j[pick, None] + sub_v[None, :]) / src_height
         at, valid = to_output(points)
+        # a disk's rim texel whose sub-samples all miss the disk carries nothing (its
+        # share of the sphere is below 1e-9 of it)
         counts = valid.sum(axis=1)
-        if np.any(counts == 0):
-            # a disk's rim texel whose sub-samples all miss the disk: its centre's nearest
-            # point on the disk would do, but its share of the sphere is below 1e-9: dropped
-            valid[counts == 0] = False
         share = np.where(counts > 0, omega[pick] / np.maximum(counts, 1), 0.0)
         col = np.clip(np.floor(at[..., 0]).astype(np.int64), 0, width - 1)
         row = np.clip(np.floor(at[..., 1]).astype(np.int64), 0, height - 1)

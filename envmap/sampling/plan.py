@@ -231,21 +231,14 @@ def cached_plan(source: Projection, source_shape, target: Projection, target_sha
 def plan_for(source: Projection, source_shape, target: Projection, target_shape,
              src_from_dst: np.ndarray) -> SamplingPlan | None:
     """The cached plan of a geometry, computing it if needed; None if too large to cache."""
-    height = target_shape[0]
-    if not plan_is_cacheable(target_shape):
-        return None
-    key = _key(source, source_shape, target, target_shape, src_from_dst)
-    with _LOCK:
-        plan = _CACHE.get(key)
-        if plan is not None:
-            _CACHE.move_to_end(key)
-            return plan
-    plan = compute_plan_rows(source, source_shape, target, target_shape, src_from_dst, 0,
-                             height)
-    for array in (plan.taps, plan.fractions, plan.leftovers):
-        array.setflags(write=False)
-    with _LOCK:
-        _CACHE[key] = plan
-        while sum(p.nbytes for p in _CACHE.values()) > PLAN_CACHE_BYTES:
-            _CACHE.popitem(last=False)
+
+    def build() -> SamplingPlan:
+        plan = compute_plan_rows(source, source_shape, target, target_shape, src_from_dst, 0,
+                                 target_shape[0])
+        for array in (plan.taps, plan.fractions, plan.leftovers):
+            array.setflags(write=False)
+        return plan
+
+    plan: SamplingPlan | None = cached_plan(source, source_shape, target, target_shape,
+                                            src_from_dst, (), PLAN_BYTES_PER_TEXEL, build)
     return plan

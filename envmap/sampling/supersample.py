@@ -28,7 +28,7 @@ import numpy as np
 
 from ..conventions import CUBE
 from ..kernels.codes import NO_CELL
-from ..projections import Projection
+from ..projections import Projection, get_layout
 from .buffers import output_buffer
 from .plan import LATLONG, cached_plan, latlong_angles, plan_entries
 
@@ -100,7 +100,7 @@ def resample_supersampled(image: np.ndarray, source: Projection, target: Project
     dst_tables = target.tables((height, width))
     src_layout = layout_of(source.kind, image.shape, src_tables)
     dst_layout = layout_of(target.kind, (height, width), dst_tables)
-    equivalent_width = width if target.kind == LATLONG else 4 * dst_layout.face_size
+    equivalent_width = get_layout(target.name).equivalent_width(target.size_of(shape))
     by_footprints = (target.kind in FOOTPRINT_TARGETS
                      and equivalent_width >= FOOTPRINT_MIN_WIDTH)
     whole_output = sum(stop - start for start, stop in bands) == height
