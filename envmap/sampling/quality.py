@@ -152,6 +152,9 @@ texel's footprint with stratified bilinear samples, read minified samples from
 solid-angle-weighted mip levels, and weigh each sample by the output's solid
 angle and each bilinear tap by tent x the square root of its own solid angle
 over the sample's, which keeps energy and stops round trips from walking.
+From 16x minification on, both instead split each source texel's solid angle
+among the output texels it overlaps (``envmap.sampling.flux``): a box filter
+that keeps every texel's flux.
 ``filter=`` and ``supersample=`` override a level's choice.  Between cube
 layouts of one face size, without a rotation, every level and filter copies
 texels (layouts are rearrangements), unless ``supersample=`` asks for samples.
