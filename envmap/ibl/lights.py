@@ -57,6 +57,7 @@ __all__ = [
     "Light",
     "find_lights",
     "dominant_light",
+    "is_dominant",
     "luminance",
     "LUMINANCE_WEIGHTS",
     "THRESHOLD",
@@ -119,6 +120,11 @@ class Light:
         region holds, 0 to 1.
     peak : float
         The region's largest luminance (at the working map's resolution).
+    extent : float
+        Steradians: the solid angle of the region's texels (its grown rim
+        included), which :func:`is_dominant` calls compact or not.  Never
+        less than :attr:`solid_angle`: about it plus a texel-wide ring for
+        a uniform disk, more for a light that fades towards its edge.
     """
 
     direction: NDArray[np.float64]
@@ -128,6 +134,7 @@ class Light:
     angular_radius: float
     share: float
     peak: float
+    extent: float
 
     @property
     def azimuth_deg(self) -> float:
@@ -159,6 +166,7 @@ class Light:
             "irradiance": [float(v) for v in self.irradiance],
             "share": float(self.share),
             "peak": float(self.peak),
+            "extent": float(self.extent),
         }
 
 
@@ -202,7 +210,7 @@ def find_lights(env: EnvironmentMap, count: int = 4, *, threshold: float = THRES
     """
     if isinstance(count, bool) or not isinstance(count, (int, np.integer)) or count < 1:
         raise ArgumentError(f"`count` must be a positive integer; got {count!r}")
-    return [light for light, _ in _regions(env, threshold, size)[:int(count)]]
+    return _regions(env, threshold, size)[:int(count)]
 
 
 def dominant_light(env: EnvironmentMap, *, threshold: float = THRESHOLD,
@@ -227,13 +235,18 @@ def dominant_light(env: EnvironmentMap, *, threshold: float = THRESHOLD,
     -------
     Light or None
     """
-    regions = _regions(env, threshold, size)
-    if not regions:
-        return None
-    light, extent = regions[0]
-    if extent > DOMINANT_MAX_EXTENT or light.share < DOMINANT_MIN_SHARE:
-        return None
-    return light
+    lights = find_lights(env, 1, threshold=threshold, size=size)
+    return lights[0] if lights and is_dominant(lights[0]) else None
+
+
+def is_dominant(light: Light) -> bool:
+    """Whether the brightest light of a map is compact and strong enough to dominate it.
+
+    Its region covers at most :data:`DOMINANT_MAX_EXTENT` and it holds at
+    least :data:`DOMINANT_MIN_SHARE` of the map's luminous flux
+    (:func:`dominant_light`).
+    """
+    return light.extent <= DOMINANT_MAX_EXTENT and light.share >= DOMINANT_MIN_SHARE
 
 
 # --- the work -------------------------------------------------------------------
@@ -352,8 +365,8 @@ def _label_sphere(mask: np.ndarray) -> tuple[np.ndarray, int]:
 
 
 def _regions(env: EnvironmentMap, threshold: float,
-             size: int | None) -> list[tuple[Light, float]]:
-    """Every light of a map with the solid angle its region covers, brightest first."""
+             size: int | None) -> list[Light]:
+    """Every light of a map, brightest first."""
     threshold = _check_threshold(threshold)
     width = _work_size(env, size)
     work = env.convert("latlong", size=width, quality="balanced", nan="zero")
@@ -390,7 +403,7 @@ def _regions(env: EnvironmentMap, threshold: float,
             continue
         direction = moment[index] / np.linalg.norm(moment[index])
         solid_angle = min(float(flux[index] / peaks[index]), FULL_SPHERE)
-        lights.append((Light(
+        lights.append(Light(
             direction=direction,
             solid_angle=solid_angle,
             radiance=irradiance[index] / solid_angle,
@@ -398,6 +411,7 @@ def _regions(env: EnvironmentMap, threshold: float,
             angular_radius=math.acos(1.0 - solid_angle / (2.0 * math.pi)),
             share=float(flux[index] / total),
             peak=float(peaks[index]),
-        ), float(extent[index])))
-    lights.sort(key=lambda pair: -pair[0].share)
+            extent=float(extent[index]),
+        ))
+    lights.sort(key=lambda light: -light.share)
     return lights
