@@ -1,0 +1,795 @@
+"""Textures for look-development previews: mip pyramids, texture matrices, wrapping, filtering.
+
+Conventions
+-----------
+Texture coordinates ``(u, v)``: ``u`` runs to the right and ``v`` *up*, as in
+OpenGL and OBJ files: ``(0, 0)`` is the bottom-left corner of the image and
+``(1, 1)`` its top-right corner (trimesh already flips glTF's ``v`` when it
+loads a file).  Texel (row ``i``, column ``j``) of an ``H x W`` image has its
+centre at ``u = (j + 0.5) / W``, ``v = 1 - (i + 0.5) / H``; every mip level
+follows the same rule with its own size.
+
+Pixels are linear float32 ``(H, W, C)``.  Colour textures stored in sRGB are
+decoded with the exact IEC 61966-2-1 curve when they are made; alpha (the last
+channel of a 2- or 4-channel texture) never passes through the curve.
+
+Mip levels
+----------
+Level 0 is the image; each next level halves both sizes, rounding down and
+never below 1 (``max(1, n // 2)``), down to 1 x 1.  Each texel of the next
+level is the box average of the region of the level before it that it covers:
+a plain 2 x 2 average for even sizes; for an odd size ``n`` reduced to
+``m = n // 2``, output texel ``j`` covers ``[j n / m, (j + 1) n / m)`` input
+texels, so the boundary texels count with the fraction of them that lies
+inside.  Every input texel's weights add up to the same total, so each level
+keeps the mean of the image.
+
+Texture matrix
+--------------
+A 4 x 4 matrix acting on column vectors ``(u, v, 0, 1)``; after it, ``u`` and
+``v`` are divided by the fourth coordinate ``w`` and only they are kept
+(:func:`parse_texture_matrix`, :func:`transform_uv`).
+
+Filtering
+---------
+:func:`sample` is trilinear: the footprint of a sample, in level-0 texels,
+is ``rho = max(|duv_dx * (W, H)|, |duv_dy * (W, H)|)`` (Euclidean lengths of
+the change of ``uv`` to the neighbouring sample in x and in y), its level
+``lod = log2(rho)`` clamped to ``[0, last level]``, and the result is the
+linear blend of bilinear samples in the two nearest levels.  The wrap mode
+(:data:`WRAPS`) says which texels the taps outside ``[0, 1]`` read:
+``repeat`` tiles the image, ``clamp`` reads the edge texels, ``mirror`` tiles
+it mirrored every other time.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import re
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from functools import cache
+from pathlib import Path
+from typing import Union
+
+import numpy as np
+import OpenImageIO as oiio
+from numpy.typing import ArrayLike, NDArray
+
+from envmap.errors import ArgumentError
+from envmap.io import read_image, srgb_to_linear
+
+__all__ = [
+    "WrapMode",
+    "WRAP_MODES",
+    "WRAPS",
+    "TEXTURE_SLOTS",
+    "Texture",
+    "load_texture",
+    "parse_texture_matrix",
+    "transform_uv",
+    "sample",
+]
+
+TEXTURE_SLOTS: tuple[str, ...] = ("base", "roughness", "normal")
+"""What a texture can give a material: base colour, roughness, a normal map."""
+
+Float64s = NDArray[np.float64]
+Scalar = Union[float, Float64s]
+"""A level's size, one number for all samples or one per sample."""
+
+TapRule = Callable[[Float64s, Scalar], tuple[Float64s, Float64s, Float64s]]
+"""``(x, n) -> (first tap, second tap, weight of the second)`` along one axis.
+
+``x`` is a position in texels from the image's first edge (``u * W``, or
+``(1 - v) * H`` for rows), ``n`` the level's size along that axis.  The taps
+are texel indices in ``[0, n)`` held as float64 (exact integers).
+"""
+
+
+def _repeat_taps(x: Float64s, n: Scalar) -> tuple[Float64s, Float64s, Float64s]:
+    """Taps of the image tiled without end: indices taken modulo `n`."""
+    centred = x - 0.5
+    wrapped = centred - n * np.floor(centred / n)  # in [0, n]; n only by rounding
+    first = np.floor(wrapped)
+    weight = wrapped - first
+    first -= n * (first >= n)
+    second = first + 1.0
+    second -= n * (second >= n)
+    return first, second, weight
+
+
+def _clamp_taps(x: Float64s, n: Scalar) -> tuple[Float64s, Float64s, Float64s]:
+    """Taps of the image continued by its edge texels."""
+    centred = x - 0.5
+    first = np.floor(centred)
+    weight = centred - first
+    second = np.minimum(first + 1.0, n - 1.0)
+    np.maximum(second, 0.0, out=second)
+    np.maximum(first, 0.0, out=first)
+    np.minimum(first, n - 1.0, out=first)
+    return first, second, weight
+
+
+def _mirror_taps(x: Float64s, n: Scalar) -> tuple[Float64s, Float64s, Float64s]:
+    """Taps of the image tiled mirrored every other time (period ``2 n``).
+
+    Reflecting the position into ``[0, n]`` (a triangle wave) and clamping the
+    taps reads the same texels with the same weights as mirroring each tap's
+    index, ``k mod 2n`` and ``2n - 1 - (k mod 2n)`` past ``n``.
+    """
+    period = 2.0 * n
+    folded = x - period * np.floor(x / period)  # in [0, 2n]
+    folded -= n
+    np.abs(folded, out=folded)
+    reflected = n - folded  # in [0, n]
+    return _clamp_taps(reflected, n)
+
+
+@dataclass(frozen=True)
+class WrapMode:
+    """How texture coordinates outside ``[0, 1]`` read the image.
+
+    Attributes
+    ----------
+    name : str
+        As users type it.
+    taps : callable
+        ``(x, n) -> (first, second, weight)``: the two texels a bilinear
+        sample at ``x`` texels reads along one axis of size ``n``, and the
+        weight of the second.
+    description : str
+        One line for help texts.
+    """
+
+    name: str
+    taps: TapRule
+    description: str
+
+
+WRAP_MODES: dict[str, WrapMode] = {
+    mode.name: mode for mode in (
+        WrapMode("repeat", _repeat_taps, "tile the texture (the fractional part of u and v)"),
+        WrapMode("clamp", _clamp_taps, "continue the edge texels beyond the texture"),
+        WrapMode("mirror", _mirror_taps, "tile the texture, mirrored every other tile"),
+    )
+}
+"""Every wrap mode, by name; the first is the default."""
+
+WRAPS: tuple[str, ...] = tuple(WRAP_MODES)
+"""The wrap modes' names: ``("repeat", "clamp", "mirror")``."""
+
+
+def _wrap_mode(wrap: str) -> WrapMode:
+    """Return the wrap mode called `wrap`, or raise ArgumentError naming the choices."""
+    mode = WRAP_MODES.get(wrap)
+    if mode is None:
+        raise ArgumentError(f"wrap: expected one of {', '.join(WRAPS)}, found {wrap!r}")
+    return mode
+
+
+# --- the texture and its pyramid -----------------------------------------------------
+
+
+INTEGER_SCALES = {np.dtype(np.uint8): 255, np.dtype(np.uint16): 65535}
+"""Largest code of each integer pixel type a texture is made from; codes are scaled by it."""
+
+FAST_CHANNELS = {3: 4}
+"""Channel counts stored padded in the sampled buffer (RGB as RGBA): NumPy gathers 16-byte
+texels several times faster than 12-byte ones."""
+
+
+def level_shapes(height: int, width: int) -> tuple[tuple[int, int], ...]:
+    """The (height, width) of every mip level of an image, level 0 first, down to 1 x 1.
+
+    Parameters
+    ----------
+    height, width : int
+        Level 0's size, at least 1.
+
+    Returns
+    -------
+    tuple of (int, int)
+        ``1 + floor(log2(max(height, width)))`` sizes; each is
+        ``(max(1, h // 2), max(1, w // 2))`` of the one before.
+    """
+    shapes = [(height, width)]
+    while shapes[-1] != (1, 1):
+        h, w = shapes[-1]
+        shapes.append((max(1, h // 2), max(1, w // 2)))
+    return tuple(shapes)
+
+
+def _alpha_channel(channels: int) -> int | None:
+    """The alpha channel of a texture: the last of grey + alpha or RGBA, else none."""
+    return channels - 1 if channels in (2, 4) else None
+
+
+def _reduce_axis(level: NDArray[np.float32], axis: int) -> NDArray[np.float32]:
+    """Box-reduce `level` along `axis` to ``max(1, n // 2)`` texels, keeping its mean.
+
+    Odd sizes: output texel ``j`` covers ``[j n / m, (j + 1) n / m)`` of the
+    input, at most three texels, weighted by the length of them inside.
+    """
+    n = level.shape[axis]
+    if n == 1:
+        return level
+    m = n // 2
+    if n % 2 == 0:
+        pairs = level.reshape(level.shape[:axis] + (m, 2) + level.shape[axis + 1:])
+        total = pairs.sum(axis=axis + 1, dtype=np.float32)
+        total *= np.float32(0.5)
+        return total
+    starts = np.arange(m, dtype=np.float64) * n / m
+    ends = np.arange(1, m + 1, dtype=np.float64) * n / m
+    first = np.floor(starts).astype(np.intp)
+    shape = [1] * level.ndim
+    shape[axis] = m
+    reduced = np.zeros(level.shape[:axis] + (m,) + level.shape[axis + 1:], dtype=np.float32)
+    for offset in range(3):  # a box of n / m < 3 texels touches at most three
+        index = first + offset
+        inside = np.minimum(index + 1, ends) - np.maximum(index, starts)
+        weight = (np.maximum(inside, 0.0) * m / n).astype(np.float32).reshape(shape)
+        reduced += np.take(level, np.minimum(index, n - 1), axis=axis) * weight
+    return reduced
+
+
+def _packed_layout(shapes: Sequence[tuple[int, int]]) -> tuple[int, ...]:
+    """The first texel of every level in the packed buffer, and the total, last."""
+    offsets = [0]
+    for h, w in shapes:
+        offsets.append(offsets[-1] + h * w)
+    return tuple(offsets)
+
+
+def _is_packed(levels: Sequence[NDArray[np.float32]]) -> bool:
+    """Whether `levels` are already views, in order, of one packed (T, Cp) float32 buffer."""
+    base = levels[0].base
+    if not (isinstance(base, np.ndarray) and base.ndim == 2 and base.dtype == np.float32
+            and base.flags.c_contiguous):
+        return False
+    shapes = [level.shape[:2] for level in levels]
+    offsets = _packed_layout(shapes)
+    if base.shape[0] != offsets[-1] or base.shape[1] < levels[0].shape[2]:
+        return False
+    row = base.strides[0]
+    start = base.__array_interface__["data"][0]
+    for level, offset in zip(levels, offsets):
+        if (level.base is not base
+                or level.__array_interface__["data"][0] != start + offset * row
+                or level.strides != (level.shape[1] * row, row, 4)):
+            return False
+    return True
+
+
+@dataclass(frozen=True, eq=False)
+class Texture:
+    """An image ready to be sampled: its mip pyramid, linear float32.
+
+    Attributes
+    ----------
+    levels : tuple of (h, w, C) float32 ndarray
+        The mip pyramid, read-only; level 0 is the image, each next level
+        its box reduction (``max(1, n // 2)`` in each direction), down to
+        1 x 1 (see the module's notes for odd sizes).
+    source : str or None
+        The file it was read from, if any.
+    colour : bool
+        Whether its colour channels were linearised from sRGB.
+
+    Notes
+    -----
+    All levels live in one buffer (RGB padded to four channels), which
+    :func:`sample` reads; levels given otherwise are copied into one.
+    """
+
+    levels: tuple[NDArray[np.float32], ...]
+    source: str | None = None
+    colour: bool = False
+    _texels: NDArray[np.float32] = field(init=False, repr=False)
+
+    def __post_init__(self) -> None:
+        levels = tuple(self.levels)
+        if not levels:
+            raise ArgumentError("texture: expected at least one mip level, found none")
+        first = levels[0]
+        if first.ndim != 3 or min(first.shape) < 1 or first.dtype != np.float32:
+            raise ArgumentError(f"texture: expected level 0 as an (H, W, C) float32 array, "
+                                f"found shape {first.shape} of {first.dtype}")
+        height, width, channels = first.shape
+        shapes = level_shapes(height, width)
+        found = [level.shape for level in levels]
+        expected = [(h, w, channels) for h, w in shapes]
+        if found != expected or any(level.dtype != np.float32 for level in levels):
+            raise ArgumentError(f"texture: expected float32 mip levels of shapes {expected}, "
+                                f"found {found}")
+        if _is_packed(levels):
+            texels = levels[0].base
+            assert isinstance(texels, np.ndarray)
+        else:
+            texels, views = _pack(levels)
+            levels = views
+        for level in levels:
+            level.flags.writeable = False
+        object.__setattr__(self, "levels", levels)
+        object.__setattr__(self, "_texels", texels)
+
+    @property
+    def height(self) -> int:
+        """Level 0's height in texels."""
+        return int(self.levels[0].shape[0])
+
+    @property
+    def width(self) -> int:
+        """Level 0's width in texels."""
+        return int(self.levels[0].shape[1])
+
+    @property
+    def channels(self) -> int:
+        """Channels per texel."""
+        return int(self.levels[0].shape[2])
+
+    @classmethod
+    def from_array(cls, array: ArrayLike, *, srgb: bool = False,
+                   source: str | None = None) -> Texture:
+        """Make a texture (its whole pyramid) from an image.
+
+        Parameters
+        ----------
+        array : (H, W) or (H, W, C) array_like
+            uint8 or uint16 codes (scaled to [0, 1] by 255 or 65535) or float
+            values. A 2-D array is one channel. Values are taken as they are
+            otherwise: alpha is not associated here (files read by
+            :func:`load_texture` come with associated alpha).
+        srgb : bool, optional
+            Decode the colour channels with the exact sRGB curve
+            (``c / 12.92`` up to 0.04045, ``((c + 0.055) / 1.055) ** 2.4``
+            above). Alpha, the last channel of 2- and 4-channel images, is
+            only scaled.
+        source : str or None, optional
+            Where the image came from, for messages.
+
+        Returns
+        -------
+        Texture
+            ``colour`` is `srgb`.
+
+        Raises
+        ------
+        ArgumentError
+            The array is not 2-D or 3-D, is empty, or is neither uint8,
+            uint16 nor float.
+        """
+        pixels = np.asarray(array)
+        if pixels.ndim == 2:
+            pixels = pixels[:, :, np.newaxis]
+        where = f"{source}: " if source else ""
+        if pixels.ndim != 3 or 0 in pixels.shape:
+            raise ArgumentError(f"{where}texture: expected an (H, W) or (H, W, C) image, "
+                                f"found shape {np.shape(array)}")
+        scale = INTEGER_SCALES.get(pixels.dtype)
+        if scale is None and not np.issubdtype(pixels.dtype, np.floating):
+            raise ArgumentError(f"{where}texture: expected uint8, uint16 or float pixels, "
+                                f"found {pixels.dtype}")
+        alpha = _alpha_channel(pixels.shape[2])
+        colour = slice(0, alpha)  # every channel but alpha
+        if scale is not None:
+            codes = np.arange(scale + 1, dtype=np.float64) / scale
+            table = np.stack([codes.astype(np.float32),
+                              srgb_to_linear(codes) if srgb else codes.astype(np.float32)])
+            curve = np.zeros(pixels.shape[2], dtype=np.intp)
+            curve[colour] = 1
+            linear = table[curve, pixels]  # per channel: its row of the table
+        else:
+            linear = pixels.astype(np.float32)  # a copy: the texture owns its texels
+            if srgb:
+                linear[:, :, colour] = srgb_to_linear(pixels[:, :, colour].astype(np.float64))
+        return _build(linear, source=source, colour=srgb)
+
+
+def _pack(levels: Sequence[NDArray[np.float32]]
+          ) -> tuple[NDArray[np.float32], tuple[NDArray[np.float32], ...]]:
+    """Copy `levels` into one packed buffer; return it and the views of it."""
+    texels, views = _allocate([level.shape[:2] for level in levels], levels[0].shape[2])
+    for view, level in zip(views, levels):
+        np.copyto(view, level)
+    return texels, views
+
+
+def _allocate(shapes: Sequence[tuple[int, int]], channels: int
+              ) -> tuple[NDArray[np.float32], tuple[NDArray[np.float32], ...]]:
+    """A zeroed packed buffer for levels of `shapes`, and its (h, w, channels) views."""
+    offsets = _packed_layout(shapes)
+    stored = FAST_CHANNELS.get(channels, channels)
+    texels = np.zeros((offsets[-1], stored), dtype=np.float32)
+    views = tuple(texels[start:start + h * w, :channels].reshape(h, w, channels)
+                  for start, (h, w) in zip(offsets, shapes))
+    return texels, views
+
+
+def _build(image: NDArray[np.float32], *, source: str | None, colour: bool) -> Texture:
+    """Build the pyramid of a float32 (H, W, C) image straight into its packed buffer."""
+    height, width, channels = image.shape
+    _, views = _allocate(level_shapes(height, width), channels)
+    np.copyto(views[0], image)
+    for before, after in zip(views, views[1:]):
+        np.copyto(after, _reduce_axis(_reduce_axis(before, 1), 0))
+    return Texture(levels=views, source=source, colour=colour)
+
+
+INTEGER_SOURCES = frozenset({"uint8", "uint16"})
+"""File pixel types that envmap.io reads as codes and sRGB-decodes unless asked not to."""
+
+
+@cache
+def _colour_config() -> oiio.ColorConfig:
+    """OpenImageIO's colour configuration, made once."""
+    return oiio.ColorConfig()
+
+
+def _declares_linear(path: Path) -> bool:
+    """Whether the file's colour-space attribute names a linear (or non-colour data) space.
+
+    Only called on a file already read successfully.
+    """
+    image_input = oiio.ImageInput.open(os.fspath(path))
+    if image_input is None:  # pragma: no cover - the file was just read
+        oiio.geterror()
+        return False
+    try:
+        name = image_input.spec().get_string_attribute("oiio:ColorSpace")
+    finally:
+        image_input.close()
+    if not name:
+        return False
+    config = _colour_config()
+    resolved = config.resolve(name) or name
+    return bool(config.isColorSpaceLinear(resolved) or config.isData(resolved))
+
+
+def load_texture(path: str | os.PathLike[str], *, colour: bool = True) -> Texture:
+    """Read an image file into a texture.
+
+    Parameters
+    ----------
+    path : str or PathLike
+        A PNG, JPEG, TIFF, OpenEXR or Radiance HDR file (what
+        :func:`envmap.io.read_image` reads); the first subimage.
+    colour : bool, optional
+        True (base colour): 8- and 16-bit files are sRGB-decoded, unless
+        their colour-space attribute says linear (or raw data). Float files
+        (OpenEXR, HDR, float TIFF) are linear as stored. False (roughness,
+        normal maps): nothing is decoded, codes are only scaled to [0, 1].
+
+    Returns
+    -------
+    Texture
+        ``source`` is `path`; ``colour`` says whether it was decoded. With
+        an alpha channel, colour is associated with alpha, as envmap.io
+        reads it.
+
+    Raises
+    ------
+    ImageIOError
+        The file is missing, unreadable or of an unknown format; one line
+        naming the file.
+    """
+    path = Path(path)
+    if colour:
+        image = read_image(path)  # decodes 8- and 16-bit files
+        decoded = image.source_dtype in INTEGER_SOURCES
+        if decoded and _declares_linear(path):
+            image = read_image(path, linear=True)
+            decoded = False
+    else:
+        image = read_image(path, linear=True)
+        decoded = False
+    return _build(image.pixels, source=os.fspath(path), colour=decoded)
+
+
+# --- texture matrices ------------------------------------------------------------------
+
+
+def _scale(sx: float, sy: float) -> Float64s:
+    return np.diag([sx, sy, 1.0, 1.0])
+
+
+def _offset(ox: float, oy: float) -> Float64s:
+    matrix = np.eye(4)
+    matrix[0, 3], matrix[1, 3] = ox, oy
+    return matrix
+
+
+def _rotate(degrees: float) -> Float64s:
+    """Counter-clockwise by `degrees` about (0, 0), with v up."""
+    c, s = math.cos(math.radians(degrees)), math.sin(math.radians(degrees))
+    matrix = np.eye(4)
+    matrix[:2, :2] = [[c, -s], [s, c]]
+    return matrix
+
+
+MATRIX_OPERATIONS: dict[str, tuple[str, Callable[..., Float64s]]] = {
+    "scale": ("SX,SY", _scale),
+    "offset": ("OX,OY", _offset),
+    "rotate": ("DEG", _rotate),
+}
+"""The short forms of a texture matrix: name -> (its arguments, as help shows them; the matrix)."""
+
+MATRIX_FORMS = ("16 numbers (row-major) or "
+                + ", ".join(f"{name}={arguments}"
+                            for name, (arguments, _) in MATRIX_OPERATIONS.items())
+                + " joined by ';'")
+"""What a texture matrix may be written as, for messages and help."""
+
+_SEPARATORS = re.compile(r"[,\s]+")
+
+
+def _numbers(text: str, what: str, source: str) -> list[float]:
+    """The finite numbers in `text` (comma- or space-separated)."""
+    parts = [part for part in _SEPARATORS.split(text.strip()) if part]
+    try:
+        values = [float(part) for part in parts]
+    except ValueError:
+        values = []
+    if not values or not all(math.isfinite(value) for value in values):
+        raise ArgumentError(f"texture matrix: expected finite numbers in {what}, "
+                            f"found {text.strip()!r} in {source!r}")
+    return values
+
+
+def _parse_text(text: str) -> Float64s:
+    """One texture matrix from its text (16 numbers or short forms)."""
+    if "=" not in text:
+        values = _numbers(text, "the matrix", text) if text.strip() else []
+        if len(values) != 16:
+            raise ArgumentError(f"texture matrix: expected {MATRIX_FORMS}; "
+                                f"found {len(values)} numbers in {text!r}")
+        return np.array(values, dtype=np.float64).reshape(4, 4)
+    matrix = np.eye(4)
+    for step in text.split(";"):
+        if not step.strip():
+            continue
+        name, equals, arguments = step.partition("=")
+        name = name.strip().lower()
+        if not equals or name not in MATRIX_OPERATIONS:
+            raise ArgumentError(f"texture matrix: expected {MATRIX_FORMS}; "
+                                f"found {step.strip()!r} in {text!r}")
+        form, operation = MATRIX_OPERATIONS[name]
+        values = _numbers(arguments, f"{name}={form}", text)
+        if len(values) != form.count(",") + 1:
+            raise ArgumentError(f"texture matrix: expected {name}={form}, "
+                                f"found {step.strip()!r} in {text!r}")
+        matrix = operation(*values) @ matrix  # applied after the steps before it
+    return matrix
+
+
+def parse_texture_matrix(text_or_sequence: str | Sequence[str] | ArrayLike) -> Float64s:
+    """Read a texture matrix: 16 numbers, or scale, offset and rotate steps.
+
+    Parameters
+    ----------
+    text_or_sequence : str, sequence of str, or array_like of 16 numbers
+        Text: 16 numbers, row-major, separated by commas or spaces; or the
+        short forms ``scale=SX,SY``, ``offset=OX,OY`` and ``rotate=DEG``
+        (counter-clockwise, degrees, about (0, 0)) joined by ``;`` and
+        applied in the order written (``scale=2,2;offset=0.5,0`` scales,
+        then offsets). Several texts (a repeated option) are applied in
+        order. Numbers: 16 of them (row-major) or a 4 x 4 array.
+
+    Returns
+    -------
+    (4, 4) float64 ndarray
+        The matrix acting on column vectors ``(u, v, 0, 1)``.
+
+    Raises
+    ------
+    ArgumentError
+        (a ValueError) the text or numbers are not one of these forms; the
+        message is one line a command line can print.
+
+    Examples
+    --------
+    >>> parse_texture_matrix("scale=2,2;offset=0.5,0")[:2]
+    array([[2. , 0. , 0. , 0.5],
+           [0. , 2. , 0. , 0. ],
+           [0. , 0. , 1. , 0. ],
+           [0. , 0. , 0. , 1. ]])[:2]
+    """
+    if isinstance(text_or_sequence, str):
+        return _parse_text(text_or_sequence)
+    items = list(text_or_sequence) if isinstance(text_or_sequence, Sequence) else None
+    if items and all(isinstance(item, str) for item in items):
+        matrix = np.eye(4)
+        for item in items:
+            matrix = _parse_text(item) @ matrix
+        return matrix
+    try:
+        values = np.asarray(text_or_sequence, dtype=np.float64)
+    except (TypeError, ValueError):
+        values = np.zeros(0)
+    if values.shape not in ((16,), (4, 4)) or not np.isfinite(values).all():
+        raise ArgumentError(f"texture matrix: expected {MATRIX_FORMS}, or a 4 x 4 array of "
+                            f"finite numbers; found {text_or_sequence!r}")
+    return values.reshape(4, 4).copy()
+
+
+def _check_points(name: str, array: ArrayLike) -> Float64s:
+    """`array` as an (N, 2) float64 array, or ArgumentError."""
+    points = np.asarray(array, dtype=np.float64)
+    if points.ndim != 2 or points.shape[1] != 2:
+        raise ArgumentError(f"{name}: expected an (N, 2) array, found shape {points.shape}")
+    return points
+
+
+def transform_uv(matrix: ArrayLike, uv: ArrayLike) -> Float64s:
+    """Apply a texture matrix to texture coordinates.
+
+    Parameters
+    ----------
+    matrix : (4, 4) array_like
+        Acting on column vectors ``(u, v, 0, 1)``.
+    uv : (N, 2) array_like
+        Texture coordinates.
+
+    Returns
+    -------
+    (N, 2) float64 ndarray
+        The first two coordinates of ``matrix @ (u, v, 0, 1)``, divided by
+        the fourth when the matrix's last row is not ``(0, 0, 0, 1)``
+        (a ``w`` of 0 gives infinities).
+    """
+    m = np.asarray(matrix, dtype=np.float64)
+    if m.shape != (4, 4):
+        raise ArgumentError(f"texture matrix: expected a 4 x 4 matrix, found shape {m.shape}")
+    points = _check_points("uv", uv)
+    out = points @ m[:2, :2].T
+    out += m[:2, 3]
+    if not np.array_equal(m[3], (0.0, 0.0, 0.0, 1.0)):
+        w = points @ m[3, :2] + m[3, 3]
+        with np.errstate(divide="ignore", invalid="ignore"):
+            out /= w[:, np.newaxis]
+    return out
+
+
+# --- sampling --------------------------------------------------------------------------
+
+
+CHUNK = 16384
+"""Samples filtered at a time: small enough that the temporaries stay in cache."""
+
+
+@dataclass(frozen=True)
+class _Levels:
+    """Per-level sizes and buffer offsets as float64 tables, for per-sample lookups."""
+
+    widths: Float64s
+    heights: Float64s
+    offsets: Float64s
+
+    @classmethod
+    def of(cls, texture: Texture) -> _Levels:
+        shapes = [level.shape[:2] for level in texture.levels]
+        return cls(widths=np.array([w for _, w in shapes], dtype=np.float64),
+                   heights=np.array([h for h, _ in shapes], dtype=np.float64),
+                   offsets=np.array(_packed_layout(shapes)[:-1], dtype=np.float64))
+
+
+def _accumulate(out: NDArray[np.float32], texels: NDArray[np.float32],
+                rule: TapRule, u: Float64s, v: Float64s,
+                width: Scalar, height: Scalar, offset: Scalar,
+                scale: NDArray[np.float32] | None) -> None:
+    """Add the bilinear sample of one level at (u, v), times `scale`, to `out`.
+
+    `width`, `height` and `offset` are the level's, one number for all
+    samples or one per sample.
+    """
+    c0, c1, fx = rule(u * width, width)
+    r0, r1, fy = rule((1.0 - v) * height, height)
+    row0 = r0 * width
+    row0 += offset
+    row1 = r1 * width
+    row1 += offset
+    wx = fx.astype(np.float32)
+    wy = fy.astype(np.float32)
+    if scale is not None:
+        low = scale - scale * wy
+        wy *= scale
+    else:
+        low = 1.0 - wy
+    for row, row_weight in ((row0, low), (row1, wy)):
+        right = row_weight * wx
+        left = row_weight - right
+        for column, weight in ((c0, left), (c1, right)):
+            tap = np.take(texels, (row + column).astype(np.intp), axis=0)
+            tap *= weight[:, np.newaxis]
+            out += tap
+
+
+def _filter_chunk(out: NDArray[np.float32], texels: NDArray[np.float32], levels: _Levels,
+                  rule: TapRule, uv: Float64s, duv_dx: Float64s, duv_dy: Float64s) -> None:
+    """Trilinear samples of one chunk, added to `out` (zeros, (n, stored channels))."""
+    u, v = uv[:, 0], uv[:, 1]
+    width, height = levels.widths[0], levels.heights[0]
+    last = len(levels.widths) - 1
+    if last == 0:
+        _accumulate(out, texels, rule, u, v, width, height, 0.0, None)
+        return
+    ax, ay = duv_dx[:, 0] * width, duv_dx[:, 1] * height
+    bx, by = duv_dy[:, 0] * width, duv_dy[:, 1] * height
+    footprint = np.maximum(ax * ax + ay * ay, bx * bx + by * by)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        lod = 0.5 * np.log2(footprint)
+    lod = np.fmin(np.fmax(lod, 0.0), float(last))  # NaN (no footprint) -> 0
+    lower = np.floor(lod)
+    blend = (lod - lower).astype(np.float32)
+    low, high = int(lower.min()), int(lower.max())
+    upper_needed = bool(blend.any())
+    if low == high:  # one pair of levels for the whole chunk: scalar sizes
+        near_scale = 1.0 - blend if upper_needed else None
+        _accumulate(out, texels, rule, u, v, levels.widths[low], levels.heights[low],
+                    levels.offsets[low], near_scale)
+        if upper_needed:
+            up = min(low + 1, last)
+            _accumulate(out, texels, rule, u, v, levels.widths[up], levels.heights[up],
+                        levels.offsets[up], blend)
+        return
+    near = lower.astype(np.intp)
+    _accumulate(out, texels, rule, u, v, levels.widths[near], levels.heights[near],
+                levels.offsets[near], 1.0 - blend)
+    if upper_needed:
+        far = np.minimum(near + 1, last)
+        _accumulate(out, texels, rule, u, v, levels.widths[far], levels.heights[far],
+                    levels.offsets[far], blend)
+
+
+def sample(texture: Texture, uv: ArrayLike, duv_dx: ArrayLike, duv_dy: ArrayLike,
+           wrap: str = "repeat") -> NDArray[np.float32]:
+    """Filter a texture at texture coordinates: trilinear mip-mapping with a wrap mode.
+
+    Parameters
+    ----------
+    texture : Texture
+        What to sample.
+    uv : (N, 2) array_like of float
+        Texture coordinates after the texture matrix (v up; see the
+        module's conventions). Non-finite coordinates read some texel of
+        the image (never outside it).
+    duv_dx, duv_dy : (N, 2) array_like of float
+        Change of ``uv`` to the neighbouring sample in x and in y. Their
+        longer Euclidean length in level-0 texels, ``rho``, chooses the mip
+        level ``log2(rho)`` (clamped to the pyramid); zero derivatives give
+        plain bilinear samples of level 0.
+    wrap : str, optional
+        A key of :data:`WRAP_MODES`, applied to every bilinear tap.
+
+    Returns
+    -------
+    (N, C) float32 ndarray
+        The bilinear samples of the two nearest levels, blended linearly.
+
+    Raises
+    ------
+    ArgumentError
+        Shapes that do not fit, or an unknown wrap mode.
+    """
+    rule = _wrap_mode(wrap).taps
+    points = _check_points("uv", uv)
+    dx = _check_points("duv_dx", duv_dx)
+    dy = _check_points("duv_dy", duv_dy)
+    if dx.shape != points.shape or dy.shape != points.shape:
+        raise ArgumentError(f"sample: expected uv, duv_dx and duv_dy of one shape, found "
+                            f"{points.shape}, {dx.shape} and {dy.shape}")
+    texels = texture._texels
+    levels = _Levels.of(texture)
+    count, channels = len(points), texture.channels
+    result = np.empty((count, channels), dtype=np.float32)
+    out = np.zeros((min(count, CHUNK), texels.shape[1]), dtype=np.float32)
+    for start in range(0, count, CHUNK):
+        stop = min(start + CHUNK, count)
+        chunk = out[:stop - start]
+        chunk.fill(0.0)
+        _filter_chunk(chunk, texels, levels, rule, points[start:stop], dx[start:stop],
+                      dy[start:stop])
+        result[start:stop] = chunk[:, :channels]
+    return result
