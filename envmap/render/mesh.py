@@ -381,7 +381,7 @@ def _consistent_winding(vertices, faces, name) -> NDArray[np.int64]:
     clashes = int((counts > 1).sum())
     if not clashes:
         return faces
-    trimesh = _import_trimesh()
+    trimesh = import_trimesh()
     from trimesh.repair import fix_winding
 
     fixed = trimesh.Trimesh(vertices=np.zeros((int(index.max()) + 1, 3)), faces=merged,
@@ -458,7 +458,7 @@ def load_mesh(path: str | os.PathLike[str]) -> Mesh:
             arrays = None                   # trimesh reports it below
         if arrays is not None and len(arrays[1]):
             return Mesh.from_arrays(*arrays, source=name)
-    trimesh = _import_trimesh()
+    trimesh = import_trimesh()
     try:
         with warnings.catch_warnings(), _signals_redelivered():
             warnings.simplefilter("ignore")
@@ -547,7 +547,7 @@ def _load_file(trimesh: Any, path: Path) -> Any:
                         resolver=FilePathResolver(str(path)))
 
 
-def _import_trimesh() -> Any:
+def import_trimesh() -> Any:
     """``import trimesh``, interruptible.
 
     trimesh guards its optional imports with ``except BaseException``, so a
@@ -617,7 +617,7 @@ def _signals_redelivered() -> Iterator[list[tuple[int, FrameType | None]]]:
             previous[signum](signum, frame)
 
 
-def _stored_normals(geometry: Any) -> NDArray[np.float64] | None:
+def stored_normals(geometry: Any) -> NDArray[np.float64] | None:
     """The vertex normals a trimesh loader read from the file, if any.
 
     trimesh keeps loaded normals in its cache and recomputes them when they
@@ -635,7 +635,7 @@ def _stored_normals(geometry: Any) -> NDArray[np.float64] | None:
 def _mesh_parts(loaded: Any, trimesh: Any) -> list[tuple[np.ndarray, np.ndarray, np.ndarray | None]]:
     """(vertices, faces, normals or None) of every triangle mesh in a loaded object."""
     if isinstance(loaded, trimesh.Trimesh):
-        normals = _stored_normals(loaded)
+        normals = stored_normals(loaded)
         return [(np.array(loaded.vertices, np.float64), np.array(loaded.faces, np.int64),
                  normals)] if len(loaded.faces) else []
     if not isinstance(loaded, trimesh.Scene):
@@ -646,7 +646,7 @@ def _mesh_parts(loaded: Any, trimesh: Any) -> list[tuple[np.ndarray, np.ndarray,
         geometry = loaded.geometry.get(geometry_name)
         if not isinstance(geometry, trimesh.Trimesh) or len(geometry.faces) == 0:
             continue
-        normals = _stored_normals(geometry)
+        normals = stored_normals(geometry)
         vertices = np.array(geometry.vertices, np.float64)
         matrix = np.asarray(transform, np.float64)
         linear = matrix[:3, :3]
@@ -686,6 +686,6 @@ def as_mesh(mesh: Any) -> Mesh:
     vertices = getattr(mesh, "vertices", None)
     faces = getattr(mesh, "faces", None)
     if vertices is not None and faces is not None:
-        return Mesh.from_arrays(vertices, faces, _stored_normals(mesh))
+        return Mesh.from_arrays(vertices, faces, stored_normals(mesh))
     raise MeshError(f"cannot use {type(mesh).__name__} as a mesh; expected a Mesh, a file path, "
                     "a trimesh.Trimesh or a (vertices, faces[, normals]) tuple")

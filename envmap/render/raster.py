@@ -29,7 +29,7 @@ from .camera import Camera, CameraError
 from .mesh import Mesh
 from .options import BACKFACE_MODES, BAND_PIXEL_ROWS, check_supersample, resolve_aliases
 
-__all__ = ["RasterSetup", "Scratch", "prepare", "unit_camera", "view_array", "visibility",
+__all__ = ["RasterSetup", "Scratch", "prepare", "unit_camera", "view_array", "visibility", "triangle_ids",
            "coverage_counts", "BACKFACE_MODES", "NEAR_PLANE", "GUARD_BAND"]
 
 NEAR_PLANE = 1e-6
@@ -313,6 +313,32 @@ def visibility(mesh: Mesh, camera: Camera, supersample: int | None = None, *,
     depth = np.full(ids.shape, np.inf)
     depth[rows, cols] = t * (directions @ unit.forward) * mesh.world_scale
     return ids, depth
+
+
+def triangle_ids(mesh: Mesh, camera: Camera, supersample: int = 1, *,
+                 backfaces: str = "shade") -> NDArray[np.int32]:
+    """The nearest triangle at every sample, without :func:`visibility`'s depths.
+
+    For callers that intersect the rays themselves (the look-development
+    passes compute barycentrics, positions and texture derivatives per sample).
+
+    Parameters
+    ----------
+    mesh : Mesh
+    camera : Camera
+        In world coordinates.
+    supersample : int
+        k: the sample grid is (H k, W k).
+    backfaces : {"shade", "cull"}
+
+    Returns
+    -------
+    (H k, W k) int32
+        Index into ``mesh.faces``, -1 where no triangle covers the sample.
+    """
+    k = check_supersample(supersample)
+    _, _, ids = _draw(mesh, unit_camera(mesh, camera), k, backfaces, count_only=False)
+    return ids
 
 
 def coverage_counts(mesh: Mesh, camera: Camera, supersample: int | None = None, *,

@@ -1,0 +1,342 @@
+"""A scene's triangles in world space, and what each camera sample sees of them.
+
+:func:`merge` joins the scene's meshes into one :class:`Geometry` (one
+raster pass draws them all); :func:`clip_above` keeps the parts above the
+ground plane (the far clipping plane of the shadow pass, the near side of
+the mirror); :func:`mirrored` reflects geometry in the plane for the mirror
+pass. :func:`surface_hits` rasterizes a geometry and, for every covered
+sample, intersects the sample's ray with the triangle it sees: the
+barycentrics of that intersection interpolate normals and texture
+coordinates perspective-correctly, and the intersections of the
+neighbouring samples' rays with the same triangle's plane give the texture
+coordinates' derivatives for mip-mapping (exact, with no special case at
+the triangle's edges).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from ..render.camera import Camera
+from ..render.mesh import Mesh
+from ..render.raster import triangle_ids
+
+__all__ = ["Part", "Geometry", "SurfaceHits", "merge", "clip_above", "mirrored", "surface_hits",
+           "sample_rays", "vertex_tangents"]
+
+F64 = NDArray[np.float64]
+
+
+@dataclass(frozen=True, eq=False)
+class Part:
+    """One object's triangles in world space.
+
+    Attributes
+    ----------
+    vertices : (V, 3) float64
+    faces : (F, 3) int64
+    normals : (V, 3) float64
+        Unit vertex normals.
+    texcoords : (V, 2) float64 or None
+        Texture coordinates (u right, v up).
+    """
+
+    vertices: F64
+    faces: NDArray[np.int64]
+    normals: F64
+    texcoords: F64 | None = None
+
+
+@dataclass(frozen=True, eq=False)
+class Geometry:
+    """Every object of a scene in one mesh.
+
+    Attributes
+    ----------
+    mesh : Mesh
+        World-space vertices; ``mesh.faces`` may have dropped degenerate triangles.
+    texcoords : (V, 2) float64
+        Zeros for objects without texture coordinates.
+    face_object : (F,) int32
+        The object each face of ``mesh.faces`` belongs to.
+    tangents : (V, 4) float64 or None
+        Unit tangent (along +u) and the sign of the bitangent, for normal maps.
+    """
+
+    mesh: Mesh
+    texcoords: F64
+    face_object: NDArray[np.int32]
+    tangents: F64 | None = None
+
+
+def vertex_tangents(vertices: F64, faces: NDArray[np.int64], normals: F64, texcoords: F64) -> F64:
+    """Per-vertex tangent frames from texture coordinates.
+
+    Each face's tangent (the direction of increasing u on it) and bitangent
+    (increasing v) are summed at its vertices; the tangent is made
+    orthogonal to the normal, and the fourth component records whether the
+    bitangent is ``n x t`` (+1) or its opposite (-1).
+
+    Parameters
+    ----------
+    vertices : (V, 3) float64
+    faces : (F, 3) int64
+    normals : (V, 3) float64
+    texcoords : (V, 2) float64
+
+    Returns
+    -------
+    (V, 4) float64
+    """
+    p0, p1, p2 = (vertices[faces[:, i]] for i in range(3))
+    t0, t1, t2 = (texcoords[faces[:, i]] for i in range(3))
+    e1, e2 = p1 - p0, p2 - p0
+    d1, d2 = t1 - t0, t2 - t0
+    det = d1[:, 0] * d2[:, 1] - d2[:, 0] * d1[:, 1]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        inv = np.where(np.abs(det) > 1e-20, 1.0 / det, 0.0)[:, None]
+    face_t = (e1 * d2[:, 1:2] - e2 * d1[:, 1:2]) * inv
+    face_b = (e2 * d1[:, 0:1] - e1 * d2[:, 0:1]) * inv
+    tangent = np.zeros_like(vertices)
+    bitangent = np.zeros_like(vertices)
+    for corner in range(3):
+        np.add.at(tangent, faces[:, corner], face_t)
+        np.add.at(bitangent, faces[:, corner], face_b)
+    tangent -= normals * np.einsum("ij,ij->i", tangent, normals)[:, None]
+    length = np.linalg.norm(tangent, axis=1)
+    # vertices without a usable u direction get any unit vector orthogonal to the normal
+    fallback = np.cross(normals, np.where(np.abs(normals[:, :1]) < 0.9, [[1.0, 0, 0]], [[0, 1.0, 0]]))
+    tangent = np.where((length > 1e-20)[:, None], tangent / np.maximum(length, 1e-300)[:, None],
+                       fallback / np.linalg.norm(fallback, axis=1, keepdims=True))
+    sign = np.where(np.einsum("ij,ij->i", np.cross(normals, tangent), bitangent) < 0.0, -1.0, 1.0)
+    return np.concatenate([tangent, sign[:, None]], axis=1)
+
+
+def merge(parts: Sequence[Part], *, tangents: bool = False, source: str = "scene") -> Geometry:
+    """One :class:`Geometry` of several parts (object ``i`` is ``parts[i]``).
+
+    Parameters
+    ----------
+    parts : sequence of Part
+    tangents : bool
+        Compute tangent frames (only needed for normal maps).
+    source : str
+        Name used in messages.
+
+    Returns
+    -------
+    Geometry
+    """
+    vertices = np.concatenate([p.vertices for p in parts])
+    normals = np.concatenate([p.normals for p in parts])
+    texcoords = np.concatenate([p.texcoords if p.texcoords is not None
+                                else np.zeros((len(p.vertices), 2)) for p in parts])
+    offsets = np.cumsum([0] + [len(p.vertices) for p in parts])
+    faces = np.concatenate([p.faces + offsets[i] for i, p in enumerate(parts)])
+    vertex_object = np.repeat(np.arange(len(parts), dtype=np.int32), np.diff(offsets))
+    mesh = Mesh.from_arrays(vertices, faces, normals, source=source)
+    frames = vertex_tangents(mesh.vertices, mesh.faces, mesh.normals, texcoords) if tangents else None
+    return Geometry(mesh, texcoords, vertex_object[mesh.faces[:, 0]], frames)
+
+
+def clip_above(part: Part, height: float) -> Part | None:
+    """The part of ``part`` on or above the plane y = ``height`` (None if nothing is).
+
+    Triangles crossing the plane are cut along it; positions, normals and
+    texture coordinates of the new vertices are interpolated along the cut
+    edges, and windings are kept.
+
+    Parameters
+    ----------
+    part : Part
+    height : float
+
+    Returns
+    -------
+    Part or None
+    """
+    faces = part.faces
+    attributes = [part.vertices, part.normals]
+    if part.texcoords is not None:
+        attributes.append(part.texcoords)
+    table = np.concatenate(attributes, axis=1)                               # (V, D)
+    above = part.vertices[:, 1] >= height
+    count = above[faces].sum(axis=1)                                         # (F,)
+    kept = [faces[count == 3]]
+    extra: list[F64] = []
+    base = len(table)
+    for odd_above, cut in ((True, count == 1), (False, count == 2)):
+        tri = faces[cut]
+        if len(tri) == 0:
+            continue
+        side = above[tri] if odd_above else ~above[tri]
+        first = np.argmax(side, axis=1)                                      # the lone vertex
+        order = (first[:, None] + np.arange(3)) % 3                          # cyclic: same winding
+        tri = np.take_along_axis(tri, order, axis=1)
+        a, b, c = (table[tri[:, i]] for i in range(3))
+        sa, sb, sc = (part.vertices[tri[:, i], 1] - height for i in range(3))
+        ab = a + ((sa / (sa - sb))[:, None]) * (b - a)                       # on the plane
+        ac = a + ((sa / (sa - sc))[:, None]) * (c - a)
+        n = len(tri)
+        i_ab = base + np.arange(n)
+        i_ac = base + n + np.arange(n)
+        extra += [ab, ac]
+        base += 2 * n
+        if odd_above:
+            kept.append(np.stack([tri[:, 0], i_ab, i_ac], axis=1))
+        else:
+            kept.append(np.stack([i_ab, tri[:, 1], tri[:, 2]], axis=1))
+            kept.append(np.stack([i_ab, tri[:, 2], i_ac], axis=1))
+    out_faces = np.concatenate(kept)
+    if len(out_faces) == 0:
+        return None
+    full = np.concatenate([table] + extra) if extra else table
+    normals = full[:, 3:6]
+    normals = normals / np.maximum(np.linalg.norm(normals, axis=1, keepdims=True), 1e-300)
+    return Part(np.ascontiguousarray(full[:, 0:3]), out_faces, normals,
+                None if part.texcoords is None else np.ascontiguousarray(full[:, 6:8]))
+
+
+def mirrored(part: Part, height: float) -> Part:
+    """``part`` reflected in the plane y = ``height`` (windings reversed, so still outward).
+
+    Parameters
+    ----------
+    part : Part
+    height : float
+
+    Returns
+    -------
+    Part
+    """
+    vertices = part.vertices.copy()
+    vertices[:, 1] = 2.0 * height - vertices[:, 1]
+    normals = part.normals * np.array([1.0, -1.0, 1.0])
+    return Part(vertices, part.faces[:, [0, 2, 1]], normals, part.texcoords)
+
+
+def sample_rays(camera: Camera, k: int) -> tuple[F64, F64]:
+    """Every sample's ray, row by row.
+
+    Parameters
+    ----------
+    camera : Camera
+    k : int
+        Samples per pixel along each axis.
+
+    Returns
+    -------
+    origins, directions : (H k * W k, 3) float64
+    """
+    rows, cols = np.divmod(np.arange(camera.height * k * camera.width * k), camera.width * k)
+    return camera.rays(cols + 0.5, rows + 0.5, scale=k)
+
+
+@dataclass(frozen=True, eq=False)
+class SurfaceHits:
+    """The visible points of a geometry at the covered samples of a view.
+
+    Attributes
+    ----------
+    index : (N,) int64
+        Flat sample index (row * W k + column).
+    obj : (N,) int32
+        The object seen.
+    t : (N,) float64
+        Distance along the sample's unit ray.
+    position, normal, geometric : (N, 3) float64
+        The point, its interpolated unit normal and its face's unit normal,
+        both turned to face the ray's origin.
+    uv, duv_dx, duv_dy : (N, 2) float64
+        Texture coordinates and their change to the next sample right and down.
+    tangent : (N, 3) float64 or None
+        Unit tangent orthogonal to ``normal`` (bitangent = sign * normal x tangent).
+    sign : (N,) float64 or None
+    """
+
+    index: NDArray[np.int64]
+    obj: NDArray[np.int32]
+    t: F64
+    position: F64
+    normal: F64
+    geometric: F64
+    uv: F64
+    duv_dx: F64
+    duv_dy: F64
+    tangent: F64 | None = None
+    sign: F64 | None = None
+
+
+def _barycentrics(origins: F64, directions: F64, v0: F64, e1: F64, e2: F64
+                  ) -> tuple[F64, F64, F64]:
+    """(b1, b2, t) of rays against the planes of triangles (v0, v0 + e1, v0 + e2)."""
+    p = np.cross(directions, e2)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        inv = 1.0 / np.einsum("ij,ij->i", e1, p)
+    s = origins - v0
+    q = np.cross(s, e1)
+    b1 = np.einsum("ij,ij->i", s, p) * inv
+    b2 = np.einsum("ij,ij->i", directions, q) * inv
+    t = np.einsum("ij,ij->i", e2, q) * inv
+    return b1, b2, t
+
+
+def surface_hits(geometry: Geometry, camera: Camera, k: int) -> SurfaceHits:
+    """Rasterize ``geometry`` and describe the surface point of every covered sample.
+
+    Parameters
+    ----------
+    geometry : Geometry
+    camera : Camera
+        World coordinates.
+    k : int
+        Samples per pixel along each axis.
+
+    Returns
+    -------
+    SurfaceHits
+    """
+    mesh = geometry.mesh
+    ids = triangle_ids(mesh, camera, k).reshape(-1)
+    index = np.flatnonzero(ids >= 0)
+    face = ids[index]
+    width = camera.width * k
+    rows, cols = np.divmod(index, width)
+    corners = mesh.faces[face]                                               # (N, 3)
+    v0 = mesh.vertices[corners[:, 0]]
+    e1 = mesh.vertices[corners[:, 1]] - v0
+    e2 = mesh.vertices[corners[:, 2]] - v0
+    origins, directions = camera.rays(cols + 0.5, rows + 0.5, scale=k)
+    b1, b2, t = _barycentrics(origins, directions, v0, e1, e2)
+    b0 = 1.0 - b1 - b2
+    weights = np.stack([b0, b1, b2], axis=1)[:, :, None]                      # (N, 3, 1)
+
+    geometric = np.cross(e1, e2)
+    geometric /= np.maximum(np.linalg.norm(geometric, axis=1, keepdims=True), 1e-300)
+    facing = np.where(np.einsum("ij,ij->i", geometric, directions) > 0.0, -1.0, 1.0)[:, None]
+    geometric *= facing
+    normal = np.einsum("nkc,nk->nc", mesh.normals[corners], weights[:, :, 0]) * facing
+    normal /= np.maximum(np.linalg.norm(normal, axis=1, keepdims=True), 1e-300)
+
+    uv_corners = geometry.texcoords[corners]                                 # (N, 3, 2)
+    uv = np.einsum("nkc,nk->nc", uv_corners, weights[:, :, 0])
+    derivatives = []
+    for dx, dy in ((1.0, 0.0), (0.0, 1.0)):
+        o2, d2 = camera.rays(cols + 0.5 + dx, rows + 0.5 + dy, scale=k)
+        c1, c2, _ = _barycentrics(o2, d2, v0, e1, e2)
+        step = np.stack([-(c1 - b1) - (c2 - b2), c1 - b1, c2 - b2], axis=1)
+        derivatives.append(np.einsum("nkc,nk->nc", uv_corners, step))
+    tangent = sign = None
+    if geometry.tangents is not None:
+        frames = geometry.tangents[corners]                                  # (N, 3, 4)
+        tangent = np.einsum("nkc,nk->nc", frames[:, :, :3], weights[:, :, 0])
+        tangent -= normal * np.einsum("ij,ij->i", tangent, normal)[:, None]
+        tangent /= np.maximum(np.linalg.norm(tangent, axis=1, keepdims=True), 1e-300)
+        sign = frames[:, 0, 3] * facing[:, 0]
+    position = origins + t[:, None] * directions
+    return SurfaceHits(index, geometry.face_object[face], t, position, normal, geometric, uv,
+                       derivatives[0], derivatives[1], tangent, sign)
