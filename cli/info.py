@@ -1,4 +1,4 @@
-"""``envmap info``: layout, size, sample type and radiometry of environment maps."""
+"""``envmap info``: layout, size, sample type, radiometry and lights of environment maps."""
 
 from __future__ import annotations
 
@@ -16,8 +16,25 @@ def _finite_or_none(values) -> list[float | None]:
     return [float(v) if math.isfinite(v) else None for v in values]
 
 
-def describe_file(path: str, layout: str | None, preset: str | None) -> dict[str, Any]:
-    """Read one map and describe it as a JSON-ready dict (see ``envmap info --help``)."""
+LIGHT_COUNT = 4
+"""How many lights ``envmap info --lights`` lists at most."""
+
+
+def describe_lights(env) -> list[dict[str, Any]]:
+    """The map's lights, brightest first, as JSON-ready dicts, each saying if it dominates."""
+    from envmap.ibl.lights import find_lights, is_dominant
+
+    lights = find_lights(env, LIGHT_COUNT)
+    return [{**light.to_dict(), "dominant": index == 0 and is_dominant(light)}
+            for index, light in enumerate(lights)]
+
+
+def describe_file(path: str, layout: str | None, preset: str | None,
+                  lights: bool = False) -> dict[str, Any]:
+    """Read one map and describe it as a JSON-ready dict (see ``envmap info --help``).
+
+    With ``lights``, the dict also holds ``lights``: :func:`describe_lights`.
+    """
     import numpy as np
 
     import envmap
@@ -34,7 +51,7 @@ def describe_file(path: str, layout: str | None, preset: str | None) -> dict[str
         height, width = env.pixels.shape[1:3]
     else:
         height, width = env.pixels.shape[:2]
-    return {
+    report: dict[str, Any] = {
         "file": path,
         "layout": env.layout,
         "preset": env.preset if env.layout in envmap.projections.CUBE_LAYOUTS else None,
@@ -53,10 +70,25 @@ def describe_file(path: str, layout: str | None, preset: str | None) -> dict[str
         "flux": _finite_or_none(flux),
         "mean": _finite_or_none(flux / (4.0 * math.pi)),
     }
+    if lights:
+        report["lights"] = describe_lights(env)
+    return report
 
 
 def _number(value: float | None) -> str:
     return "-" if value is None else f"{value:.6g}"
+
+
+def format_light(index: int, light: dict[str, Any]) -> list[str]:
+    """One light on two lines: direction, azimuth and elevation; size, radiance, share."""
+    x, y, z = light["direction"]
+    radiance = ", ".join(f"{v:.4g}" for v in light["radiance"])
+    first = (f"{index}: direction {x:+.4f}, {y:+.4f}, {z:+.4f} (azimuth "
+             f"{light['azimuth_deg']:+.1f}, elevation {light['elevation_deg']:+.1f} deg)")
+    second = (f"{'':{len(str(index))}}  solid angle {light['solid_angle']:.4g} sr (diameter "
+              f"{light['angular_diameter_deg']:.2f} deg), radiance {radiance}, share "
+              f"{100 * light['share']:.1f} %")
+    return [first + ("  dominant" if light["dominant"] else ""), second]
 
 
 def format_report(report: dict[str, Any]) -> str:
@@ -92,6 +124,14 @@ def format_report(report: dict[str, Any]) -> str:
     lines.append(f"  {'':<{key_width}}  {header}")
     for (key, _), texts in zip(rows, cells):
         lines.append(f"  {key:<{key_width}}  " + " ".join(f"{t:>{column}}" for t in texts))
+    if "lights" in report:
+        if not report["lights"]:
+            lines.append(f"  {'lights':<{key_width}}  none (no region ten times brighter than "
+                         f"the median)")
+        for index, light in enumerate(report["lights"], start=1):
+            for number, text in enumerate(format_light(index, light)):
+                key = "lights" if index == 1 and number == 0 else ""
+                lines.append(f"  {key:<{key_width}}  {text}")
     return "\n".join(lines)
 
 
@@ -101,7 +141,12 @@ def format_report(report: dict[str, Any]) -> str:
 @options.from_opt
 @options.from_preset_opt
 @options.json_opt
-def info(in_paths, from_layout, from_preset, as_json):
+@click.option("--lights", "lights", is_flag=True, default=False,
+              help=f"Also find the map's lights, brightest first (at most {LIGHT_COUNT}): "
+                   "direction, azimuth and elevation as --orbit takes them, solid angle and "
+                   "angular diameter, radiance, share of the map's light; the dominant one "
+                   "is marked.")
+def info(in_paths, from_layout, from_preset, as_json, lights):
     """Describe each environment map IN.
 
     For every file: its layout, size (the --size value and WxH), the
@@ -110,6 +155,13 @@ def info(in_paths, from_layout, from_preset, as_json):
     values, the total flux per channel (the sum of value x solid angle, in
     the file's units x sr) and the mean radiance (flux / 4 pi).  A {face}
     pattern names six face files.
+
+    --lights adds the map's bright compact regions (envmap.ibl.find_lights,
+    docs/ibl.md): each one's direction (X, Y, Z, and azimuth from +Z towards
+    +X and elevation in degrees, as `envmap render --orbit` takes them),
+    solid angle in sr and angular diameter, mean RGB radiance and share of
+    the map's luminous flux.  The dominant light, which a preview's shadow
+    follows, is marked; a constant or smooth map has none.
 
     IN may also be a folder (its image files) or a quoted glob
     ('maps/**/*.exr').  A file that cannot be described gets a one-line
@@ -120,6 +172,7 @@ def info(in_paths, from_layout, from_preset, as_json):
     Examples:
       envmap info sky.exr
       envmap info ball.hdr --from mirrorball --json
+      envmap info sky.exr --lights
       envmap info 'maps/**/*.exr' --json > report.json
     """
     from envmap.errors import EnvmapError
@@ -131,7 +184,7 @@ def info(in_paths, from_layout, from_preset, as_json):
         if item.skip_reason is not None:
             continue
         try:
-            reports.append(describe_file(item.path, from_layout, from_preset))
+            reports.append(describe_file(item.path, from_layout, from_preset, lights))
         except EnvmapError as error:
             click.echo(f"{options.PROG}: error: {error}", err=True)
             reports.append({"file": item.path, "error": str(error)})
