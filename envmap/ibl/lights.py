@@ -94,7 +94,7 @@ FULL_SPHERE = 4.0 * math.pi
 """Solid angle of the sphere, sr."""
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class Light:
     """A bright region of an environment map.
 
