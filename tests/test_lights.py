@@ -231,6 +231,19 @@ def test_suns_anywhere_are_recovered(vector):
     assert_recovers(light, axis, RADIUS, SUN)
 
 
+def test_spots_touching_a_pole_row_are_one_light():
+    """Two spots reaching the top row from opposite meridians: a pole row is one ring."""
+    radius = math.radians(0.5)
+    spots = [(direction(azimuth, 89.2), radius, SUN) for azimuth in (0.0, 180.0)]
+    env = sky_with_suns(spots)
+    lights = find_lights(env)
+    assert len(lights) == 1, lights
+    (light,) = lights
+    assert float(angle_between(light.direction, np.array([0.0, 1.0, 0.0]))) < 0.1 * radius
+    np.testing.assert_allclose(light.irradiance, 2 * SUN * cap_solid_angle(radius),
+                               rtol=IRRADIANCE_TOLERANCE)
+
+
 # --- several suns, none ------------------------------------------------------------
 
 
@@ -252,6 +265,16 @@ def test_two_suns_come_brightest_first():
         assert light.share == pytest.approx(part / total, rel=IRRADIANCE_TOLERANCE)
     assert [same_light(light, first) for light in find_lights(env, count=1)] == [True]
     assert same_light(dominant_light(env), first)
+
+
+def test_a_dim_sun_beside_a_bright_one_keeps_its_rim():
+    """At a fifteenth of the peak, only texels the dim sun covers by more than 75 % pass the
+    threshold (0.05 of the peak); growing the region counts the rest of its rim."""
+    dim = (direction(150.0, 10.0), RADIUS, SUN / 15)
+    env = sky_with_suns([dim, (direction(-60.0, 30.0), RADIUS, SUN)])
+    lights = find_lights(env)
+    assert len(lights) == 2
+    assert_recovers(lights[1], *dim)
 
 
 def test_a_constant_map_has_no_light():
