@@ -53,8 +53,9 @@ from .materials import Material, shade
 from .scene import Scene, SceneObject
 from .texture import Texture, load_texture, sample, transform_uv
 
-__all__ = ["Prepared", "prepare", "draw", "render_scene", "scene_camera", "SceneLight",
-           "DEFAULT_SHADOW_STRENGTH", "DEFAULT_LIGHT_RADIUS"]
+__all__ = ["Prepared", "prepare", "prepared_scene", "draw", "render_scene", "scene_camera",
+           "SceneLight", "check_frame_memory", "VIEW_OPTIONS", "DEFAULT_SHADOW_STRENGTH",
+           "DEFAULT_LIGHT_RADIUS", "BYTES_PER_SAMPLE"]
 
 F64 = NDArray[np.float64]
 F32 = NDArray[np.float32]
@@ -67,6 +68,13 @@ DEFAULT_LIGHT_RADIUS = math.radians(1.0)
 
 MIRROR_MATERIAL = Material.parse("mirror")
 """What an object without a material of its own is."""
+
+BYTES_PER_SAMPLE = 640
+"""Peak bytes a frame holds per camera sample (rays, hits, colours and their temporaries;
+measured with tracemalloc on the sample scene at about 450, rounded up)."""
+
+VIEW_OPTIONS = ("resolution", "eye", "target", "up", "orbit", "fov", "ortho")
+"""Options of :func:`scene_camera` (with ``supersample`` and ``background``, a frame's view)."""
 
 SURFACE_NONE, SURFACE_MESH, SURFACE_BILLBOARD, SURFACE_GROUND = 0, 1, 2, 3
 """What each sample sees."""
@@ -463,6 +471,32 @@ def _ground_colour(prepared: Prepared, points: F64, dx_points: F64, dy_points: F
     return (base * lit).astype(np.float32), np.ones(count, np.float32)
 
 
+def check_frame_memory(camera: Camera, supersample: int) -> int:
+    """Refuse, before any work, a frame whose samples would not fit in memory.
+
+    Parameters
+    ----------
+    camera : Camera
+    supersample : int
+
+    Returns
+    -------
+    int
+        Bytes needed.
+
+    Raises
+    ------
+    ResourceError
+    """
+    from .. import limits
+
+    k = check_supersample(supersample)
+    needed = camera.width * camera.height * k * k * BYTES_PER_SAMPLE
+    limits.check_memory(needed, f"a {camera.width}x{camera.height} scene render at "
+                                f"supersample {k}")
+    return needed
+
+
 def draw(prepared: Prepared, camera: Camera, supersample: int = 1, background: Any = "env"
          ) -> RenderResult:
     """Render one view of a prepared scene.
@@ -486,6 +520,7 @@ def draw(prepared: Prepared, camera: Camera, supersample: int = 1, background: A
 
     start = time.perf_counter()
     k = check_supersample(supersample)
+    check_frame_memory(camera, k)
     code, background_colour = parse_background(background)
     transparent = code == BACKGROUND_TRANSPARENT
     origins, directions = sample_rays(camera, k)
@@ -630,6 +665,23 @@ _PREPARED: weakref.WeakKeyDictionary[Scene, Prepared] = weakref.WeakKeyDictionar
 """Prepared scenes, so repeated renders of one Scene object share their work."""
 
 
+def prepared_scene(scene: Scene) -> Prepared:
+    """:func:`prepare`, once per Scene object (later calls return the same Prepared).
+
+    Parameters
+    ----------
+    scene : Scene
+
+    Returns
+    -------
+    Prepared
+    """
+    prepared = _PREPARED.get(scene)
+    if prepared is None:
+        prepared = _PREPARED[scene] = prepare(scene)
+    return prepared
+
+
 def render_scene(scene: Scene | Any, *, resolution: Sequence[int] | None = None,
                  eye: ArrayLike | None = None, target: ArrayLike | None = None,
                  up: ArrayLike | None = None, orbit: Sequence[float] | None = None,
@@ -659,9 +711,7 @@ def render_scene(scene: Scene | Any, *, resolution: Sequence[int] | None = None,
 
     if not isinstance(scene, Scene):
         scene = load_scene(scene)
-    prepared = _PREPARED.get(scene)
-    if prepared is None:
-        prepared = _PREPARED[scene] = prepare(scene)
+    prepared = prepared_scene(scene)
     if camera is None:
         camera, _ = scene_camera(prepared, resolution=resolution, eye=eye, target=target, up=up,
                                  orbit=orbit, fov=fov, ortho=ortho)

@@ -55,7 +55,7 @@ from .tonemap import display
 
 __all__ = ["render_file", "render_turntable", "write_result", "frame_paths", "animation_path",
            "stores_alpha", "check_output", "FRAME_TOKEN", "DISPLAY_EXTENSIONS", "GIF_FPS",
-           "TRANSPARENT_MATTE", "CAMERA_OPTIONS", "OUTPUT_COPIES"]
+           "TRANSPARENT_MATTE", "CAMERA_OPTIONS", "OUTPUT_COPIES", "gif_frame", "write_gif"]
 
 Progress = Callable[[int, int], None]
 """The project's progress protocol: ``progress(done, total)``, units done so far and in all."""
@@ -384,7 +384,7 @@ def render_turntable(mesh_path: Any, env_path: Any, pattern: str | os.PathLike[s
             displayed = display(result.image, exposure, alpha=result.has_alpha)
         write_result(result, path, exposure=exposure, overwrite=overwrite, shown=displayed)
         if gif_path is not None:
-            shown.append(_gif_frame(result, exposure, displayed))
+            shown.append(gif_frame(result, exposure, displayed))
         if first is None:
             first = result
         if progress is not None:
@@ -395,7 +395,7 @@ def render_turntable(mesh_path: Any, env_path: Any, pattern: str | os.PathLike[s
     return {"frames": paths, "gif": gif_path, "seconds_per_frame": seconds, "first": first}
 
 
-def _gif_frame(result: RenderResult, exposure: float,
+def gif_frame(result: RenderResult, exposure: float,
                shown: NDArray[np.float32] | None = None) -> NDArray[np.uint8]:
     """8-bit sRGB frame for the GIF; transparent pixels over :data:`TRANSPARENT_MATTE`.
 
