@@ -242,7 +242,7 @@ class Lighting:
         if quality not in TEXELS_PER_ALPHA:
             raise RenderError(f"unknown lighting quality {quality!r}; expected one of "
                               f"{', '.join(LIGHTING_QUALITY)}")
-        values = set(_roughness_set(roughness_values))
+        values = set(_roughness_set(roughness_values)) - {0.0}    # 0 is always there
         textured = bool(textured_roughness)
         key = (tuple(sorted(values)), textured, bool(needs_irradiance), quality)
         per_map = _CACHE.get(env)
@@ -382,8 +382,9 @@ class Lighting:
             return out
         position = np.interp(np.nan_to_num(rho, nan=0.0), known,
                              np.arange(known.size, dtype=np.float32)).astype(np.float32)
-        base = np.minimum(np.floor(position).astype(np.int64), known.size - 1)
-        frac = position - base
+        floor = np.floor(position)
+        base = floor.astype(np.intp)
+        frac = position - floor
         out = np.zeros((count, channels), dtype=np.float32)
         for k in range(known.size):
             weight = np.where(base == k, np.float32(1.0) - frac, np.float32(0.0))
@@ -414,16 +415,31 @@ class Lighting:
         """
         size = self.dfg_table.shape[0]
         nv = np.asarray(n_dot_v, dtype=np.float32).reshape(-1)
-        rho = np.broadcast_to(np.asarray(roughness, dtype=np.float32), nv.shape)
+        rho = np.asarray(roughness, dtype=np.float32)
         top = np.float32(size - 1)
-        x = np.nan_to_num(np.clip(nv * np.float32(size) - np.float32(0.5), 0.0, top), nan=0.0)
-        y = np.nan_to_num(np.clip(rho * np.float32(size) - np.float32(0.5), 0.0, top), nan=0.0)
-        i0 = np.minimum(x.astype(np.intp), size - 2)       # intp: take() is slow on int32
-        j0 = np.minimum(y.astype(np.intp), size - 2)
-        fx = x - i0
-        fy = y - j0
-        index = j0 * size + i0
+        # fmin/fmax send NaN to the bound, so every index stays in the table
+        x = np.fmin(np.fmax(nv * np.float32(size) - np.float32(0.5), np.float32(0.0)), top)
+        corner = np.fmin(np.floor(x), np.float32(size - 2))    # float32: no float64 promotion
+        i0 = corner.astype(np.intp)                           # intp: take() is slow on int32
+        fx = x - corner
         out = np.empty((nv.size, 2), dtype=np.float32)
+        if rho.ndim == 0 or (rho.size and rho.min() == rho.max()):
+            # one roughness: blend its two rows once, then interpolate along n.v only
+            y = min(max(float(rho.reshape(-1)[0]) * size - 0.5, 0.0), size - 1.0)
+            j0 = min(int(y), size - 2)
+            row = self.dfg_table[j0] + (self.dfg_table[j0 + 1] - self.dfg_table[j0]) * np.float32(
+                y - j0)
+            for channel in range(2):
+                line = np.ascontiguousarray(row[:, channel])
+                left = line.take(i0)
+                out[:, channel] = left + (line.take(i0 + 1) - left) * fx
+            return out
+        rho = np.broadcast_to(rho, nv.shape)
+        y = np.fmin(np.fmax(rho * np.float32(size) - np.float32(0.5), np.float32(0.0)), top)
+        corner = np.fmin(np.floor(y), np.float32(size - 2))
+        j0 = corner.astype(np.intp)
+        fy = y - corner
+        index = j0 * size + i0
         for channel, flat in enumerate(self._dfg_channels):
             upper = flat.take(index)
             upper += (flat.take(index + 1) - upper) * fx
