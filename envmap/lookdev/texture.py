@@ -51,8 +51,6 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from functools import cache
 from pathlib import Path
-from typing import Union
-
 import numpy as np
 import OpenImageIO as oiio
 from numpy.typing import ArrayLike, NDArray
@@ -76,7 +74,7 @@ TEXTURE_SLOTS: tuple[str, ...] = ("base", "roughness", "normal")
 """What a texture can give a material: base colour, roughness, a normal map."""
 
 Float64s = NDArray[np.float64]
-Scalar = Union[float, Float64s]
+Scalar = float | Float64s
 """A level's size, one number for all samples or one per sample."""
 
 TapRule = Callable[[Float64s, Scalar], tuple[Float64s, Float64s, Float64s]]
@@ -91,12 +89,15 @@ are texel indices in ``[0, n)`` held as float64 (exact integers).
 def _repeat_taps(x: Float64s, n: Scalar) -> tuple[Float64s, Float64s, Float64s]:
     """Taps of the image tiled without end: indices taken modulo `n`."""
     centred = x - 0.5
-    wrapped = centred - n * np.floor(centred / n)  # in [0, n]; n only by rounding
+    wrapped = centred / n
+    np.floor(wrapped, out=wrapped)
+    wrapped *= n
+    np.subtract(centred, wrapped, out=wrapped)  # in [0, n]; n only by rounding
     first = np.floor(wrapped)
-    weight = wrapped - first
-    first -= n * (first >= n)
+    np.minimum(first, n - 1.0, out=first)
+    weight = np.subtract(wrapped, first, out=wrapped)  # 1 where rounding gave n
     second = first + 1.0
-    second -= n * (second >= n)
+    np.subtract(second, n, out=second, where=second >= n)
     return first, second, weight
 
 
@@ -104,8 +105,9 @@ def _clamp_taps(x: Float64s, n: Scalar) -> tuple[Float64s, Float64s, Float64s]:
     """Taps of the image continued by its edge texels."""
     centred = x - 0.5
     first = np.floor(centred)
-    weight = centred - first
-    second = np.minimum(first + 1.0, n - 1.0)
+    weight = np.subtract(centred, first, out=centred)
+    second = first + 1.0
+    np.minimum(second, n - 1.0, out=second)
     np.maximum(second, 0.0, out=second)
     np.maximum(first, 0.0, out=first)
     np.minimum(first, n - 1.0, out=first)
@@ -120,10 +122,13 @@ def _mirror_taps(x: Float64s, n: Scalar) -> tuple[Float64s, Float64s, Float64s]:
     index, ``k mod 2n`` and ``2n - 1 - (k mod 2n)`` past ``n``.
     """
     period = 2.0 * n
-    folded = x - period * np.floor(x / period)  # in [0, 2n]
+    folded = x / period
+    np.floor(folded, out=folded)
+    folded *= period
+    np.subtract(x, folded, out=folded)  # in [0, 2n]
     folded -= n
     np.abs(folded, out=folded)
-    reflected = n - folded  # in [0, n]
+    reflected = np.subtract(n, folded, out=folded)  # in [0, n]
     return _clamp_taps(reflected, n)
 
 
@@ -590,19 +595,20 @@ def parse_texture_matrix(text_or_sequence: str | Sequence[str] | ArrayLike) -> F
 
     Examples
     --------
-    >>> parse_texture_matrix("scale=2,2;offset=0.5,0")[:2]
+    >>> parse_texture_matrix("scale=2,2;offset=0.5,0")
     array([[2. , 0. , 0. , 0.5],
            [0. , 2. , 0. , 0. ],
            [0. , 0. , 1. , 0. ],
-           [0. , 0. , 0. , 1. ]])[:2]
+           [0. , 0. , 0. , 1. ]])
     """
     if isinstance(text_or_sequence, str):
         return _parse_text(text_or_sequence)
-    items = list(text_or_sequence) if isinstance(text_or_sequence, Sequence) else None
-    if items and all(isinstance(item, str) for item in items):
+    items: list[object] = list(text_or_sequence) if isinstance(text_or_sequence, Sequence) else []
+    texts = [item for item in items if isinstance(item, str)]
+    if texts and len(texts) == len(items):
         matrix = np.eye(4)
-        for item in items:
-            matrix = _parse_text(item) @ matrix
+        for text in texts:
+            matrix = _parse_text(text) @ matrix
         return matrix
     try:
         values = np.asarray(text_or_sequence, dtype=np.float64)
@@ -681,48 +687,54 @@ def _accumulate(out: NDArray[np.float32], texels: NDArray[np.float32],
                 scale: NDArray[np.float32] | None) -> None:
     """Add the bilinear sample of one level at (u, v), times `scale`, to `out`.
 
-    `width`, `height` and `offset` are the level's, one number for all
-    samples or one per sample.
+    `out` is channel-planar, (C, n). `width`, `height` and `offset` are the
+    level's, one number for all samples or one per sample.
     """
     c0, c1, fx = rule(u * width, width)
     r0, r1, fy = rule((1.0 - v) * height, height)
     row0 = r0 * width
     row0 += offset
-    row1 = r1 * width
+    row1 = np.multiply(r1, width, out=r1)
     row1 += offset
     wx = fx.astype(np.float32)
     wy = fy.astype(np.float32)
-    if scale is not None:
+    if scale is None:
+        low = 1.0 - wy
+    else:
         low = scale - scale * wy
         wy *= scale
-    else:
-        low = 1.0 - wy
+    product = np.empty_like(wx)
     for row, row_weight in ((row0, low), (row1, wy)):
         right = row_weight * wx
-        left = row_weight - right
+        left = np.subtract(row_weight, right, out=row_weight)
         for column, weight in ((c0, left), (c1, right)):
-            tap = np.take(texels, (row + column).astype(np.intp), axis=0)
-            tap *= weight[:, np.newaxis]
-            out += tap
+            index = np.add(row, column).astype(np.intp)
+            tap = np.take(texels, index, axis=0, mode="clip")  # never outside, even for NaN
+            for channel, plane in enumerate(out):
+                np.multiply(tap[:, channel], weight, out=product)
+                plane += product
 
 
 def _filter_chunk(out: NDArray[np.float32], texels: NDArray[np.float32], levels: _Levels,
                   rule: TapRule, uv: Float64s, duv_dx: Float64s, duv_dy: Float64s) -> None:
-    """Trilinear samples of one chunk, added to `out` (zeros, (n, stored channels))."""
+    """Trilinear samples of one chunk, added to `out` (zeros, channel-planar (C, n))."""
     u, v = uv[:, 0], uv[:, 1]
     width, height = levels.widths[0], levels.heights[0]
     last = len(levels.widths) - 1
     if last == 0:
         _accumulate(out, texels, rule, u, v, width, height, 0.0, None)
         return
-    ax, ay = duv_dx[:, 0] * width, duv_dx[:, 1] * height
-    bx, by = duv_dy[:, 0] * width, duv_dy[:, 1] * height
-    footprint = np.maximum(ax * ax + ay * ay, bx * bx + by * by)
+    texel_area = np.array([width * width, height * height])
+    footprint = np.maximum(np.square(duv_dx) @ texel_area, np.square(duv_dy) @ texel_area)
+    if not np.fmax.reduce(footprint) > 1.0:  # magnified everywhere (NaN: no footprint)
+        _accumulate(out, texels, rule, u, v, width, height, 0.0, None)
+        return
     with np.errstate(divide="ignore", invalid="ignore"):
-        lod = 0.5 * np.log2(footprint)
-    lod = np.fmin(np.fmax(lod, 0.0), float(last))  # NaN (no footprint) -> 0
+        lod = np.log2(footprint.astype(np.float32))
+    lod *= np.float32(0.5)
+    lod = np.fmin(np.fmax(lod, np.float32(0.0)), np.float32(last))  # NaN (no footprint) -> 0
     lower = np.floor(lod)
-    blend = (lod - lower).astype(np.float32)
+    blend = lod - lower
     low, high = int(lower.min()), int(lower.max())
     upper_needed = bool(blend.any())
     if low == high:  # one pair of levels for the whole chunk: scalar sizes
@@ -766,7 +778,8 @@ def sample(texture: Texture, uv: ArrayLike, duv_dx: ArrayLike, duv_dy: ArrayLike
     Returns
     -------
     (N, C) float32 ndarray
-        The bilinear samples of the two nearest levels, blended linearly.
+        The bilinear samples of the two nearest levels, blended linearly;
+        a view of channel-planar memory (its ``.T`` is C-contiguous).
 
     Raises
     ------
@@ -782,14 +795,11 @@ def sample(texture: Texture, uv: ArrayLike, duv_dx: ArrayLike, duv_dy: ArrayLike
                             f"{points.shape}, {dx.shape} and {dy.shape}")
     texels = texture._texels
     levels = _Levels.of(texture)
-    count, channels = len(points), texture.channels
-    result = np.empty((count, channels), dtype=np.float32)
-    out = np.zeros((min(count, CHUNK), texels.shape[1]), dtype=np.float32)
-    for start in range(0, count, CHUNK):
-        stop = min(start + CHUNK, count)
-        chunk = out[:stop - start]
-        chunk.fill(0.0)
-        _filter_chunk(chunk, texels, levels, rule, points[start:stop], dx[start:stop],
-                      dy[start:stop])
-        result[start:stop] = chunk[:, :channels]
-    return result
+    count = len(points)
+    result = np.zeros((texture.channels, count), dtype=np.float32)
+    with np.errstate(invalid="ignore", over="ignore"):  # non-finite uv: some texel, quietly
+        for start in range(0, count, CHUNK):
+            stop = min(start + CHUNK, count)
+            _filter_chunk(result[:, start:stop], texels, levels, rule, points[start:stop],
+                          dx[start:stop], dy[start:stop])
+    return result.T
