@@ -51,6 +51,7 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from functools import cache
 from pathlib import Path
+
 import numpy as np
 import OpenImageIO as oiio
 from numpy.typing import ArrayLike, NDArray
