@@ -221,7 +221,8 @@ def test_metal_sphere_against_exact_split_sum(metal_scene):
     out = shade(material, lighting, normals, np.tile(view, (count, 1)),
                 np.tile(f0, (count, 1)), np.full(count, 0.3), np.ones(count))
     score = psnr(out, exact)
-    print(f"metal sphere, roughness 0.3: {score:.1f} dB")
+    relative = np.sqrt(np.mean(((out - exact) / exact) ** 2))
+    print(f"metal sphere, roughness 0.3: {score:.1f} dB, {100 * relative:.2f} % relative RMS")
     assert score >= METAL_DB
 
 
