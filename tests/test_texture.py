@@ -458,6 +458,7 @@ def write_raw(path: Path, pixels: np.ndarray, dtype: str, colour_space: str | No
         spec.alpha_channel = 3
         spec.attribute("oiio:UnassociatedAlpha", 1)
     output = oiio.ImageOutput.create(str(path))
+    assert output is not None
     assert output.open(str(path), spec)
     assert output.write_image(pixels)
     assert output.close()
