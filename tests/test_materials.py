@@ -342,6 +342,20 @@ def test_prepare_makes_only_the_levels_asked_for(monkeypatch):
     assert chain.cube_count == len(wanted) - 1
 
 
+def test_the_cache_forgets_a_map_nobody_holds():
+    import gc
+
+    from envmap.lookdev import lighting as module
+
+    env = envmap.EnvironmentMap(np.ones((16, 32, 3), np.float32), "latlong")
+    lighting = Lighting.prepare(env, [0.5])
+    assert env in module._CACHE
+    del env
+    gc.collect()
+    assert len([key for key in module._CACHE if key.pixels is lighting.levels[0].cube.pixels]) == 0
+    assert np.allclose(lighting.prefiltered(np.array([[0.0, 1.0, 0.0]]), 0.0), 1.0)
+
+
 def test_prefiltered_interpolates_between_levels(metal_scene):
     _, _, lighting = metal_scene
     dirs = all_normals(300)

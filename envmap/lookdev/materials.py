@@ -374,13 +374,15 @@ def shade(material: Material, lighting: Lighting, normals: np.ndarray, view: np.
             raise RenderError(f"`base_colour` must have shape ({count}, 3); got {colour.shape}")
     n_dot_v = np.einsum("ij,ij->i", n, v)
     clamped = np.maximum(n_dot_v, np.float32(MIN_N_DOT_V))
-    out = np.zeros((count, 3), dtype=np.float32)
+    out: np.ndarray | None = None
     albedo: np.ndarray | float = 0.0
     metal: np.ndarray | float = 0.0
     if entry.specular is not None:
-        reflected = (np.float32(2.0) * n_dot_v)[:, None] * n - v
+        reflected = (np.float32(2.0) * n_dot_v)[:, None] * n
+        reflected -= v
         if entry.specular == "map":
-            out += lighting.prefiltered(reflected, 0.0)[:, :3] * colour
+            out = _rgb(lighting.prefiltered(reflected, 0.0))
+            out *= colour
             if material.f0 is not None:
                 out *= schlick(material.f0, clamped)
         else:
@@ -390,15 +392,28 @@ def shade(material: Material, lighting: Lighting, normals: np.ndarray, view: np.
                             count)
             f0 = np.float32(material.f0)
             scale_bias = lighting.dfg(clamped, rho)
-            f0_rgb = f0 + (colour - f0) * metal[:, None]
-            albedo = f0_rgb * scale_bias[:, :1] + scale_bias[:, 1:]
-            out += lighting.prefiltered(reflected, rho)[:, :3] * albedo
+            albedo = (colour - f0) * metal[:, None]         # F0 = mix(f0, colour, metalness)
+            albedo += f0
+            albedo *= scale_bias[:, :1]
+            albedo += scale_bias[:, 1:]                      # F0 A + B
+            out = _rgb(lighting.prefiltered(reflected, rho))
+            out *= albedo
     if entry.diffuse:
-        weight = (np.float32(1.0) - metal)
+        weight = np.float32(1.0) - metal
         if np.any(weight > 0.0):
-            diffuse = lighting.irradiance(n)[:, :3] * colour
-            diffuse *= np.float32(1.0) - albedo
-            if np.ndim(weight):
+            diffuse = _rgb(lighting.irradiance(n))
+            diffuse *= colour
+            if entry.specular is not None:
+                diffuse *= np.float32(1.0) - albedo
                 diffuse *= weight[:, None]
-            out += diffuse
-    return out
+            out = diffuse if out is None else out + diffuse
+    return np.zeros((count, 3), dtype=np.float32) if out is None else out
+
+
+def _rgb(values: np.ndarray) -> np.ndarray:
+    """The first three channels of (N, C) float32 values, writable (one channel: grey)."""
+    if values.shape[1] == 3:
+        return values
+    if values.shape[1] == 1:
+        return np.repeat(values, 3, axis=1)
+    return np.ascontiguousarray(values[:, :3])
