@@ -392,7 +392,8 @@ def test_material_table_and_defaults():
     ("diffuse", {"f0": 0.5}, "has no f0"),
     ("metal", {"textures": {"gloss": "g.png"}}, "unknown texture slot 'gloss'"),
     ("diffuse", {"textures": {"roughness": "r.png"}}, "roughness texture needs"),
-    ("metal", {"texture_matrix": [1, 0, 0]}, "texture_matrix must be 16"),
+    ("metal", {"texture_matrix": [1, 0, 0]}, "texture_matrix"),
+    ("metal", {"texture_matrix": "spin=3"}, "texture_matrix"),
     ("metal", {"wrap": "tile"}, "unknown wrap 'tile'"),
 ])
 def test_bad_materials_are_refused_in_one_line(kind, options, message):
@@ -413,6 +414,8 @@ def test_parse_reads_command_line_and_toml_values():
                           textures={"roughness": "r.png"}, f0=0.05)
     assert toml.textured_roughness and toml.f0 == 0.05
     assert Material.parse("plastic", base_colour=0.5).base_colour == (0.5, 0.5, 0.5)
+    scaled = Material.parse("plastic", texture_matrix="scale=2,3")
+    assert scaled.texture_matrix is not None and scaled.texture_matrix[1][1] == 3.0
     with pytest.raises(RenderError, match="unknown option 'colour'"):
         Material.parse("metal", colour="1,1,1")
     with pytest.raises(RenderError, match="SLOT=PATH"):

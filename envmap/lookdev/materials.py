@@ -23,7 +23,6 @@ furnace (a map of 1 everywhere) specular + diffuse <= 1 for any base colour in
 
 from __future__ import annotations
 
-import math
 import types
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field
@@ -32,10 +31,11 @@ from typing import Any
 import numpy as np
 
 from ..environment import EnvironmentMap
-from ..errors import RenderError
+from ..errors import ArgumentError, RenderError
 from .lighting import Lighting
+from .texture import WRAPS, parse_texture_matrix
 
-__all__ = ["MATERIALS", "MaterialKind", "Material", "TEXTURE_SLOTS", "WRAPS", "MIN_N_DOT_V",
+__all__ = ["MATERIALS", "MaterialKind", "Material", "TEXTURE_SLOTS", "MIN_N_DOT_V",
            "DEFAULT_F0", "shade", "prepare_lighting", "schlick"]
 
 MIN_N_DOT_V = 1e-4
@@ -46,9 +46,6 @@ DEFAULT_F0 = 0.04
 
 TEXTURE_SLOTS = ("base", "roughness", "normal")
 """Texture slots a material may name (base colour, roughness, normal map)."""
-
-WRAPS = ("repeat", "clamp", "mirror")
-"""How texture coordinates outside [0, 1] are wrapped."""
 
 
 @dataclass(frozen=True)
@@ -145,9 +142,11 @@ class Material:
     textures : mapping of str to str
         Slot (:data:`TEXTURE_SLOTS`) to image path; only stored here.
     texture_matrix : tuple of 4 tuples of 4 float, or None
-        Applied to texture coordinates (only the first two used after it).
+        Applied to texture coordinates (only the first two used after it);
+        given in any form :func:`envmap.lookdev.texture.parse_texture_matrix`
+        reads (16 numbers, a 4 x 4 list, ``scale=2,2;offset=0.5,0``).
     wrap : str
-        One of :data:`WRAPS`.
+        One of :data:`envmap.lookdev.texture.WRAPS`.
     """
 
     kind: str
@@ -202,15 +201,13 @@ class Material:
             raise RenderError(f"{kind} material: a roughness texture needs metal or plastic")
         matrix = self.texture_matrix
         if matrix is not None:
-            numbers = _numbers(matrix)
             try:
-                flat = [float(value) for value in numbers]
-            except (TypeError, ValueError):
-                flat = []
-            if len(flat) != 16 or not all(math.isfinite(value) for value in flat):
-                raise RenderError(f"{kind} material: texture_matrix must be 16 finite numbers "
-                                  f"(4 x 4, row by row); got {matrix!r}")
-            matrix = tuple(tuple(flat[4 * row:4 * row + 4]) for row in range(4))
+                parsed = parse_texture_matrix(matrix)
+            except (ArgumentError, TypeError, ValueError) as error:
+                raise RenderError(f"{kind} material: texture_matrix: {error}") from None
+            if not np.all(np.isfinite(parsed)):
+                raise RenderError(f"{kind} material: texture_matrix must be finite; got {matrix!r}")
+            matrix = tuple(tuple(float(value) for value in row) for row in parsed)
         if self.wrap not in WRAPS:
             raise RenderError(f"{kind} material: unknown wrap {self.wrap!r}; expected one of "
                               f"{', '.join(WRAPS)}")
@@ -236,7 +233,7 @@ class Material:
             ``base_colour`` ("0.8,0.2,0.1", one grey, or a list), ``roughness``,
             ``metalness``, ``f0`` (numbers or their text), ``textures`` (a
             mapping slot -> path, or "slot=path" strings), ``texture_matrix``
-            (16 numbers, as text or a list, or a 4 x 4 list), ``wrap``.
+            (what :func:`envmap.lookdev.texture.parse_texture_matrix` reads), ``wrap``.
             Dashes in names are read as underscores (``base-colour``).
 
         Raises
