@@ -204,7 +204,7 @@ class Material:
             try:
                 parsed = parse_texture_matrix(matrix)
             except (ArgumentError, TypeError, ValueError) as error:
-                raise RenderError(f"{kind} material: texture_matrix: {error}") from None
+                raise RenderError(f"{kind} material: {error}") from None
             if not np.all(np.isfinite(parsed)):
                 raise RenderError(f"{kind} material: texture_matrix must be finite; got {matrix!r}")
             matrix = tuple(tuple(float(value) for value in row) for row in parsed)
