@@ -392,8 +392,8 @@ def test_material_table_and_defaults():
     ("diffuse", {"f0": 0.5}, "has no f0"),
     ("metal", {"textures": {"gloss": "g.png"}}, "unknown texture slot 'gloss'"),
     ("diffuse", {"textures": {"roughness": "r.png"}}, "roughness texture needs"),
-    ("metal", {"texture_matrix": [1, 0, 0]}, "texture_matrix"),
-    ("metal", {"texture_matrix": "spin=3"}, "texture_matrix"),
+    ("metal", {"texture_matrix": [1, 0, 0]}, "metal material: texture matrix: expected"),
+    ("metal", {"texture_matrix": "spin=3"}, "texture matrix: expected"),
     ("metal", {"wrap": "tile"}, "unknown wrap 'tile'"),
 ])
 def test_bad_materials_are_refused_in_one_line(kind, options, message):
