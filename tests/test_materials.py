@@ -18,7 +18,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, given, settings
+from hypothesis import given, settings
 from hypothesis import strategies as st
 
 import envmap
@@ -424,7 +424,7 @@ def test_parse_reads_command_line_and_toml_values():
 
 # -- 4. a property ----------------------------------------------------------------------------
 
-@settings(max_examples=15, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@settings(max_examples=15, deadline=None)
 @given(kind=st.sampled_from(["metal", "plastic"]), colour=st.tuples(unit_interval, unit_interval,
                                                                    unit_interval),
        roughness=unit_interval, metalness=unit_interval, normal=unit_directions(),
