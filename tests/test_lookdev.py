@@ -1,0 +1,428 @@
+"""Look-development previews (envmap.lookdev) through the whole renderer, against
+constructions written here, apart from the code under test.
+
+* the mirror ground against the mesh rendered alone from the camera mirrored in the
+  ground plane, flipped left to right;
+* a diffuse sphere against E(n)/pi summed in float64 over every texel of the map, and a
+  metal sphere against the split sum (the GGX-prefiltered radiance with n = v = r and
+  the DFG scale and bias, both integrated here);
+* billboards seen from several viewpoints against ray-rectangle intersections;
+* texture mapping on a quad against texture coordinates found by ray-plane
+  intersection, wrapped and transformed here;
+* the fill rule: no cracks and no double coverage where triangles share edges, also
+  after the ground plane cuts them;
+* planar shadows against the plate's outline carried along the light.
+
+Rays are made here from the camera's frame and the pixel rule documented in
+:mod:`envmap.render.camera`; normals, texture coordinates and visibility come from
+analytic intersections. Images are compared on pixels whose k x k samples all agree
+on what they see. No speed is asserted (see benchmarks/render.py).
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import envmap
+from envmap.lookdev import Billboard, Ground, Material, Scene, SceneObject, render_scene
+from envmap.lookdev.geometry import Part, clip_above
+from envmap.render.camera import Camera
+from envmap.render.mesh import Mesh
+from envmap.render.raster import coverage_counts
+
+SAMPLES = Path(__file__).resolve().parent.parent / "samples"
+
+DIFFUSE_DB = 40.0
+"""The issue's target for the diffuse sphere against the exact irradiance."""
+
+METAL_DB = 35.0
+"""The issue's target for the roughness 0.3 metal sphere against the exact split sum."""
+
+METAL_ROUGHNESS = 0.3
+
+
+# --- references written here ------------------------------------------------------------
+
+
+def pixel_rays(camera: Camera, x: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Rays through pixel coordinates (x right, y down), from the documented pixel rule:
+    a = (x - W/2)/f, b = (H/2 - y)/f, f = (H/2)/tan(fov/2) or (H/2)/ortho."""
+    x, y = np.broadcast_arrays(np.asarray(x, np.float64), np.asarray(y, np.float64))
+    half = 0.5 * camera.height
+    f = half / math.tan(math.radians(camera.fov) / 2) if camera.ortho is None else half / camera.ortho
+    a = (x - 0.5 * camera.width) / f
+    b = (half - y) / f
+    offset = a[..., None] * camera.right + b[..., None] * camera.up
+    if camera.ortho is None:
+        d = camera.forward + offset
+        d = d / np.linalg.norm(d, axis=-1, keepdims=True)
+        return np.broadcast_to(camera.eye, d.shape).copy(), d
+    o = camera.eye + offset
+    return o, np.broadcast_to(camera.forward, o.shape).copy()
+
+
+def centre_rays(camera: Camera, dx: float = 0.0, dy: float = 0.0):
+    """(H, W, 3) rays through every pixel centre, moved by (dx, dy) pixels."""
+    rows, cols = np.mgrid[0:camera.height, 0:camera.width].astype(np.float64)
+    return pixel_rays(camera, cols + 0.5 + dx, rows + 0.5 + dy)
+
+
+NUDGES = [(0.0, 0.0), (-0.3, -0.3), (0.3, -0.3), (-0.3, 0.3), (0.3, 0.3)]
+"""Offsets (pixels) of the rays that must all agree for a pixel to be compared."""
+
+
+def srgb_to_linear(code: np.ndarray) -> np.ndarray:
+    """IEC 61966-2-1 decoding of 8-bit codes."""
+    c = np.asarray(code, np.float64) / 255.0
+    return np.where(c <= 0.04045, c / 12.92, ((c + 0.055) / 1.055) ** 2.4)
+
+
+def write_png(path: Path, codes: np.ndarray) -> str:
+    """Write uint8 (H, W, C) codes (row 0 at the top) as a PNG."""
+    import OpenImageIO as oiio
+
+    codes = np.ascontiguousarray(codes, np.uint8)
+    spec = oiio.ImageSpec(codes.shape[1], codes.shape[0], codes.shape[2], "uint8")
+    out = oiio.ImageOutput.create(str(path))
+    assert out is not None and out.open(str(path), spec)
+    assert out.write_image(codes)
+    out.close()
+    return str(path)
+
+
+def latlong_texels(width: int, sub: int = 1) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Directions, solid angles and texel index of a width x width/2 lat-long's texels,
+    each split into sub x sub cells (docs/conventions.md: lon = pi (1 - 2u),
+    lat = pi (1/2 - v); a cell's solid angle is its longitude span times the difference
+    of the sines of its latitudes)."""
+    height = width // 2
+    n_u, n_v = width * sub, height * sub
+    u = (np.arange(n_u) + 0.5) / n_u
+    lat_edges = np.pi * (0.5 - np.arange(n_v + 1) / n_v)
+    lat = 0.5 * (lat_edges[:-1] + lat_edges[1:])
+    lon = np.pi * (1.0 - 2.0 * u)
+    lat_g, lon_g = np.meshgrid(lat, lon, indexing="ij")
+    dirs = np.stack([np.sin(lon_g) * np.cos(lat_g), np.sin(lat_g), np.cos(lon_g) * np.cos(lat_g)],
+                    axis=-1).reshape(-1, 3)
+    band = (2.0 * np.pi / n_u) * (np.sin(lat_edges[:-1]) - np.sin(lat_edges[1:]))
+    omega = np.repeat(band, n_u)
+    rows, cols = np.divmod(np.arange(n_u * n_v), n_u)
+    texel = (rows // sub) * width + cols // sub
+    return dirs, omega, texel
+
+
+def exact_irradiance(pixels: np.ndarray, normals: np.ndarray) -> np.ndarray:
+    """E(n)/pi of a lat-long (H, W, 3), float64, summed over every texel."""
+    dirs, omega, _ = latlong_texels(pixels.shape[1])
+    radiance = pixels.reshape(-1, pixels.shape[2])[:, :3].astype(np.float64)
+    out = np.empty((len(normals), 3))
+    for s in range(0, len(normals), 512):
+        weight = np.maximum(normals[s:s + 512] @ dirs.T, 0.0) * omega
+        out[s:s + 512] = weight @ radiance / np.pi
+    return out
+
+
+def ggx(cos_h: np.ndarray, alpha: float) -> np.ndarray:
+    a2 = alpha * alpha
+    return a2 / (np.pi * ((a2 - 1.0) * cos_h * cos_h + 1.0) ** 2)
+
+
+def exact_prefiltered(pixels: np.ndarray, r: np.ndarray, roughness: float, sub: int = 2
+                      ) -> np.ndarray:
+    """LD(r) = int L(l) D(h) (r.l)+ dl / int D(h) (r.l)+ dl with n = v = r, h the half
+    vector of r and l, over every texel of a lat-long split into sub x sub cells (the
+    radiance is constant over a texel; D is not, so each cell is weighted by its own)."""
+    dirs, omega, texel = latlong_texels(pixels.shape[1], sub)
+    radiance = pixels.reshape(-1, pixels.shape[2])[:, :3].astype(np.float64)[texel]
+    a2 = roughness ** 4
+    out = np.empty((len(r), 3))
+    for s in range(0, len(r), 128):
+        cos_l = r[s:s + 128] @ dirs.T
+        # D(h) with (r.h)^2 = (1 + r.l) / 2, times (r.l)+ and the cell's solid angle
+        weight = np.clip(cos_l, -1.0, 1.0)
+        weight += 1.0
+        weight *= 0.5 * (a2 - 1.0)
+        weight += 1.0
+        np.square(weight, out=weight)
+        np.divide(np.maximum(cos_l, 0.0, out=cos_l), weight, out=weight)
+        weight *= omega
+        out[s:s + 128] = weight @ radiance / weight.sum(axis=1, keepdims=True)
+    return out
+
+
+def exact_dfg(n_dot_v: np.ndarray, roughness: float, steps: int = 768, turns: int = 192
+              ) -> tuple[np.ndarray, np.ndarray]:
+    """(A, B) with F0 A + B = int D V F (n.l) dl (GGX D, Smith height-correlated V,
+    Schlick F with Fc = (1 - v.h)^5), integrated over the half vector h in polar
+    coordinates about n, the polar angle spread by theta = atan(alpha tan(pi s / 2)),
+    s midpoint in [0, 1) (the lobe is resolved at any roughness); dl = 4 (v.h) dh."""
+    alpha = roughness ** 2
+    a2 = alpha * alpha
+    s = (np.arange(steps) + 0.5) / steps
+    tan_s = np.tan(0.5 * np.pi * s)
+    theta = np.arctan(alpha * tan_s)
+    dtheta = 0.5 * np.pi * alpha * (1.0 + tan_s ** 2) / (1.0 + (alpha * tan_s) ** 2) / steps
+    phi = 2.0 * np.pi * (np.arange(turns) + 0.5) / turns
+    dphi = 2.0 * np.pi / turns
+    sin_t, cos_t = np.sin(theta)[:, None], np.cos(theta)[:, None]
+    hx, hz = sin_t * np.cos(phi), np.broadcast_to(cos_t, (steps, turns))      # v in the x-z plane
+    dh = (sin_t * dtheta[:, None]) * dphi
+    d = ggx(hz, alpha)
+    out_a = np.empty(len(n_dot_v))
+    out_b = np.empty(len(n_dot_v))
+    for i, nv in enumerate(np.asarray(n_dot_v, np.float64)):
+        vx, vz = math.sqrt(max(0.0, 1.0 - nv * nv)), nv
+        vh = vx * hx + vz * hz
+        nl = 2.0 * vh * hz - vz
+        ok = (vh > 0) & (nl > 0)
+        nl = np.where(ok, nl, 0.0)
+        vis = 0.5 / (nl * math.sqrt(nv * nv * (1 - a2) + a2) + nv * np.sqrt(nl * nl * (1 - a2) + a2))
+        base = np.where(ok, d * vis * nl * 4.0 * vh * dh, 0.0)
+        fc = (1.0 - np.clip(vh, 0.0, 1.0)) ** 5
+        out_a[i] = float(np.sum(base * (1.0 - fc)))
+        out_b[i] = float(np.sum(base * fc))
+    return out_a, out_b
+
+
+def tone(x: np.ndarray) -> np.ndarray:
+    """The tone map the PSNRs are stated after: x / (1 + x) per channel."""
+    x = np.maximum(np.asarray(x, np.float64), 0.0)
+    return x / (1.0 + x)
+
+
+def psnr(test: np.ndarray, reference: np.ndarray) -> float:
+    mse = float(np.mean((tone(test) - tone(reference)) ** 2))
+    return math.inf if mse == 0.0 else 10.0 * math.log10(1.0 / mse)
+
+
+def uv_sphere(rings: int, segments: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """A unit sphere: poles as fans, exact normals (the positions), outward windings."""
+    polar = np.pi * np.arange(1, rings) / rings
+    azimuth = 2.0 * np.pi * np.arange(segments) / segments
+    p, a = np.meshgrid(polar, azimuth, indexing="ij")
+    ring = np.stack([np.sin(p) * np.sin(a), np.cos(p), np.sin(p) * np.cos(a)], -1).reshape(-1, 3)
+    vertices = np.concatenate([[[0.0, 1.0, 0.0]], ring, [[0.0, -1.0, 0.0]]])
+    bottom = len(vertices) - 1
+
+    def at(i, j):
+        return 1 + i * segments + j % segments
+
+    faces = []
+    j = np.arange(segments)
+    faces.append(np.stack([np.zeros(segments, int), at(0, j), at(0, j + 1)], 1))
+    for i in range(rings - 2):
+        faces.append(np.stack([at(i, j), at(i + 1, j), at(i + 1, j + 1)], 1))
+        faces.append(np.stack([at(i, j), at(i + 1, j + 1), at(i, j + 1)], 1))
+    faces.append(np.stack([at(rings - 2, j), np.full(segments, bottom), at(rings - 2, j + 1)], 1))
+    faces = np.concatenate(faces)
+    # make every winding outward (counter-clockwise seen from outside)
+    v0, v1, v2 = (vertices[faces[:, i]] for i in range(3))
+    inward = np.einsum("ij,ij->i", np.cross(v1 - v0, v2 - v0), v0 + v1 + v2) < 0
+    faces[inward] = faces[inward][:, [0, 2, 1]]
+    return vertices, faces, vertices.copy()
+
+
+# --- 2, 3: spheres under the sample sky against exact shading ----------------------------
+
+
+@pytest.fixture(scope="module")
+def sky_small() -> envmap.EnvironmentMap:
+    sky = envmap.read(SAMPLES / "sky_latlong.exr")
+    return envmap.convert(sky, "latlong", size=128)
+
+
+@pytest.fixture(scope="module")
+def sphere_mesh():
+    vertices, faces, normals = uv_sphere(100, 200)
+    assert len(faces) >= 20_000
+    return vertices, faces, normals
+
+
+SPHERE_VIEW = dict(eye=(0.0, 0.0, 4.0), target=(0.0, 0.0, 0.0), up=(0.0, 1.0, 0.0))
+
+
+@pytest.fixture(scope="module")
+def sphere_pixels():
+    """The ortho camera, and the pixels fully inside the unit sphere's silhouette with
+    their centre's analytic normal."""
+    camera = Camera.look_at(**SPHERE_VIEW, ortho=1.05, resolution=(72, 72))
+    o, _ = centre_rays(camera)
+    x, y = o[..., 0], o[..., 1]                           # camera looks along -z
+    half = camera.ortho / camera.height                   # half a pixel, world units
+    corner = np.hypot(np.abs(x) + half, np.abs(y) + half)
+    inside = corner < 0.995
+    nz = np.sqrt(np.maximum(1.0 - x * x - y * y, 0.0))
+    normals = np.stack([x, y, nz], -1)
+    return camera, inside, normals[inside]
+
+
+def render_sphere(env, mesh, material, camera):
+    scene = Scene(env, objects=(SceneObject(mesh, material),), ground=Ground("none"))
+    return render_scene(scene, camera=camera, supersample=1, background=(0.0, 0.0, 0.0))
+
+
+def test_diffuse_sphere_against_exact_irradiance(sky_small, sphere_mesh, sphere_pixels):
+    camera, inside, normals = sphere_pixels
+    result = render_sphere(sky_small, sphere_mesh, Material("diffuse", base_colour=1.0), camera)
+    assert result.coverage[inside].min() == 1.0
+    expected = exact_irradiance(sky_small.pixels, normals)
+    score = psnr(result.image[inside], expected)
+    print(f"diffuse sphere: {score:.2f} dB over {inside.sum()} pixels")
+    assert score >= DIFFUSE_DB
+
+
+def test_metal_sphere_against_exact_split_sum(sky_small, sphere_mesh, sphere_pixels):
+    camera, inside, normals = sphere_pixels
+    material = Material("metal", roughness=METAL_ROUGHNESS)
+    result = render_sphere(sky_small, sphere_mesh, material, camera)
+    v = np.array([0.0, 0.0, 1.0])
+    n_dot_v = normals @ v
+    r = 2.0 * n_dot_v[:, None] * normals - v
+    prefiltered = exact_prefiltered(sky_small.pixels, r, METAL_ROUGHNESS)
+    nodes = np.linspace(0.0, 1.0, 257)
+    nodes[0] = 1e-4
+    table_a, table_b = exact_dfg(nodes, METAL_ROUGHNESS)
+    scale = np.interp(n_dot_v, nodes, table_a)[:, None]
+    bias = np.interp(n_dot_v, nodes, table_b)[:, None]
+    f0 = np.asarray(material.base_colour)
+    expected = prefiltered * (f0 * scale + bias)
+    score = psnr(result.image[inside], expected)
+    print(f"metal sphere: {score:.2f} dB over {inside.sum()} pixels")
+    assert score >= METAL_DB
+
+
+# --- 1: the mirror ground against the mesh seen from the mirrored camera -----------------
+
+
+def rotation_y(degrees: float) -> np.ndarray:
+    c, s = math.cos(math.radians(degrees)), math.sin(math.radians(degrees))
+    return np.array([[c, 0.0, s], [0.0, 1.0, 0.0], [-s, 0.0, c]])
+
+
+def box_mesh(centre, half, degrees):
+    """A box turned ``degrees`` about +Y: 24 vertices with flat outward normals, 12
+    triangles wound counter-clockwise seen from outside."""
+    rotation = rotation_y(degrees)
+    vertices, normals, faces = [], [], []
+    for axis in range(3):
+        for sign in (-1.0, 1.0):
+            n = np.zeros(3)
+            n[axis] = sign
+            a, b = [i for i in range(3) if i != axis]
+            ea, eb = np.zeros(3), np.zeros(3)
+            ea[a], eb[b] = 1.0, 1.0
+            if np.dot(np.cross(ea, eb), n) < 0:
+                ea, eb = eb, ea
+            base = len(vertices)
+            for sa, sb in ((-1, -1), (1, -1), (1, 1), (-1, 1)):
+                vertices.append((n + sa * ea + sb * eb) * half)
+                normals.append(n)
+            faces += [[base, base + 1, base + 2], [base, base + 2, base + 3]]
+    vertices = np.asarray(vertices) @ rotation.T + np.asarray(centre)
+    return vertices, np.asarray(faces), np.asarray(normals) @ rotation.T
+
+
+def ray_box(origins, directions, centre, half, degrees):
+    """Distance to a turned box along each ray (inf where missed), slab by slab."""
+    rotation = rotation_y(degrees)
+    o = (origins - np.asarray(centre)) @ rotation            # into the box's frame
+    d = directions @ rotation
+    with np.errstate(divide="ignore", invalid="ignore"):
+        t1 = (-np.asarray(half) - o) / d
+        t2 = (np.asarray(half) - o) / d
+    near = np.nanmax(np.minimum(t1, t2), axis=-1)
+    far = np.nanmin(np.maximum(t1, t2), axis=-1)
+    return np.where((far >= near) & (far > 0), np.maximum(near, 0.0), np.inf)
+
+
+def linear_env(width: int = 128) -> tuple[envmap.EnvironmentMap, np.ndarray, np.ndarray]:
+    """A lat-long of L(d) = A + B d (smooth, positive, different in every direction)."""
+    a = np.array([0.6, 0.5, 0.4])
+    b = np.array([[0.3, 0.2, -0.1], [-0.2, 0.3, 0.1], [0.1, -0.1, 0.3]])
+    dirs, _, _ = latlong_texels(width)
+    pixels = (a + dirs @ b.T).reshape(width // 2, width, 3)
+    return envmap.EnvironmentMap.from_array(pixels.astype(np.float32), "latlong"), a, b
+
+
+BOX = dict(centre=(0.1, 0.9, -0.2), half=(0.5, 0.4, 0.3), degrees=35.0)
+GROUND_HEIGHT = 0.0
+MIRROR_VIEW = dict(eye=np.array([2.2, 1.6, 3.6]), target=np.array([0.0, 0.1, 0.0]),
+                   up=np.array([0.0, 1.0, 0.0]))
+
+
+def reflect_point(p):
+    out = np.array(p, np.float64, copy=True)
+    out[..., 1] = 2.0 * GROUND_HEIGHT - out[..., 1]
+    return out
+
+
+def reflect_vector(v):
+    out = np.array(v, np.float64, copy=True)
+    out[..., 1] = -out[..., 1]
+    return out
+
+
+def test_mirror_ground_is_the_view_from_the_mirrored_camera_flipped():
+    env, a, b = linear_env()
+    box = box_mesh(**BOX)
+    material = Material("diffuse", base_colour=(0.9, 0.7, 0.5))
+    resolution = (96, 96)
+    camera = Camera.look_at(MIRROR_VIEW["eye"], MIRROR_VIEW["target"], MIRROR_VIEW["up"],
+                            resolution=resolution, fov=50.0)
+    mirrored_camera = Camera.look_at(reflect_point(MIRROR_VIEW["eye"]),
+                                     reflect_point(MIRROR_VIEW["target"]),
+                                     reflect_vector(MIRROR_VIEW["up"]),
+                                     resolution=resolution, fov=50.0)
+    # the construction: the mirrored camera's pixel (W - 1 - i, j) looks along the
+    # reflection of the camera's pixel (i, j)
+    _, d = centre_rays(camera)
+    _, d_mirrored = centre_rays(mirrored_camera)
+    np.testing.assert_allclose(d_mirrored[:, ::-1], reflect_vector(d), atol=1e-12)
+
+    seen = render_scene(Scene(env, objects=(SceneObject(box, material),),
+                              ground=Ground("mirror", height=GROUND_HEIGHT, reflectance=1.0)),
+                        camera=camera, supersample=1)
+    alone = render_scene(Scene(env, objects=(SceneObject(box, material),), ground=Ground("none")),
+                         camera=mirrored_camera, supersample=1)
+    construction = alone.image[:, ::-1]
+    mirrored_box = alone.coverage[:, ::-1] == 1.0
+
+    # pixels whose rays (centre and four nudged) all meet the ground before the box
+    on_ground = np.ones(camera.height * camera.width, bool).reshape(camera.height, camera.width)
+    box_again = np.ones_like(on_ground)
+    box_missed = np.ones_like(on_ground)
+    for dx, dy in NUDGES:
+        o, d = centre_rays(camera, dx, dy)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            t_plane = (GROUND_HEIGHT - o[..., 1]) / d[..., 1]
+        t_box = ray_box(o, d, **BOX)
+        on_ground &= (d[..., 1] < 0) & (t_plane < t_box)
+        # and whose reflected rays all hit the box, or all miss it
+        g = o + t_plane[..., None] * d
+        t_reflected = ray_box(g, reflect_vector(d), **BOX)
+        box_again &= np.isfinite(t_reflected)
+        box_missed &= ~np.isfinite(t_reflected)
+    compare = on_ground & (box_again | box_missed)
+    assert (compare & box_again).sum() > 300, "the reflection should be well in view"
+    assert (compare & box_missed).sum() > 300
+    # where the analytic reflected ray meets the box, the mirrored render sees it too
+    assert np.array_equal(mirrored_box[compare], box_again[compare])
+    # several faces of the box show in the mirror (the bottom one among them)
+    faces_seen = np.unique(np.round(construction[compare & box_again], 3), axis=0)
+    assert len(faces_seen) >= 2
+    # the flipped mirrored view, pixel for pixel: the same points, normals and light
+    np.testing.assert_allclose(seen.image[compare], construction[compare], rtol=2e-5, atol=2e-6)
+    # the unflipped view is not it (the flip is needed)
+    assert not np.allclose(seen.image[compare & box_again],
+                           alone.image[compare & box_again], rtol=1e-2)
+    # and the mirror's background is the map along the reflected ray (bilinear between
+    # texels 2.8 degrees apart: the chord of d bends by up to (0.049 rad)^2 / 8 = 3e-4,
+    # times at most 0.4 in B's rows)
+    _, d = centre_rays(camera)
+    background = compare & box_missed
+    expected = a + reflect_vector(d[background]) @ b.T
+    np.testing.assert_allclose(seen.image[background], expected, rtol=0, atol=2e-4)
