@@ -152,6 +152,28 @@ def test_texel_centres_return_the_texels_exactly(wrap, shape):
     np.testing.assert_array_equal(got, image.reshape(-1, shape[2]))
 
 
+def test_texel_centres_are_exact_beside_much_larger_texels():
+    image = np.array([[1e-30, 1.0, 3e-8], [1.0, 2e-12, 1.0]], dtype=np.float32)[..., None]
+    texture = Texture.from_array(image)
+    uv = np.array([[(j + 0.5) / 3 + k, 1.0 - (i + 0.5) / 2 - k]
+                   for k in (-3, 0, 1, 250) for i in range(2) for j in range(3)])
+    for wrap in WRAPS:
+        got = sample(texture, uv, zeros(len(uv)), zeros(len(uv)), wrap)
+        tiles = len(uv) // 6
+        expected = np.tile(image.reshape(-1, 1), (tiles, 1))
+        if wrap != "repeat":  # the other tiles are mirrored or clamped: check the image's own
+            got, expected = got[6:12], expected[6:12]
+        np.testing.assert_array_equal(got, expected)
+
+
+def test_far_coordinates_keep_their_precision(small):
+    uv = RNG.uniform(-0.5, 1.5, (100, 2)) + RNG.integers(-2000, 2000, (100, 2))
+    for wrap in WRAPS:
+        got = sample(small, uv, zeros(100), zeros(100), wrap)
+        expected = np.array([ref_bilinear(IMAGE, u, v, wrap) for u, v in uv])
+        np.testing.assert_allclose(got, expected, rtol=0, atol=1e-5)
+
+
 def test_corners_follow_v_up(small):
     # (0, 1) is the top-left corner: with clamp, the top-left texel
     got = sample(small, [[0.0, 1.0], [1.0, 0.0], [0.0, 0.0], [1.0, 1.0]], zeros(4), zeros(4),

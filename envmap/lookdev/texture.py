@@ -39,7 +39,15 @@ the change of ``uv`` to the neighbouring sample in x and in y), its level
 linear blend of bilinear samples in the two nearest levels.  The wrap mode
 (:data:`WRAPS`) says which texels the taps outside ``[0, 1]`` read:
 ``repeat`` tiles the image, ``clamp`` reads the edge texels, ``mirror`` tiles
-it mirrored every other time.
+it mirrored every other time.  A sample within :data:`SNAP` of a texel centre
+(a quarter of a millionth of a texel) reads that texel alone, so texel centres
+return their texels exactly.
+
+Alpha
+-----
+Files come with colour associated (premultiplied) with alpha, as
+:mod:`envmap.io` reads them, which is what filtering a cut-out needs;
+:meth:`Texture.from_array` takes the values as they are given.
 """
 
 from __future__ import annotations
@@ -78,59 +86,79 @@ Float64s = NDArray[np.float64]
 Scalar = float | Float64s
 """A level's size, one number for all samples or one per sample."""
 
-TapRule = Callable[[Float64s, Scalar], tuple[Float64s, Float64s, Float64s]]
-"""``(x, n) -> (first tap, second tap, weight of the second)`` along one axis.
+Float32s = NDArray[np.float32]
 
-``x`` is a position in texels from the image's first edge (``u * W``, or
-``(1 - v) * H`` for rows), ``n`` the level's size along that axis.  The taps
-are texel indices in ``[0, n)`` held as float64 (exact integers).
+TapRule = Callable[[Float64s, Scalar], tuple[Float64s, Float32s]]
+"""``(t, n) -> (first, weight)``: the texels a bilinear sample reads along one axis.
+
+``t`` is the coordinate in image sizes from the image's first edge (``u``, or
+``1 - v`` for rows) and ``n`` the level's size along that axis.  The sample is
+``(1 - weight) I[first] + weight I[first + 1]``; ``first`` is an exact integer
+held as float64, in ``[0, n]``: the texel after the last is read from the
+stored copy of the first (see :class:`Texture`), so ``first + 1`` needs no
+wrapping, and where a rule clamps it gives that texel no weight.
 """
 
+SNAP = 2.0**-22
+"""Texels: a sample this close to a texel centre reads that texel alone, so texel centres
+return the texels exactly (float32 weights could not resolve closer anyway)."""
 
-def _repeat_taps(x: Float64s, n: Scalar) -> tuple[Float64s, Float64s, Float64s]:
+
+def _snapped(fraction: Float64s) -> Float32s:
+    """Weights of the next texel from ``fraction`` = distance past the first + SNAP, in [0, 1].
+
+    Within SNAP of either texel the weight is exactly 0 (or rounds to 1);
+    in between it is ``(distance - SNAP) / (1 - 2 SNAP)``.
+    """
+    weight = fraction.astype(np.float32)
+    weight -= np.float32(2.0 * SNAP)
+    np.maximum(weight, np.float32(0.0), out=weight)
+    weight *= np.float32(1.0 / (1.0 - 2.0 * SNAP))
+    return weight
+
+
+def _repeat_taps(t: Float64s, n: Scalar) -> tuple[Float64s, Float32s]:
     """Taps of the image tiled without end: indices taken modulo `n`."""
-    centred = x - 0.5
-    wrapped = centred / n
-    np.floor(wrapped, out=wrapped)
-    wrapped *= n
-    np.subtract(centred, wrapped, out=wrapped)  # in [0, n]; n only by rounding
-    first = np.floor(wrapped)
-    np.minimum(first, n - 1.0, out=first)
-    weight = np.subtract(wrapped, first, out=wrapped)  # 1 where rounding gave n
-    second = first + 1.0
-    np.subtract(second, n, out=second, where=second >= n)
-    return first, second, weight
+    shifted = t - (0.5 - SNAP) / n
+    whole = np.floor(shifted)
+    shifted -= whole  # the fraction, in [0, 1]
+    shifted *= n  # in [0, n]
+    first = np.floor(shifted, out=whole)
+    shifted -= first
+    return first, _snapped(shifted)
 
 
-def _clamp_taps(x: Float64s, n: Scalar) -> tuple[Float64s, Float64s, Float64s]:
+def _clamp_to_edges(x: Float64s, n: Scalar) -> tuple[Float64s, Float32s]:
+    """Taps at ``x`` texels past the first centre, plus SNAP, clamped to the edge texels."""
+    np.maximum(x, SNAP, out=x)
+    np.minimum(x, n - 1.0 + SNAP, out=x)
+    first = np.floor(x)
+    x -= first
+    return first, _snapped(x)
+
+
+def _clamp_taps(t: Float64s, n: Scalar) -> tuple[Float64s, Float32s]:
     """Taps of the image continued by its edge texels."""
-    centred = x - 0.5
-    first = np.floor(centred)
-    weight = np.subtract(centred, first, out=centred)
-    second = first + 1.0
-    np.minimum(second, n - 1.0, out=second)
-    np.maximum(second, 0.0, out=second)
-    np.maximum(first, 0.0, out=first)
-    np.minimum(first, n - 1.0, out=first)
-    return first, second, weight
+    x = t * n
+    x -= 0.5 - SNAP
+    return _clamp_to_edges(x, n)
 
 
-def _mirror_taps(x: Float64s, n: Scalar) -> tuple[Float64s, Float64s, Float64s]:
+def _mirror_taps(t: Float64s, n: Scalar) -> tuple[Float64s, Float32s]:
     """Taps of the image tiled mirrored every other time (period ``2 n``).
 
     Reflecting the position into ``[0, n]`` (a triangle wave) and clamping the
     taps reads the same texels with the same weights as mirroring each tap's
     index, ``k mod 2n`` and ``2n - 1 - (k mod 2n)`` past ``n``.
     """
-    period = 2.0 * n
-    folded = x / period
-    np.floor(folded, out=folded)
-    folded *= period
-    np.subtract(x, folded, out=folded)  # in [0, 2n]
+    folded = t * 0.5
+    whole = np.floor(folded)
+    folded -= whole  # in [0, 1]: two tiles
+    folded *= 2.0 * n
     folded -= n
     np.abs(folded, out=folded)
-    reflected = np.subtract(n, folded, out=folded)  # in [0, n]
-    return _clamp_taps(reflected, n)
+    x = np.subtract(n - 0.5 + SNAP, folded, out=folded)  # the reflection, past the first centre
+    return _clamp_to_edges(x, n)
 
 
 @dataclass(frozen=True)
@@ -142,9 +170,9 @@ class WrapMode:
     name : str
         As users type it.
     taps : callable
-        ``(x, n) -> (first, second, weight)``: the two texels a bilinear
-        sample at ``x`` texels reads along one axis of size ``n``, and the
-        weight of the second.
+        ``(t, n) -> (first, weight)``: the texel a bilinear sample at ``t``
+        (in image sizes) reads first along one axis of size ``n``, and the
+        weight of the one after it (:data:`TapRule`).
     description : str
         One line for help texts.
     """
@@ -242,31 +270,15 @@ def _reduce_axis(level: NDArray[np.float32], axis: int) -> NDArray[np.float32]:
 
 
 def _packed_layout(shapes: Sequence[tuple[int, int]]) -> tuple[int, ...]:
-    """The first texel of every level in the packed buffer, and the total, last."""
+    """The first texel of every level's block in the packed buffer, and the total, last.
+
+    A level of h x w texels takes a block of (h + 1) x (w + 1): its texels,
+    then a copy of its first column on the right and of its first row below.
+    """
     offsets = [0]
     for h, w in shapes:
-        offsets.append(offsets[-1] + h * w)
+        offsets.append(offsets[-1] + (h + 1) * (w + 1))
     return tuple(offsets)
-
-
-def _is_packed(levels: Sequence[NDArray[np.float32]]) -> bool:
-    """Whether `levels` are already views, in order, of one packed (T, Cp) float32 buffer."""
-    base = levels[0].base
-    if not (isinstance(base, np.ndarray) and base.ndim == 2 and base.dtype == np.float32
-            and base.flags.c_contiguous):
-        return False
-    shapes = [level.shape[:2] for level in levels]
-    offsets = _packed_layout(shapes)
-    if base.shape[0] != offsets[-1] or base.shape[1] < levels[0].shape[2]:
-        return False
-    row = base.strides[0]
-    start = base.__array_interface__["data"][0]
-    for level, offset in zip(levels, offsets):
-        if (level.base is not base
-                or level.__array_interface__["data"][0] != start + offset * row
-                or level.strides != (level.shape[1] * row, row, 4)):
-            return False
-    return True
 
 
 @dataclass(frozen=True, eq=False)
@@ -286,8 +298,12 @@ class Texture:
 
     Notes
     -----
-    All levels live in one buffer (RGB padded to four channels), which
-    :func:`sample` reads; levels given otherwise are copied into one.
+    :func:`sample` reads one buffer that holds every level, each followed by
+    a copy of its first column and first row (so the texel after the last
+    needs no wrapping), RGB stored as RGBA (NumPy gathers 16-byte texels
+    several times faster than 12-byte ones). Levels given to the
+    constructor are checked and copied into it; :meth:`from_array` and
+    :func:`load_texture` build the pyramid in it directly.
     """
 
     levels: tuple[NDArray[np.float32], ...]
@@ -296,7 +312,7 @@ class Texture:
     _texels: NDArray[np.float32] = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
-        levels = tuple(self.levels)
+        levels = tuple(np.asarray(level) for level in self.levels)
         if not levels:
             raise ArgumentError("texture: expected at least one mip level, found none")
         first = levels[0]
@@ -310,16 +326,19 @@ class Texture:
         if found != expected or any(level.dtype != np.float32 for level in levels):
             raise ArgumentError(f"texture: expected float32 mip levels of shapes {expected}, "
                                 f"found {found}")
-        if _is_packed(levels):
-            texels = levels[0].base
-            assert isinstance(texels, np.ndarray)
-        else:
-            texels, views = _pack(levels)
-            levels = views
-        for level in levels:
-            level.flags.writeable = False
-        object.__setattr__(self, "levels", levels)
+        texels, views = _pack(levels)
+        object.__setattr__(self, "levels", views)
         object.__setattr__(self, "_texels", texels)
+
+    @classmethod
+    def _of_buffer(cls, texels: Float32s, views: tuple[Float32s, ...], source: str | None,
+                   colour: bool) -> Texture:
+        """A texture of a buffer :func:`_allocate` made and :func:`_build` filled (no copy)."""
+        texture = object.__new__(cls)
+        for name, value in (("levels", views), ("source", source), ("colour", colour),
+                            ("_texels", texels)):
+            object.__setattr__(texture, name, value)
+        return texture
 
     @property
     def height(self) -> int:
@@ -394,34 +413,53 @@ class Texture:
         return _build(linear, source=source, colour=srgb)
 
 
-def _pack(levels: Sequence[NDArray[np.float32]]
-          ) -> tuple[NDArray[np.float32], tuple[NDArray[np.float32], ...]]:
-    """Copy `levels` into one packed buffer; return it and the views of it."""
-    texels, views = _allocate([level.shape[:2] for level in levels], levels[0].shape[2])
-    for view, level in zip(views, levels):
-        np.copyto(view, level)
-    return texels, views
-
-
 def _allocate(shapes: Sequence[tuple[int, int]], channels: int
-              ) -> tuple[NDArray[np.float32], tuple[NDArray[np.float32], ...]]:
-    """A zeroed packed buffer for levels of `shapes`, and its (h, w, channels) views."""
+              ) -> tuple[Float32s, tuple[Float32s, ...]]:
+    """A zeroed packed buffer for levels of `shapes`, and the (h, w, channels) views of them."""
     offsets = _packed_layout(shapes)
     stored = FAST_CHANNELS.get(channels, channels)
     texels = np.zeros((offsets[-1], stored), dtype=np.float32)
-    views = tuple(texels[start:start + h * w, :channels].reshape(h, w, channels)
+    views = tuple(_block(texels, start, h, w)[:h, :w, :channels]
                   for start, (h, w) in zip(offsets, shapes))
     return texels, views
 
 
-def _build(image: NDArray[np.float32], *, source: str | None, colour: bool) -> Texture:
+def _block(texels: Float32s, start: int, h: int, w: int) -> Float32s:
+    """The (h + 1, w + 1, stored channels) block of one level."""
+    return texels[start:start + (h + 1) * (w + 1)].reshape(h + 1, w + 1, texels.shape[1])
+
+
+def _pack(levels: Sequence[Float32s]) -> tuple[Float32s, tuple[Float32s, ...]]:
+    """Copy `levels` into one packed buffer; return it and the views of it."""
+    shapes = [level.shape[:2] for level in levels]
+    texels, views = _allocate(shapes, levels[0].shape[2])
+    for view, level in zip(views, levels):
+        np.copyto(view, level)
+        view.flags.writeable = False
+    _fill_edges(texels, shapes)
+    return texels, views
+
+
+def _fill_edges(texels: Float32s, shapes: Sequence[tuple[int, int]]) -> None:
+    """Fill every level's extra column and row with copies of its first column and row."""
+    for start, (h, w) in zip(_packed_layout(shapes), shapes):
+        block = _block(texels, start, h, w)
+        block[:h, w] = block[:h, 0]
+        block[h] = block[0]
+
+
+def _build(image: Float32s, *, source: str | None, colour: bool) -> Texture:
     """Build the pyramid of a float32 (H, W, C) image straight into its packed buffer."""
     height, width, channels = image.shape
-    _, views = _allocate(level_shapes(height, width), channels)
+    shapes = level_shapes(height, width)
+    texels, views = _allocate(shapes, channels)
     np.copyto(views[0], image)
     for before, after in zip(views, views[1:]):
         np.copyto(after, _reduce_axis(_reduce_axis(before, 1), 0))
-    return Texture(levels=views, source=source, colour=colour)
+    _fill_edges(texels, shapes)
+    for view in views:
+        view.flags.writeable = False
+    return Texture._of_buffer(texels, views, source, colour)
 
 
 INTEGER_SOURCES = frozenset({"uint8", "uint16"})
@@ -668,10 +706,11 @@ CHUNK = 16384
 
 @dataclass(frozen=True)
 class _Levels:
-    """Per-level sizes and buffer offsets as float64 tables, for per-sample lookups."""
+    """Per-level sizes, row strides and block offsets, for per-sample lookups."""
 
     widths: Float64s
     heights: Float64s
+    strides: NDArray[np.intp]
     offsets: Float64s
 
     @classmethod
@@ -679,81 +718,95 @@ class _Levels:
         shapes = [level.shape[:2] for level in texture.levels]
         return cls(widths=np.array([w for _, w in shapes], dtype=np.float64),
                    heights=np.array([h for h, _ in shapes], dtype=np.float64),
+                   strides=np.array([w + 1 for _, w in shapes], dtype=np.intp),
                    offsets=np.array(_packed_layout(shapes)[:-1], dtype=np.float64))
 
 
-def _accumulate(out: NDArray[np.float32], texels: NDArray[np.float32],
-                rule: TapRule, u: Float64s, v: Float64s,
-                width: Scalar, height: Scalar, offset: Scalar,
-                scale: NDArray[np.float32] | None) -> None:
-    """Add the bilinear sample of one level at (u, v), times `scale`, to `out`.
+def _spread(weight: Float32s, channels: int) -> Float32s:
+    """(n,) weights as (n, channels), repeated: NumPy broadcasts a short last axis slowly."""
+    if channels == 1:
+        return weight[:, np.newaxis]
+    return np.repeat(weight, channels).reshape(-1, channels)
 
-    `out` is channel-planar, (C, n). `width`, `height` and `offset` are the
-    level's, one number for all samples or one per sample.
+
+def _bilinear(out: Float32s, texels: Float32s, rule: TapRule, u: Float64s, t: Float64s,
+              width: Scalar, height: Scalar, stride: int | NDArray[np.intp],
+              offset: Scalar) -> None:
+    """Write the bilinear samples of one level at (u, 1 - v = t) into `out` (n, stored channels).
+
+    `width`, `height`, `stride` and `offset` are the level's, one number for
+    all samples or one per sample.
     """
-    c0, c1, fx = rule(u * width, width)
-    r0, r1, fy = rule((1.0 - v) * height, height)
-    row0 = r0 * width
-    row0 += offset
-    row1 = np.multiply(r1, width, out=r1)
-    row1 += offset
-    wx = fx.astype(np.float32)
-    wy = fy.astype(np.float32)
-    if scale is None:
-        low = 1.0 - wy
-    else:
-        low = scale - scale * wy
-        wy *= scale
-    product = np.empty_like(wx)
-    for row, row_weight in ((row0, low), (row1, wy)):
-        right = row_weight * wx
-        left = np.subtract(row_weight, right, out=row_weight)
-        for column, weight in ((c0, left), (c1, right)):
-            index = np.add(row, column).astype(np.intp)
-            tap = np.take(texels, index, axis=0, mode="clip")  # never outside, even for NaN
-            for channel, plane in enumerate(out):
-                np.multiply(tap[:, channel], weight, out=product)
-                plane += product
+    column, wx = rule(u, width)
+    row, wy = rule(t, height)
+    row *= stride
+    row += offset
+    row += column
+    top_left = row.astype(np.intp)
+    bottom_left = top_left + stride
+    # the taps' order in memory, rows then columns, keeps the gathers local
+    a = np.take(texels, top_left, axis=0, mode="clip")  # mode: never outside, even for NaN
+    top_left += 1
+    b = np.take(texels, top_left, axis=0, mode="clip")
+    c = np.take(texels, bottom_left, axis=0, mode="clip")
+    bottom_left += 1
+    d = np.take(texels, bottom_left, axis=0, mode="clip")
+    channels = texels.shape[1]
+    across = _spread(wx, channels)
+    b -= a
+    b *= across
+    b += a  # the top row
+    d -= c
+    d *= across
+    d += c  # the bottom row
+    d -= b
+    d *= _spread(wy, channels)
+    np.add(b, d, out=out)
 
 
-def _filter_chunk(out: NDArray[np.float32], texels: NDArray[np.float32], levels: _Levels,
-                  rule: TapRule, uv: Float64s, duv_dx: Float64s, duv_dy: Float64s) -> None:
-    """Trilinear samples of one chunk, added to `out` (zeros, channel-planar (C, n))."""
-    u, v = uv[:, 0], uv[:, 1]
+def _filter_chunk(out: Float32s, texels: Float32s, levels: _Levels, rule: TapRule,
+                  uv: Float64s, duv_dx: Float64s, duv_dy: Float64s) -> None:
+    """Write the trilinear samples of one chunk into `out` (n, stored channels)."""
+    u = uv[:, 0]
+    t = 1.0 - uv[:, 1]
     width, height = levels.widths[0], levels.heights[0]
     last = len(levels.widths) - 1
+    level_zero = (width, height, int(levels.strides[0]), 0.0)
     if last == 0:
-        _accumulate(out, texels, rule, u, v, width, height, 0.0, None)
+        _bilinear(out, texels, rule, u, t, *level_zero)
         return
     texel_area = np.array([width * width, height * height])
     footprint = np.maximum(np.square(duv_dx) @ texel_area, np.square(duv_dy) @ texel_area)
     if not np.fmax.reduce(footprint) > 1.0:  # magnified everywhere (NaN: no footprint)
-        _accumulate(out, texels, rule, u, v, width, height, 0.0, None)
+        _bilinear(out, texels, rule, u, t, *level_zero)
         return
     with np.errstate(divide="ignore", invalid="ignore"):
         lod = np.log2(footprint.astype(np.float32))
     lod *= np.float32(0.5)
     lod = np.fmin(np.fmax(lod, np.float32(0.0)), np.float32(last))  # NaN (no footprint) -> 0
     lower = np.floor(lod)
-    blend = lod - lower
+    blend = np.subtract(lod, lower, out=lod)
     low, high = int(lower.min()), int(lower.max())
-    upper_needed = bool(blend.any())
-    if low == high:  # one pair of levels for the whole chunk: scalar sizes
-        near_scale = 1.0 - blend if upper_needed else None
-        _accumulate(out, texels, rule, u, v, levels.widths[low], levels.heights[low],
-                    levels.offsets[low], near_scale)
-        if upper_needed:
-            up = min(low + 1, last)
-            _accumulate(out, texels, rule, u, v, levels.widths[up], levels.heights[up],
-                        levels.offsets[up], blend)
-        return
-    near = lower.astype(np.intp)
-    _accumulate(out, texels, rule, u, v, levels.widths[near], levels.heights[near],
-                levels.offsets[near], 1.0 - blend)
-    if upper_needed:
+    if low == high:  # one pair of levels for the whole chunk: one size for all
+        _bilinear(out, texels, rule, u, t, levels.widths[low], levels.heights[low],
+                  int(levels.strides[low]), levels.offsets[low])
+        if not blend.any():
+            return
+        near = far = min(low + 1, last)
+        upper = (levels.widths[far], levels.heights[far], int(levels.strides[far]),
+                 levels.offsets[far])
+    else:
+        near = lower.astype(np.intp)
+        _bilinear(out, texels, rule, u, t, levels.widths[near], levels.heights[near],
+                  levels.strides[near], levels.offsets[near])
         far = np.minimum(near + 1, last)
-        _accumulate(out, texels, rule, u, v, levels.widths[far], levels.heights[far],
-                    levels.offsets[far], blend)
+        upper = (levels.widths[far], levels.heights[far], levels.strides[far],
+                 levels.offsets[far])
+    further = np.empty_like(out)
+    _bilinear(further, texels, rule, u, t, *upper)
+    further -= out
+    further *= _spread(blend, out.shape[1])
+    out += further
 
 
 def sample(texture: Texture, uv: ArrayLike, duv_dx: ArrayLike, duv_dy: ArrayLike,
@@ -779,8 +832,8 @@ def sample(texture: Texture, uv: ArrayLike, duv_dx: ArrayLike, duv_dy: ArrayLike
     Returns
     -------
     (N, C) float32 ndarray
-        The bilinear samples of the two nearest levels, blended linearly;
-        a view of channel-planar memory (its ``.T`` is C-contiguous).
+        The bilinear samples of the two nearest levels, blended linearly
+        (of an RGB texture, a view of the first three of four channels).
 
     Raises
     ------
@@ -797,10 +850,10 @@ def sample(texture: Texture, uv: ArrayLike, duv_dx: ArrayLike, duv_dy: ArrayLike
     texels = texture._texels
     levels = _Levels.of(texture)
     count = len(points)
-    result = np.zeros((texture.channels, count), dtype=np.float32)
+    result = np.empty((count, texels.shape[1]), dtype=np.float32)
     with np.errstate(invalid="ignore", over="ignore"):  # non-finite uv: some texel, quietly
         for start in range(0, count, CHUNK):
             stop = min(start + CHUNK, count)
-            _filter_chunk(result[:, start:stop], texels, levels, rule, points[start:stop],
+            _filter_chunk(result[start:stop], texels, levels, rule, points[start:stop],
                           dx[start:stop], dy[start:stop])
-    return result.T
+    return result[:, :texture.channels]
