@@ -426,3 +426,120 @@ def test_mirror_ground_is_the_view_from_the_mirrored_camera_flipped():
     background = compare & box_missed
     expected = a + reflect_vector(d[background]) @ b.T
     np.testing.assert_allclose(seen.image[background], expected, rtol=0, atol=2e-4)
+
+
+# --- 4: billboards face the camera ---------------------------------------------------------
+
+
+BOARD = dict(position=(0.0, 0.0, 0.0), height=2.0)
+BOARD_TEXTURE = (32, 64)
+"""(width, height) in texels: the board is half as wide as it is tall (1 x 2 world units)."""
+
+GREY = 0.5
+
+
+def board_texture(tmp_path: Path, cut_left: bool) -> str:
+    """Red inside a 3-texel green border, opaque; with ``cut_left`` the left half is alpha 0."""
+    width, height = BOARD_TEXTURE
+    codes = np.zeros((height, width, 4), np.uint8)
+    codes[..., 1] = 255
+    codes[3:-3, 3:-3, :] = (255, 0, 0, 255)
+    codes[..., 3] = 255
+    if cut_left:
+        codes[:, : width // 2, :] = 0
+    return write_png(tmp_path / f"board{'_cut' if cut_left else ''}.png", codes)
+
+
+def board_hits(camera: Camera, dx: float = 0.0, dy: float = 0.0):
+    """(H, W) masks of the pixels whose ray meets the upright board facing ``camera``'s
+    eye, and of those meeting its half on the viewer's right (constructed here: the
+    plane through the axis whose normal is the eye's direction without its vertical part)."""
+    position = np.asarray(BOARD["position"], np.float64)
+    width = BOARD["height"] * BOARD_TEXTURE[0] / BOARD_TEXTURE[1]
+    towards = camera.eye - position
+    towards[1] = 0.0
+    normal = towards / np.linalg.norm(towards)
+    across = np.cross(normal, [0.0, 1.0, 0.0])              # horizontal, in the plane
+    if across @ camera.right < 0:
+        across = -across                                    # the viewer's right
+    o, d = centre_rays(camera, dx, dy)
+    t = ((position - o) @ normal) / (d @ normal)
+    p = o + t[..., None] * d - position
+    s, h = p @ across, p[..., 1]
+    inside = (t > 0) & (np.abs(s) <= 0.5 * width) & (h >= 0) & (h <= BOARD["height"])
+    return inside, inside & (s > 0)
+
+
+def agreed_board_pixels(camera: Camera):
+    """The board and right-half masks at pixel centres, and where all nudged rays agree."""
+    masks = [board_hits(camera, dx, dy) for dx, dy in NUDGES]
+    full = np.all([m[0] == masks[0][0] for m in masks], axis=0)
+    half = np.all([m[1] == masks[0][1] for m in masks], axis=0)
+    return masks[0][0], masks[0][1], full, half
+
+
+@pytest.fixture(scope="module")
+def board_scenes(tmp_path_factory):
+    folder = tmp_path_factory.mktemp("boards")
+    env = envmap.EnvironmentMap.from_array(np.full((32, 64, 3), GREY, np.float32), "latlong")
+    return {cut: Scene(env, billboards=(Billboard(board_texture(folder, cut), **BOARD),),
+                       ground=Ground("none"))
+            for cut in (False, True)}
+
+
+def board_camera(azimuth: float, elevation: float) -> Camera:
+    return Camera.orbit((0.0, 1.0, 0.0), azimuth, elevation, 5.0, resolution=(80, 80), fov=40.0)
+
+
+def render_board(scene, camera):
+    return render_scene(scene, camera=camera, supersample=1, background=(0.0, 0.0, 0.0)).image
+
+
+AZIMUTHS = (0.0, 60.0, 150.0, 270.0)
+
+
+@pytest.mark.parametrize("elevation", [0.0, 60.0])
+@pytest.mark.parametrize("azimuth", AZIMUTHS)
+def test_billboard_faces_the_camera_and_stays_upright(board_scenes, azimuth, elevation):
+    camera = board_camera(azimuth, elevation)
+    image = render_board(board_scenes[False], camera)
+    shown = image.sum(axis=2) > 0
+    expected, _, agreed, _ = agreed_board_pixels(camera)
+    assert expected.sum() > 200
+    assert np.array_equal(shown[agreed], expected[agreed])
+    # the axis projects onto the image's middle column: the outline is symmetric about it
+    assert np.array_equal(expected, expected[:, ::-1])
+    mirrored_agreed = agreed & agreed[:, ::-1]
+    assert np.array_equal(shown[mirrored_agreed], shown[:, ::-1][mirrored_agreed])
+    # upright: down the middle column, the top border (green) comes before the inside
+    # (red; the two blend where a foreshortened texel is filtered)
+    column = image[:, camera.width // 2 - 1]
+    rows = np.flatnonzero(shown[:, camera.width // 2 - 1])
+    assert column[rows[0], 1] > column[rows[0], 0]
+    assert column[rows[len(rows) // 2], 1] == 0
+    # lit by the map's irradiance: a constant map of GREY gives E/pi = GREY
+    np.testing.assert_allclose(column[rows[len(rows) // 2]], (GREY, 0.0, 0.0), rtol=1e-3, atol=1e-6)
+
+
+def test_billboard_looks_the_same_from_every_azimuth(board_scenes):
+    """Seen horizontally from one distance, the board is one rectangle: the same width in
+    pixels (and the same image) from every side."""
+    images = [render_board(board_scenes[False], board_camera(a, 0.0)) for a in AZIMUTHS]
+    widths = [int((image[40].sum(axis=1) > 0).sum()) for image in images]
+    # 1 world unit across at 5 units: 2 atan(0.1) of a 40 degree view, 80 pixels
+    expected_width = 80 * math.tan(math.atan(0.5 / 5.0)) / math.tan(math.radians(20.0))
+    assert len(set(widths)) == 1 and abs(widths[0] - expected_width) <= 1.0
+    # (the irradiance cube of a constant map is constant to about 3e-4 over its texels)
+    for image in images[1:]:
+        np.testing.assert_allclose(image, images[0], rtol=1e-3, atol=1e-6)
+
+
+@pytest.mark.parametrize("view", [(0.0, 0.0), (150.0, 0.0), (270.0, 60.0)])
+def test_billboard_alpha_cuts_out_the_left_half(board_scenes, view):
+    camera = board_camera(*view)
+    image = render_board(board_scenes[True], camera)
+    shown = image.sum(axis=2) > 0
+    _, right_half, _, agreed = agreed_board_pixels(camera)
+    assert right_half.sum() > 100
+    assert np.array_equal(shown[agreed], right_half[agreed])
+    assert not shown[:, : camera.width // 2].any()
