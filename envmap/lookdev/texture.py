@@ -56,6 +56,7 @@ import math
 import os
 import re
 from collections.abc import Callable, Sequence
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 from functools import cache
 from pathlib import Path
@@ -214,7 +215,7 @@ FAST_CHANNELS = {3: 4}
 texels several times faster than 12-byte ones."""
 
 
-def level_shapes(height: int, width: int) -> tuple[tuple[int, int], ...]:
+def _level_shapes(height: int, width: int) -> tuple[tuple[int, int], ...]:
     """The (height, width) of every mip level of an image, level 0 first, down to 1 x 1.
 
     Parameters
@@ -320,7 +321,7 @@ class Texture:
             raise ArgumentError(f"texture: expected level 0 as an (H, W, C) float32 array, "
                                 f"found shape {first.shape} of {first.dtype}")
         height, width, channels = first.shape
-        shapes = level_shapes(height, width)
+        shapes = _level_shapes(height, width)
         found = [level.shape for level in levels]
         expected = [(h, w, channels) for h, w in shapes]
         if found != expected or any(level.dtype != np.float32 for level in levels):
@@ -409,7 +410,7 @@ class Texture:
         else:
             linear = pixels.astype(np.float32)  # a copy: the texture owns its texels
             if srgb:
-                linear[:, :, colour] = srgb_to_linear(pixels[:, :, colour].astype(np.float64))
+                linear[:, :, colour] = srgb_to_linear(linear[:, :, colour])
         return _build(linear, source=source, colour=srgb)
 
 
@@ -451,7 +452,7 @@ def _fill_edges(texels: Float32s, shapes: Sequence[tuple[int, int]]) -> None:
 def _build(image: Float32s, *, source: str | None, colour: bool) -> Texture:
     """Build the pyramid of a float32 (H, W, C) image straight into its packed buffer."""
     height, width, channels = image.shape
-    shapes = level_shapes(height, width)
+    shapes = _level_shapes(height, width)
     texels, views = _allocate(shapes, channels)
     np.copyto(views[0], image)
     for before, after in zip(views, views[1:]):
@@ -703,6 +704,12 @@ def transform_uv(matrix: ArrayLike, uv: ArrayLike) -> Float64s:
 CHUNK = 16384
 """Samples filtered at a time: small enough that the temporaries stay in cache."""
 
+THREADED_CHUNKS = 4
+"""Chunks from which :func:`sample` shares them among threads (NumPy releases the GIL)."""
+
+MAX_THREADS = 8
+"""Most threads :func:`sample` uses."""
+
 
 @dataclass(frozen=True)
 class _Levels:
@@ -726,7 +733,7 @@ def _spread(weight: Float32s, channels: int) -> Float32s:
     """(n,) weights as (n, channels), repeated: NumPy broadcasts a short last axis slowly."""
     if channels == 1:
         return weight[:, np.newaxis]
-    return np.repeat(weight, channels).reshape(-1, channels)
+    return np.stack((weight,) * channels, axis=1)
 
 
 def _bilinear(out: Float32s, texels: Float32s, rule: TapRule, u: Float64s, t: Float64s,
@@ -851,9 +858,19 @@ def sample(texture: Texture, uv: ArrayLike, duv_dx: ArrayLike, duv_dy: ArrayLike
     levels = _Levels.of(texture)
     count = len(points)
     result = np.empty((count, texels.shape[1]), dtype=np.float32)
-    with np.errstate(invalid="ignore", over="ignore"):  # non-finite uv: some texel, quietly
-        for start in range(0, count, CHUNK):
-            stop = min(start + CHUNK, count)
+
+    def filter_chunk(start: int) -> None:
+        stop = min(start + CHUNK, count)
+        with np.errstate(invalid="ignore", over="ignore"):  # non-finite uv: some texel, quietly
             _filter_chunk(result[start:stop], texels, levels, rule, points[start:stop],
                           dx[start:stop], dy[start:stop])
+
+    starts = range(0, count, CHUNK)
+    threads = min(os.cpu_count() or 1, MAX_THREADS, len(starts) // THREADED_CHUNKS)
+    if threads > 1:
+        with ThreadPoolExecutor(max_workers=threads) as pool:
+            list(pool.map(filter_chunk, starts))
+    else:
+        for start in starts:
+            filter_chunk(start)
     return result[:, :texture.channels]
