@@ -543,3 +543,127 @@ def test_billboard_alpha_cuts_out_the_left_half(board_scenes, view):
     assert right_half.sum() > 100
     assert np.array_equal(shown[agreed], right_half[agreed])
     assert not shown[:, : camera.width // 2].any()
+
+
+# --- 5: texture mapping on a quad ------------------------------------------------------------
+
+
+QUAD_ORIGIN = np.array([-1.3, -0.2, -1.0])
+QUAD_EDGES = (np.array([2.6, 0.0, 0.4]), np.array([-0.4, 0.9, -2.4]))
+QUAD_UV = (np.array([-0.7, -0.4]), np.array([2.6, 0.3]), np.array([-0.2, 2.4]))
+"""Texture coordinates: uv0 at the origin corner, plus s U1 + t U2 at origin + s E1 + t E2
+(beyond [0, 1] on both axes, so every wrap mode shows)."""
+
+BLOCKS = 8
+TEXELS = 64
+"""An 8 x 8 checker of random colours, each block 8 x 8 texels of a 64 x 64 texture: the
+filtered texture equals its block's colour more than a texel or two inside a block."""
+
+BLOCK_MARGIN = 0.3
+"""Compared pixels lie at least this many blocks (2.4 texels) from a colour boundary."""
+
+
+def quad_obj(path: Path) -> str:
+    corners = [QUAD_ORIGIN, QUAD_ORIGIN + QUAD_EDGES[0], QUAD_ORIGIN + sum(QUAD_EDGES),
+               QUAD_ORIGIN + QUAD_EDGES[1]]
+    uv0, u1, u2 = QUAD_UV
+    uvs = [uv0, uv0 + u1, uv0 + u1 + u2, uv0 + u2]
+    normal = np.cross(*QUAD_EDGES)
+    normal /= np.linalg.norm(normal)
+    def numbers(values):
+        return " ".join(f"{float(x):.17g}" for x in values)
+
+    lines = [f"v {numbers(p)}" for p in corners] + [f"vt {numbers(t)}" for t in uvs]
+    lines += [f"vn {numbers(normal)}"]
+    lines += ["f 1/1/1 2/2/1 3/3/1", "f 1/1/1 3/3/1 4/4/1"]
+    path.write_text("\n".join(lines) + "\n")
+    return str(path)
+
+
+@pytest.fixture(scope="module")
+def checker(tmp_path_factory):
+    folder = tmp_path_factory.mktemp("quad")
+    codes = np.random.default_rng(17).integers(20, 236, size=(BLOCKS, BLOCKS, 3)).astype(np.uint8)
+    texels = np.repeat(np.repeat(codes, TEXELS // BLOCKS, axis=0), TEXELS // BLOCKS, axis=1)
+    png = write_png(folder / "checker.png", texels)
+    env = envmap.EnvironmentMap.from_array(np.ones((32, 64, 3), np.float32), "latlong")
+    return env, quad_obj(folder / "quad.obj"), png, srgb_to_linear(codes)
+
+
+def wrapped(x: np.ndarray, wrap: str) -> np.ndarray:
+    if wrap == "repeat":
+        return x - np.floor(x)
+    if wrap == "clamp":
+        return np.clip(x, 0.0, 1.0)
+    folded = np.mod(x, 2.0)
+    return np.where(folded > 1.0, 2.0 - folded, folded)
+
+
+def quad_uv(camera: Camera, dx: float = 0.0, dy: float = 0.0):
+    """(H, W, 2) texture coordinates where the pixel rays meet the quad's plane
+    (perspective-correct by construction), and whether they meet the quad."""
+    e1, e2 = QUAD_EDGES
+    normal = np.cross(e1, e2)
+    o, d = centre_rays(camera, dx, dy)
+    t = ((QUAD_ORIGIN - o) @ normal) / (d @ normal)
+    p = o + t[..., None] * d - QUAD_ORIGIN
+    gram = np.array([[e1 @ e1, e1 @ e2], [e1 @ e2, e2 @ e2]])
+    st = np.linalg.solve(gram, np.stack([p @ e1, p @ e2], -1)[..., None])[..., 0]
+    inside = (t > 0) & np.all((st > 0.0) & (st < 1.0), axis=-1)
+    uv0, u1, u2 = QUAD_UV
+    return uv0 + st[..., :1] * u1 + st[..., 1:] * u2, inside
+
+
+def apply_matrix(matrix: np.ndarray | None, uv: np.ndarray) -> np.ndarray:
+    if matrix is None:
+        return uv
+    return uv @ matrix[:2, :2].T + matrix[:2, 3]
+
+
+def texture_matrix(degrees: float, scale: tuple[float, float], offset: tuple[float, float]):
+    """offset after rotation after scale, on column vectors (u, v, 0, 1)."""
+    c, s = math.cos(math.radians(degrees)), math.sin(math.radians(degrees))
+    m = np.eye(4)
+    m[:2, :2] = np.array([[c, -s], [s, c]]) @ np.diag(scale)
+    m[:2, 3] = offset
+    return m
+
+
+QUAD_CAMERA = dict(eye=(0.3, 1.6, 1.7), target=(0.0, 0.2, -0.6), up=(0.0, 1.0, 0.0))
+
+
+@pytest.mark.parametrize("wrap, matrix", [
+    ("repeat", None),
+    ("clamp", None),
+    ("mirror", None),
+    ("repeat", texture_matrix(30.0, (1.3, 0.8), (0.25, -0.1))),
+    ("mirror", texture_matrix(-50.0, (0.7, 1.2), (0.0, 0.3))),
+], ids=["repeat", "clamp", "mirror", "repeat-matrix", "mirror-matrix"])
+def test_quad_texture_against_perspective_correct_lookup(checker, wrap, matrix):
+    env, obj, png, colours = checker
+    material = Material("diffuse", base_colour=1.0, textures={"base": png}, wrap=wrap,
+                        texture_matrix=None if matrix is None else matrix.tolist())
+    camera = Camera.look_at(**QUAD_CAMERA, resolution=(128, 128), fov=50.0)
+    image = render_scene(Scene(env, objects=(SceneObject(obj, material),), ground=Ground("none")),
+                         camera=camera, supersample=1, background=(0.0, 0.0, 0.0)).image
+
+    uv, inside = quad_uv(camera)
+    for dx, dy in NUDGES[1:]:
+        inside &= quad_uv(camera, dx, dy)[1]
+    uv = apply_matrix(matrix, uv)
+    # texels per pixel (the mip footprint): below 4, the levels read (0 to 2; 4 level-0
+    # texels to a level-2 texel) are exact more than 2 level-0 texels inside a block
+    footprint = np.zeros(inside.shape)
+    for dx, dy in ((1.0, 0.0), (0.0, 1.0)):
+        step = apply_matrix(matrix, quad_uv(camera, dx, dy)[0]) - uv
+        footprint = np.maximum(footprint, TEXELS * np.linalg.norm(step, axis=-1))
+    block = np.stack([wrapped(uv[..., 0], wrap), 1.0 - wrapped(uv[..., 1], wrap)], -1) * BLOCKS
+    interior = np.abs(block - np.clip(np.round(block), 1, BLOCKS - 1))
+    if wrap == "repeat":        # the seam between the last block and the first
+        interior = np.minimum(interior, np.minimum(block, BLOCKS - block))
+    compare = inside & np.all(interior >= BLOCK_MARGIN, axis=-1) & (footprint < 3.5)
+    assert compare.sum() > 500
+    index = np.minimum(np.floor(block[compare]).astype(int), BLOCKS - 1)
+    expected = colours[index[:, 1], index[:, 0]]            # row from the top, column
+    # a constant white map: E/pi = 1 (its irradiance cube holds that to about 3e-4)
+    np.testing.assert_allclose(image[compare], expected, rtol=1e-3, atol=1e-5)
