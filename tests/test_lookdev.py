@@ -667,3 +667,185 @@ def test_quad_texture_against_perspective_correct_lookup(checker, wrap, matrix):
     expected = colours[index[:, 1], index[:, 0]]            # row from the top, column
     # a constant white map: E/pi = 1 (its irradiance cube holds that to about 3e-4)
     np.testing.assert_allclose(image[compare], expected, rtol=1e-3, atol=1e-5)
+
+
+# --- 6: the fill rule: no cracks, no double coverage -------------------------------------------
+
+
+def pixel_camera() -> Camera:
+    """Orthographic, looking along -z at the plane z = 0: world (x, y) is pixel
+    (32 + x, 32 - y), so sample centres sit at half-integer world coordinates."""
+    return Camera.look_at((0.0, 0.0, 5.0), (0.0, 0.0, 0.0), (0.0, 1.0, 0.0), ortho=32.0,
+                          resolution=(64, 64))
+
+
+def grid_mesh(xs, ys, z=None):
+    """Cells of a grid split along alternating diagonals, wound to face +z."""
+    gx, gy = np.meshgrid(np.asarray(xs, float), np.asarray(ys, float), indexing="xy")
+    gz = np.zeros_like(gx) if z is None else z(gx, gy)
+    vertices = np.stack([gx, gy, gz], -1).reshape(-1, 3)
+    nx = len(xs)
+    faces = []
+    for j in range(len(ys) - 1):
+        for i in range(nx - 1):
+            a, b, c, d = j * nx + i, j * nx + i + 1, (j + 1) * nx + i + 1, (j + 1) * nx + i
+            faces += [[a, b, c], [a, c, d]] if (i + j) % 2 == 0 else [[a, b, d], [b, c, d]]
+    return vertices, np.asarray(faces)
+
+
+def sample_centres(camera: Camera):
+    rows, cols = np.mgrid[0:camera.height, 0:camera.width].astype(np.float64)
+    return cols + 0.5, rows + 0.5
+
+
+def inside_polygon(x, y, polygon):
+    """Signed-distance test of points against a convex counter-clockwise polygon (pixel
+    coordinates, y down): (strictly inside, on or near the outline within 1e-6)."""
+    distances = []
+    for (x0, y0), (x1, y1) in zip(polygon, np.roll(polygon, -1, axis=0)):
+        ex, ey = x1 - x0, y1 - y0
+        distances.append(((x - x0) * ey - (y - y0) * ex) / math.hypot(ex, ey))
+    distances = np.array(distances)
+    inside = np.all(distances > 1e-6, axis=0) | np.all(distances < -1e-6, axis=0)
+    return inside, np.any(np.abs(distances) <= 1e-6, axis=0)
+
+
+# interior grid lines through sample centres (half-integers), the outline between them
+GRID_X = [-20.25, -15.5, -10.5, -6.5, -2.5, 0.5, 3.5, 8.5, 12.5, 16.5, 19.75]
+GRID_Y = [-18.75, -13.5, -9.5, -5.5, -1.5, 1.5, 4.5, 8.5, 11.5, 15.5, 21.25]
+
+
+def test_grid_covers_every_sample_once_where_edges_cross_sample_centres():
+    """Inner grid lines at half-integers: edges (the square cells' diagonals too) and
+    vertices lie on sample centres; the outline lies between them."""
+    camera = pixel_camera()
+    vertices, faces = grid_mesh(GRID_X, GRID_Y)
+    counts = coverage_counts(Mesh.from_arrays(vertices, faces), camera)
+    x, y = sample_centres(camera)
+    wx, wy = x - 32.0, 32.0 - y
+    inside = (wx > GRID_X[0]) & (wx < GRID_X[-1]) & (wy > GRID_Y[0]) & (wy < GRID_Y[-1])
+    np.testing.assert_array_equal(counts, inside.astype(np.int32))
+
+
+def test_fan_covers_its_centre_and_spokes_once():
+    """A fan about a sample centre whose ring vertices are sample centres too: every spoke
+    and the outline pass through sample centres."""
+    camera = pixel_camera()
+    ring = np.array([(14, 0), (11, 7), (6, 12), (0, 13), (-7, 11), (-12, 5), (-13, -3),
+                     (-9, -10), (-3, -14), (4, -13), (10, -9), (13, -4)], float)
+    centre = np.array([0.5, -0.5])
+    points = np.concatenate([[centre], centre + ring])
+    vertices = np.concatenate([points, np.zeros((len(points), 1))], axis=1)
+    faces = np.array([[0, 1 + i, 1 + (i + 1) % len(ring)] for i in range(len(ring))])
+    counts = coverage_counts(Mesh.from_arrays(vertices, faces), camera)
+    x, y = sample_centres(camera)
+    outline = np.stack([32.0 + points[1:, 0], 32.0 - points[1:, 1]], -1)
+    inside, on_outline = inside_polygon(x, y, outline)
+    assert on_outline.sum() >= len(ring)                 # the outline passes through samples
+    np.testing.assert_array_equal(counts[~on_outline], inside[~on_outline].astype(np.int32))
+    assert counts.max() == 1
+    assert counts[32 - 0, 32 + 0] == 1                   # the centre vertex's own sample
+
+
+def test_tilted_jittered_grid_in_perspective_has_no_cracks():
+    rng = np.random.default_rng(6)
+    xs = np.linspace(-1.0, 1.0, 13)
+    ys = np.linspace(-1.0, 1.0, 11)
+    vertices, faces = grid_mesh(xs, ys)
+    interior = (np.abs(vertices[:, 0]) < 1) & (np.abs(vertices[:, 1]) < 1)
+    vertices[interior, :2] += rng.uniform(-0.05, 0.05, (interior.sum(), 2))
+    tilt = np.array([[1.0, 0.0, 0.0], [0.0, 0.8, -0.6], [0.0, 0.6, 0.8]])
+    vertices = vertices @ tilt.T
+    camera = Camera.look_at((0.7, 0.4, 3.0), (0.0, 0.0, 0.0), resolution=(96, 80), fov=45.0)
+    counts = coverage_counts(Mesh.from_arrays(vertices, faces), camera)
+    corners = np.array([[-1, -1, 0], [1, -1, 0], [1, 1, 0], [-1, 1, 0]], float) @ tilt.T
+    rel = corners - camera.eye
+    f = 0.5 * camera.height / math.tan(math.radians(camera.fov) / 2)
+    depth = rel @ camera.forward
+    outline = np.stack([0.5 * camera.width + f * (rel @ camera.right) / depth,
+                        0.5 * camera.height - f * (rel @ camera.up) / depth], -1)
+    x, y = sample_centres(camera)
+    inside, near = inside_polygon(x, y, outline)
+    for dx, dy in NUDGES[1:]:                            # samples within 0.003 px of it
+        near |= inside_polygon(x + 0.01 * dx, y + 0.01 * dy, outline)[0] != inside
+    keep = ~near
+    assert inside.sum() > 1500
+    np.testing.assert_array_equal(counts[keep], inside[keep].astype(np.int32))
+
+
+def ray_mesh(vertices, faces, origins, directions):
+    """Möller-Trumbore against every triangle, float64: the number of triangles each ray
+    meets within barycentric tolerance 1e-9 (edges and vertices count for all who share
+    them), the number it meets more than 1e-6 inside, and the y of the nearest hit (NaN
+    where none)."""
+    v0 = vertices[faces[:, 0]]
+    e1 = vertices[faces[:, 1]] - v0
+    e2 = vertices[faces[:, 2]] - v0
+    hits = np.zeros(len(origins), int)
+    strict = np.zeros(len(origins), int)
+    y = np.full(len(origins), np.nan)
+    for s in range(0, len(origins), 256):
+        o, d = origins[s:s + 256, None, :], directions[s:s + 256, None, :]
+        p = np.cross(d, e2)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            inv = 1.0 / np.sum(e1 * p, -1)
+            q = o - v0
+            b1 = np.sum(q * p, -1) * inv
+            r = np.cross(q, e1)
+            b2 = np.sum(d * r, -1) * inv
+            t = np.sum(e2 * r, -1) * inv
+        ok = (b1 >= -1e-9) & (b2 >= -1e-9) & (b1 + b2 <= 1 + 1e-9) & (t > 0) & np.isfinite(t)
+        hits[s:s + 256] = ok.sum(axis=1)
+        strict[s:s + 256] = (ok & (b1 > 1e-6) & (b2 > 1e-6) & (b1 + b2 < 1 - 1e-6)).sum(axis=1)
+        t = np.where(ok, t, np.inf).min(axis=1)
+        point = origins[s:s + 256] + np.where(np.isfinite(t), t, 0.0)[:, None] * directions[s:s + 256]
+        y[s:s + 256] = np.where(np.isfinite(t), point[:, 1], np.nan)
+    return hits, strict, y
+
+
+def wavy_sheet():
+    xs = np.linspace(-1.0, 1.0, 13)
+    ys = np.linspace(-1.0, 1.0, 13)       # a vertex row at y = 0
+    vertices, faces = grid_mesh(xs, ys, lambda x, y: 0.15 * np.sin(1.7 * x + 0.4) * np.cos(1.3 * y))
+    normals = np.tile([0.0, 0.0, 1.0], (len(vertices), 1))
+    return Part(vertices, faces, normals)
+
+
+SHEET_NUDGES = [(0.0, 0.0), (-0.02, -0.02), (0.02, -0.02), (-0.02, 0.02), (0.02, 0.02)]
+"""Sample offsets (pixels) whose rays must agree for a sample to be compared."""
+
+
+@pytest.fixture(scope="module")
+def sheet_view():
+    """The sheet, a camera, and per nudge what each sample's ray meets on the sheet."""
+    sheet = wavy_sheet()
+    camera = Camera.look_at((0.6, 0.9, 3.4), (0.0, 0.0, 0.0), resolution=(80, 80), fov=45.0)
+    x, y = sample_centres(camera)
+    rays = []
+    for dx, dy in SHEET_NUDGES:
+        o, d = pixel_rays(camera, x + dx, y + dy)
+        hits, strict, hit_y = ray_mesh(sheet.vertices, sheet.faces, o.reshape(-1, 3),
+                                       d.reshape(-1, 3))
+        rays.append((hits.reshape(x.shape) > 0, strict.reshape(x.shape), hit_y.reshape(x.shape)))
+    return sheet, camera, rays
+
+
+@pytest.mark.parametrize("height", [0.13, 0.0, -0.61],
+                         ids=["through-triangles", "through-a-vertex-row", "low"])
+def test_clipped_surface_covers_exactly_what_lies_above_the_plane(sheet_view, height):
+    sheet, camera, rays = sheet_view
+    cut = clip_above(sheet, height)
+    assert cut is not None and np.all(cut.vertices[np.unique(cut.faces), 1] >= height - 1e-12)
+    whole = coverage_counts(Mesh.from_arrays(sheet.vertices, sheet.faces), camera)
+    clipped = coverage_counts(Mesh.from_arrays(cut.vertices, cut.faces, cut.normals), camera)
+
+    seen = rays[0][0]
+    above = seen & (rays[0][2] >= height)
+    agree = np.all([r[0] == seen for r in rays], axis=0)
+    agree &= np.all([np.where(r[0], r[2] >= height, False) == above for r in rays], axis=0)
+    # one layer: no ray meets two triangles' interiors
+    assert rays[0][1].max() == 1
+    assert agree.mean() > 0.9
+    assert above[agree].sum() > 300 and (seen & ~above)[agree].sum() > 100
+    np.testing.assert_array_equal(whole[agree], seen[agree].astype(np.int32))
+    np.testing.assert_array_equal(clipped[agree], above[agree].astype(np.int32))
