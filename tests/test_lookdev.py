@@ -849,3 +849,91 @@ def test_clipped_surface_covers_exactly_what_lies_above_the_plane(sheet_view, he
     assert above[agree].sum() > 300 and (seen & ~above)[agree].sum() > 100
     np.testing.assert_array_equal(whole[agree], seen[agree].astype(np.int32))
     np.testing.assert_array_equal(clipped[agree], above[agree].astype(np.int32))
+
+
+# --- 7: planar shadows --------------------------------------------------------------------------
+
+
+PLATE_HALF = 0.5
+PLATE_HEIGHT = 1.0
+GROUND_GREY = 0.5
+SHADOW_STRENGTH = 0.5
+SHADOW_MARGIN = 0.06
+"""World units kept clear of the shadow's outline: the default light's disk (1 degree of
+radius) spreads the penumbra over 2 tan(1 deg) = 0.035 at the plate's height, and the
+shadow texture's texels are 1/500 of its extent."""
+
+
+def plate(y: float, x0: float = 0.0):
+    """A horizontal square of edge 1 centred on (x0, y, 0), facing up."""
+    h = PLATE_HALF
+    vertices = np.array([[x0 - h, y, -h], [x0 + h, y, -h], [x0 + h, y, h], [x0 - h, y, h]])
+    faces = np.array([[0, 2, 1], [0, 3, 2]])
+    return vertices, faces, np.tile([0.0, 1.0, 0.0], (4, 1))
+
+
+SHADOW_CAMERA = dict(eye=(-0.2, 0.95, 1.6), target=(-0.5, 0.0, -0.2), up=(0.0, 1.0, 0.0))
+"""Below the plate: no ray to the ground passes it, so the whole shadow is in view."""
+
+
+@pytest.fixture(scope="module")
+def grey_env():
+    return envmap.EnvironmentMap.from_array(np.ones((32, 64, 3), np.float32), "latlong")
+
+
+def shadow_render(env, objects, light):
+    ground = Ground("shadow", height=0.0, colour=(GROUND_GREY,) * 3,
+                    shadow_strength=SHADOW_STRENGTH)
+    scene = Scene(env, objects=tuple(SceneObject(o, Material("diffuse")) for o in objects),
+                  ground=ground, light=light)
+    camera = Camera.look_at(**SHADOW_CAMERA, resolution=(112, 96), fov=80.0)
+    image = render_scene(scene, camera=camera, supersample=1, background=(0.0, 0.0, 0.0)).image
+    o, d = centre_rays(camera)
+    t = -o[..., 1] / d[..., 1]
+    on_ground = (d[..., 1] < 0) & (t > 0)
+    points = o + t[..., None] * d
+    return image, on_ground, points
+
+
+def shadow_square_distance(points, light):
+    """How far inside the plate's shadow (the square carried along -light to the ground)
+    each ground point is: positive inside, negative outside (Chebyshev, world units)."""
+    light = np.asarray(light, np.float64) / np.linalg.norm(light)
+    shift = -light * PLATE_HEIGHT / light[1]                 # plate -> ground, along -light
+    x = points[..., 0] - shift[0]
+    z = points[..., 2] - shift[2]
+    return PLATE_HALF - np.maximum(np.abs(x), np.abs(z))
+
+
+@pytest.mark.parametrize("light, centre_x", [((0.0, 1.0, 0.0), 0.0),
+                                             ((1.0, 1.0, 0.0), -1.0)],
+                         ids=["overhead", "45-degrees"])
+def test_plate_shadow_is_its_square_along_the_light(grey_env, light, centre_x):
+    image, on_ground, points = shadow_render(grey_env, [plate(PLATE_HEIGHT)], light)
+    depth = shadow_square_distance(points, light)
+    inside = on_ground & (depth > SHADOW_MARGIN)
+    outside = on_ground & (depth < -SHADOW_MARGIN)
+    assert inside.sum() > 150 and outside.sum() > 2000
+    lit = GROUND_GREY                                        # albedo x E/pi of a map of 1
+    np.testing.assert_allclose(image[outside], lit, rtol=1e-3)
+    np.testing.assert_allclose(image[inside], lit * (1 - SHADOW_STRENGTH), rtol=1e-3)
+    # measured from the shading: the darker ground points span the square, moved by
+    # the plate's height times the light's slope (1 unit at 45 degrees)
+    dark = on_ground & (image[..., 0] < 0.5 * (lit + lit * (1 - SHADOW_STRENGTH)))
+    xs, zs = points[dark][:, 0], points[dark][:, 2]
+    span = 0.5 * (xs.max() + xs.min()), xs.max() - xs.min(), zs.max() - zs.min()
+    np.testing.assert_allclose(span, (centre_x, 2 * PLATE_HALF, 2 * PLATE_HALF), atol=0.05)
+
+
+def test_objects_below_the_ground_cast_nothing(grey_env):
+    light = (0.0, 1.0, 0.0)
+    image, on_ground, points = shadow_render(grey_env, [plate(PLATE_HEIGHT), plate(-0.5, 1.3)],
+                                             light)
+    depth = shadow_square_distance(points, light)
+    # only the plate above the ground darkens it; the one below, at x = 0.8..1.8, does not
+    outside = on_ground & (depth < -SHADOW_MARGIN)
+    below = outside & (np.abs(points[..., 0] - 1.3) < 0.4) & (np.abs(points[..., 2]) < 0.4)
+    assert below.sum() > 100
+    np.testing.assert_allclose(image[outside], GROUND_GREY, rtol=1e-3)
+    image, on_ground, _ = shadow_render(grey_env, [plate(-0.5)], light)
+    np.testing.assert_allclose(image[on_ground], GROUND_GREY, rtol=1e-3)
