@@ -46,7 +46,17 @@ from ..render.options import (
 )
 from ..render.renderer import RenderResult, as_environment, checked_environment, parse_background
 from .billboard import ALPHA_CUTOFF, Billboard, billboard_frame, intersect_billboard
-from .geometry import Geometry, Part, SurfaceHits, clip_above, merge, mirrored, sample_rays, surface_hits
+from .geometry import (
+    Geometry,
+    Part,
+    Rays,
+    SurfaceHits,
+    clip_above,
+    merge,
+    mirrored,
+    sample_rays,
+    surface_hits,
+)
 from .ground import ShadowMap, light_disk, shadow_map
 from .lighting import Lighting
 from .materials import Material, shade
@@ -401,8 +411,7 @@ def _shade_objects(prepared: Prepared, hits: SurfaceHits, select: NDArray[np.boo
 
 
 def _billboard_pass(prepared: Prepared, origins: F64, directions: F64, eye: F64, backward: F64,
-                    t_limit: F64, camera: Camera | None, k: int, rows: NDArray[np.int64] | None,
-                    cols: NDArray[np.int64] | None) -> tuple[F64, F32]:
+                    t_limit: F64, rays: Rays | None) -> tuple[F64, F32]:
     """Nearest cut-out billboard along each ray closer than ``t_limit``: (t, colour)."""
     t_best = np.array(t_limit, np.float64, copy=True)
     colour = np.zeros((len(origins), 3), np.float32)
@@ -414,10 +423,10 @@ def _billboard_pass(prepared: Prepared, origins: F64, directions: F64, eye: F64,
         near = np.flatnonzero(t < t_best)
         if not len(near):
             continue
-        if camera is not None and rows is not None and cols is not None:
+        if rays is not None:
             derivatives = []
-            for dx, dy in ((1.0, 0.0), (0.0, 1.0)):
-                o2, d2 = camera.rays(cols[near] + 0.5 + dx, rows[near] + 0.5 + dy, scale=k)
+            for axis in (0, 1):
+                o2, d2 = rays.neighbour(near, axis)
                 with np.errstate(divide="ignore", invalid="ignore"):
                     t2 = ((origin - o2) @ normal) / (d2 @ normal)
                 p2 = o2 + t2[:, None] * d2 - origin
@@ -523,7 +532,8 @@ def draw(prepared: Prepared, camera: Camera, supersample: int = 1, background: A
     check_frame_memory(camera, k)
     code, background_colour = parse_background(background)
     transparent = code == BACKGROUND_TRANSPARENT
-    origins, directions = sample_rays(camera, k)
+    rays = sample_rays(camera, k)
+    origins, directions = rays.origins, rays.directions
     count = len(origins)
     t = np.full(count, np.inf)
     surface = np.zeros(count, np.int8)
@@ -532,18 +542,17 @@ def draw(prepared: Prepared, camera: Camera, supersample: int = 1, background: A
     timings: dict[str, float] = {}
 
     tick = time.perf_counter()
-    hits = surface_hits(prepared.geometry, camera, k) if prepared.geometry is not None else None
+    hits = (surface_hits(prepared.geometry, camera, k, rays) if prepared.geometry is not None
+            else None)
     if hits is not None:
         in_front = hits.t > 0
         t[hits.index[in_front]] = hits.t[in_front]
         surface[hits.index[in_front]] = SURFACE_MESH
     timings["raster"] = time.perf_counter() - tick
 
-    width = camera.width * k
     if prepared.boards:
-        rows, cols = np.divmod(np.arange(count), width)
         t_board, board_colour = _billboard_pass(prepared, origins, directions, camera.eye,
-                                                -camera.forward, t, camera, k, rows, cols)
+                                                -camera.forward, t, rays)
         on_board = np.isfinite(t_board)
         t[on_board] = t_board[on_board]
         surface[on_board] = SURFACE_BILLBOARD
@@ -571,16 +580,15 @@ def draw(prepared: Prepared, camera: Camera, supersample: int = 1, background: A
     ground_index = np.flatnonzero(surface == SURFACE_GROUND)
     if len(ground_index):
         tick = time.perf_counter()
-        rows, cols = np.divmod(ground_index, width)
         points = origins[ground_index] + t[ground_index, None] * directions[ground_index]
         neighbours = []
-        for dx, dy in ((1.0, 0.0), (0.0, 1.0)):
-            o2, d2 = camera.rays(cols + 0.5 + dx, rows + 0.5 + dy, scale=k)
+        for axis in (0, 1):
+            o2, d2 = rays.neighbour(ground_index, axis)
             with np.errstate(divide="ignore", invalid="ignore"):
                 neighbours.append(o2 + ((height - o2[:, 1]) / d2[:, 1])[:, None] * d2)
         own, own_alpha = _ground_colour(prepared, points, neighbours[0], neighbours[1], transparent)
         if ground.mirror and ground.reflectance > 0:
-            mirror, mirror_alpha = _mirror_pass(prepared, camera, k, ground_index, points,
+            mirror, mirror_alpha = _mirror_pass(prepared, camera, k, rays, ground_index, points,
                                                 directions[ground_index], t, transparent,
                                                 env_sample)
             r = np.float32(ground.reflectance)
@@ -623,7 +631,8 @@ def _rgb(values: F32, env: EnvironmentMap) -> F32:
     return np.repeat(values[:, :1], 3, axis=1)
 
 
-def _mirror_pass(prepared: Prepared, camera: Camera, k: int, ground_index: NDArray[np.int64],
+def _mirror_pass(prepared: Prepared, camera: Camera, k: int, rays: Rays,
+                 ground_index: NDArray[np.int64],
                  points: F64, directions: F64, t_ground: F64, transparent: bool,
                  env_sample: Any) -> tuple[F32, F32]:
     """(colour, alpha) the mirror shows at the ground samples ``ground_index``."""
@@ -635,7 +644,7 @@ def _mirror_pass(prepared: Prepared, camera: Camera, k: int, ground_index: NDArr
     position = np.full(camera.height * k * camera.width * k, -1, np.int64)
     position[ground_index] = np.arange(count)
     if geometry is not None:
-        hits = surface_hits(geometry, camera, k)
+        hits = surface_hits(geometry, camera, k, rays)
         where = position[hits.index]
         select = (where >= 0) & (hits.t > t_ground[hits.index])
         if select.any():
@@ -648,8 +657,7 @@ def _mirror_pass(prepared: Prepared, camera: Camera, k: int, ground_index: NDArr
     if prepared.boards:
         eye = _reflect_y(camera.eye, prepared.ground_height)
         t_board, board_colour = _billboard_pass(prepared, points, reflected, eye,
-                                                _reflect_y(-camera.forward), distance, None, k,
-                                                None, None)
+                                                _reflect_y(-camera.forward), distance, None)
         on_board = np.isfinite(t_board)
         colour[on_board] = board_colour[on_board]
         found |= on_board

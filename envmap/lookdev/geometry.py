@@ -25,8 +25,8 @@ from ..render.camera import Camera
 from ..render.mesh import Mesh
 from ..render.raster import triangle_ids
 
-__all__ = ["Part", "Geometry", "SurfaceHits", "merge", "clip_above", "mirrored", "surface_hits",
-           "sample_rays", "vertex_tangents"]
+__all__ = ["Part", "Geometry", "SurfaceHits", "Rays", "merge", "clip_above", "mirrored",
+           "surface_hits", "sample_rays", "vertex_tangents"]
 
 F64 = NDArray[np.float64]
 
@@ -219,7 +219,53 @@ def mirrored(part: Part, height: float) -> Part:
     return Part(vertices, part.faces[:, [0, 2, 1]], normals, part.texcoords)
 
 
-def sample_rays(camera: Camera, k: int) -> tuple[F64, F64]:
+@dataclass(frozen=True, eq=False)
+class Rays:
+    """Every sample's ray of a view, and the steps to its neighbours' rays.
+
+    For a pinhole camera the unnormalised ray through sample (x, y) is
+    ``forward + a right + b up``; the next sample's differs by
+    ``right / f`` (or ``-up / f`` below), so ``directions + step_x *
+    inverse_length`` points along the right-hand neighbour's ray (a positive
+    multiple of it, which is all ray-plane barycentrics need). For an
+    orthographic camera the origin moves instead.
+
+    Attributes
+    ----------
+    origins : (N, 3) float64
+        A broadcast view of the eye for a pinhole camera.
+    directions : (N, 3) float64
+        Unit directions.
+    inverse_length : (N,) float64
+        1 / |forward + a right + b up| (ones for an orthographic camera).
+    step_x, step_y : (3,) float64
+        The neighbour steps (of the direction, or of the origin when orthographic).
+    perspective : bool
+    width : int
+        Samples per row.
+    """
+
+    origins: F64
+    directions: F64
+    inverse_length: F64
+    step_x: F64
+    step_y: F64
+    perspective: bool
+    width: int
+
+    def neighbour(self, index: NDArray[np.int64], axis: int) -> tuple[F64, F64]:
+        """(origins, directions) of the rays one sample right (axis 0) or down (axis 1).
+
+        Directions are not unit length (see the class notes).
+        """
+        step = self.step_x if axis == 0 else self.step_y
+        if self.perspective:
+            return (self.origins[index],
+                    self.directions[index] + step * self.inverse_length[index, None])
+        return self.origins[index] + step, self.directions[index]
+
+
+def sample_rays(camera: Camera, k: int) -> Rays:
     """Every sample's ray, row by row.
 
     Parameters
@@ -230,10 +276,31 @@ def sample_rays(camera: Camera, k: int) -> tuple[F64, F64]:
 
     Returns
     -------
-    origins, directions : (H k * W k, 3) float64
+    Rays
     """
-    rows, cols = np.divmod(np.arange(camera.height * k * camera.width * k), camera.width * k)
-    return camera.rays(cols + 0.5, rows + 0.5, scale=k)
+    width, height = camera.width * k, camera.height * k
+    f = camera.focal(k)
+    a = (np.arange(width) + 0.5 - 0.5 * width) / f                          # (W,)
+    b = (0.5 * height - (np.arange(height) + 0.5)) / f                      # (H,)
+    plane = (a[None, :, None] * camera.right + b[:, None, None] * camera.up)  # (H, W, 3)
+    plane = plane.reshape(-1, 3)
+    count = width * height
+    if camera.perspective:
+        directions = plane + camera.forward
+        inverse = 1.0 / np.sqrt(np.einsum("ij,ij->i", directions, directions))
+        directions *= inverse[:, None]
+        origins = np.broadcast_to(camera.eye, (count, 3))
+        return Rays(origins, directions, inverse, camera.right / f, -camera.up / f, True, width)
+    origins = plane + camera.eye
+    directions = np.broadcast_to(camera.forward, (count, 3))
+    return Rays(origins, directions, np.ones(count), camera.right / f, -camera.up / f, False, width)
+
+
+def _unit(vectors: F64) -> F64:
+    """Rows scaled to unit length (zero rows stay zero), in place."""
+    length = np.sqrt(np.einsum("ij,ij->i", vectors, vectors))
+    vectors /= np.maximum(length, 1e-300)[:, None]
+    return vectors
 
 
 @dataclass(frozen=True, eq=False)
@@ -285,7 +352,8 @@ def _barycentrics(origins: F64, directions: F64, v0: F64, e1: F64, e2: F64
     return b1, b2, t
 
 
-def surface_hits(geometry: Geometry, camera: Camera, k: int) -> SurfaceHits:
+def surface_hits(geometry: Geometry, camera: Camera, k: int, rays: Rays | None = None
+                 ) -> SurfaceHits:
     """Rasterize ``geometry`` and describe the surface point of every covered sample.
 
     Parameters
@@ -295,47 +363,47 @@ def surface_hits(geometry: Geometry, camera: Camera, k: int) -> SurfaceHits:
         World coordinates.
     k : int
         Samples per pixel along each axis.
+    rays : Rays, optional
+        :func:`sample_rays` of this view, if made already.
 
     Returns
     -------
     SurfaceHits
     """
     mesh = geometry.mesh
+    rays = sample_rays(camera, k) if rays is None else rays
     ids = triangle_ids(mesh, camera, k).reshape(-1)
     index = np.flatnonzero(ids >= 0)
     face = ids[index]
-    width = camera.width * k
-    rows, cols = np.divmod(index, width)
     corners = mesh.faces[face]                                               # (N, 3)
     v0 = mesh.vertices[corners[:, 0]]
     e1 = mesh.vertices[corners[:, 1]] - v0
     e2 = mesh.vertices[corners[:, 2]] - v0
-    origins, directions = camera.rays(cols + 0.5, rows + 0.5, scale=k)
+    origins, directions = rays.origins[index], rays.directions[index]
     b1, b2, t = _barycentrics(origins, directions, v0, e1, e2)
-    b0 = 1.0 - b1 - b2
-    weights = np.stack([b0, b1, b2], axis=1)[:, :, None]                      # (N, 3, 1)
+    weights = np.stack([1.0 - b1 - b2, b1, b2], axis=1)                      # (N, 3)
 
-    geometric = np.cross(e1, e2)
-    geometric /= np.maximum(np.linalg.norm(geometric, axis=1, keepdims=True), 1e-300)
+    geometric = _unit(np.cross(e1, e2))
     facing = np.where(np.einsum("ij,ij->i", geometric, directions) > 0.0, -1.0, 1.0)[:, None]
     geometric *= facing
-    normal = np.einsum("nkc,nk->nc", mesh.normals[corners], weights[:, :, 0]) * facing
-    normal /= np.maximum(np.linalg.norm(normal, axis=1, keepdims=True), 1e-300)
+    normal = _unit(np.einsum("nkc,nk->nc", mesh.normals[corners], weights) * facing)
 
     uv_corners = geometry.texcoords[corners]                                 # (N, 3, 2)
-    uv = np.einsum("nkc,nk->nc", uv_corners, weights[:, :, 0])
+    uv = np.einsum("nkc,nk->nc", uv_corners, weights)
     derivatives = []
-    for dx, dy in ((1.0, 0.0), (0.0, 1.0)):
-        o2, d2 = camera.rays(cols + 0.5 + dx, rows + 0.5 + dy, scale=k)
+    for axis in (0, 1):
+        o2, d2 = rays.neighbour(index, axis)
         c1, c2, _ = _barycentrics(o2, d2, v0, e1, e2)
-        step = np.stack([-(c1 - b1) - (c2 - b2), c1 - b1, c2 - b2], axis=1)
-        derivatives.append(np.einsum("nkc,nk->nc", uv_corners, step))
+        c1 -= b1
+        c2 -= b2
+        derivatives.append((uv_corners[:, 1] - uv_corners[:, 0]) * c1[:, None]
+                           + (uv_corners[:, 2] - uv_corners[:, 0]) * c2[:, None])
     tangent = sign = None
     if geometry.tangents is not None:
         frames = geometry.tangents[corners]                                  # (N, 3, 4)
-        tangent = np.einsum("nkc,nk->nc", frames[:, :, :3], weights[:, :, 0])
+        tangent = np.einsum("nkc,nk->nc", frames[:, :, :3], weights)
         tangent -= normal * np.einsum("ij,ij->i", tangent, normal)[:, None]
-        tangent /= np.maximum(np.linalg.norm(tangent, axis=1, keepdims=True), 1e-300)
+        tangent = _unit(tangent)
         sign = frames[:, 0, 3] * facing[:, 0]
     position = origins + t[:, None] * directions
     return SurfaceHits(index, geometry.face_object[face], t, position, normal, geometric, uv,
