@@ -275,3 +275,31 @@ def test_a_transparent_shadow_catcher_keeps_the_shadow_as_alpha(repo_root):
     x = 16 - int(round(1.0 / (2.0 / 32)))         # one unit towards -X, in pixels
     assert shadowed[16, x, 3] == pytest.approx(0.6, abs=0.02)
     assert np.all(shadowed[16, x, :3] == 0)
+
+
+def test_a_gltf_file_brings_its_texture_coordinates_and_material(tmp_path):
+    import trimesh
+    from PIL import Image
+    from trimesh.visual import TextureVisuals
+    from trimesh.visual.material import PBRMaterial
+
+    from envmap.lookdev.assets import load_asset
+
+    v = np.array([[0, 0, 0], [1, 0, 0], [1, 1, 0], [0, 1, 0]], float)
+    uv = v[:, :2].copy()
+    texels = np.zeros((4, 4, 3), np.uint8)
+    texels[..., 0] = 255
+    material = PBRMaterial(baseColorTexture=Image.fromarray(texels), metallicFactor=0.0,
+                           roughnessFactor=0.25, baseColorFactor=[255, 255, 255, 255])
+    quad = trimesh.Trimesh(v, [[0, 1, 2], [0, 2, 3]], visual=TextureVisuals(uv=uv, material=material),
+                           process=False)
+    path = tmp_path / "quad.glb"
+    quad.export(path)
+    asset = load_asset(path)
+    assert asset.material is not None and asset.material.kind == "plastic"
+    assert asset.material.roughness == pytest.approx(0.25)
+    assert set(asset.textures) == {"base"} and asset.textures["base"].colour
+    # texture coordinates travel with their vertices (u = x, v = y on this quad)
+    np.testing.assert_allclose(asset.texcoords, asset.vertices[:, :2], atol=1e-6)
+    # an sRGB 255 red decodes to linear 1
+    assert asset.textures["base"].levels[0][..., 0].min() == pytest.approx(1.0)

@@ -179,7 +179,8 @@ def _merge_nonempty(parts: list[Part], tangents: bool, source: str) -> Geometry:
 # --- preparing a scene ------------------------------------------------------------------
 
 
-def _load_object(item: SceneObject, index: int) -> tuple[Part, Material, dict[str, Texture]]:
+def _load_object(item: SceneObject, cache: dict[tuple[str, bool], Texture]
+                 ) -> tuple[Part, Material, dict[str, Texture]]:
     from .assets import load_asset
 
     asset = load_asset(item.mesh)
@@ -192,11 +193,19 @@ def _load_object(item: SceneObject, index: int) -> tuple[Part, Material, dict[st
     material = item.material or asset.material or MIRROR_MATERIAL
     textures = dict(asset.textures) if item.material is None else {}
     for slot, path in material.textures.items():
-        textures[slot] = load_texture(path, colour=slot == "base")
+        textures[slot] = _cached_texture(cache, path, slot == "base")
     if textures and asset.texcoords is None:
         raise RenderError(f"{asset.source}: the mesh has no texture coordinates, so it cannot "
                           f"take the texture(s) {', '.join(sorted(textures))}")
     return Part(vertices, faces, normals, asset.texcoords), material, textures
+
+
+def _cached_texture(cache: dict[tuple[str, bool], Texture], path: str, colour: bool) -> Texture:
+    """A texture read once per scene, however many objects use it."""
+    key = (str(path), colour)
+    if key not in cache:
+        cache[key] = load_texture(path, colour=colour)
+    return cache[key]
 
 
 def _scene_light(scene: Scene, env: EnvironmentMap) -> SceneLight | None:
@@ -233,14 +242,15 @@ def prepare(scene: Scene) -> Prepared:
     """
     tick = time.perf_counter()
     env = checked_environment(as_environment(scene.environment, scene.layout))
-    loaded = [_load_object(item, i) for i, item in enumerate(scene.objects)]
+    cache: dict[tuple[str, bool], Texture] = {}
+    loaded = [_load_object(item, cache) for item in scene.objects]
     parts = [p for p, _, _ in loaded]
     materials = [m for _, m, _ in loaded]
     textures = [t for _, _, t in loaded]
     geometry = None
     if parts:
         geometry = merge(parts, tangents=any("normal" in t for t in textures))
-    boards = [(b, load_texture(b.image, colour=True)) for b in scene.billboards]
+    boards = [(b, _cached_texture(cache, b.image, True)) for b in scene.billboards]
     points = [p.vertices for p in parts]
     for board, texture in boards:
         aspect = texture.width / texture.height
@@ -258,7 +268,7 @@ def prepare(scene: Scene) -> Prepared:
     radius = max(float(np.max(np.linalg.norm(cloud - centre, axis=1))), 1e-9)
     ground = scene.ground
     height = float(low[1]) if ground.height is None else float(ground.height)
-    ground_texture = load_texture(ground.texture, colour=True) if ground.texture else None
+    ground_texture = _cached_texture(cache, ground.texture, True) if ground.texture else None
     light = _scene_light(scene, env) if ground.shadow else None
     ggx = [i for i, m in enumerate(materials) if m.entry.specular == "ggx"]
     textured = [i for i in ggx if "roughness" in textures[i]]
