@@ -97,7 +97,9 @@ TapRule = Callable[[Float64s, Scalar], tuple[Float64s, Float32s]]
 ``(1 - weight) I[first] + weight I[first + 1]``; ``first`` is an exact integer
 held as float64, in ``[0, n]``: the texel after the last is read from the
 stored copy of the first (see :class:`Texture`), so ``first + 1`` needs no
-wrapping, and where a rule clamps it gives that texel no weight.
+wrapping, and where a rule clamps it gives that texel no weight.  Rules work
+element by element on any shapes that broadcast (both axes at once: ``t`` of
+(2, n), ``n`` of (2, 1) or (2, n)) and leave ``t`` as it is.
 """
 
 SNAP = 2.0**-22
@@ -715,18 +717,32 @@ MAX_THREADS = 8
 class _Levels:
     """Per-level sizes, row strides and block offsets, for per-sample lookups."""
 
-    widths: Float64s
-    heights: Float64s
+    sizes: Float64s  # (2, levels): widths, then heights
     strides: NDArray[np.intp]
     offsets: Float64s
 
     @classmethod
     def of(cls, texture: Texture) -> _Levels:
         shapes = [level.shape[:2] for level in texture.levels]
-        return cls(widths=np.array([w for _, w in shapes], dtype=np.float64),
-                   heights=np.array([h for h, _ in shapes], dtype=np.float64),
+        return cls(sizes=np.array([[w for _, w in shapes], [h for h, _ in shapes]],
+                                  dtype=np.float64),
                    strides=np.array([w + 1 for _, w in shapes], dtype=np.intp),
                    offsets=np.array(_packed_layout(shapes)[:-1], dtype=np.float64))
+
+    def one(self, level: int) -> _Level:
+        """Level `level`, for all samples."""
+        return (self.sizes[:, level:level + 1], int(self.strides[level]),
+                float(self.offsets[level]))
+
+    def each(self, levels: NDArray[np.intp]) -> _Level:
+        """Level ``levels[i]`` for sample i."""
+        return (np.take(self.sizes, levels, axis=1), np.take(self.strides, levels),
+                np.take(self.offsets, levels))  # take: fancy indexing is several times slower
+
+
+_Level = tuple[Float64s, int | NDArray[np.intp], float | Float64s]
+"""A level as :func:`_bilinear` reads it: (2, 1) or (2, n) (width, height), its row
+stride and the offset of its block, for all samples or one per sample."""
 
 
 def _spread(weight: Float32s, channels: int) -> Float32s:
@@ -736,19 +752,19 @@ def _spread(weight: Float32s, channels: int) -> Float32s:
     return np.stack((weight,) * channels, axis=1)
 
 
-def _bilinear(out: Float32s, texels: Float32s, rule: TapRule, u: Float64s, t: Float64s,
-              width: Scalar, height: Scalar, stride: int | NDArray[np.intp],
-              offset: Scalar) -> None:
-    """Write the bilinear samples of one level at (u, 1 - v = t) into `out` (n, stored channels).
+def _bilinear(out: Float32s, texels: Float32s, rule: TapRule, st: Float64s,
+              level: _Level) -> None:
+    """Write the bilinear samples of one level at ``st = (u, 1 - v)``, (2, n), into `out`.
 
-    `width`, `height`, `stride` and `offset` are the level's, one number for
-    all samples or one per sample.
+    `out` is (n, stored channels).
     """
-    column, wx = rule(u, width)
-    row, wy = rule(t, height)
+    size, stride, offset = level
+    first, weight = rule(st, size)  # both axes at once
+    row = first[1]
     row *= stride
-    row += offset
-    row += column
+    if not (np.isscalar(offset) and offset == 0.0):
+        row += offset
+    row += first[0]
     top_left = row.astype(np.intp)
     bottom_left = top_left + stride
     # the taps' order in memory, rows then columns, keeps the gathers local
@@ -759,7 +775,7 @@ def _bilinear(out: Float32s, texels: Float32s, rule: TapRule, u: Float64s, t: Fl
     bottom_left += 1
     d = np.take(texels, bottom_left, axis=0, mode="clip")
     channels = texels.shape[1]
-    across = _spread(wx, channels)
+    across = _spread(weight[0], channels)
     b -= a
     b *= across
     b += a  # the top row
@@ -767,25 +783,24 @@ def _bilinear(out: Float32s, texels: Float32s, rule: TapRule, u: Float64s, t: Fl
     d *= across
     d += c  # the bottom row
     d -= b
-    d *= _spread(wy, channels)
+    d *= _spread(weight[1], channels)
     np.add(b, d, out=out)
 
 
 def _filter_chunk(out: Float32s, texels: Float32s, levels: _Levels, rule: TapRule,
                   uv: Float64s, duv_dx: Float64s, duv_dy: Float64s) -> None:
     """Write the trilinear samples of one chunk into `out` (n, stored channels)."""
-    u = uv[:, 0]
-    t = 1.0 - uv[:, 1]
-    width, height = levels.widths[0], levels.heights[0]
-    last = len(levels.widths) - 1
-    level_zero = (width, height, int(levels.strides[0]), 0.0)
+    st = np.empty((2, len(uv)))
+    st[0] = uv[:, 0]
+    np.subtract(1.0, uv[:, 1], out=st[1])
+    last = levels.sizes.shape[1] - 1
     if last == 0:
-        _bilinear(out, texels, rule, u, t, *level_zero)
+        _bilinear(out, texels, rule, st, levels.one(0))
         return
-    texel_area = np.array([width * width, height * height])
+    texel_area = np.square(levels.sizes[:, 0])
     footprint = np.maximum(np.square(duv_dx) @ texel_area, np.square(duv_dy) @ texel_area)
     if not np.fmax.reduce(footprint) > 1.0:  # magnified everywhere (NaN: no footprint)
-        _bilinear(out, texels, rule, u, t, *level_zero)
+        _bilinear(out, texels, rule, st, levels.one(0))
         return
     with np.errstate(divide="ignore", invalid="ignore"):
         lod = np.log2(footprint.astype(np.float32))
@@ -795,22 +810,16 @@ def _filter_chunk(out: Float32s, texels: Float32s, levels: _Levels, rule: TapRul
     blend = np.subtract(lod, lower, out=lod)
     low, high = int(lower.min()), int(lower.max())
     if low == high:  # one pair of levels for the whole chunk: one size for all
-        _bilinear(out, texels, rule, u, t, levels.widths[low], levels.heights[low],
-                  int(levels.strides[low]), levels.offsets[low])
+        _bilinear(out, texels, rule, st, levels.one(low))
         if not blend.any():
             return
-        near = far = min(low + 1, last)
-        upper = (levels.widths[far], levels.heights[far], int(levels.strides[far]),
-                 levels.offsets[far])
+        upper = levels.one(min(low + 1, last))
     else:
         near = lower.astype(np.intp)
-        _bilinear(out, texels, rule, u, t, levels.widths[near], levels.heights[near],
-                  levels.strides[near], levels.offsets[near])
-        far = np.minimum(near + 1, last)
-        upper = (levels.widths[far], levels.heights[far], levels.strides[far],
-                 levels.offsets[far])
+        _bilinear(out, texels, rule, st, levels.each(near))
+        upper = levels.each(np.minimum(near + 1, last))
     further = np.empty_like(out)
-    _bilinear(further, texels, rule, u, t, *upper)
+    _bilinear(further, texels, rule, st, upper)
     further -= out
     further *= _spread(blend, out.shape[1])
     out += further
