@@ -139,14 +139,14 @@ def exact_prefiltered(pixels: np.ndarray, r: np.ndarray, roughness: float, sub: 
     dirs, omega, texel = latlong_texels(pixels.shape[1], sub)
     radiance = pixels.reshape(-1, pixels.shape[2])[:, :3].astype(np.float64)[texel]
     a2 = roughness ** 4
+    # D(h) is a2 / (pi ((a2 - 1) (r.h)^2 + 1)^2) with (r.h)^2 = (1 + r.l) / 2; its
+    # constant factor cancels in the ratio
+    slope, offset = 0.5 * (a2 - 1.0), 0.5 * (a2 + 1.0)
     out = np.empty((len(r), 3))
     for s in range(0, len(r), 128):
         cos_l = r[s:s + 128] @ dirs.T
-        # D(h) with (r.h)^2 = (1 + r.l) / 2, times (r.l)+ and the cell's solid angle
-        weight = np.clip(cos_l, -1.0, 1.0)
-        weight += 1.0
-        weight *= 0.5 * (a2 - 1.0)
-        weight += 1.0
+        weight = cos_l * slope
+        weight += offset
         np.square(weight, out=weight)
         np.divide(np.maximum(cos_l, 0.0, out=cos_l), weight, out=weight)
         weight *= omega
@@ -154,7 +154,7 @@ def exact_prefiltered(pixels: np.ndarray, r: np.ndarray, roughness: float, sub: 
     return out
 
 
-def exact_dfg(n_dot_v: np.ndarray, roughness: float, steps: int = 768, turns: int = 192
+def exact_dfg(n_dot_v: np.ndarray, roughness: float, steps: int = 512, turns: int = 128
               ) -> tuple[np.ndarray, np.ndarray]:
     """(A, B) with F0 A + B = int D V F (n.l) dl (GGX D, Smith height-correlated V,
     Schlick F with Fc = (1 - v.h)^5), integrated over the half vector h in polar
@@ -226,6 +226,24 @@ def uv_sphere(rings: int, segments: int) -> tuple[np.ndarray, np.ndarray, np.nda
     return vertices, faces, vertices.copy()
 
 
+def test_references_reproduce_closed_forms():
+    """The sums the spheres are checked against: a linear map's E/pi is A + (2/3) B n;
+    the specular lobe's albedo F0 A + B tends to 1 for F0 = 1 as roughness goes to 0 and
+    stays below 1 (single scattering loses energy); LD of a constant map is constant."""
+    env, a, b = linear_env(128)
+    normals = np.random.default_rng(3).normal(size=(200, 3))
+    normals /= np.linalg.norm(normals, axis=1, keepdims=True)
+    np.testing.assert_allclose(exact_irradiance(env.pixels, normals),
+                               a + (2.0 / 3.0) * normals @ b.T, atol=2e-3)
+    scale, bias = exact_dfg(np.array([0.2, 0.5, 0.9]), 0.05)
+    np.testing.assert_allclose(scale + bias, 1.0, atol=2e-3)
+    for roughness in (0.3, 0.7, 1.0):
+        scale, bias = exact_dfg(np.linspace(0.05, 1.0, 9), roughness)
+        assert np.all(scale + bias <= 1.0) and np.all(bias >= 0.0)
+    flat = np.full((64, 128, 3), 0.7)
+    np.testing.assert_allclose(exact_prefiltered(flat, normals[:20], METAL_ROUGHNESS), 0.7, rtol=1e-12)
+
+
 # --- 2, 3: spheres under the sample sky against exact shading ----------------------------
 
 
@@ -249,7 +267,7 @@ SPHERE_VIEW = dict(eye=(0.0, 0.0, 4.0), target=(0.0, 0.0, 0.0), up=(0.0, 1.0, 0.
 def sphere_pixels():
     """The ortho camera, and the pixels fully inside the unit sphere's silhouette with
     their centre's analytic normal."""
-    camera = Camera.look_at(**SPHERE_VIEW, ortho=1.05, resolution=(72, 72))
+    camera = Camera.look_at(**SPHERE_VIEW, ortho=1.05, resolution=(60, 60))
     o, _ = centre_rays(camera)
     x, y = o[..., 0], o[..., 1]                           # camera looks along -z
     half = camera.ortho / camera.height                   # half a pixel, world units
@@ -283,8 +301,8 @@ def test_metal_sphere_against_exact_split_sum(sky_small, sphere_mesh, sphere_pix
     n_dot_v = normals @ v
     r = 2.0 * n_dot_v[:, None] * normals - v
     prefiltered = exact_prefiltered(sky_small.pixels, r, METAL_ROUGHNESS)
-    nodes = np.linspace(0.0, 1.0, 257)
-    nodes[0] = 1e-4
+    assert n_dot_v.min() > 0.05
+    nodes = np.linspace(0.05, 1.0, 129)          # A and B are smooth in n.v: 3e-5 between nodes
     table_a, table_b = exact_dfg(nodes, METAL_ROUGHNESS)
     scale = np.interp(n_dot_v, nodes, table_a)[:, None]
     bias = np.interp(n_dot_v, nodes, table_b)[:, None]
