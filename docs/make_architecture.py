@@ -27,7 +27,10 @@ OUT = Path(__file__).resolve().parent / "images" / "architecture.png"
 ROLES = {
     "envmap_cli": "the commands",
     "envmap.pipeline": "batches, recipes, manifests",
+    "envmap.lookdev": "look-development scenes",
     "envmap.render": "CPU preview renderer",
+    "envmap.ibl": "image-based lighting",
+    "envmap.photo": "mirror-ball photographs",
     "envmap.convert": "convert, sample",
     "envmap.sampling": "quality levels, plans, pyramids",
     "envmap.io": "image files, whole-map writes",
