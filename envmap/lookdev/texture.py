@@ -67,6 +67,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from envmap.errors import ArgumentError
 from envmap.io import read_image, srgb_to_linear
+from envmap.limits import check_memory
 
 __all__ = [
     "WrapMode",
@@ -388,6 +389,8 @@ class Texture:
         ArgumentError
             The array is not 2-D or 3-D, is empty, or is neither uint8,
             uint16 nor float.
+        ResourceError
+            The pyramid would not fit in memory.
         """
         pixels = np.asarray(array)
         if pixels.ndim == 2:
@@ -418,9 +421,15 @@ class Texture:
 
 def _allocate(shapes: Sequence[tuple[int, int]], channels: int
               ) -> tuple[Float32s, tuple[Float32s, ...]]:
-    """A zeroed packed buffer for levels of `shapes`, and the (h, w, channels) views of them."""
+    """A zeroed packed buffer for levels of `shapes`, and the (h, w, channels) views of them.
+
+    Raises ResourceError, before allocating, when it would not fit in memory.
+    """
     offsets = _packed_layout(shapes)
     stored = FAST_CHANNELS.get(channels, channels)
+    height, width = shapes[0]
+    check_memory(2 * offsets[-1] * stored * 4,  # the buffer and the level being reduced
+                 f"the mip pyramid of a {width}x{height} texture with {channels} channels")
     texels = np.zeros((offsets[-1], stored), dtype=np.float32)
     views = tuple(_block(texels, start, h, w)[:h, :w, :channels]
                   for start, (h, w) in zip(offsets, shapes))
@@ -521,6 +530,8 @@ def load_texture(path: str | os.PathLike[str], *, colour: bool = True) -> Textur
     ImageIOError
         The file is missing, unreadable or of an unknown format; one line
         naming the file.
+    ResourceError
+        The image or its pyramid would not fit in memory.
     """
     path = Path(path)
     if colour:
