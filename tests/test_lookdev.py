@@ -384,10 +384,25 @@ def reflect_vector(v):
     return out
 
 
-def test_mirror_ground_is_the_view_from_the_mirrored_camera_flipped():
-    env, a, b = linear_env()
+MIRROR_MATERIALS = {
+    "diffuse": Material("diffuse", base_colour=(0.9, 0.7, 0.5)),
+    "mirror": Material("mirror", base_colour=(0.9, 0.8, 0.7)),
+    "metal": Material("metal", roughness=METAL_ROUGHNESS),
+}
+"""Materials whose shading is the same at a point seen from the eye in the mirror and from
+the mirrored eye: the normal is the point's own and the view the same line."""
+
+
+@pytest.fixture(scope="module")
+def linear_map():
+    return linear_env()
+
+
+@pytest.mark.parametrize("kind", sorted(MIRROR_MATERIALS))
+def test_mirror_ground_is_the_view_from_the_mirrored_camera_flipped(linear_map, kind):
+    env, a, b = linear_map
     box = box_mesh(**BOX)
-    material = Material("diffuse", base_colour=(0.9, 0.7, 0.5))
+    material = MIRROR_MATERIALS[kind]
     resolution = (96, 96)
     camera = Camera.look_at(MIRROR_VIEW["eye"], MIRROR_VIEW["target"], MIRROR_VIEW["up"],
                             resolution=resolution, fov=50.0)
