@@ -398,8 +398,11 @@ def linear_map():
     return linear_env()
 
 
-@pytest.mark.parametrize("kind", sorted(MIRROR_MATERIALS))
-def test_mirror_ground_is_the_view_from_the_mirrored_camera_flipped(linear_map, kind):
+@pytest.mark.parametrize("kind, k", [(kind, 1) for kind in sorted(MIRROR_MATERIALS)]
+                         + [("diffuse", 2)])
+def test_mirror_ground_is_the_view_from_the_mirrored_camera_flipped(linear_map, kind, k):
+    """k = 2: each pixel's 2 x 2 samples flip onto the mirrored pixel's (the nudged rays
+    that pick the compared pixels reach past them)."""
     env, a, b = linear_map
     box = box_mesh(**BOX)
     material = MIRROR_MATERIALS[kind]
@@ -418,9 +421,9 @@ def test_mirror_ground_is_the_view_from_the_mirrored_camera_flipped(linear_map, 
 
     seen = render_scene(Scene(env, objects=(SceneObject(box, material),),
                               ground=Ground("mirror", height=GROUND_HEIGHT, reflectance=1.0)),
-                        camera=camera, supersample=1)
+                        camera=camera, supersample=k)
     alone = render_scene(Scene(env, objects=(SceneObject(box, material),), ground=Ground("none")),
-                         camera=mirrored_camera, supersample=1)
+                         camera=mirrored_camera, supersample=k)
     construction = alone.image[:, ::-1]
     mirrored_box = alone.coverage[:, ::-1] == 1.0
 
@@ -970,3 +973,31 @@ def test_objects_below_the_ground_cast_nothing(grey_env):
     np.testing.assert_allclose(image[outside], GROUND_GREY, rtol=1e-3)
     image, on_ground, _ = shadow_render(grey_env, [plate(-0.5)], light)
     np.testing.assert_allclose(image[on_ground], GROUND_GREY, rtol=1e-3)
+
+
+def test_mirror_ground_reflects_billboards_as_seen_from_the_mirrored_camera(tmp_path):
+    """A billboard faces the eye; its reflection is the board facing the mirrored eye (the
+    same board: reflection keeps the horizontal direction to the eye), flipped. An even
+    colour, so the filtering of either pass does not matter."""
+    codes = np.zeros((64, 32, 4), np.uint8)
+    codes[...] = (255, 128, 0, 255)
+    board = Billboard(write_png(tmp_path / "even.png", codes), **BOARD)
+    env, _, _ = linear_env()
+    camera = Camera.look_at((1.5, 1.4, 4.5), (0.0, 0.4, 0.0), resolution=(80, 80), fov=55.0)
+    mirrored_camera = Camera.look_at(reflect_point(camera.eye), reflect_point((0.0, 0.4, 0.0)),
+                                     (0.0, -1.0, 0.0), resolution=(80, 80), fov=55.0)
+    seen = render_scene(Scene(env, billboards=(board,),
+                              ground=Ground("mirror", height=GROUND_HEIGHT, reflectance=1.0)),
+                        camera=camera, supersample=1).image
+    alone = render_scene(Scene(env, billboards=(board,), ground=Ground("none")),
+                         camera=mirrored_camera, supersample=1).image[:, ::-1]
+    _, _, agreed_board, _ = agreed_board_pixels(camera)
+    reflected, _, agreed_reflection, _ = agreed_board_pixels(mirrored_camera)
+    reflected, agreed_reflection = reflected[:, ::-1], agreed_reflection[:, ::-1]
+    board_seen = board_hits(camera)[0]
+    on_ground = np.ones_like(board_seen)
+    for dx, dy in NUDGES:
+        on_ground &= centre_rays(camera, dx, dy)[1][..., 1] < 0
+    compare = on_ground & agreed_board & ~board_seen & agreed_reflection
+    assert (compare & reflected).sum() > 150
+    np.testing.assert_allclose(seen[compare], alone[compare], rtol=2e-5, atol=2e-6)
