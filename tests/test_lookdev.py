@@ -28,6 +28,7 @@ import numpy as np
 import pytest
 
 import envmap
+from envmap.errors import EnvmapError
 from envmap.lookdev import Billboard, Ground, Material, Scene, SceneObject, render_scene
 from envmap.lookdev.geometry import Part, clip_above
 from envmap.render.camera import Camera
@@ -683,26 +684,59 @@ def test_quad_texture_against_perspective_correct_lookup(checker, wrap, matrix):
     image = render_scene(Scene(env, objects=(SceneObject(obj, material),), ground=Ground("none")),
                          camera=camera, supersample=1, background=(0.0, 0.0, 0.0)).image
 
-    uv, inside = quad_uv(camera)
+    check_checker(image, camera, quad_uv, matrix, wrap, colours)
+
+
+def check_checker(image, camera, surface_uv, matrix, wrap, colours, least=500):
+    """Compare a render of the checker with its blocks looked up at the texture
+    coordinates ``surface_uv(camera, dx, dy)`` -> (uv, inside) gives, after ``matrix``
+    and ``wrap``, on pixels well inside a block and inside the surface."""
+    uv, inside = surface_uv(camera)
     for dx, dy in NUDGES[1:]:
-        inside &= quad_uv(camera, dx, dy)[1]
+        inside &= surface_uv(camera, dx, dy)[1]
     uv = apply_matrix(matrix, uv)
     # texels per pixel (the mip footprint): below 4, the levels read (0 to 2; 4 level-0
     # texels to a level-2 texel) are exact more than 2 level-0 texels inside a block
     footprint = np.zeros(inside.shape)
     for dx, dy in ((1.0, 0.0), (0.0, 1.0)):
-        step = apply_matrix(matrix, quad_uv(camera, dx, dy)[0]) - uv
+        step = apply_matrix(matrix, surface_uv(camera, dx, dy)[0]) - uv
         footprint = np.maximum(footprint, TEXELS * np.linalg.norm(step, axis=-1))
     block = np.stack([wrapped(uv[..., 0], wrap), 1.0 - wrapped(uv[..., 1], wrap)], -1) * BLOCKS
     interior = np.abs(block - np.clip(np.round(block), 1, BLOCKS - 1))
     if wrap == "repeat":        # the seam between the last block and the first
         interior = np.minimum(interior, np.minimum(block, BLOCKS - block))
     compare = inside & np.all(interior >= BLOCK_MARGIN, axis=-1) & (footprint < 3.5)
-    assert compare.sum() > 500
+    assert compare.sum() > least
     index = np.minimum(np.floor(block[compare]).astype(int), BLOCKS - 1)
     expected = colours[index[:, 1], index[:, 0]]            # row from the top, column
     # a constant white map: E/pi = 1 (its irradiance cube holds that to about 3e-4)
     np.testing.assert_allclose(image[compare], expected, rtol=1e-3, atol=1e-5)
+
+
+def ground_uv(camera: Camera, dx: float = 0.0, dy: float = 0.0):
+    """The ground's texture coordinates (u, v) = (x, -z) where pixel rays meet y = 0."""
+    o, d = centre_rays(camera, dx, dy)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        t = -o[..., 1] / d[..., 1]
+    p = o + np.where(t > 0, t, 0.0)[..., None] * d
+    return np.stack([p[..., 0], -p[..., 2]], -1), (d[..., 1] < 0) & (t > 0)
+
+
+@pytest.mark.parametrize("wrap, matrix", [
+    ("repeat", texture_matrix(20.0, (0.4, 0.5), (0.1, 0.2))),
+    ("clamp", texture_matrix(0.0, (0.5, 0.5), (0.5, 0.5))),
+    ("mirror", texture_matrix(-35.0, (0.45, 0.35), (0.0, 0.0))),
+], ids=["repeat", "clamp", "mirror"])
+def test_ground_texture_against_world_position_lookup(checker, wrap, matrix):
+    """The ground's texture by world position (u = x, v = -z), transformed and wrapped."""
+    env, _, png, colours = checker
+    far_away = box_mesh((40.0, 5.0, 40.0), (0.1, 0.1, 0.1), 0.0)      # out of view
+    ground = Ground("shadow", height=0.0, colour=(1.0, 1.0, 1.0), texture=png, wrap=wrap,
+                    texture_matrix=matrix)
+    scene = Scene(env, objects=(SceneObject(far_away, Material("diffuse")),), ground=ground)
+    camera = Camera.look_at((0.3, 2.2, 2.0), (0.0, 0.0, -0.5), resolution=(128, 96), fov=60.0)
+    image = render_scene(scene, camera=camera, supersample=1, background=(0.0, 0.0, 0.0)).image
+    check_checker(image, camera, ground_uv, matrix, wrap, colours)
 
 
 # --- 6: the fill rule: no cracks, no double coverage -------------------------------------------
@@ -1001,3 +1035,13 @@ def test_mirror_ground_reflects_billboards_as_seen_from_the_mirrored_camera(tmp_
     compare = on_ground & agreed_board & ~board_seen & agreed_reflection
     assert (compare & reflected).sum() > 150
     np.testing.assert_allclose(seen[compare], alone[compare], rtol=2e-5, atol=2e-6)
+
+
+@pytest.mark.xfail(strict=True, reason="envmap/lookdev/frame.py prepare(): a Scene with no "
+                   "objects and no billboards reaches np.concatenate([]) and raises a bare "
+                   "ValueError; load_scene refuses the same scene with a one-line RenderError")
+def test_a_scene_with_nothing_to_show_is_refused_in_one_line(grey_env):
+    scene = Scene(grey_env, ground=Ground("shadow", height=0.0))
+    with pytest.raises(EnvmapError) as raised:
+        render_scene(scene, eye=(0.0, 2.0, 3.0), target=(0.0, 0.0, 0.0), resolution=(16, 16))
+    assert "\n" not in str(raised.value)
