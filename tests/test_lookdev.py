@@ -314,6 +314,46 @@ def test_metal_sphere_against_exact_split_sum(sky_small, sphere_mesh, sphere_pix
     assert score >= METAL_DB
 
 
+@pytest.mark.parametrize("scale", [(1.6, 1.0, 0.7), (-1.3, 0.8, 1.0)],
+                         ids=["stretched", "mirrored"])
+def test_transformed_sphere_is_the_ellipsoid_under_exact_irradiance(sky_small, sphere_mesh,
+                                                                   scale):
+    """Object transforms through the whole renderer: the unit sphere scaled (and turned,
+    once with a reflection) is the ellipsoid whose normal at p is S^-2 p (rotated), lit by
+    the exact irradiance."""
+    from envmap.lookdev import transform_matrix
+
+    transform = transform_matrix((0.1, -0.05, 0.0), (0.0, 0.0, 25.0), scale)
+    linear = transform[:3, :3]
+    camera = Camera.look_at(**SPHERE_VIEW, ortho=1.8, resolution=(64, 64))
+    scene = Scene(sky_small, objects=(SceneObject(sphere_mesh, Material("diffuse", base_colour=1.0),
+                                                  transform),), ground=Ground("none"))
+    result = render_scene(scene, camera=camera, supersample=1, background=(0.0, 0.0, 0.0))
+    # the rays in the sphere's own frame: |q|^2 = 1 with q = L^-1 (o + t d - c)
+    inverse = np.linalg.inv(linear)
+    hit = np.ones((camera.height, camera.width), bool)
+    normals = None
+    for dx, dy in NUDGES:
+        o, d = centre_rays(camera, dx, dy)
+        qo = (o - transform[:3, 3]) @ inverse.T
+        qd = d @ inverse.T
+        a, b, c = (qd * qd).sum(-1), 2 * (qo * qd).sum(-1), (qo * qo).sum(-1) - 1.0
+        disc = b * b - 4 * a * c
+        # well inside the silhouette (the mesh is a polygon inscribed in the ellipsoid):
+        # the ray passes the sphere's centre, in its own frame, closer than 0.97
+        hit &= c + 1.0 - 0.25 * b * b / a < 0.97 ** 2
+        if normals is None:
+            t = (-b - np.sqrt(np.maximum(disc, 0.0))) / (2 * a)
+            q = qo + t[..., None] * qd                       # on the unit sphere
+            normals = q @ inverse                             # (L^-T q), as rows
+            normals /= np.linalg.norm(normals, axis=-1, keepdims=True)
+    assert hit.sum() > 800 and result.coverage[hit].min() == 1.0
+    expected = exact_irradiance(sky_small.pixels, normals[hit])
+    score = psnr(result.image[hit], expected)
+    print(f"transformed sphere {scale}: {score:.2f} dB")
+    assert score >= DIFFUSE_DB
+
+
 # --- 1: the mirror ground against the mesh seen from the mirrored camera -----------------
 
 
@@ -951,13 +991,13 @@ def grey_env():
     return envmap.EnvironmentMap.from_array(np.ones((32, 64, 3), np.float32), "latlong")
 
 
-def shadow_render(env, objects, light):
+def shadow_render(env, objects, light, background=(0.0, 0.0, 0.0)):
     ground = Ground("shadow", height=0.0, colour=(GROUND_GREY,) * 3,
                     shadow_strength=SHADOW_STRENGTH)
     scene = Scene(env, objects=tuple(SceneObject(o, Material("diffuse")) for o in objects),
                   ground=ground, light=light)
     camera = Camera.look_at(**SHADOW_CAMERA, resolution=(112, 96), fov=80.0)
-    image = render_scene(scene, camera=camera, supersample=1, background=(0.0, 0.0, 0.0)).image
+    image = render_scene(scene, camera=camera, supersample=1, background=background).image
     o, d = centre_rays(camera)
     t = -o[..., 1] / d[..., 1]
     on_ground = (d[..., 1] < 0) & (t > 0)
@@ -993,6 +1033,22 @@ def test_plate_shadow_is_its_square_along_the_light(grey_env, light, centre_x):
     xs, zs = points[dark][:, 0], points[dark][:, 2]
     span = 0.5 * (xs.max() + xs.min()), xs.max() - xs.min(), zs.max() - zs.min()
     np.testing.assert_allclose(span, (centre_x, 2 * PLATE_HALF, 2 * PLATE_HALF), atol=0.05)
+
+
+def test_shadow_catcher_keeps_the_shadow_as_alpha(grey_env):
+    """Over a transparent background the ground is only its shadow: alpha = the light's
+    share the shadow takes, colour none."""
+    light = (0.0, 1.0, 0.0)
+    image, on_ground, points = shadow_render(grey_env, [plate(PLATE_HEIGHT)], light,
+                                             background="transparent")
+    assert image.shape[2] == 4
+    depth = shadow_square_distance(points, light)
+    inside = on_ground & (depth > SHADOW_MARGIN)
+    outside = on_ground & (depth < -SHADOW_MARGIN)
+    assert inside.sum() > 150 and outside.sum() > 2000
+    np.testing.assert_allclose(image[inside], np.broadcast_to((0.0, 0.0, 0.0, SHADOW_STRENGTH),
+                                                              image[inside].shape), atol=1e-6)
+    np.testing.assert_allclose(image[outside], 0.0, atol=1e-6)
 
 
 def test_objects_below_the_ground_cast_nothing(grey_env):
