@@ -88,8 +88,8 @@ def textured_sphere() -> SceneObject:
     from envmap.lookdev import parse_texture_matrix, transform_matrix
 
     material = Material.parse("plastic", roughness=0.35,
-                              textures={"base": str(SAMPLES / "checker.png"),
-                                        "normal": str(SAMPLES / "bumps_normal.png")},
+                              textures={"base": str(SAMPLES / "textures" / "checker.png"),
+                                        "normal": str(SAMPLES / "textures" / "bumps_normal.png")},
                               texture_matrix=parse_texture_matrix("scale=2,1"))
     return SceneObject(str(SAMPLES / "textured_sphere.obj"), material,
                        transform_matrix((0.0, 1.0, 0.0), (0.0, 0.0, 0.0), 1.0))
@@ -200,7 +200,7 @@ def sheet(env: envmap.EnvironmentMap, sample_scene: Scene, out: Path) -> Path:
         print(f"  ground {mode}", flush=True)
     scene = Scene(env, (knot(METAL),),
                   ground=ground("shadow+mirror", colour=(0.35, 0.35, 0.35),
-                                texture=str(SAMPLES / "checker.png"), texture_matrix=_quarter()))
+                                texture=str(SAMPLES / "textures" / "checker.png"), texture_matrix=_quarter()))
     rows[1].append(("shadow+mirror, checker ground", shown(render(scene, **KNOT_CAMERA))))
     print("  textured ground", flush=True)
 

@@ -1,24 +1,25 @@
 """Regenerate the look-development samples in ``samples/``.
 
 Run ``python samples/make_lookdev_samples.py`` from anywhere; the files are
-written next to this script (or to ``--output-dir``). Everything is drawn
+written next to this script (or to ``--output-dir``), the images in ``textures/``
+(so that ``envmap batch samples/`` finds only environment maps). Everything is drawn
 procedurally with NumPy (fixed random seeds, so the files are reproducible);
 ``samples/scene.toml`` puts them together (docs/lookdev.md).
 
 Samples
 -------
-``tree.png``
+``textures/tree.png``
     A stylised tree for a billboard: a tapering trunk with bark stripes and a
     crown of overlapping round clusters of leaves, lit from the upper left.
     256 x 384 RGBA, 8-bit sRGB; alpha 0 around the tree (straight alpha,
     edges antialiased from 4 x 4 samples per pixel).
-``checker.png``
+``textures/checker.png``
     A colour texture for the ground and meshes: an 8 x 8 checker of cream and
     terracotta tiles with grout lines, and a one-pixel line every 8 pixels
     inside each tile. The fine lines are what mip-mapping is for: sampled
     without a pyramid, a distant ground shows them as moire. 512 x 512 RGB,
     8-bit sRGB.
-``bumps_normal.png``
+``textures/bumps_normal.png``
     A tangent-space normal map of round studs, 32 x 16 of them (square on
     ``textured_sphere.obj``, whose u runs around the sphere and v from pole
     to pole): x along +u, y along +v (the OpenGL convention), z out of the
@@ -48,6 +49,9 @@ from envmap.io import linear_to_srgb
 
 SAMPLES_DIR = Path(__file__).resolve().parent
 """Default output folder: the folder holding this script."""
+
+TEXTURES = "textures"
+"""Subfolder of the images: ``envmap batch samples/`` reads the maps beside them, not these."""
 
 MAX_SAMPLE_BYTES = 300 * 1000
 """Upper limit on each file written (samples live in git)."""
@@ -310,11 +314,11 @@ def write_textured_obj(path: Path, vertices: F64, texcoords: F64, faces: NDArray
 
 def make_lookdev_samples(folder: Path) -> list[Path]:
     """Write every look-development sample into `folder`, check sizes, return the paths."""
-    folder.mkdir(parents=True, exist_ok=True)
+    (folder / TEXTURES).mkdir(parents=True, exist_ok=True)
     paths = []
     for name, image in (("tree.png", tree_image()), ("checker.png", checker_image()),
                         ("bumps_normal.png", bumps_normal_image())):
-        path = folder / name
+        path = folder / TEXTURES / name
         Image.fromarray(image).save(path, optimize=True)
         paths.append(path)
     sphere = folder / "textured_sphere.obj"
@@ -335,7 +339,7 @@ def main(argv: list[str] | None = None) -> None:
                         help=f"folder to write the samples to (default: {SAMPLES_DIR})")
     arguments = parser.parse_args(argv)
     for path in make_lookdev_samples(arguments.output_dir):
-        print(f"{path.name:24s} {path.stat().st_size / 1000:8.1f} kB")
+        print(f"{path.relative_to(arguments.output_dir).as_posix():28s} {path.stat().st_size / 1000:8.1f} kB")
 
 
 if __name__ == "__main__":
