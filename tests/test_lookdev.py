@@ -1,22 +1,25 @@
 """Look-development previews (envmap.lookdev) through the whole renderer, against
 constructions written here, apart from the code under test.
 
-* the mirror ground against the mesh rendered alone from the camera mirrored in the
-  ground plane, flipped left to right;
-* a diffuse sphere against E(n)/pi summed in float64 over every texel of the map, and a
-  metal sphere against the split sum (the GGX-prefiltered radiance with n = v = r and
-  the DFG scale and bias, both integrated here);
-* billboards seen from several viewpoints against ray-rectangle intersections;
-* texture mapping on a quad against texture coordinates found by ray-plane
-  intersection, wrapped and transformed here;
+* the mirror ground against the objects (boxes of three materials, a billboard) rendered
+  alone from the camera mirrored in the ground plane, flipped left to right;
+* a diffuse sphere (also stretched, turned and mirrored by its transform) against E(n)/pi
+  summed in float64 over every texel of the map, and a metal sphere against the split
+  sum (the GGX-prefiltered radiance with n = v = r and the DFG scale and bias, both
+  integrated here); PSNR after the tone map x / (1 + x);
+* billboards seen from several viewpoints against ray-rectangle intersections, and
+  their alpha cut-out;
+* texture mapping on a quad and on the ground against texture coordinates found by
+  ray-plane intersection, wrapped and transformed here;
 * the fill rule: no cracks and no double coverage where triangles share edges, also
   after the ground plane cuts them;
-* planar shadows against the plate's outline carried along the light.
+* planar shadows against the plate's outline carried along the light, and the shadow
+  catcher's alpha.
 
 Rays are made here from the camera's frame and the pixel rule documented in
 :mod:`envmap.render.camera`; normals, texture coordinates and visibility come from
-analytic intersections. Images are compared on pixels whose k x k samples all agree
-on what they see. No speed is asserted (see benchmarks/render.py).
+analytic intersections. Images are compared on pixels whose rays (the centre and four
+offsets) all agree on what they see. No speed is asserted (see benchmarks/render.py).
 """
 
 from __future__ import annotations
@@ -854,7 +857,7 @@ def test_fan_covers_its_centre_and_spokes_once():
     assert on_outline.sum() >= len(ring)                 # the outline passes through samples
     np.testing.assert_array_equal(counts[~on_outline], inside[~on_outline].astype(np.int32))
     assert counts.max() == 1
-    assert counts[32 - 0, 32 + 0] == 1                   # the centre vertex's own sample
+    assert counts[32, 32] == 1                           # the centre vertex's own sample
 
 
 def test_tilted_jittered_grid_in_perspective_has_no_cracks():
