@@ -1096,9 +1096,6 @@ def test_mirror_ground_reflects_billboards_as_seen_from_the_mirrored_camera(tmp_
     np.testing.assert_allclose(seen[compare], alone[compare], rtol=2e-5, atol=2e-6)
 
 
-@pytest.mark.xfail(strict=True, reason="envmap/lookdev/frame.py prepare(): a Scene with no "
-                   "objects and no billboards reaches np.concatenate([]) and raises a bare "
-                   "ValueError; load_scene refuses the same scene with a one-line RenderError")
 def test_a_scene_with_nothing_to_show_is_refused_in_one_line(grey_env):
     scene = Scene(grey_env, ground=Ground("shadow", height=0.0))
     with pytest.raises(EnvmapError) as raised:

@@ -241,6 +241,9 @@ def prepare(scene: Scene) -> Prepared:
         (subclasses) for files that cannot be read and options that do not fit.
     """
     tick = time.perf_counter()
+    if not scene.objects and not scene.billboards:
+        raise RenderError(f"{scene.source or 'the scene'}: the scene has nothing to show; add "
+                          "a mesh (SceneObject) or a billboard")
     env = checked_environment(as_environment(scene.environment, scene.layout))
     cache: dict[tuple[str, bool], Texture] = {}
     loaded = [_load_object(item, cache) for item in scene.objects]
