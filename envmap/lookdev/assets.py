@@ -81,7 +81,7 @@ def _material(visual: Any, source: str) -> tuple[Material | None, dict[str, Text
     textures: dict[str, Texture] = {}
     if hasattr(material, "metallicFactor"):                      # glTF PBR
         factor = material.baseColorFactor
-        rgb = (0.8, 0.8, 0.8)
+        rgb: tuple[float, ...] = (0.8, 0.8, 0.8)
         if factor is not None:
             values = np.asarray(factor)
             scale = 255.0 if values.dtype == np.uint8 else 1.0
@@ -97,7 +97,8 @@ def _material(visual: Any, source: str) -> tuple[Material | None, dict[str, Text
         return Material.parse(kind, base_colour=rgb, roughness=_factor(material.roughnessFactor, 1.0),
                               metalness=metalness), textures
     diffuse = getattr(material, "diffuse", None)
-    rgb = (0.8, 0.8, 0.8) if diffuse is None else tuple(float(c) / 255.0 for c in np.asarray(diffuse)[:3])
+    rgb = ((0.8, 0.8, 0.8) if diffuse is None
+           else tuple(float(c) / 255.0 for c in np.asarray(diffuse)[:3]))
     texture = _image(getattr(material, "image", None), colour=True, source=f"{source} (texture)")
     if texture is not None:
         textures["base"] = texture

@@ -366,7 +366,8 @@ def _reflect_y(vectors: F64, height: float | None = None) -> F64:
     return out
 
 
-def _texture(texture: Texture, uv: F64, dx: F64, dy: F64, matrix: F64 | None, wrap: str) -> F32:
+def _texture(texture: Texture, uv: F64, dx: F64, dy: F64, matrix: ArrayLike | None,
+             wrap: str) -> F32:
     if matrix is not None:
         moved = transform_uv(matrix, uv)
         dx = transform_uv(matrix, uv + dx) - moved

@@ -290,9 +290,9 @@ def _camera(table: _Table) -> dict[str, Any]:
         if value is not None:
             out[key] = tuple(int(v) for v in value) if key == "resolution" else value
     for key in ("fov", "ortho"):
-        value = table.number(key, positive=True)
-        if value is not None:
-            out[key] = value
+        number = table.number(key, positive=True)
+        if number is not None:
+            out[key] = number
     supersample = table.number("supersample", positive=True)
     if supersample is not None:
         out["supersample"] = int(supersample)

@@ -85,8 +85,8 @@ def exact_dfg(n_dot_v: np.ndarray, roughness: np.ndarray, *, count: int = 1 << 1
     roughness = np.broadcast_to(np.asarray(roughness, np.float64), n_dot_v.shape)
     side = int(math.isqrt(count))
     a = (np.arange(side) + 0.5) / side
-    u1, u2 = np.meshgrid(a, a)
-    u1, u2 = u1.ravel(), u2.ravel()
+    grid_1, grid_2 = np.meshgrid(a, a)
+    u1, u2 = grid_1.ravel(), grid_2.ravel()
     out = np.empty((len(n_dot_v), 2))
     for i, (cos_v, rho) in enumerate(zip(n_dot_v, roughness)):
         alpha = max(rho * rho, 1e-4)
