@@ -314,3 +314,23 @@ def test_tiny_and_huge_values_survive_a_conversion():
                              size=8, quality="best")
         valid = out.valid_mask()
         np.testing.assert_allclose(out.pixels[valid], value, rtol=1e-6)
+
+
+def test_sample_in_a_latlong_equals_the_plain_bilinear_everywhere():
+    """envmap.sample reads interior lat-long taps directly and the rest by the seamless
+    rules; both agree with the NumPy bilinear of docs/conventions.md (seam and poles included)."""
+    from envmap.testing.reference import bilinear_latlong, latlong_uv
+
+    rng = np.random.default_rng(7)
+    image = rng.random((16, 32, 3)).astype(np.float32)
+    env = envmap.EnvironmentMap.from_array(image, "latlong")
+    dirs = rng.normal(size=(4000, 3))
+    # directions on the seam's and the poles' texel rows and columns
+    lon = rng.uniform(-0.02, 0.02, 500) + np.pi
+    dirs = np.concatenate([dirs, np.stack([np.sin(lon), rng.uniform(-1, 1, 500), np.cos(lon)], 1),
+                           np.stack([rng.normal(size=500) * 0.05, np.ones(500),
+                                     rng.normal(size=500) * 0.05], 1)])
+    dirs /= np.linalg.norm(dirs, axis=1, keepdims=True)
+    uv = latlong_uv(dirs)
+    expected = bilinear_latlong(image.astype(np.float64), uv[:, 0], uv[:, 1])
+    np.testing.assert_allclose(envmap.sample(env, dirs), expected, rtol=0, atol=2e-6)

@@ -31,6 +31,7 @@ from .geometry import (
     cube_face_direction,
     disk_rim_point,
     image_point,
+    latlong_uv,
     texel_direction,
 )
 from .geometry import normalize as normalize_direction
@@ -265,10 +266,34 @@ def sample_directions(src, layout, dirs, filter_code, out):
     origin = layout.origin
     axis_cell = layout.axis_cell
     face_size = layout.face_size
+    height = src.shape[0]
+    width = src.shape[1]
+    channels = src.shape[2]
+    direct = kind == LATLONG and filter_code == BILINEAR
     for n in prange(dirs.shape[0]):
         x, y, z, ok = normalize_direction(dirs[n, 0], dirs[n, 1], dirs[n, 2])
         if not ok:
             continue
+        if direct:
+            # the commonest lookup, bilinear in a lat-long, reads its four taps here when
+            # none needs the seamless rules (seam, poles): the generic chain of helpers
+            # passes arrays down four levels, which costs more than the lookup itself
+            u, v = latlong_uv(x, y, z)
+            fx = u * width - 0.5
+            fy = v * height - 0.5
+            ti = int(math.floor(fx))
+            tj = int(math.floor(fy))
+            if 0 <= ti < width - 1 and 0 <= tj < height - 1:
+                tx = fx - ti
+                ty = fy - tj
+                w00 = (1.0 - tx) * (1.0 - ty)
+                w01 = tx * (1.0 - ty)
+                w10 = (1.0 - tx) * ty
+                w11 = tx * ty
+                for ch in range(channels):
+                    out[n, 0, ch] = (w00 * src[tj, ti, ch] + w01 * src[tj, ti + 1, ch]
+                                     + w10 * src[tj + 1, ti, ch] + w11 * src[tj + 1, ti + 1, ch])
+                continue
         weight = sample_direction(src, kind, basis, origin, axis_cell, face_size, x, y, z,
                                   filter_code, out, n, 0)
         for ch in range(out.shape[2]):
