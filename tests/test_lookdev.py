@@ -32,7 +32,15 @@ import pytest
 
 import envmap
 from envmap.errors import EnvmapError
-from envmap.lookdev import Billboard, Ground, Material, Scene, SceneObject, render_scene
+from envmap.lookdev import (
+    Billboard,
+    Ground,
+    Material,
+    Scene,
+    SceneObject,
+    render_scene,
+    transform_matrix,
+)
 from envmap.lookdev.geometry import Part, clip_above
 from envmap.render.camera import Camera
 from envmap.render.mesh import Mesh
@@ -306,7 +314,7 @@ def test_metal_sphere_against_exact_split_sum(sky_small, sphere_mesh, sphere_pix
     r = 2.0 * n_dot_v[:, None] * normals - v
     prefiltered = exact_prefiltered(sky_small.pixels, r, METAL_ROUGHNESS)
     assert n_dot_v.min() > 0.05
-    nodes = np.linspace(0.05, 1.0, 129)          # A and B are smooth in n.v: 3e-5 between nodes
+    nodes = np.linspace(0.05, 1.0, 129)          # A, B smooth in n.v: 1e-4 between nodes
     table_a, table_b = exact_dfg(nodes, METAL_ROUGHNESS)
     scale = np.interp(n_dot_v, nodes, table_a)[:, None]
     bias = np.interp(n_dot_v, nodes, table_b)[:, None]
@@ -324,8 +332,6 @@ def test_transformed_sphere_is_the_ellipsoid_under_exact_irradiance(sky_small, s
     """Object transforms through the whole renderer: the unit sphere scaled (and turned,
     once with a reflection) is the ellipsoid whose normal at p is S^-2 p (rotated), lit by
     the exact irradiance."""
-    from envmap.lookdev import transform_matrix
-
     transform = transform_matrix((0.1, -0.05, 0.0), (0.0, 0.0, 25.0), scale)
     linear = transform[:3, :3]
     camera = Camera.look_at(**SPHERE_VIEW, ortho=1.8, resolution=(64, 64))
