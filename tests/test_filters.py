@@ -334,3 +334,32 @@ def test_sample_in_a_latlong_equals_the_plain_bilinear_everywhere():
     uv = latlong_uv(dirs)
     expected = bilinear_latlong(image.astype(np.float64), uv[:, 0], uv[:, 1])
     np.testing.assert_allclose(envmap.sample(env, dirs), expected, rtol=0, atol=2e-6)
+
+
+def test_sample_in_cube_faces_returns_texels_at_centres_and_means_between_them():
+    """At a texel's centre a bilinear lookup is the texel; half-way between two texels of a
+    face, their mean (face coordinates are linear along the face's plane)."""
+    from envmap.testing.reference import CANONICAL_FACES
+
+    rng = np.random.default_rng(3)
+    n = 8
+    faces = rng.random((6, n, n, 3)).astype(np.float32)
+    env = envmap.EnvironmentMap.from_array(faces, "faces")
+
+    def direction(k, u, v):
+        f, r, up = CANONICAL_FACES[k]
+        return f + (2 * u - 1) * r - (2 * v - 1) * up
+
+    centres, expected, middles, means = [], [], [], []
+    for k in range(6):
+        for j in range(n):
+            for i in range(n):
+                centres.append(direction(k, (i + 0.5) / n, (j + 0.5) / n))
+                expected.append(faces[k, j, i])
+                if i + 1 < n:
+                    middles.append(direction(k, (i + 1.0) / n, (j + 0.5) / n))
+                    means.append((faces[k, j, i].astype(np.float64) + faces[k, j, i + 1]) / 2)
+    np.testing.assert_allclose(envmap.sample(env, np.array(centres)), np.array(expected),
+                               rtol=0, atol=1e-6)
+    np.testing.assert_allclose(envmap.sample(env, np.array(middles)), np.array(means),
+                               rtol=0, atol=1e-6)

@@ -26,9 +26,11 @@ from .filters import (
 )
 from .footprint import adaptive_count, texel_solid_angle
 from .geometry import (
+    FACE_EDGE_INSIDE,
     PI,
     TWO_PI,
     cube_face_direction,
+    cube_face_uv,
     disk_rim_point,
     image_point,
     latlong_uv,
@@ -269,21 +271,32 @@ def sample_directions(src, layout, dirs, filter_code, out):
     height = src.shape[0]
     width = src.shape[1]
     channels = src.shape[2]
-    direct = kind == LATLONG and filter_code == BILINEAR
+    direct = filter_code == BILINEAR and (kind == LATLONG or kind == CUBE)
     for n in prange(dirs.shape[0]):
         x, y, z, ok = normalize_direction(dirs[n, 0], dirs[n, 1], dirs[n, 2])
         if not ok:
             continue
         if direct:
-            # the commonest lookup, bilinear in a lat-long, reads its four taps here when
-            # none needs the seamless rules (seam, poles): the generic chain of helpers
-            # passes arrays down four levels, which costs more than the lookup itself
-            u, v = latlong_uv(x, y, z)
-            fx = u * width - 0.5
-            fy = v * height - 0.5
+            # the commonest lookups, bilinear in a lat-long or a cube, read their four taps
+            # here when none needs the seamless rules (seam, poles, cube edges): the generic
+            # chain of helpers passes arrays down four levels, which costs more than the
+            # lookup itself
+            if kind == LATLONG:
+                u, v = latlong_uv(x, y, z)
+                fx = u * width - 0.5
+                fy = v * height - 0.5
+                low_col, high_col, low_row, high_row = 0, width - 1, 0, height - 1
+            else:
+                k, u, v = cube_face_uv(x, y, z, basis, axis_cell)
+                low_col = origin[k, 1]
+                low_row = origin[k, 0]
+                fx = low_col + min(u, FACE_EDGE_INSIDE) * face_size - 0.5
+                fy = low_row + min(v, FACE_EDGE_INSIDE) * face_size - 0.5
+                high_col = low_col + face_size - 1
+                high_row = low_row + face_size - 1
             ti = int(math.floor(fx))
             tj = int(math.floor(fy))
-            if 0 <= ti < width - 1 and 0 <= tj < height - 1:
+            if low_col <= ti < high_col and low_row <= tj < high_row:
                 tx = fx - ti
                 ty = fy - tj
                 w00 = (1.0 - tx) * (1.0 - ty)
