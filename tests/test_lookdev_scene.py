@@ -303,3 +303,26 @@ def test_a_gltf_file_brings_its_texture_coordinates_and_material(tmp_path):
     np.testing.assert_allclose(asset.texcoords, asset.vertices[:, :2], atol=1e-6)
     # an sRGB 255 red decodes to linear 1
     assert asset.textures["base"].levels[0][..., 0].min() == pytest.approx(1.0)
+
+
+@pytest.mark.parametrize("cut", [False, True])
+def test_a_billboard_casts_its_cut_out_shape_facing_the_light(cut):
+    from envmap.lookdev.ground import Card
+
+    # a unit card standing on the ground at x = 0, facing a light 45 degrees up from +X
+    light = np.array([1.0, 1.0, 0.0]) / math.sqrt(2.0)
+
+    def opaque(uv):
+        return uv[:, 0] >= 0.5 if cut else np.ones(len(uv), bool)
+
+    card = Card(np.array([0.0, 0.0, 0.5]), np.array([0.0, 0.0, -1.0]), np.array([0.0, 1.0, 0.0]),
+                np.array([1.0, 0.0, 0.0]), opaque)
+    shadow = shadow_map([], 0.0, light[None, :], size=256, cards=[card])
+    area = float(shadow.occlusion.sum()) * shadow.texel ** 2
+    # the card's shadow lies along -X from its foot: x in [-1, 0], z over the card's width
+    assert area == pytest.approx(0.5 if cut else 1.0, rel=0.03)
+    inside = shadow.lookup(np.array([-0.5]), np.array([-0.25]))[0]
+    other = shadow.lookup(np.array([-0.5]), np.array([0.25]))[0]
+    assert inside == pytest.approx(1.0)
+    assert other == pytest.approx(0.0 if cut else 1.0)
+    assert shadow.lookup(np.array([0.5]), np.array([0.0]))[0] == 0.0

@@ -57,7 +57,7 @@ from .geometry import (
     sample_rays,
     surface_hits,
 )
-from .ground import ShadowMap, light_disk, shadow_map
+from .ground import Card, ShadowMap, light_disk, shadow_map
 from .lighting import Lighting
 from .materials import Material, shade
 from .scene import Scene, SceneObject
@@ -139,9 +139,17 @@ class Prepared:
             tick = time.perf_counter()
             casters = [c for c in (clip_above(p, self.ground_height) for p in self.parts)
                        if c is not None]
-            if self.light is not None and casters:
+            if self.light is not None and (casters or self.boards):
                 directions = light_disk(self.light.direction, self.light.angular_radius)
-                self._shadow = shadow_map(casters, self.ground_height, directions)
+                far = self.light.direction * (1e6 * max(self.radius, 1.0))
+                cards = []
+                for board, texture in self.boards:
+                    # the billboard as the light sees it: turned about its axis to face the light
+                    origin, across, along, normal = billboard_frame(
+                        board, np.asarray(board.position) + far, texture.width / texture.height,
+                        self.light.direction)
+                    cards.append(Card(origin, across, along, normal, _opaque(texture)))
+                self._shadow = shadow_map(casters, self.ground_height, directions, cards=cards)
             self._shadow_done = True
             self.timings["shadow"] = time.perf_counter() - tick
         return self._shadow
@@ -162,6 +170,16 @@ class Prepared:
             self._mirror_done = True
             self.timings["mirror"] = time.perf_counter() - tick
         return self._mirror
+
+
+def _opaque(texture: Texture) -> Any:
+    """``opaque(uv)``: where a cut-out texture is solid (alpha at least :data:`ALPHA_CUTOFF`)."""
+    def opaque(uv: F64) -> NDArray[np.bool_]:
+        if texture.channels < 4:
+            return np.ones(len(uv), bool)
+        zero = np.zeros_like(uv)
+        return sample(texture, uv, zero, zero, "clamp")[:, 3] >= ALPHA_CUTOFF
+    return opaque
 
 
 def _empty_part() -> Part:

@@ -19,7 +19,7 @@ in the plane (clipped to its front side) and blends them with the ground.
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -31,8 +31,8 @@ from ..render.mesh import Mesh
 from ..render.raster import triangle_ids
 from .geometry import Part
 
-__all__ = ["GROUND_MODES", "Ground", "ShadowMap", "shadow_map", "light_disk", "SHADOW_SAMPLES",
-           "SHADOW_SIZE"]
+__all__ = ["GROUND_MODES", "Ground", "ShadowMap", "Card", "shadow_map", "light_disk",
+           "SHADOW_SAMPLES", "SHADOW_SIZE"]
 
 F64 = NDArray[np.float64]
 
@@ -205,9 +205,63 @@ def _flatten(vertices: F64, direction: F64, height: float) -> F64:
     return flat
 
 
+@dataclass(frozen=True, eq=False)
+class Card:
+    """A cut-out rectangle casting a shadow (a billboard, turned to face the light).
+
+    Attributes
+    ----------
+    origin, across, along, normal : (3,) float64
+        Bottom-left corner, the edges along texture u and v, the unit normal.
+    opaque : callable
+        ``opaque(uv)``: (N, 2) texture coordinates -> (N,) bool, where the
+        picture is solid.
+    """
+
+    origin: F64
+    across: F64
+    along: F64
+    normal: F64
+    opaque: Callable[[F64], NDArray[np.bool_]]
+
+    @property
+    def corners(self) -> F64:
+        """(4, 3) corners."""
+        return np.array([self.origin, self.origin + self.across, self.origin + self.along,
+                         self.origin + self.across + self.along])
+
+
+def _card_occlusion(card: Card, direction: F64, height: float, x0: float, z0: float,
+                    texel: float, size: int, occlusion: F64) -> None:
+    """Mark in ``occlusion`` (S, S) the texels whose way to the light ``card`` blocks."""
+    corners = card.corners
+    if np.all(corners[:, 1] <= height):
+        return
+    flat = _flatten(np.maximum(corners, [[-np.inf, height, -np.inf]]), direction, height)
+    j0, i0 = (np.floor((flat[:, [0, 2]].min(axis=0) - (x0, z0)) / texel)).astype(int)
+    j1, i1 = (np.ceil((flat[:, [0, 2]].max(axis=0) - (x0, z0)) / texel)).astype(int)
+    j0, i0, j1, i1 = max(j0, 0), max(i0, 0), min(j1 + 1, size), min(i1 + 1, size)
+    if j0 >= j1 or i0 >= i1:
+        return
+    cols, rows = np.meshgrid(np.arange(j0, j1), np.arange(i0, i1))
+    points = np.stack([x0 + (cols.ravel() + 0.5) * texel, np.full(cols.size, height),
+                       z0 + (rows.ravel() + 0.5) * texel], axis=1)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        t = ((card.origin - points) @ card.normal) / float(direction @ card.normal)
+    hit = points + t[:, None] * direction - card.origin
+    uv = np.stack([hit @ card.across / float(card.across @ card.across),
+                   hit @ card.along / float(card.along @ card.along)], axis=1)
+    inside = (t > 0) & np.all((uv >= 0) & (uv <= 1), axis=1)
+    blocked = np.zeros(len(points), bool)
+    if inside.any():
+        blocked[inside] = card.opaque(uv[inside])
+    block = occlusion[i0:i1, j0:j1]
+    np.maximum(block, blocked.reshape(block.shape), out=block)
+
+
 def shadow_map(parts: Sequence[Part], height: float, directions: F64, *,
-               size: int = SHADOW_SIZE) -> ShadowMap | None:
-    """The shadow texture of ``parts`` (already cut to y >= ``height``) on the ground.
+               size: int = SHADOW_SIZE, cards: Sequence[Card] = ()) -> ShadowMap | None:
+    """The shadow texture of ``parts`` (already cut to y >= ``height``) and ``cards`` on the ground.
 
     Parameters
     ----------
@@ -219,6 +273,8 @@ def shadow_map(parts: Sequence[Part], height: float, directions: F64, *,
         Unit directions towards the light (:func:`light_disk`).
     size : int
         Texture edge in texels.
+    cards : sequence of Card
+        Cut-out casters (billboards facing the light), tested texel by texel.
 
     Returns
     -------
@@ -226,35 +282,45 @@ def shadow_map(parts: Sequence[Part], height: float, directions: F64, *,
         None when nothing casts (no parts, or the light is at or below the horizon).
     """
     directions = np.asarray(directions, np.float64)
-    if not parts or np.any(directions[:, 1] <= math.sin(LOWEST_LIGHT)):
+    if (not parts and not cards) or np.any(directions[:, 1] <= math.sin(LOWEST_LIGHT)):
         return None
-    vertices = np.concatenate([p.vertices for p in parts])
-    offsets = np.cumsum([0] + [len(p.vertices) for p in parts])
-    faces = np.concatenate([p.faces + offsets[i] for i, p in enumerate(parts)])
-    used = np.unique(faces)
-    flats = [_flatten(vertices[used], d, height) for d in directions]
+    clouds = [p.vertices[np.unique(p.faces)] for p in parts]
+    clouds += [np.maximum(c.corners, [[-np.inf, height, -np.inf]]) for c in cards]
+    points = np.concatenate(clouds)
+    flats = [_flatten(points, d, height) for d in directions]
     low = np.min([f.min(axis=0) for f in flats], axis=0)
     high = np.max([f.max(axis=0) for f in flats], axis=0)
     extent = max(float(high[0] - low[0]), float(high[2] - low[2]), 1e-9)
     texel = extent * (1.0 + 4.0 / size) / size           # two texels of margin each side
     centre_x, centre_z = 0.5 * (low[0] + high[0]), 0.5 * (low[2] + high[2])
     half = 0.5 * texel * size
+    x0, z0 = centre_x - half, centre_z - half
     # looking straight down with image up = -z: column j -> +x, row i -> +z
     camera = Camera(np.array([centre_x, height + extent + 1.0, centre_z]),
                     np.array([0.0, -1.0, 0.0]), np.array([1.0, 0.0, 0.0]),
                     np.array([0.0, 0.0, -1.0]), size, size, None, half)
-    up = np.zeros_like(vertices)
-    up[:, 1] = 1.0
     k = SHADOW_SUPERSAMPLE
+    vertices = faces = up = None
+    if parts:
+        vertices = np.concatenate([p.vertices for p in parts])
+        offsets = np.cumsum([0] + [len(p.vertices) for p in parts])
+        faces = np.concatenate([p.faces + offsets[i] for i, p in enumerate(parts)])
+        up = np.zeros_like(vertices)
+        up[:, 1] = 1.0
     occlusion = np.zeros((size, size), np.float64)
     for direction in directions:
-        flat = _flatten(vertices, direction, height)
-        area = np.cross(flat[faces[:, 1]] - flat[faces[:, 0]], flat[faces[:, 2]] - flat[faces[:, 0]])
-        keep = np.abs(area[:, 1]) > 1e-18 * extent * extent       # edge-on to the light: nothing
-        if not keep.any():
-            continue
-        mesh = Mesh.from_arrays(flat, faces[keep], up, source="shadow pass")
-        ids = triangle_ids(mesh, camera, k)
-        occlusion += (ids >= 0).reshape(size, k, size, k).mean(axis=(1, 3))
+        this = np.zeros((size, size), np.float64)
+        if vertices is not None and faces is not None:
+            flat = _flatten(vertices, direction, height)
+            area = np.cross(flat[faces[:, 1]] - flat[faces[:, 0]],
+                            flat[faces[:, 2]] - flat[faces[:, 0]])
+            keep = np.abs(area[:, 1]) > 1e-18 * extent * extent    # edge-on to the light: nothing
+            if keep.any():
+                mesh = Mesh.from_arrays(flat, faces[keep], up, source="shadow pass")
+                ids = triangle_ids(mesh, camera, k)
+                this += (ids >= 0).reshape(size, k, size, k).mean(axis=(1, 3))
+        for card in cards:
+            _card_occlusion(card, direction, height, x0, z0, texel, size, this)
+        occlusion += this
     occlusion /= len(directions)
-    return ShadowMap(occlusion.astype(np.float32), centre_x - half, centre_z - half, texel)
+    return ShadowMap(occlusion.astype(np.float32), x0, z0, texel)
