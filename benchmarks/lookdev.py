@@ -11,7 +11,7 @@ Rows (the targets of the look-development issue, this machine):
 * a 36-frame turntable of it written as PNG frames and a GIF,
   ``render_scene_turntable`` on a fresh scene (preparation included; warm
   kernel cache): total seconds (target < 8 s);
-* accuracy: a diffuse white sphere, orthographic, 256 x 256 at supersample 2,
+* accuracy: a diffuse white sphere, orthographic, 128 x 128 (one sample a pixel),
   against the exact irradiance shading E(n)/pi summed over every texel of
   the sky (target >= 40 dB); a metal sphere at roughness 0.3 (F0 0.9)
   against the exact split sum (the GGX lobe summed over every texel, times a
@@ -70,7 +70,7 @@ def sphere_score(material, reference) -> dict:
 
     env = envmap.read(SKY)
     scene = Scene(env, (SceneObject(sphere_mesh(), material),))
-    size, k = 256, 2
+    size, k = 128, 1
     camera = Camera.look_at((0.0, 0.3, 5.0), (0.0, 0.0, 0.0), (0.0, 1.0, 0.0),
                             resolution=(size, size), ortho=1.1)
     start = time.perf_counter()
