@@ -410,6 +410,19 @@ def _lookdev_scene(ctx, mesh_path, env_path, scene_path, from_layout, from_prese
         if mesh_path is not None:
             raise click.UsageError("with --scene, give no MESH or ENV argument (the scene file "
                                    "names its meshes and map)", ctx=ctx)
+        material_options = [flag for flag, given in (
+            ("--material", lookdev["material"] != "mirror"),
+            ("--base-colour", lookdev["base_colour"] is not None),
+            ("--roughness", lookdev["roughness"] is not None),
+            ("--metalness", lookdev["metalness"] is not None),
+            ("--fresnel", lookdev["fresnel"] is not None),
+            ("--texture", bool(lookdev["textures"])),
+            ("--texture-matrix", lookdev["texture_matrix"] is not None),
+            ("--wrap", lookdev["wrap"] is not None)) if given]
+        if material_options:
+            raise click.UsageError(f"{', '.join(material_options)} describe(s) MESH; with "
+                                   "--scene every mesh's material comes from the scene file",
+                                   ctx=ctx)
         scene = load_scene(scene_path)
         overrides: dict = {}
         if ground_options:

@@ -326,3 +326,11 @@ def test_a_billboard_casts_its_cut_out_shape_facing_the_light(cut):
     assert inside == pytest.approx(1.0)
     assert other == pytest.approx(0.0 if cut else 1.0)
     assert shadow.lookup(np.array([0.5]), np.array([0.0]))[0] == 0.0
+
+
+def test_material_options_are_refused_with_a_scene(repo_root, tmp_path):
+    scene = _write(tmp_path, f'environment = "{repo_root / SKY}"\n[[mesh]]\npath = "{repo_root / KNOT}"')
+    result = _run(["render", "--scene", str(scene), "-o", str(tmp_path / "o.png"), "--roughness",
+                   "0.2", "--material", "metal"], repo_root)
+    assert result.exit_code == 2
+    assert "--material, --roughness describe(s) MESH" in result.output
