@@ -280,7 +280,8 @@ def _unit_interval(ctx, param, value):
               help="A ground plane under the mesh that catches its shadow, mirrors it, or "
                    "both.  [default: none]")
 @click.option("--ground-height", type=float, default=None, metavar="Y",
-              help="Height of the ground (default: the mesh's lowest point).")
+              help="Height of the ground (default: the lowest point of the meshes and "
+                   "billboards).")
 @click.option("--ground-colour", callback=_colour, default=None, metavar="R,G,B",
               help="Linear albedo of the ground.  [default: 0.5]")
 @click.option("--ground-texture", default=None, metavar="PATH",

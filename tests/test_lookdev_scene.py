@@ -334,3 +334,11 @@ def test_material_options_are_refused_with_a_scene(repo_root, tmp_path):
                    "0.2", "--material", "metal"], repo_root)
     assert result.exit_code == 2
     assert "--material, --roughness describe(s) MESH" in result.output
+
+
+def test_an_obj_without_a_material_library_has_no_material(repo_root):
+    from envmap.lookdev.assets import load_asset
+
+    asset = load_asset(repo_root / "samples" / "textured_sphere.obj")
+    assert asset.texcoords is not None
+    assert asset.material is None and asset.textures == {}

@@ -136,6 +136,8 @@ def load_asset(mesh: Any) -> Asset:
     except Exception as error:  # trimesh raises many types for malformed files
         message = " ".join(str(error).split()) or type(error).__name__
         raise MeshError(f"{name}: cannot read mesh: {message}") from error
+    # trimesh gives every OBJ a placeholder material; only a material library is a material
+    has_materials = path.suffix.lower() != ".obj" or b"mtllib" in path.read_bytes()
     pieces = []
     for node in loaded.graph.nodes_geometry:
         transform, geometry_name = loaded.graph[node]
@@ -152,7 +154,7 @@ def load_asset(mesh: Any) -> Asset:
         stored = stored_normals(geometry)
         normals = (stored @ np.linalg.inv(matrix[:3, :3]) if stored is not None
                    else smooth_normals(vertices, faces, merge=True))
-        material, textures = _material(geometry.visual, name)
+        material, textures = _material(geometry.visual, name) if has_materials else (None, {})
         pieces.append((vertices, faces, normals, uv, material, textures))
     if not pieces:
         raise MeshError(f"{name}: the file holds no triangles")

@@ -472,7 +472,9 @@ def _billboard_pass(prepared: Prepared, origins: F64, directions: F64, eye: F64,
         near, texels = near[opaque], texels[opaque]
         lit = prepared.lighting.irradiance(np.broadcast_to(normal, (len(near), 3)))
         t_best[near] = t[near]
-        colour[near] = texels[:, :3] * lit
+        # texels are premultiplied by alpha (what filtering a cut-out needs): the picture's
+        # own colour is the texel over its alpha, at least ALPHA_CUTOFF here
+        colour[near] = texels[:, :3] / (texels[:, 3:4] if texels.shape[1] >= 4 else 1.0) * lit
         hit[near] = True
     return np.where(hit, t_best, np.inf), colour
 
