@@ -721,7 +721,15 @@ THREADED_CHUNKS = 4
 """Chunks from which :func:`sample` shares them among threads (NumPy releases the GIL)."""
 
 MAX_THREADS = 8
-"""Most threads :func:`sample` uses."""
+"""Most threads :func:`sample` uses (fewer if ``NUMBA_NUM_THREADS``, envmap's one thread
+setting, asks for fewer, or the machine has fewer cores)."""
+
+
+def _thread_count(chunks: int) -> int:
+    """Threads for `chunks` chunks: none but the caller's below THREADED_CHUNKS."""
+    setting = os.environ.get("NUMBA_NUM_THREADS", "")
+    cores = int(setting) if setting.isdigit() and int(setting) > 0 else os.cpu_count() or 1
+    return max(1, min(cores, MAX_THREADS, chunks // THREADED_CHUNKS))
 
 
 @dataclass(frozen=True)
@@ -886,7 +894,7 @@ def sample(texture: Texture, uv: ArrayLike, duv_dx: ArrayLike, duv_dy: ArrayLike
                           dx[start:stop], dy[start:stop])
 
     starts = range(0, count, CHUNK)
-    threads = min(os.cpu_count() or 1, MAX_THREADS, len(starts) // THREADED_CHUNKS)
+    threads = _thread_count(len(starts))
     if threads > 1:
         with ThreadPoolExecutor(max_workers=threads) as pool:
             list(pool.map(filter_chunk, starts))
