@@ -459,6 +459,8 @@ def _render_lookdev(ctx, mesh_path, env_path, scene_path, out_path, from_layout,
     source = ctx.get_parameter_source
     if source("background") != click.core.ParameterSource.COMMANDLINE:
         background = None                       # the scene's, else env
+    if source("exposure") != click.core.ParameterSource.COMMANDLINE:
+        exposure = None                         # the scene's, else 0
     scene = _lookdev_scene(ctx, mesh_path, env_path, scene_path, from_layout, from_preset, lookdev)
     shown_background = background or scene.camera.get("background", "env")
     targets = _output_targets(out_path, turntable, shown_background)

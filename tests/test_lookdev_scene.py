@@ -342,3 +342,25 @@ def test_an_obj_without_a_material_library_has_no_material(repo_root):
     asset = load_asset(repo_root / "samples" / "textured_sphere.obj")
     assert asset.texcoords is not None
     assert asset.material is None and asset.textures == {}
+
+
+def test_a_scene_sets_its_preview_exposure_and_the_command_line_overrides_it(repo_root, tmp_path):
+    from envmap.io import read_image
+
+    scene = _write(tmp_path, f"""environment = "{repo_root / SKY}"
+[camera]
+resolution = [24, 24]
+exposure = -3
+[[mesh]]
+path = "{repo_root / KNOT}"
+material = "diffuse"
+""")
+    images = {}
+    for name, extra in (("file", []), ("zero", ["--exposure", "0"])):
+        out = tmp_path / f"{name}.png"
+        result = _run(["render", "--scene", str(scene), "-o", str(out), *extra], repo_root)
+        assert result.exit_code == 0, result.output
+        images[name] = read_image(out).pixels
+    # three stops down: darker everywhere the zero-exposure preview is not black
+    lit = images["zero"] > 0.01
+    assert np.all(images["file"][lit] < images["zero"][lit])

@@ -36,7 +36,7 @@ def _transparent(scene: Scene, options: dict[str, Any]) -> bool:
 
 
 def render_scene_file(scene: Scene | Any, out_path: str | os.PathLike[str], *,
-                      exposure: float = 0.0, overwrite: bool = False,
+                      exposure: float | None = None, overwrite: bool = False,
                       **options: Any) -> RenderResult:
     """Render a scene and write the image (linear EXR, or a tone-mapped PNG/JPEG/TIFF).
 
@@ -44,8 +44,8 @@ def render_scene_file(scene: Scene | Any, out_path: str | os.PathLike[str], *,
     ----------
     scene : Scene or path
     out_path : path
-    exposure : float
-        Stops, for PNG/JPEG/TIFF.
+    exposure : float, optional
+        Stops, for PNG/JPEG/TIFF (default: the scene's ``[camera]`` exposure, else 0).
     overwrite : bool
     **options
         The view options of :func:`envmap.lookdev.render_scene`.
@@ -61,12 +61,17 @@ def render_scene_file(scene: Scene | Any, out_path: str | os.PathLike[str], *,
         scene = load_scene(scene)
     check_output(out_path, transparent=_transparent(scene, options))
     result = render_scene(scene, **options)
-    write_result(result, out_path, exposure=exposure, overwrite=overwrite)
+    write_result(result, out_path, exposure=_exposure(scene, exposure), overwrite=overwrite)
     return result
 
 
+def _exposure(scene: Scene, exposure: float | None) -> float:
+    """The exposure asked for, else the scene's, else 0 stops."""
+    return float(scene.camera.get("exposure", 0.0) if exposure is None else exposure)
+
+
 def render_scene_turntable(scene: Scene | Any, pattern: str | os.PathLike[str], frames: int, *,
-                           exposure: float = 0.0, overwrite: bool = False, gif: bool = True,
+                           exposure: float | None = None, overwrite: bool = False, gif: bool = True,
                            progress: Progress | None = None, **options: Any) -> dict[str, Any]:
     """Render ``frames`` views of a scene turning about +Y, one file each, and a GIF.
 
@@ -117,6 +122,7 @@ def render_scene_turntable(scene: Scene | Any, pattern: str | os.PathLike[str], 
     k = options.get("supersample") or scene.camera.get("supersample", 1)
     background = options.get("background") or scene.camera.get("background", "env")
     check_frame_memory(camera, k)
+    exposure = _exposure(scene, exposure)
     shown: list[NDArray[np.uint8]] = []
     first = None
     start = time.perf_counter()

@@ -37,7 +37,7 @@ __all__ = ["Scene", "SceneObject", "load_scene", "transform_matrix", "CAMERA_KEY
 F64 = NDArray[np.float64]
 
 CAMERA_KEYS = ("orbit", "eye", "target", "up", "fov", "ortho", "resolution", "supersample",
-               "background")
+               "background", "exposure")
 """Keys of a scene's ``[camera]`` table (the options of ``envmap render`` of the same names)."""
 
 
@@ -195,7 +195,7 @@ def _material(table: _Table) -> Material | None:
         value = table.number(key)
         if value is not None:
             options[name] = value
-    colour = table.vector("colour", (1, 3))
+    colour = table.vector("base-colour", (1, 3))
     if colour is not None:
         options["base_colour"] = colour * 3 if len(colour) == 1 else colour
     if textures:
@@ -293,6 +293,9 @@ def _camera(table: _Table) -> dict[str, Any]:
         number = table.number(key, positive=True)
         if number is not None:
             out[key] = number
+    exposure = table.number("exposure")
+    if exposure is not None:
+        out["exposure"] = exposure
     supersample = table.number("supersample", positive=True)
     if supersample is not None:
         out["supersample"] = int(supersample)
