@@ -56,7 +56,6 @@ import math
 import os
 import re
 from collections.abc import Callable, Sequence
-from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 from functools import cache
 from pathlib import Path
@@ -717,21 +716,6 @@ def transform_uv(matrix: ArrayLike, uv: ArrayLike) -> Float64s:
 CHUNK = 16384
 """Samples filtered at a time: small enough that the temporaries stay in cache."""
 
-THREADED_CHUNKS = 4
-"""Chunks from which :func:`sample` shares them among threads (NumPy releases the GIL)."""
-
-MAX_THREADS = 8
-"""Most threads :func:`sample` uses (fewer if ``NUMBA_NUM_THREADS``, envmap's one thread
-setting, asks for fewer, or the machine has fewer cores)."""
-
-
-def _thread_count(chunks: int) -> int:
-    """Threads for `chunks` chunks: none but the caller's below THREADED_CHUNKS."""
-    setting = os.environ.get("NUMBA_NUM_THREADS", "")
-    cores = int(setting) if setting.isdigit() and int(setting) > 0 else os.cpu_count() or 1
-    return max(1, min(cores, MAX_THREADS, chunks // THREADED_CHUNKS))
-
-
 @dataclass(frozen=True)
 class _Levels:
     """Per-level sizes, row strides and block offsets, for per-sample lookups."""
@@ -887,18 +871,9 @@ def sample(texture: Texture, uv: ArrayLike, duv_dx: ArrayLike, duv_dy: ArrayLike
     count = len(points)
     result = np.empty((count, texels.shape[1]), dtype=np.float32)
 
-    def filter_chunk(start: int) -> None:
-        stop = min(start + CHUNK, count)
-        with np.errstate(invalid="ignore", over="ignore"):  # non-finite uv: some texel, quietly
+    with np.errstate(invalid="ignore", over="ignore"):  # non-finite uv: some texel, quietly
+        for start in range(0, count, CHUNK):
+            stop = min(start + CHUNK, count)
             _filter_chunk(result[start:stop], texels, levels, rule, points[start:stop],
                           dx[start:stop], dy[start:stop])
-
-    starts = range(0, count, CHUNK)
-    threads = _thread_count(len(starts))
-    if threads > 1:
-        with ThreadPoolExecutor(max_workers=threads) as pool:
-            list(pool.map(filter_chunk, starts))
-    else:
-        for start in starts:
-            filter_chunk(start)
     return result[:, :texture.channels]
