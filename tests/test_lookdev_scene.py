@@ -364,3 +364,23 @@ material = "diffuse"
     # three stops down: darker everywhere the zero-exposure preview is not black
     lit = images["zero"] > 0.01
     assert np.all(images["file"][lit] < images["zero"][lit])
+
+
+@pytest.mark.parametrize("ortho", [None, 1.2])
+def test_the_surface_kernel_equals_its_numpy_reference(repo_root, ortho):
+    from envmap.lookdev.geometry import merge, sample_rays, surface_hits, surface_hits_reference
+    from envmap.render.camera import Camera
+    from envmap.render.mesh import load_mesh
+
+    mesh = load_mesh(repo_root / KNOT)
+    uv = np.random.default_rng(1).random((len(mesh.vertices), 2))
+    geometry = merge([Part(mesh.vertices, mesh.faces, mesh.normals, uv)], tangents=True)
+    camera = Camera.look_at((0.5, 1.0, 4.0), (0.0, 0.0, 0.0), (0.0, 1.0, 0.0),
+                            resolution=(64, 48), ortho=ortho)
+    got = surface_hits(geometry, camera, 2)
+    expected = surface_hits_reference(geometry, camera, 2, sample_rays(camera, 2))
+    assert len(got.index) > 500
+    for name in ("index", "obj", "sign"):
+        np.testing.assert_array_equal(getattr(got, name), getattr(expected, name))
+    for name in ("t", "position", "normal", "geometric", "uv", "duv_dx", "duv_dy", "tangent"):
+        np.testing.assert_allclose(getattr(got, name), getattr(expected, name), rtol=0, atol=1e-9)

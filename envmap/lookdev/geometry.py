@@ -26,7 +26,7 @@ from ..render.mesh import Mesh
 from ..render.raster import triangle_ids
 
 __all__ = ["Part", "Geometry", "SurfaceHits", "Rays", "merge", "clip_above", "mirrored",
-           "surface_hits", "sample_rays", "vertex_tangents"]
+           "surface_hits", "surface_hits_reference", "sample_rays", "vertex_tangents"]
 
 F64 = NDArray[np.float64]
 
@@ -355,6 +355,71 @@ def _barycentrics(origins: F64, directions: F64, v0: F64, e1: F64, e2: F64
 def surface_hits(geometry: Geometry, camera: Camera, k: int, rays: Rays | None = None
                  ) -> SurfaceHits:
     """Rasterize ``geometry`` and describe the surface point of every covered sample.
+
+    The points come from :func:`envmap.kernels.surface.surface_points`
+    (:func:`surface_hits_reference` is the same in NumPy).
+
+    Parameters
+    ----------
+    geometry : Geometry
+    camera : Camera
+        World coordinates.
+    k : int
+        Samples per pixel along each axis.
+    rays : Rays, optional
+        Unused (the kernel makes each ray itself); accepted so both versions
+        take the same arguments.
+
+    Returns
+    -------
+    SurfaceHits
+    """
+    from ..kernels import surface as kernel
+
+    mesh = geometry.mesh
+    ids = triangle_ids(mesh, camera, k).reshape(-1)
+    index = np.flatnonzero(ids >= 0)
+    params = np.zeros(kernel.CAMERA_SIZE)
+    params[kernel.CAMERA_EYE:kernel.CAMERA_EYE + 3] = camera.eye
+    params[kernel.CAMERA_FORWARD:kernel.CAMERA_FORWARD + 3] = camera.forward
+    params[kernel.CAMERA_RIGHT:kernel.CAMERA_RIGHT + 3] = camera.right
+    params[kernel.CAMERA_UP:kernel.CAMERA_UP + 3] = camera.up
+    params[kernel.CAMERA_FOCAL] = camera.focal(k)
+    params[kernel.CAMERA_WIDTH] = camera.width * k
+    params[kernel.CAMERA_HEIGHT] = camera.height * k
+    params[kernel.CAMERA_ORTHO] = 0.0 if camera.perspective else 1.0
+    out = np.empty((len(index), kernel.POINT_SIZE))
+    kernel.surface_points(index, ids, params, mesh.vertices, mesh.faces, mesh.normals,
+                          geometry.texcoords, out)
+    face = ids[index]
+
+    def part(offset: int, size: int) -> F64:
+        return out[:, offset:offset + size]
+
+    normal = part(kernel.POINT_NORMAL, 3)
+    tangent = sign = None
+    if geometry.tangents is not None:
+        corners = mesh.faces[face]
+        b1, b2 = out[:, kernel.POINT_B], out[:, kernel.POINT_B + 1]
+        weights = np.stack([1.0 - b1 - b2, b1, b2], axis=1)
+        frames = geometry.tangents[corners]                                  # (N, 3, 4)
+        tangent = np.einsum("nkc,nk->nc", frames[:, :, :3], weights)
+        tangent -= normal * np.einsum("ij,ij->i", tangent, normal)[:, None]
+        tangent = _unit(tangent)
+        facing = np.where(np.einsum("ij,ij->i", part(kernel.POINT_GEOMETRIC, 3),
+                                    np.cross(mesh.vertices[corners[:, 1]] - mesh.vertices[corners[:, 0]],
+                                             mesh.vertices[corners[:, 2]] - mesh.vertices[corners[:, 0]]))
+                          < 0.0, -1.0, 1.0)
+        sign = frames[:, 0, 3] * facing
+    return SurfaceHits(index, geometry.face_object[face], out[:, kernel.POINT_T],
+                       part(kernel.POINT_X, 3), normal, part(kernel.POINT_GEOMETRIC, 3),
+                       part(kernel.POINT_UV, 2), part(kernel.POINT_DX, 2), part(kernel.POINT_DY, 2),
+                       tangent, sign)
+
+
+def surface_hits_reference(geometry: Geometry, camera: Camera, k: int, rays: Rays | None = None
+                           ) -> SurfaceHits:
+    """NumPy version of :func:`surface_hits` (the reference of its kernel).
 
     Parameters
     ----------
