@@ -870,7 +870,6 @@ def sample(texture: Texture, uv: ArrayLike, duv_dx: ArrayLike, duv_dy: ArrayLike
     levels = _Levels.of(texture)
     count = len(points)
     result = np.empty((count, texels.shape[1]), dtype=np.float32)
-
     with np.errstate(invalid="ignore", over="ignore"):  # non-finite uv: some texel, quietly
         for start in range(0, count, CHUNK):
             stop = min(start + CHUNK, count)
