@@ -479,19 +479,26 @@ def _billboard_pass(prepared: Prepared, origins: F64, directions: F64, eye: F64,
     return np.where(hit, t_best, np.inf), colour
 
 
-def _ground_colour(prepared: Prepared, points: F64, dx_points: F64, dy_points: F64,
+def _ground_colour(prepared: Prepared, rays: Rays, ground_index: NDArray[np.int64], points: F64,
                    transparent: bool) -> tuple[F32, F32]:
     """(colour, alpha) of the ground's own diffuse surface at ``points`` (shadow included)."""
     ground = prepared.scene.ground
     count = len(points)
-    base = np.broadcast_to(np.asarray(ground.colour, np.float32), (count, 3)).copy()
+    base = np.broadcast_to(np.asarray(ground.colour, np.float32), (count, 3))
     if prepared.ground_texture is not None:
+        # texture coordinates u = x, v = -z, and their change to the neighbouring samples,
+        # whose rays meet the plane at their own points
+        height = prepared.ground_height
         uv = np.stack([points[:, 0], -points[:, 2]], axis=1)
-        dx = np.stack([dx_points[:, 0], -dx_points[:, 2]], axis=1) - uv
-        dy = np.stack([dy_points[:, 0], -dy_points[:, 2]], axis=1) - uv
-        texels = _texture(prepared.ground_texture, uv, np.nan_to_num(dx), np.nan_to_num(dy),
+        steps = []
+        for axis in (0, 1):
+            o2, d2 = rays.neighbour(ground_index, axis)
+            with np.errstate(divide="ignore", invalid="ignore"):
+                p2 = o2 + ((height - o2[:, 1]) / d2[:, 1])[:, None] * d2
+            steps.append(np.nan_to_num(np.stack([p2[:, 0], -p2[:, 2]], axis=1) - uv))
+        texels = _texture(prepared.ground_texture, uv, steps[0], steps[1],
                           ground.texture_matrix, ground.wrap)
-        base *= texels[:, :3]
+        base = base * texels[:, :3]
     up = np.array([[0.0, 1.0, 0.0]])
     irradiance = prepared.lighting.irradiance(up)[0].astype(np.float64)     # E/pi, (3,)
     occlusion = np.zeros(count, np.float32)
@@ -615,12 +622,7 @@ def draw(prepared: Prepared, camera: Camera, supersample: int = 1, background: A
     if len(ground_index):
         tick = time.perf_counter()
         points = origins[ground_index] + t[ground_index, None] * directions[ground_index]
-        neighbours = []
-        for axis in (0, 1):
-            o2, d2 = rays.neighbour(ground_index, axis)
-            with np.errstate(divide="ignore", invalid="ignore"):
-                neighbours.append(o2 + ((height - o2[:, 1]) / d2[:, 1])[:, None] * d2)
-        own, own_alpha = _ground_colour(prepared, points, neighbours[0], neighbours[1], transparent)
+        own, own_alpha = _ground_colour(prepared, rays, ground_index, points, transparent)
         if ground.mirror and ground.reflectance > 0:
             mirror, mirror_alpha = _mirror_pass(prepared, camera, k, rays, ground_index, points,
                                                 directions[ground_index], t, transparent,

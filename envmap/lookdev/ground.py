@@ -21,6 +21,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 from numpy.typing import NDArray
@@ -170,6 +171,11 @@ class ShadowMap:
     z0: float
     texel: float
 
+    @cached_property
+    def _padded(self) -> NDArray[np.float32]:
+        """The occlusion with a border of zeros (no shadow outside the texture)."""
+        return np.pad(self.occlusion, 1)
+
     def lookup(self, x: F64, z: F64) -> NDArray[np.float32]:
         """Bilinear occlusion at ground points (0 outside the texture).
 
@@ -182,19 +188,17 @@ class ShadowMap:
         (N,) float32
         """
         size = self.occlusion.shape[0]
-        fx = (np.asarray(x) - self.x0) / self.texel - 0.5
-        fz = (np.asarray(z) - self.z0) / self.texel - 0.5
-        j0 = np.floor(fx).astype(np.int64)
-        i0 = np.floor(fz).astype(np.int64)
+        fx = (np.asarray(x) - self.x0) / self.texel + 0.5      # in the padded texture
+        fz = (np.asarray(z) - self.z0) / self.texel + 0.5
+        fx = np.clip(fx, 0.0, size + 1.0)
+        fz = np.clip(fz, 0.0, size + 1.0)
+        j0 = np.minimum(fx.astype(np.int64), size)
+        i0 = np.minimum(fz.astype(np.int64), size)
         wx = (fx - j0).astype(np.float32)
         wz = (fz - i0).astype(np.float32)
-        padded = np.pad(self.occlusion, 1)            # zero border: no shadow outside
-        j0 = np.clip(j0 + 1, 0, size)
-        i0 = np.clip(i0 + 1, 0, size)
-        j1 = np.minimum(j0 + 1, size + 1)
-        i1 = np.minimum(i0 + 1, size + 1)
-        top = padded[i0, j0] * (1 - wx) + padded[i0, j1] * wx
-        bottom = padded[i1, j0] * (1 - wx) + padded[i1, j1] * wx
+        padded = self._padded
+        top = padded[i0, j0] * (1 - wx) + padded[i0, j0 + 1] * wx
+        bottom = padded[i0 + 1, j0] * (1 - wx) + padded[i0 + 1, j0 + 1] * wx
         return (top * (1 - wz) + bottom * wz).astype(np.float32)
 
 
