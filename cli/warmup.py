@@ -170,6 +170,18 @@ def _render_steps(sources: _Sources) -> Iterator[Step]:
     yield Step("render, transparent background, orthographic", "render",
                partial(_render, mesh, sources, "latlong", background="transparent", ortho=1.5,
                        fresnel=0.04))
+    yield Step("look-development scene: metal on a shadow and mirror ground", "render",
+               partial(_lookdev, sources))
+
+
+def _lookdev(sources: _Sources) -> None:
+    from envmap.lookdev import Ground, Material, Scene, SceneObject, render_scene
+
+    vertices, faces = _octahedron()
+    scene = Scene(sources["latlong"],
+                  (SceneObject((vertices, faces), Material.parse("metal", roughness=0.5)),),
+                  ground=Ground("shadow+mirror"), light=(0.3, 1.0, 0.2))
+    render_scene(scene, resolution=RENDER_RESOLUTION, supersample=2)
 
 
 def warm_up_steps(parts: tuple[str, ...], scratch: Path) -> list[Step]:
