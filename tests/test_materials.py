@@ -366,6 +366,13 @@ def test_prefiltered_interpolates_between_levels(metal_scene):
     mixed = lighting.prefiltered(dirs, np.where(np.arange(300) % 2 == 0, 0.3, 0.0))
     assert np.allclose(mixed[::2], level[::2]) and np.allclose(mixed[1::2], itself[1::2])
     assert np.allclose(lighting.prefiltered(dirs, np.full(300, 0.9)), level)   # past the last
+    # per-sample roughness (grouped by level) agrees with one roughness at a time
+    values = np.random.default_rng(4).choice([0.0, 0.05, 0.15, 0.3, 0.9], 300)
+    together = lighting.prefiltered(dirs, values)
+    for value in np.unique(values):
+        rows = values == value
+        assert np.allclose(together[rows], lighting.prefiltered(dirs[rows], value), rtol=1e-5,
+                           atol=1e-6)
 
 
 # -- materials ------------------------------------------------------------------------------

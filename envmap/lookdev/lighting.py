@@ -383,20 +383,29 @@ class Lighting:
         position = np.interp(np.nan_to_num(rho, nan=0.0), known,
                              np.arange(known.size, dtype=np.float32)).astype(np.float32)
         floor = np.floor(position)
-        base = floor.astype(np.intp)
         frac = position - floor
-        out = np.zeros((count, channels), dtype=np.float32)
+        # group the samples by the level below them (a radix sort of small ints), so each
+        # group reads its two levels in one contiguous run
+        key = floor.astype(np.int16)
+        order = np.argsort(key, kind="stable")
+        bounds = np.searchsorted(key[order], np.arange(known.size + 1))
+        grouped = dirs[order]
+        shares = frac[order]
+        result = np.empty((count, channels), dtype=np.float32)
         for k in range(known.size):
-            weight = np.where(base == k, np.float32(1.0) - frac, np.float32(0.0))
-            weight += np.where(base == k - 1, frac, np.float32(0.0))
-            rows = np.flatnonzero(weight > 0.0)
-            if rows.size == 0:
+            start, stop = int(bounds[k]), int(bounds[k + 1])
+            if start == stop:
                 continue
-            if rows.size == count:
-                out += weight[:, None] * sample(self.levels[k].cube, dirs, "bilinear")
-            else:
-                out[rows] += weight[rows, None] * sample(self.levels[k].cube, dirs[rows],
-                                                         "bilinear")
+            part = sample(self.levels[k].cube, grouped[start:stop], "bilinear")
+            share = shares[start:stop]
+            if k + 1 < known.size and share.any():
+                upper = sample(self.levels[k + 1].cube, grouped[start:stop], "bilinear")
+                upper -= part
+                upper *= share[:, None]
+                part += upper
+            result[start:stop] = part
+        out = np.empty_like(result)
+        out[order] = result
         return out
 
     def dfg(self, n_dot_v: np.ndarray, roughness: np.ndarray | float) -> np.ndarray:
