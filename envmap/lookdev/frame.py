@@ -442,8 +442,27 @@ def _shade_objects(prepared: Prepared, hits: SurfaceHits, select: NDArray[np.boo
     return out
 
 
+class _MirroredRays:
+    """The reflected rays of ground samples, and their neighbours' (for texture derivatives).
+
+    A neighbour's reflected ray leaves the point where the neighbouring
+    camera ray meets the ground, along that ray reflected in the plane.
+    """
+
+    def __init__(self, rays: Rays, ground_index: NDArray[np.int64], height: float) -> None:
+        self.rays = rays
+        self.ground_index = ground_index
+        self.height = height
+
+    def neighbour(self, index: NDArray[np.int64], axis: int) -> tuple[F64, F64]:
+        o2, d2 = self.rays.neighbour(self.ground_index[index], axis)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            points = o2 + ((self.height - o2[:, 1]) / d2[:, 1])[:, None] * d2
+        return points, _reflect_y(d2)
+
+
 def _billboard_pass(prepared: Prepared, origins: F64, directions: F64, eye: F64, backward: F64,
-                    t_limit: F64, rays: Rays | None) -> tuple[F64, F32]:
+                    t_limit: F64, rays: Rays | _MirroredRays | None) -> tuple[F64, F32]:
     """Nearest cut-out billboard along each ray closer than ``t_limit``: (t, colour)."""
     t_best = np.array(t_limit, np.float64, copy=True)
     colour = np.zeros((len(origins), 3), np.float32)
@@ -693,7 +712,9 @@ def _mirror_pass(prepared: Prepared, camera: Camera, k: int, rays: Rays,
     if prepared.boards:
         eye = _reflect_y(camera.eye, prepared.ground_height)
         t_board, board_colour = _billboard_pass(prepared, points, reflected, eye,
-                                                _reflect_y(-camera.forward), distance, None)
+                                                _reflect_y(-camera.forward), distance,
+                                                _MirroredRays(rays, ground_index,
+                                                              prepared.ground_height))
         on_board = np.isfinite(t_board)
         colour[on_board] = board_colour[on_board]
         found |= on_board
