@@ -309,6 +309,13 @@ def test_grazing_and_back_facing_normals_stay_finite(furnace, small_sky):
             assert np.all(np.isfinite(out)) and np.all(out >= 0.0), kind
 
 
+def test_no_samples_give_no_colours(furnace):
+    for kind in MATERIALS:
+        out = shade(Material(kind), furnace, np.zeros((0, 3)), np.zeros((0, 3)), np.zeros((0, 3)),
+                    np.zeros(0), np.zeros(0))
+        assert out.shape == (0, 3) and out.dtype == np.float32
+
+
 def test_prepare_makes_only_the_levels_asked_for(monkeypatch):
     made: list[tuple[int, list[float]]] = []
     real = envmap.ibl.specular

@@ -369,6 +369,8 @@ def shade(material: Material, lighting: Lighting, normals: np.ndarray, view: np.
         colour = np.asarray(base_colour, dtype=np.float32)
         if colour.shape != (count, 3):
             raise RenderError(f"`base_colour` must have shape ({count}, 3); got {colour.shape}")
+    if count == 0:
+        return np.zeros((0, 3), dtype=np.float32)
     n_dot_v = np.einsum("ij,ij->i", n, v)
     clamped = np.maximum(n_dot_v, np.float32(MIN_N_DOT_V))
     out: np.ndarray | None = None
@@ -389,15 +391,19 @@ def shade(material: Material, lighting: Lighting, normals: np.ndarray, view: np.
                             count)
             f0 = np.float32(material.f0)
             scale_bias = lighting.dfg(clamped, rho)
-            albedo = (colour - f0) * metal[:, None]         # F0 = mix(f0, colour, metalness)
-            albedo += f0
-            albedo *= scale_bias[:, :1]
+            low, high = float(metal.min()), float(metal.max())
+            if low == high == 1.0:                           # F0 = mix(f0, colour, metalness)
+                albedo = colour * scale_bias[:, :1]
+            else:
+                albedo = (colour - f0) * (metal[:, None] if low != high else np.float32(low))
+                albedo += f0
+                albedo *= scale_bias[:, :1]
             albedo += scale_bias[:, 1:]                      # F0 A + B
             out = _rgb(lighting.prefiltered(reflected, rho))
             out *= albedo
     if entry.diffuse:
         weight = np.float32(1.0) - metal
-        if np.any(weight > 0.0):
+        if np.ndim(weight) == 0 or float(weight.max()) > 0.0:
             diffuse = _rgb(lighting.irradiance(n))
             diffuse *= colour
             if entry.specular is not None:
