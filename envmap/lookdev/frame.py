@@ -408,17 +408,20 @@ def _shade_objects(prepared: Prepared, hits: SurfaceHits, select: NDArray[np.boo
     if reflect:
         normal = _reflect_y(normal)
         view = _reflect_y(view)
+    selected = np.flatnonzero(select)
+    single = len(prepared.materials) == 1
     for index, material in enumerate(prepared.materials):
-        mine = objects == index
-        if not mine.any():
+        mine = slice(None) if single else objects == index
+        where = selected if single else selected[mine]
+        if not len(where):
             continue
         textures = prepared.textures[index]
-        where = np.flatnonzero(select)[mine]
-        uv, dx, dy = hits.uv[where], hits.duv_dx[where], hits.duv_dy[where]
+        if textures:
+            uv, dx, dy = hits.uv[where], hits.duv_dx[where], hits.duv_dy[where]
         n = normal[mine]
-        base = np.broadcast_to(np.asarray(material.base_colour, np.float32), (len(where), 3))
-        roughness = np.full(len(where), material.roughness or 0.0, np.float32)
-        metalness = np.full(len(where), material.metalness or 0.0, np.float32)
+        base: Any = np.asarray(material.base_colour, np.float32)
+        roughness: Any = np.float32(material.roughness or 0.0)
+        metalness: Any = np.float32(material.metalness or 0.0)
         matrix, wrap = material.texture_matrix, material.wrap
         if "base" in textures:
             texels = _texture(textures["base"], uv, dx, dy, matrix, wrap)
@@ -428,6 +431,10 @@ def _shade_objects(prepared: Prepared, hits: SurfaceHits, select: NDArray[np.boo
             roughness = roughness * texels[:, 1 if texels.shape[1] >= 3 else 0]
             if texels.shape[1] >= 3:             # glTF: roughness in G, metalness in B
                 metalness = metalness * texels[:, 2]
+        count_here = len(where)
+        base = np.broadcast_to(base, (count_here, 3))
+        roughness = np.broadcast_to(roughness, (count_here,))
+        metalness = np.broadcast_to(metalness, (count_here,))
         if "normal" in textures and hits.tangent is not None:
             texels = _texture(textures["normal"], uv, dx, dy, matrix, wrap)[:, :3] * 2.0 - 1.0
             tangent = hits.tangent[where]
