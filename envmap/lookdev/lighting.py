@@ -38,13 +38,18 @@ from ..environment import EnvironmentMap
 from ..errors import RenderError
 
 __all__ = ["Lighting", "SpecularLevel", "LIGHTING_QUALITY", "level_face", "dfg_lookup_table",
-           "IRRADIANCE_FACE", "DFG_SIZE", "CHAIN_MAPPING", "CHAIN_LEVELS", "MIN_FACE"]
+           "IRRADIANCE_FACE", "DFG_SIZE", "DFG_SAMPLES", "CHAIN_MAPPING", "CHAIN_LEVELS", "MIN_FACE"]
 
 IRRADIANCE_FACE = 32
 """Face edge of the irradiance cube (the clamped cosine is smooth: 32 x 32 faces hold it)."""
 
 DFG_SIZE = 64
 """Entries per axis of the DFG table (it is smooth; bilinear between 64 x 64 entries)."""
+
+DFG_SAMPLES = 1024
+"""Samples per entry of the DFG table: measured against a dense integral, its bilinear lookup
+is within 2.0e-3 (mean 2.0e-4) with 1024 and 1.95e-3 (1.6e-4) with envmap.ibl's 4096 -- the
+interpolation dominates -- at a quarter of the time (0.13 s instead of 0.5 s)."""
 
 CHAIN_MAPPING = "filament"
 """Roughness mapping of the chain made for textured roughness (envmap.ibl.specular's default)."""
@@ -132,7 +137,8 @@ def level_face(roughness: float, source_face: int, quality: str = "balanced") ->
 
 @functools.lru_cache(maxsize=4)
 def dfg_lookup_table(size: int = DFG_SIZE) -> np.ndarray:
-    """:func:`envmap.ibl.dfg_table` of ``size``, made once per process (it depends on nothing).
+    """:func:`envmap.ibl.dfg_table` of ``size`` (:data:`DFG_SAMPLES` samples an entry), made
+    once per process (it depends on nothing).
 
     Returns
     -------
@@ -142,7 +148,7 @@ def dfg_lookup_table(size: int = DFG_SIZE) -> np.ndarray:
     """
     from .. import ibl
 
-    table = np.ascontiguousarray(ibl.dfg_table(size), dtype=np.float32)
+    table = np.ascontiguousarray(ibl.dfg_table(size, samples=DFG_SAMPLES), dtype=np.float32)
     table.flags.writeable = False
     return table
 
