@@ -384,3 +384,31 @@ def test_the_surface_kernel_equals_its_numpy_reference(repo_root, ortho):
         np.testing.assert_array_equal(getattr(got, name), getattr(expected, name))
     for name in ("t", "position", "normal", "geometric", "uv", "duv_dx", "duv_dy", "tangent"):
         np.testing.assert_allclose(getattr(got, name), getattr(expected, name), rtol=0, atol=1e-9)
+
+
+@pytest.mark.parametrize("background", ["env", "transparent", "0.2,0.3,0.4"])
+@pytest.mark.parametrize("scene_file", ["knot", "samples"])
+def test_the_frame_kernel_equals_its_numpy_reference(repo_root, tmp_path, background, scene_file):
+    from envmap.lookdev.frame import draw, draw_reference, prepared_scene, scene_camera
+
+    if scene_file == "knot":
+        path = _write(tmp_path, f"""environment = "{repo_root / SKY}"
+[ground]
+mode = "shadow+mirror"
+reflectance = 0.4
+texture = "{repo_root / 'samples/textures/checker.png'}"
+[[mesh]]
+path = "{repo_root / KNOT}"
+material = "metal"
+roughness = 0.3
+""")
+    else:
+        path = repo_root / "samples" / "scene.toml"
+    prepared = prepared_scene(load_scene(path))
+    for orbit in ((30.0, 20.0), (200.0, 50.0), (10.0, -20.0)):
+        camera, _ = scene_camera(prepared, resolution=(48, 36), orbit=orbit)
+        got = draw(prepared, camera, 2, background)
+        expected = draw_reference(prepared, camera, 2, background)
+        scale = max(float(expected.image.max()), 1.0)
+        np.testing.assert_allclose(got.image, expected.image, rtol=0, atol=2e-6 * scale)
+        np.testing.assert_array_equal(got.coverage, expected.coverage)

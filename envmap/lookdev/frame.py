@@ -573,9 +573,260 @@ def check_frame_memory(camera: Camera, supersample: int) -> int:
     return needed
 
 
+def _rays_at(camera: Camera, k: int, index: NDArray[np.int64]) -> tuple[F64, F64]:
+    """The rays of the samples ``index`` (flat indices of the k-times grid)."""
+    rows, cols = np.divmod(index, camera.width * k)
+    return camera.rays(cols + 0.5, rows + 0.5, scale=k)
+
+
+def _sees_plane(camera: Camera, height: float) -> bool:
+    """Whether some ray of the view meets the plane y = ``height`` from above.
+
+    The rays' y components (and an orthographic camera's origins) are
+    linear over the image, so the image's corners decide.
+    """
+    corners_x = np.array([0.0, camera.width, 0.0, camera.width])
+    corners_y = np.array([0.0, 0.0, camera.height, camera.height])
+    origins, directions = camera.rays(corners_x, corners_y)
+    return bool(np.any((origins[:, 1] > height) & (directions[:, 1] < 0.0)))
+
+
+def _camera_array(camera: Camera, k: int) -> F64:
+    """The ``camera`` parameter array of the frame kernels."""
+    from ..kernels import surface as kernel
+
+    params = np.zeros(kernel.CAMERA_SIZE)
+    params[kernel.CAMERA_EYE:kernel.CAMERA_EYE + 3] = camera.eye
+    params[kernel.CAMERA_FORWARD:kernel.CAMERA_FORWARD + 3] = camera.forward
+    params[kernel.CAMERA_RIGHT:kernel.CAMERA_RIGHT + 3] = camera.right
+    params[kernel.CAMERA_UP:kernel.CAMERA_UP + 3] = camera.up
+    params[kernel.CAMERA_FOCAL] = camera.focal(k)
+    params[kernel.CAMERA_WIDTH] = camera.width * k
+    params[kernel.CAMERA_HEIGHT] = camera.height * k
+    params[kernel.CAMERA_ORTHO] = 0.0 if camera.perspective else 1.0
+    return params
+
+
+def _ground_strength(prepared: Prepared, irradiance: F64) -> F64:
+    """(3,) fraction of the ground's irradiance its shadow takes."""
+    ground = prepared.scene.ground
+    light = prepared.light
+    if ground.shadow_strength is not None:
+        return np.full(3, float(ground.shadow_strength))
+    if light is None:
+        return np.zeros(3)
+    if light.irradiance is None:
+        return np.full(3, DEFAULT_SHADOW_STRENGTH)
+    received = light.irradiance * max(0.0, float(light.direction[1])) / math.pi
+    return np.clip(received / np.maximum(irradiance, 1e-30), 0.0, 1.0)
+
+
 def draw(prepared: Prepared, camera: Camera, supersample: int = 1, background: Any = "env"
          ) -> RenderResult:
     """Render one view of a prepared scene.
+
+    Meshes are found by the raster pass and shaded by their materials, billboards
+    and the mirror's objects likewise; the ground, the map behind and each
+    pixel's box filter are put together by
+    :func:`envmap.kernels.compose.compose_frame` (:func:`draw_reference` does the
+    same in NumPy).
+
+    Parameters
+    ----------
+    prepared : Prepared
+    camera : Camera
+        World coordinates.
+    supersample : int
+        k: k x k samples per pixel, box-filtered.
+    background : "env", "transparent" or (R, G, B)
+
+    Returns
+    -------
+    RenderResult
+        ``image`` (H, W, 3), or (H, W, 4) premultiplied with ``transparent``;
+        ``coverage`` the fraction of each pixel's samples on an object or billboard.
+    """
+    from ..kernels import compose
+    from ..kernels.layout import layout_of
+
+    start = time.perf_counter()
+    k = check_supersample(supersample)
+    check_frame_memory(camera, k)
+    code, background_colour = parse_background(background)
+    transparent = code == BACKGROUND_TRANSPARENT
+    count = camera.height * k * camera.width * k
+    timings: dict[str, float] = {}
+    ground = prepared.scene.ground
+    height = prepared.ground_height
+    plane_seen = ground.visible and _sees_plane(camera, height)
+    textured_ground = plane_seen and prepared.ground_texture is not None
+    rays = sample_rays(camera, k) if prepared.boards or textured_ground else None
+
+    tick = time.perf_counter()
+    t = np.full(count, np.inf)
+    surface = np.zeros(count, np.int8)
+    hits = (surface_hits(prepared.geometry, camera, k) if prepared.geometry is not None
+            else None)
+    if hits is not None:
+        in_front = hits.t > 0
+        t[hits.index[in_front]] = hits.t[in_front]
+        surface[hits.index[in_front]] = SURFACE_MESH
+    timings["raster"] = time.perf_counter() - tick
+    hit_colour = np.zeros((count, 3), np.float32)
+    if prepared.boards and rays is not None:
+        t_board, board_colour = _billboard_pass(prepared, rays.origins, rays.directions,
+                                                camera.eye, -camera.forward, t, rays)
+        on_board = np.isfinite(t_board)
+        t[on_board] = t_board[on_board]
+        surface[on_board] = SURFACE_BILLBOARD
+        hit_colour[on_board] = board_colour[on_board]
+    if plane_seen:
+        # a hit below the ground plane is hidden by the ground
+        found = np.flatnonzero(surface != SURFACE_NONE)
+        origins, directions = _rays_at(camera, k, found)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            t_ground = (height - origins[:, 1]) / directions[:, 1]
+        hidden = (origins[:, 1] > height) & (directions[:, 1] < 0.0) & (t_ground < t[found])
+        t[found[hidden]] = np.inf
+        surface[found[hidden]] = SURFACE_NONE
+
+    tick = time.perf_counter()
+    if hits is not None:
+        visible = surface[hits.index] == SURFACE_MESH
+        view = -_rays_at(camera, k, hits.index[visible])[1]
+        hit_colour[hits.index[visible]] = _shade_objects(prepared, hits, visible, view)
+    timings["shade"] = time.perf_counter() - tick
+
+    tick = time.perf_counter()
+    mirror_hit = np.zeros(count, bool)
+    mirror_colour = np.zeros((count, 3), np.float32)
+    albedo = np.zeros((1, 3), np.float32)
+    flags = 0
+    shadow_texture = np.zeros((3, 3), np.float32)
+    shadow_frame = np.array([0.0, 0.0, 1.0])
+    irradiance = np.zeros(3)
+    strength = np.zeros(3)
+    if plane_seen:
+        flags |= compose.GROUND_SHOWN
+        irradiance = prepared.lighting.irradiance(np.array([[0.0, 1.0, 0.0]]))[0].astype(np.float64)
+        ground_index = None
+        if rays is not None:
+            o, d = rays.origins, rays.directions
+            ground_index = np.flatnonzero((surface == SURFACE_NONE) & (o[:, 1] > height)
+                                          & (d[:, 1] < 0.0))
+        if ground.shadow:
+            shadow = prepared.shadow()
+            if shadow is not None and prepared.light is not None:
+                flags |= compose.GROUND_SHADOW
+                shadow_texture = shadow.padded
+                shadow_frame = np.array([shadow.x0, shadow.z0, shadow.texel])
+                strength = _ground_strength(prepared, irradiance)
+        if textured_ground and rays is not None and ground_index is not None:
+            flags |= compose.GROUND_TEXTURED
+            points = (rays.origins[ground_index]
+                      + ((height - rays.origins[ground_index, 1])
+                         / rays.directions[ground_index, 1])[:, None] * rays.directions[ground_index])
+            albedo = np.zeros((count, 3), np.float32)
+            albedo[ground_index] = _ground_albedo(prepared, rays, ground_index, points)
+        if ground.mirror and ground.reflectance > 0:
+            flags |= compose.GROUND_MIRROR
+            _mirror_objects(prepared, camera, k, surface, mirror_hit, mirror_colour)
+            if prepared.boards and rays is not None and ground_index is not None:
+                _mirror_billboards(prepared, camera, rays, ground_index, surface, t, mirror_hit,
+                                   mirror_colour, k)
+    parameters = np.zeros(compose.GROUND_SIZE)
+    parameters[compose.GROUND_HEIGHT] = height
+    parameters[compose.GROUND_ALBEDO:compose.GROUND_ALBEDO + 3] = ground.colour
+    parameters[compose.GROUND_IRRADIANCE:compose.GROUND_IRRADIANCE + 3] = irradiance
+    parameters[compose.GROUND_STRENGTH:compose.GROUND_STRENGTH + 3] = strength
+    parameters[compose.GROUND_REFLECTANCE] = ground.reflectance
+    parameters[compose.GROUND_FLAGS] = flags
+    timings["ground"] = time.perf_counter() - tick
+
+    tick = time.perf_counter()
+    env = prepared.env
+    image = env.image
+    tables = env.projection.tables(image.shape[:2])
+    lay = layout_of(env.projection.kind, image.shape, tables)
+    channel_map = np.array([0, 1, 2] if env.channels >= 3 else [0, 0, 0], np.int64)
+    acc = np.zeros((camera.height, 1, env.channels), np.float32)     # one row per image row
+    pixels = np.empty((camera.height, camera.width, 4 if transparent else 3), np.float32)
+    coverage = np.empty((camera.height, camera.width), np.float32)
+    compose.compose_frame(_camera_array(camera, k), k, t, hit_colour, mirror_hit, mirror_colour,
+                          albedo, parameters, shadow_texture, shadow_frame, image, lay.kind,
+                          lay.basis, lay.origin, lay.axis_cell, lay.face_size, channel_map, code,
+                          background_colour, acc, pixels, coverage)
+    timings["compose"] = time.perf_counter() - tick
+    timings["total"] = time.perf_counter() - start
+    return RenderResult(pixels, coverage, camera, "lookdev", k, None, timings, 0)
+
+
+def _ground_albedo(prepared: Prepared, rays: Rays, ground_index: NDArray[np.int64],
+                   points: F64) -> F32:
+    """(N, 3) the textured ground's albedo at its samples ``ground_index``."""
+    ground = prepared.scene.ground
+    height = prepared.ground_height
+    uv = np.stack([points[:, 0], -points[:, 2]], axis=1)
+    steps = []
+    for axis in (0, 1):
+        o2, d2 = rays.neighbour(ground_index, axis)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            p2 = o2 + ((height - o2[:, 1]) / d2[:, 1])[:, None] * d2
+        steps.append(np.nan_to_num(np.stack([p2[:, 0], -p2[:, 2]], axis=1) - uv))
+    assert prepared.ground_texture is not None
+    texels = _texture(prepared.ground_texture, uv, steps[0], steps[1], ground.texture_matrix,
+                      ground.wrap)
+    return (np.asarray(ground.colour, np.float32) * texels[:, :3]).astype(np.float32)
+
+
+def _mirror_objects(prepared: Prepared, camera: Camera, k: int, surface: NDArray[np.int8],
+                    mirror_hit: NDArray[np.bool_], mirror_colour: F32) -> None:
+    """Shade the mirrored objects seen in the ground (samples that see no object directly)."""
+    geometry = prepared.mirror_geometry()
+    if geometry is None:
+        return
+    hits = surface_hits(geometry, camera, k)
+    height = prepared.ground_height
+    origins, directions = _rays_at(camera, k, hits.index)
+    select = ((surface[hits.index] == SURFACE_NONE) & (origins[:, 1] > height)
+              & (directions[:, 1] < 0.0) & (hits.t > 0))
+    if select.any():
+        where = hits.index[select]
+        mirror_colour[where] = _shade_objects(prepared, hits, select, -directions[select],
+                                              reflect=True)
+        mirror_hit[where] = True
+
+
+def _mirror_billboards(prepared: Prepared, camera: Camera, rays: Rays,
+                       ground_index: NDArray[np.int64], surface: NDArray[np.int8], t: F64,
+                       mirror_hit: NDArray[np.bool_], mirror_colour: F32, k: int) -> None:
+    """The billboards the ground mirrors, where they are nearer than a mirrored object."""
+    height = prepared.ground_height
+    o = rays.origins[ground_index]
+    d = rays.directions[ground_index]
+    t_ground = (height - o[:, 1]) / d[:, 1]
+    points = o + t_ground[:, None] * d
+    distance = np.full(len(ground_index), np.inf)
+    geometry = prepared.mirror_geometry()
+    if geometry is not None:
+        hits = surface_hits(geometry, camera, k)
+        at = np.full(len(surface), -1, np.int64)
+        at[ground_index] = np.arange(len(ground_index))
+        slots = at[hits.index]
+        keep = slots >= 0
+        distance[slots[keep]] = hits.t[keep] - t_ground[slots[keep]]
+    eye = _reflect_y(camera.eye, height)
+    t_board, board_colour = _billboard_pass(prepared, points, _reflect_y(d), eye,
+                                            _reflect_y(-camera.forward), distance,
+                                            _MirroredRays(rays, ground_index, height))
+    on_board = np.isfinite(t_board)
+    mirror_colour[ground_index[on_board]] = board_colour[on_board]
+    mirror_hit[ground_index[on_board]] = True
+
+
+def draw_reference(prepared: Prepared, camera: Camera, supersample: int = 1,
+                   background: Any = "env") -> RenderResult:
+    """:func:`draw` in NumPy throughout (the reference of its kernel).
 
     Parameters
     ----------

@@ -172,7 +172,7 @@ class ShadowMap:
     texel: float
 
     @cached_property
-    def _padded(self) -> NDArray[np.float32]:
+    def padded(self) -> NDArray[np.float32]:
         """The occlusion with a border of zeros (no shadow outside the texture)."""
         return np.pad(self.occlusion, 1)
 
@@ -196,7 +196,7 @@ class ShadowMap:
         i0 = np.minimum(fz.astype(np.int64), size)
         wx = (fx - j0).astype(np.float32)
         wz = (fz - i0).astype(np.float32)
-        padded = self._padded
+        padded = self.padded
         top = padded[i0, j0] * (1 - wx) + padded[i0, j0 + 1] * wx
         bottom = padded[i0 + 1, j0] * (1 - wx) + padded[i0 + 1, j0 + 1] * wx
         return (top * (1 - wz) + bottom * wz).astype(np.float32)

@@ -1,0 +1,266 @@
+"""A look-development frame's samples put together: ground, mirror, background, box filter.
+
+:func:`compose_frame` walks every camera sample once. Samples on a mesh or
+billboard take the colour shaded for them beforehand; the others meet the
+ground plane (from above, nearer than any hit) or see the map. A ground
+sample's own colour is its albedo under the irradiance, less the light its
+shadow texture says it misses; a mirroring ground blends in the colour
+shaded for the mirrored object seen there, or else the map along the
+reflected ray. Each pixel is the mean of its k x k samples. The NumPy
+version is :func:`envmap.lookdev.frame.draw_reference`.
+
+Camera rays are those of :mod:`envmap.kernels.surface` (the same
+``camera`` parameter array).
+"""
+
+from __future__ import annotations
+
+import math
+
+from .codes import BILINEAR, CUBE, LATLONG
+from .geometry import FACE_EDGE_INSIDE, cube_face_uv, latlong_uv
+from .jit import jit, jit_parallel, prange
+from .resample import sample_direction
+from .surface import (
+    CAMERA_EYE,
+    CAMERA_FOCAL,
+    CAMERA_FORWARD,
+    CAMERA_HEIGHT,
+    CAMERA_ORTHO,
+    CAMERA_RIGHT,
+    CAMERA_UP,
+    CAMERA_WIDTH,
+)
+
+GROUND_HEIGHT, GROUND_ALBEDO, GROUND_IRRADIANCE, GROUND_STRENGTH = 0, 1, 4, 7
+"""Offsets in the ``ground`` parameter array: the plane's y, the albedo (3), the irradiance
+E(up)/pi (3) and the fraction of it the shadow takes (3);"""
+GROUND_REFLECTANCE, GROUND_FLAGS, GROUND_SIZE = 10, 11, 12
+"""the mirror's reflectance, the flags (:data:`GROUND_SHOWN` ...), and the array's length."""
+
+GROUND_SHOWN, GROUND_SHADOW, GROUND_MIRROR, GROUND_TEXTURED = 1, 2, 4, 8
+"""Flags: there is a ground; it takes its shadow texture; it mirrors; its albedo is per sample."""
+
+BACKGROUND_ENV, BACKGROUND_TRANSPARENT, BACKGROUND_COLOUR = 0, 1, 2
+"""What samples that meet nothing show (the codes of :mod:`envmap.render.options`)."""
+
+
+@jit
+def environment_rgb(src, kind, basis, origin, axis_cell, face_size, x, y, z, channel_map, acc,
+                    slot):
+    """(r, g, b) of the map along the unit direction (x, y, z), bilinear, seamless.
+
+    Interior taps of a lat-long or a cube face are read here; the rest go
+    through :func:`envmap.kernels.resample.sample_direction` with the
+    accumulator row ``acc[slot, 0]``.
+    """
+    height = src.shape[0]
+    width = src.shape[1]
+    if kind == LATLONG or kind == CUBE:
+        if kind == LATLONG:
+            u, v = latlong_uv(x, y, z)
+            fx = u * width - 0.5
+            fy = v * height - 0.5
+            low_col, high_col, low_row, high_row = 0, width - 1, 0, height - 1
+        else:
+            k, u, v = cube_face_uv(x, y, z, basis, axis_cell)
+            low_col = origin[k, 1]
+            low_row = origin[k, 0]
+            fx = low_col + min(u, FACE_EDGE_INSIDE) * face_size - 0.5
+            fy = low_row + min(v, FACE_EDGE_INSIDE) * face_size - 0.5
+            high_col = low_col + face_size - 1
+            high_row = low_row + face_size - 1
+        ti = int(math.floor(fx))
+        tj = int(math.floor(fy))
+        if low_col <= ti < high_col and low_row <= tj < high_row:
+            tx = fx - ti
+            ty = fy - tj
+            w00 = (1.0 - tx) * (1.0 - ty)
+            w01 = tx * (1.0 - ty)
+            w10 = (1.0 - tx) * ty
+            w11 = tx * ty
+            r = channel_map[0]
+            g = channel_map[1]
+            b = channel_map[2]
+            return (w00 * src[tj, ti, r] + w01 * src[tj, ti + 1, r]
+                    + w10 * src[tj + 1, ti, r] + w11 * src[tj + 1, ti + 1, r],
+                    w00 * src[tj, ti, g] + w01 * src[tj, ti + 1, g]
+                    + w10 * src[tj + 1, ti, g] + w11 * src[tj + 1, ti + 1, g],
+                    w00 * src[tj, ti, b] + w01 * src[tj, ti + 1, b]
+                    + w10 * src[tj + 1, ti, b] + w11 * src[tj + 1, ti + 1, b])
+    for ch in range(acc.shape[2]):
+        acc[slot, 0, ch] = 0.0
+    weight = sample_direction(src, kind, basis, origin, axis_cell, face_size, x, y, z, BILINEAR,
+                              acc, slot, 0)
+    return (acc[slot, 0, channel_map[0]] / weight, acc[slot, 0, channel_map[1]] / weight,
+            acc[slot, 0, channel_map[2]] / weight)
+
+
+@jit_parallel
+def compose_frame(camera, k, hit_t, hit_colour, mirror_hit, mirror_colour, albedo, ground,
+                  shadow, shadow_frame, env, kind, basis, origin, axis_cell, face_size,
+                  channel_map, background_code, background_colour, acc, pixels, coverage):
+    """Fill ``pixels`` (H, W, 3 or 4) and ``coverage`` (H, W) from the frame's samples.
+
+    Parameters
+    ----------
+    camera : (CAMERA_SIZE,) float64
+        As :func:`envmap.kernels.surface.surface_points` takes it.
+    k : int
+        Samples per pixel along each axis.
+    hit_t : (H k * W k,) float64
+        Distance to the mesh or billboard each sample sees; inf for none.
+    hit_colour : (H k * W k, 3) float32
+        Its shaded colour.
+    mirror_hit : (H k * W k,) bool
+        Whether a ground sample's mirror shows an object.
+    mirror_colour : (H k * W k, 3) float32
+        That object's shaded colour.
+    albedo : (H k * W k, 3) or (1, 3) float32
+        The ground's albedo per sample (with ``GROUND_TEXTURED``), else unused.
+    ground : (GROUND_SIZE,) float64
+    shadow : (S + 2, S + 2) float32
+        The shadow texture with a border of zeros (unused without ``GROUND_SHADOW``).
+    shadow_frame : (3,) float64
+        x0, z0 and the texel size of the unpadded texture.
+    env, kind, basis, origin, axis_cell, face_size
+        The map and its projection tables.
+    channel_map : (3,) int64
+        The map's channels giving R, G, B.
+    background_code : int
+    background_colour : (3,) float64
+    acc : (H, 1, C) float32
+        Accumulators of the generic map lookups, one per image row.
+    pixels : (H, W, 3 or 4) float32
+    coverage : (H, W) float32
+    """
+    ex, ey, ez = camera[CAMERA_EYE], camera[CAMERA_EYE + 1], camera[CAMERA_EYE + 2]
+    fx, fy, fz = camera[CAMERA_FORWARD], camera[CAMERA_FORWARD + 1], camera[CAMERA_FORWARD + 2]
+    rx, ry, rz = camera[CAMERA_RIGHT], camera[CAMERA_RIGHT + 1], camera[CAMERA_RIGHT + 2]
+    ux, uy, uz = camera[CAMERA_UP], camera[CAMERA_UP + 1], camera[CAMERA_UP + 2]
+    step = 1.0 / camera[CAMERA_FOCAL]
+    sample_width = int(camera[CAMERA_WIDTH])
+    half_w = 0.5 * camera[CAMERA_WIDTH]
+    half_h = 0.5 * camera[CAMERA_HEIGHT]
+    ortho = camera[CAMERA_ORTHO] != 0.0
+    flags = int(ground[GROUND_FLAGS])
+    shown = (flags & GROUND_SHOWN) != 0
+    shadowed = (flags & GROUND_SHADOW) != 0
+    mirrors = (flags & GROUND_MIRROR) != 0
+    textured = (flags & GROUND_TEXTURED) != 0
+    height = ground[GROUND_HEIGHT]
+    reflectance = ground[GROUND_REFLECTANCE]
+    strength_mean = (ground[GROUND_STRENGTH] + ground[GROUND_STRENGTH + 1]
+                     + ground[GROUND_STRENGTH + 2]) / 3.0
+    x0, z0, texel = shadow_frame[0], shadow_frame[1], shadow_frame[2]
+    size = shadow.shape[0] - 2
+    transparent = background_code == BACKGROUND_TRANSPARENT
+    rows = pixels.shape[0]
+    cols = pixels.shape[1]
+    inv = 1.0 / (k * k)
+    for prow in prange(rows):
+        slot = prow
+        for pcol in range(cols):
+            sr = sg = sb = sa = covered = 0.0
+            for sj in range(k):
+                srow = prow * k + sj
+                for si in range(k):
+                    scol = pcol * k + si
+                    n = srow * sample_width + scol
+                    t_hit = hit_t[n]
+                    if t_hit < math.inf:
+                        sr += hit_colour[n, 0]
+                        sg += hit_colour[n, 1]
+                        sb += hit_colour[n, 2]
+                        sa += 1.0
+                        covered += 1.0
+                        continue
+                    a = (scol + 0.5 - half_w) * step
+                    b = (half_h - (srow + 0.5)) * step
+                    if ortho:
+                        ox = ex + a * rx + b * ux
+                        oy = ey + a * ry + b * uy
+                        oz = ez + a * rz + b * uz
+                        dx, dy, dz = fx, fy, fz
+                    else:
+                        ox, oy, oz = ex, ey, ez
+                        dx = fx + a * rx + b * ux
+                        dy = fy + a * ry + b * uy
+                        dz = fz + a * rz + b * uz
+                        length = math.sqrt(dx * dx + dy * dy + dz * dz)
+                        dx, dy, dz = dx / length, dy / length, dz / length
+                    if shown and oy > height and dy < 0.0:
+                        t = (height - oy) / dy
+                        px = ox + t * dx
+                        pz = oz + t * dz
+                        occ = 0.0
+                        if shadowed:
+                            gx = min(max((px - x0) / texel + 0.5, 0.0), size + 1.0)
+                            gz = min(max((pz - z0) / texel + 0.5, 0.0), size + 1.0)
+                            j0 = min(int(gx), size)
+                            i0 = min(int(gz), size)
+                            wx = gx - j0
+                            wz = gz - i0
+                            occ = ((shadow[i0, j0] * (1.0 - wx) + shadow[i0, j0 + 1] * wx)
+                                   * (1.0 - wz)
+                                   + (shadow[i0 + 1, j0] * (1.0 - wx) + shadow[i0 + 1, j0 + 1] * wx)
+                                   * wz)
+                        if textured:
+                            ar, ag, ab = albedo[n, 0], albedo[n, 1], albedo[n, 2]
+                        else:
+                            ar = ground[GROUND_ALBEDO]
+                            ag = ground[GROUND_ALBEDO + 1]
+                            ab = ground[GROUND_ALBEDO + 2]
+                        own_r = ar * ground[GROUND_IRRADIANCE] * (1.0 - occ * ground[GROUND_STRENGTH])
+                        own_g = ag * ground[GROUND_IRRADIANCE + 1] * (
+                            1.0 - occ * ground[GROUND_STRENGTH + 1])
+                        own_b = ab * ground[GROUND_IRRADIANCE + 2] * (
+                            1.0 - occ * ground[GROUND_STRENGTH + 2])
+                        own_a = occ * strength_mean
+                        if mirrors and reflectance > 0.0:
+                            mr = mg = mb = 0.0
+                            ma = 1.0
+                            if mirror_hit[n]:
+                                mr, mg, mb = mirror_colour[n, 0], mirror_colour[n, 1], mirror_colour[n, 2]
+                            elif transparent:
+                                ma = 0.0
+                            else:
+                                mr, mg, mb = environment_rgb(env, kind, basis, origin, axis_cell,
+                                                             face_size, dx, -dy, dz, channel_map,
+                                                             acc, slot)
+                            if transparent:
+                                sr += reflectance * mr
+                                sg += reflectance * mg
+                                sb += reflectance * mb
+                                sa += reflectance * ma + (1.0 - reflectance * ma) * own_a
+                            else:
+                                sr += (1.0 - reflectance) * own_r + reflectance * mr
+                                sg += (1.0 - reflectance) * own_g + reflectance * mg
+                                sb += (1.0 - reflectance) * own_b + reflectance * mb
+                                sa += 1.0
+                        elif transparent:
+                            sa += own_a
+                        else:
+                            sr += own_r
+                            sg += own_g
+                            sb += own_b
+                            sa += 1.0
+                        continue
+                    if background_code == BACKGROUND_ENV:
+                        er, eg, eb = environment_rgb(env, kind, basis, origin, axis_cell, face_size,
+                                                     dx, dy, dz, channel_map, acc, slot)
+                        sr += er
+                        sg += eg
+                        sb += eb
+                        sa += 1.0
+                    elif background_code == BACKGROUND_COLOUR:
+                        sr += background_colour[0]
+                        sg += background_colour[1]
+                        sb += background_colour[2]
+                        sa += 1.0
+            pixels[prow, pcol, 0] = sr * inv
+            pixels[prow, pcol, 1] = sg * inv
+            pixels[prow, pcol, 2] = sb * inv
+            if pixels.shape[2] == 4:
+                pixels[prow, pcol, 3] = sa * inv
+            coverage[prow, pcol] = covered * inv
