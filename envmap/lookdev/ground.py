@@ -263,6 +263,22 @@ def _card_occlusion(card: Card, direction: F64, height: float, x0: float, z0: fl
     np.maximum(block, blocked.reshape(block.shape), out=block)
 
 
+def _flat_mesh(vertices: F64, faces: NDArray[np.int64], normals: F64) -> Mesh:
+    """The flattened casters as a Mesh for the raster pass, without :meth:`Mesh.from_arrays`.
+
+    Its cleaning (degenerate faces, windings, normals) is not needed here:
+    faces edge-on to the light were left out, both windings are drawn, and
+    normals are not read; only the unit frame is made (box centre, sphere
+    radius), which the rasterizer works in.
+    """
+    used = vertices[np.unique(faces)]
+    low, high = used.min(axis=0), used.max(axis=0)
+    centre = 0.5 * (low + high)
+    radius = max(float(np.max(np.linalg.norm(used - centre, axis=1))), 1e-300)
+    return Mesh(vertices, faces, normals, (vertices - centre) / radius, 1.0, centre, radius,
+                True, "shadow pass")
+
+
 def shadow_map(parts: Sequence[Part], height: float, directions: F64, *,
                size: int = SHADOW_SIZE, cards: Sequence[Card] = ()) -> ShadowMap | None:
     """The shadow texture of ``parts`` (already cut to y >= ``height``) and ``cards`` on the ground.
@@ -320,9 +336,9 @@ def shadow_map(parts: Sequence[Part], height: float, directions: F64, *,
                             flat[faces[:, 2]] - flat[faces[:, 0]])
             keep = np.abs(area[:, 1]) > 1e-18 * extent * extent    # edge-on to the light: nothing
             if keep.any():
-                mesh = Mesh.from_arrays(flat, faces[keep], up, source="shadow pass")
-                ids = triangle_ids(mesh, camera, k)
-                this += (ids >= 0).reshape(size, k, size, k).mean(axis=(1, 3))
+                ids = triangle_ids(_flat_mesh(flat, faces[keep], up), camera, k)
+                counts = (ids >= 0).view(np.uint8).reshape(size, k, size, k)
+                this += counts.sum(axis=(1, 3), dtype=np.uint16) / float(k * k)
         for card in cards:
             _card_occlusion(card, direction, height, x0, z0, texel, size, this)
         occlusion += this
