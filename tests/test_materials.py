@@ -449,3 +449,11 @@ def test_furnace_never_makes_energy(furnace, kind, colour, roughness, metalness,
     out = shade(material, furnace, normal[None], view[None], np.array([colour]),
                 np.array([roughness]), np.array([metalness]))
     assert np.all(np.isfinite(out)) and np.all(out >= 0.0) and np.all(out <= 1.0 + 2e-3)
+
+
+def test_a_roughness_texture_is_read_as_it_is_unless_a_roughness_is_given():
+    from envmap.lookdev.materials import Material
+
+    assert Material.parse("metal", textures={"roughness": "r.png"}).roughness == 1.0
+    assert Material.parse("metal", textures={"roughness": "r.png"}, roughness=0.4).roughness == 0.4
+    assert Material.parse("metal").roughness == 0.3

@@ -172,8 +172,12 @@ class Material:
             raise RenderError(f"{kind} material: base_colour must be 3 numbers (linear RGB) "
                               f"or one grey; got {colour!r}")
         rgb = tuple(_unit_interval("base_colour", value, kind) for value in values)
-        roughness = entry.roughness if self.roughness is None else _unit_interval(
-            "roughness", self.roughness, kind)
+        if self.roughness is not None:
+            roughness = _unit_interval("roughness", self.roughness, kind)
+        elif "roughness" in (self.textures or {}):
+            roughness = 1.0        # a roughness texture is used as it is (the factor glTF's is)
+        else:
+            roughness = entry.roughness
         if entry.specular == "map" and roughness != 0.0:
             raise RenderError(f"mirror material: roughness must be 0; got {self.roughness!r} "
                               f"(a rough reflection is a metal)")
