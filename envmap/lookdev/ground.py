@@ -330,7 +330,7 @@ def shadow_map(parts: Sequence[Part], height: float, directions: F64, *,
     occlusion = np.zeros((size, size), np.float64)
     for direction in directions:
         this = np.zeros((size, size), np.float64)
-        if vertices is not None and faces is not None:
+        if vertices is not None and faces is not None and up is not None:
             flat = _flatten(vertices, direction, height)
             area = np.cross(flat[faces[:, 1]] - flat[faces[:, 0]],
                             flat[faces[:, 2]] - flat[faces[:, 0]])
