@@ -17,10 +17,9 @@ from __future__ import annotations
 
 import math
 
-from .codes import BILINEAR, CUBE, LATLONG
-from .geometry import FACE_EDGE_INSIDE, cube_face_uv, latlong_uv
+from .codes import BILINEAR
 from .jit import jit, jit_parallel, prange
-from .resample import sample_direction
+from .resample import interior_bilinear, sample_direction
 from .surface import (
     CAMERA_EYE,
     CAMERA_FOCAL,
@@ -30,6 +29,7 @@ from .surface import (
     CAMERA_RIGHT,
     CAMERA_UP,
     CAMERA_WIDTH,
+    camera_ray,
 )
 
 GROUND_HEIGHT, GROUND_ALBEDO, GROUND_IRRADIANCE, GROUND_STRENGTH = 0, 1, 4, 7
@@ -54,40 +54,22 @@ def environment_rgb(src, kind, basis, origin, axis_cell, face_size, x, y, z, cha
     through :func:`envmap.kernels.resample.sample_direction` with the
     accumulator row ``acc[slot, 0]``.
     """
-    height = src.shape[0]
-    width = src.shape[1]
-    if kind == LATLONG or kind == CUBE:
-        if kind == LATLONG:
-            u, v = latlong_uv(x, y, z)
-            fx = u * width - 0.5
-            fy = v * height - 0.5
-            low_col, high_col, low_row, high_row = 0, width - 1, 0, height - 1
-        else:
-            k, u, v = cube_face_uv(x, y, z, basis, axis_cell)
-            low_col = origin[k, 1]
-            low_row = origin[k, 0]
-            fx = low_col + min(u, FACE_EDGE_INSIDE) * face_size - 0.5
-            fy = low_row + min(v, FACE_EDGE_INSIDE) * face_size - 0.5
-            high_col = low_col + face_size - 1
-            high_row = low_row + face_size - 1
-        ti = int(math.floor(fx))
-        tj = int(math.floor(fy))
-        if low_col <= ti < high_col and low_row <= tj < high_row:
-            tx = fx - ti
-            ty = fy - tj
-            w00 = (1.0 - tx) * (1.0 - ty)
-            w01 = tx * (1.0 - ty)
-            w10 = (1.0 - tx) * ty
-            w11 = tx * ty
-            r = channel_map[0]
-            g = channel_map[1]
-            b = channel_map[2]
-            return (w00 * src[tj, ti, r] + w01 * src[tj, ti + 1, r]
-                    + w10 * src[tj + 1, ti, r] + w11 * src[tj + 1, ti + 1, r],
-                    w00 * src[tj, ti, g] + w01 * src[tj, ti + 1, g]
-                    + w10 * src[tj + 1, ti, g] + w11 * src[tj + 1, ti + 1, g],
-                    w00 * src[tj, ti, b] + w01 * src[tj, ti + 1, b]
-                    + w10 * src[tj + 1, ti, b] + w11 * src[tj + 1, ti + 1, b])
+    inside, ti, tj, tx, ty = interior_bilinear(kind, src.shape[0], src.shape[1], basis, origin,
+                                               axis_cell, face_size, x, y, z)
+    if inside:
+        w00 = (1.0 - tx) * (1.0 - ty)
+        w01 = tx * (1.0 - ty)
+        w10 = (1.0 - tx) * ty
+        w11 = tx * ty
+        r = channel_map[0]
+        g = channel_map[1]
+        b = channel_map[2]
+        return (w00 * src[tj, ti, r] + w01 * src[tj, ti + 1, r]
+                + w10 * src[tj + 1, ti, r] + w11 * src[tj + 1, ti + 1, r],
+                w00 * src[tj, ti, g] + w01 * src[tj, ti + 1, g]
+                + w10 * src[tj + 1, ti, g] + w11 * src[tj + 1, ti + 1, g],
+                w00 * src[tj, ti, b] + w01 * src[tj, ti + 1, b]
+                + w10 * src[tj + 1, ti, b] + w11 * src[tj + 1, ti + 1, b])
     for ch in range(acc.shape[2]):
         acc[slot, 0, ch] = 0.0
     weight = sample_direction(src, kind, basis, origin, axis_cell, face_size, x, y, z, BILINEAR,
@@ -177,18 +159,8 @@ def compose_frame(camera, k, hit_t, hit_colour, mirror_hit, mirror_colour, albed
                         continue
                     a = (scol + 0.5 - half_w) * step
                     b = (half_h - (srow + 0.5)) * step
-                    if ortho:
-                        ox = ex + a * rx + b * ux
-                        oy = ey + a * ry + b * uy
-                        oz = ez + a * rz + b * uz
-                        dx, dy, dz = fx, fy, fz
-                    else:
-                        ox, oy, oz = ex, ey, ez
-                        dx = fx + a * rx + b * ux
-                        dy = fy + a * ry + b * uy
-                        dz = fz + a * rz + b * uz
-                        length = math.sqrt(dx * dx + dy * dy + dz * dz)
-                        dx, dy, dz = dx / length, dy / length, dz / length
+                    ox, oy, oz, dx, dy, dz = camera_ray(ex, ey, ez, fx, fy, fz, rx, ry, rz, ux,
+                                                        uy, uz, ortho, a, b)
                     if shown and oy > height and dy < 0.0:
                         t = (height - oy) / dy
                         px = ox + t * dx

@@ -247,6 +247,36 @@ def sample_direction(src, kind, basis, origin, axis_cell, face_size, x, y, z, fi
                         face_size, out, r, c)
 
 
+@jit
+def interior_bilinear(kind, height, width, basis, origin, axis_cell, face_size, x, y, z):
+    """Where a bilinear lookup along the unit direction (x, y, z) reads, if its taps are plain.
+
+    For a lat-long or a cube layout: ``(True, i, j, tx, ty)`` when the four
+    taps (i, j) .. (i + 1, j + 1) with weights from (tx, ty) lie inside the
+    image or one cube cell, so that no seamless rule applies; ``(False, ...)``
+    elsewhere (seams, poles, cube edges, disk layouts).
+    """
+    if kind == LATLONG:
+        u, v = latlong_uv(x, y, z)
+        fx = u * width - 0.5
+        fy = v * height - 0.5
+        low_col, high_col, low_row, high_row = 0, width - 1, 0, height - 1
+    elif kind == CUBE:
+        k, u, v = cube_face_uv(x, y, z, basis, axis_cell)
+        low_col = origin[k, 1]
+        low_row = origin[k, 0]
+        fx = low_col + min(u, FACE_EDGE_INSIDE) * face_size - 0.5
+        fy = low_row + min(v, FACE_EDGE_INSIDE) * face_size - 0.5
+        high_col = low_col + face_size - 1
+        high_row = low_row + face_size - 1
+    else:
+        return False, 0, 0, 0.0, 0.0
+    ti = int(math.floor(fx))
+    tj = int(math.floor(fy))
+    inside = low_col <= ti < high_col and low_row <= tj < high_row
+    return inside, ti, tj, fx - ti, fy - tj
+
+
 @jit_parallel
 def sample_directions(src, layout, dirs, filter_code, out):
     """Fill ``out`` with the environment seen along each of ``dirs``.
@@ -281,24 +311,9 @@ def sample_directions(src, layout, dirs, filter_code, out):
             # here when none needs the seamless rules (seam, poles, cube edges): the generic
             # chain of helpers passes arrays down four levels, which costs more than the
             # lookup itself
-            if kind == LATLONG:
-                u, v = latlong_uv(x, y, z)
-                fx = u * width - 0.5
-                fy = v * height - 0.5
-                low_col, high_col, low_row, high_row = 0, width - 1, 0, height - 1
-            else:
-                k, u, v = cube_face_uv(x, y, z, basis, axis_cell)
-                low_col = origin[k, 1]
-                low_row = origin[k, 0]
-                fx = low_col + min(u, FACE_EDGE_INSIDE) * face_size - 0.5
-                fy = low_row + min(v, FACE_EDGE_INSIDE) * face_size - 0.5
-                high_col = low_col + face_size - 1
-                high_row = low_row + face_size - 1
-            ti = int(math.floor(fx))
-            tj = int(math.floor(fy))
-            if low_col <= ti < high_col and low_row <= tj < high_row:
-                tx = fx - ti
-                ty = fy - tj
+            inside, ti, tj, tx, ty = interior_bilinear(kind, height, width, basis, origin,
+                                                       axis_cell, face_size, x, y, z)
+            if inside:
                 w00 = (1.0 - tx) * (1.0 - ty)
                 w01 = tx * (1.0 - ty)
                 w10 = (1.0 - tx) * ty

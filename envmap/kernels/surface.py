@@ -18,7 +18,7 @@ from __future__ import annotations
 
 import math
 
-from .jit import jit_parallel, prange
+from .jit import jit, jit_parallel, prange
 
 CAMERA_EYE, CAMERA_FORWARD, CAMERA_RIGHT, CAMERA_UP = 0, 3, 6, 9
 """Offsets of the camera vectors in the ``camera`` parameter array."""
@@ -36,6 +36,22 @@ POINT_T, POINT_B = 15, 16
 """the distance along the unit ray, and the barycentrics (b1, b2) of vertices 1 and 2."""
 POINT_SIZE = 18
 """Length of a row of ``out``."""
+
+
+@jit
+def camera_ray(ex, ey, ez, fx, fy, fz, rx, ry, rz, ux, uy, uz, ortho, a, b):
+    """(origin, unit direction) of the ray at image-plane coordinates (a, b).
+
+    A pinhole's ray leaves the eye along ``forward + a right + b up``; an
+    orthographic camera's leaves ``eye + a right + b up`` along ``forward``.
+    """
+    if ortho:
+        return ex + a * rx + b * ux, ey + a * ry + b * uy, ez + a * rz + b * uz, fx, fy, fz
+    dx = fx + a * rx + b * ux
+    dy = fy + a * ry + b * uy
+    dz = fz + a * rz + b * uz
+    length = math.sqrt(dx * dx + dy * dy + dz * dz)
+    return ex, ey, ez, dx / length, dy / length, dz / length
 
 
 @jit_parallel
@@ -84,18 +100,8 @@ def surface_points(index, ids, camera, vertices, faces, normals, texcoords, out)
         for which in range(3):
             aa = a + step if which == 1 else a
             bb = b - step if which == 2 else b
-            if ortho:
-                qx = ex + aa * rx + bb * ux
-                qy = ey + aa * ry + bb * uy
-                qz = ez + aa * rz + bb * uz
-                dx, dy, dz = fx, fy, fz
-            else:
-                qx, qy, qz = ex, ey, ez
-                dx = fx + aa * rx + bb * ux
-                dy = fy + aa * ry + bb * uy
-                dz = fz + aa * rz + bb * uz
-                length = math.sqrt(dx * dx + dy * dy + dz * dz)
-                dx, dy, dz = dx / length, dy / length, dz / length
+            qx, qy, qz, dx, dy, dz = camera_ray(ex, ey, ez, fx, fy, fz, rx, ry, rz, ux, uy, uz,
+                                                ortho, aa, bb)
             # Moller-Trumbore against the triangle's plane
             px = dy * e2z - dz * e2y
             py = dz * e2x - dx * e2z

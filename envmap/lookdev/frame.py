@@ -51,6 +51,7 @@ from .geometry import (
     Part,
     Rays,
     SurfaceHits,
+    camera_parameters,
     clip_above,
     merge,
     mirrored,
@@ -591,22 +592,6 @@ def _sees_plane(camera: Camera, height: float) -> bool:
     return bool(np.any((origins[:, 1] > height) & (directions[:, 1] < 0.0)))
 
 
-def _camera_array(camera: Camera, k: int) -> F64:
-    """The ``camera`` parameter array of the frame kernels."""
-    from ..kernels import surface as kernel
-
-    params = np.zeros(kernel.CAMERA_SIZE)
-    params[kernel.CAMERA_EYE:kernel.CAMERA_EYE + 3] = camera.eye
-    params[kernel.CAMERA_FORWARD:kernel.CAMERA_FORWARD + 3] = camera.forward
-    params[kernel.CAMERA_RIGHT:kernel.CAMERA_RIGHT + 3] = camera.right
-    params[kernel.CAMERA_UP:kernel.CAMERA_UP + 3] = camera.up
-    params[kernel.CAMERA_FOCAL] = camera.focal(k)
-    params[kernel.CAMERA_WIDTH] = camera.width * k
-    params[kernel.CAMERA_HEIGHT] = camera.height * k
-    params[kernel.CAMERA_ORTHO] = 0.0 if camera.perspective else 1.0
-    return params
-
-
 def _ground_strength(prepared: Prepared, irradiance: F64) -> F64:
     """(3,) fraction of the ground's irradiance its shadow takes."""
     ground = prepared.scene.ground
@@ -752,7 +737,7 @@ def draw(prepared: Prepared, camera: Camera, supersample: int = 1, background: A
     acc = np.zeros((camera.height, 1, env.channels), np.float32)     # one row per image row
     pixels = np.empty((camera.height, camera.width, 4 if transparent else 3), np.float32)
     coverage = np.empty((camera.height, camera.width), np.float32)
-    compose.compose_frame(_camera_array(camera, k), k, t, hit_colour, mirror_hit, mirror_colour,
+    compose.compose_frame(camera_parameters(camera, k), k, t, hit_colour, mirror_hit, mirror_colour,
                           albedo, parameters, shadow_texture, shadow_frame, image, lay.kind,
                           lay.basis, lay.origin, lay.axis_cell, lay.face_size, channel_map, code,
                           background_colour, acc, pixels, coverage)

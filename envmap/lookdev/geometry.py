@@ -26,7 +26,8 @@ from ..render.mesh import Mesh
 from ..render.raster import triangle_ids
 
 __all__ = ["Part", "Geometry", "SurfaceHits", "Rays", "merge", "clip_above", "mirrored",
-           "surface_hits", "surface_hits_reference", "sample_rays", "vertex_tangents"]
+           "surface_hits", "surface_hits_reference", "sample_rays", "vertex_tangents",
+           "camera_parameters"]
 
 F64 = NDArray[np.float64]
 
@@ -352,6 +353,44 @@ def _barycentrics(origins: F64, directions: F64, v0: F64, e1: F64, e2: F64
     return b1, b2, t
 
 
+def camera_parameters(camera: Camera, k: int) -> F64:
+    """The ``camera`` parameter array of the frame kernels (:mod:`envmap.kernels.surface`).
+
+    Parameters
+    ----------
+    camera : Camera
+    k : int
+        Samples per pixel along each axis.
+
+    Returns
+    -------
+    (CAMERA_SIZE,) float64
+    """
+    from ..kernels import surface as kernel
+
+    params = np.zeros(kernel.CAMERA_SIZE)
+    params[kernel.CAMERA_EYE:kernel.CAMERA_EYE + 3] = camera.eye
+    params[kernel.CAMERA_FORWARD:kernel.CAMERA_FORWARD + 3] = camera.forward
+    params[kernel.CAMERA_RIGHT:kernel.CAMERA_RIGHT + 3] = camera.right
+    params[kernel.CAMERA_UP:kernel.CAMERA_UP + 3] = camera.up
+    params[kernel.CAMERA_FOCAL] = camera.focal(k)
+    params[kernel.CAMERA_WIDTH] = camera.width * k
+    params[kernel.CAMERA_HEIGHT] = camera.height * k
+    params[kernel.CAMERA_ORTHO] = 0.0 if camera.perspective else 1.0
+    return params
+
+
+def _tangent_frames(frames: F64, weights: F64, normal: F64, facing: F64) -> tuple[F64, F64]:
+    """Interpolated unit tangents orthogonal to ``normal``, and the bitangents' signs.
+
+    ``frames`` (N, 3, 4) are the corners' tangent frames, ``weights`` (N, 3)
+    the barycentrics, ``facing`` (N,) -1 where the face is seen from behind.
+    """
+    tangent = np.einsum("nkc,nk->nc", frames[:, :, :3], weights)
+    tangent -= normal * np.einsum("ij,ij->i", tangent, normal)[:, None]
+    return _unit(tangent), frames[:, 0, 3] * facing
+
+
 def surface_hits(geometry: Geometry, camera: Camera, k: int, rays: Rays | None = None
                  ) -> SurfaceHits:
     """Rasterize ``geometry`` and describe the surface point of every covered sample.
@@ -379,18 +418,9 @@ def surface_hits(geometry: Geometry, camera: Camera, k: int, rays: Rays | None =
     mesh = geometry.mesh
     ids = triangle_ids(mesh, camera, k).reshape(-1)
     index = np.flatnonzero(ids >= 0)
-    params = np.zeros(kernel.CAMERA_SIZE)
-    params[kernel.CAMERA_EYE:kernel.CAMERA_EYE + 3] = camera.eye
-    params[kernel.CAMERA_FORWARD:kernel.CAMERA_FORWARD + 3] = camera.forward
-    params[kernel.CAMERA_RIGHT:kernel.CAMERA_RIGHT + 3] = camera.right
-    params[kernel.CAMERA_UP:kernel.CAMERA_UP + 3] = camera.up
-    params[kernel.CAMERA_FOCAL] = camera.focal(k)
-    params[kernel.CAMERA_WIDTH] = camera.width * k
-    params[kernel.CAMERA_HEIGHT] = camera.height * k
-    params[kernel.CAMERA_ORTHO] = 0.0 if camera.perspective else 1.0
     out = np.empty((len(index), kernel.POINT_SIZE))
-    kernel.surface_points(index, ids, params, mesh.vertices, mesh.faces, mesh.normals,
-                          geometry.texcoords, out)
+    kernel.surface_points(index, ids, camera_parameters(camera, k), mesh.vertices, mesh.faces,
+                          mesh.normals, geometry.texcoords, out)
     face = ids[index]
 
     def part(offset: int, size: int) -> F64:
@@ -401,16 +431,12 @@ def surface_hits(geometry: Geometry, camera: Camera, k: int, rays: Rays | None =
     if geometry.tangents is not None:
         corners = mesh.faces[face]
         b1, b2 = out[:, kernel.POINT_B], out[:, kernel.POINT_B + 1]
-        weights = np.stack([1.0 - b1 - b2, b1, b2], axis=1)
-        frames = geometry.tangents[corners]                                  # (N, 3, 4)
-        tangent = np.einsum("nkc,nk->nc", frames[:, :, :3], weights)
-        tangent -= normal * np.einsum("ij,ij->i", tangent, normal)[:, None]
-        tangent = _unit(tangent)
+        v = mesh.vertices
         facing = np.where(np.einsum("ij,ij->i", part(kernel.POINT_GEOMETRIC, 3),
-                                    np.cross(mesh.vertices[corners[:, 1]] - mesh.vertices[corners[:, 0]],
-                                             mesh.vertices[corners[:, 2]] - mesh.vertices[corners[:, 0]]))
-                          < 0.0, -1.0, 1.0)
-        sign = frames[:, 0, 3] * facing
+                                    np.cross(v[corners[:, 1]] - v[corners[:, 0]],
+                                             v[corners[:, 2]] - v[corners[:, 0]])) < 0.0, -1.0, 1.0)
+        tangent, sign = _tangent_frames(geometry.tangents[corners],
+                                        np.stack([1.0 - b1 - b2, b1, b2], axis=1), normal, facing)
     return SurfaceHits(index, geometry.face_object[face], out[:, kernel.POINT_T],
                        part(kernel.POINT_X, 3), normal, part(kernel.POINT_GEOMETRIC, 3),
                        part(kernel.POINT_UV, 2), part(kernel.POINT_DX, 2), part(kernel.POINT_DY, 2),
@@ -465,11 +491,7 @@ def surface_hits_reference(geometry: Geometry, camera: Camera, k: int, rays: Ray
                            + (uv_corners[:, 2] - uv_corners[:, 0]) * c2[:, None])
     tangent = sign = None
     if geometry.tangents is not None:
-        frames = geometry.tangents[corners]                                  # (N, 3, 4)
-        tangent = np.einsum("nkc,nk->nc", frames[:, :, :3], weights)
-        tangent -= normal * np.einsum("ij,ij->i", tangent, normal)[:, None]
-        tangent = _unit(tangent)
-        sign = frames[:, 0, 3] * facing[:, 0]
+        tangent, sign = _tangent_frames(geometry.tangents[corners], weights, normal, facing[:, 0])
     position = origins + t[:, None] * directions
     return SurfaceHits(index, geometry.face_object[face], t, position, normal, geometric, uv,
                        derivatives[0], derivatives[1], tangent, sign)
