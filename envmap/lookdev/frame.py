@@ -81,8 +81,10 @@ MIRROR_MATERIAL = Material.parse("mirror")
 """What an object without a material of its own is."""
 
 BYTES_PER_SAMPLE = 640
-"""Peak bytes a frame holds per camera sample (rays, hits, colours and their temporaries;
-measured with tracemalloc on the sample scene at about 450, rounded up)."""
+"""Peak bytes a frame holds per camera sample (rays, hits, colours and their temporaries),
+from above: tracemalloc measured 322 on samples/scene.toml (billboards, a textured ground:
+every sample's ray is kept) and 148 on the knot on a shadow and mirror ground; the rest is
+room for views where meshes cover every sample."""
 
 VIEW_OPTIONS = ("resolution", "eye", "target", "up", "orbit", "fov", "ortho")
 """Options of :func:`scene_camera` (with ``supersample`` and ``background``, a frame's view)."""
