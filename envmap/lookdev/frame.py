@@ -576,10 +576,12 @@ def check_frame_memory(camera: Camera, supersample: int) -> int:
     return needed
 
 
-def _rays_at(camera: Camera, k: int, index: NDArray[np.int64]) -> tuple[F64, F64]:
-    """The rays of the samples ``index`` (flat indices of the k-times grid)."""
-    rows, cols = np.divmod(index, camera.width * k)
-    return camera.rays(cols + 0.5, rows + 0.5, scale=k)
+def _hit_origins(camera: Camera, points: F64, t: F64) -> F64:
+    """(N, 3) where the rays reaching ``points`` after ``t`` left: the eye, or for an
+    orthographic camera the point ``t`` back along the view."""
+    if camera.perspective:
+        return np.broadcast_to(camera.eye, points.shape)
+    return points - t[:, None] * camera.forward
 
 
 def _sees_plane(camera: Camera, height: float) -> bool:
@@ -668,19 +670,26 @@ def draw(prepared: Prepared, camera: Camera, supersample: int = 1, background: A
         surface[on_board] = SURFACE_BILLBOARD
         hit_colour[on_board] = board_colour[on_board]
     if plane_seen:
-        # a hit below the ground plane is hidden by the ground
+        # a hit below the ground plane is hidden by the ground (the ray crosses the plane on
+        # its way down to it)
         found = np.flatnonzero(surface != SURFACE_NONE)
-        origins, directions = _rays_at(camera, k, found)
-        with np.errstate(divide="ignore", invalid="ignore"):
-            t_ground = (height - origins[:, 1]) / directions[:, 1]
-        hidden = (origins[:, 1] > height) & (directions[:, 1] < 0.0) & (t_ground < t[found])
+        if rays is not None:
+            origins = rays.origins[found]
+            points = origins + t[found, None] * rays.directions[found]
+        else:                                     # meshes only: their points are known
+            points = hits.position[np.searchsorted(hits.index, found)] if hits is not None \
+                else np.zeros((0, 3))
+            origins = _hit_origins(camera, points, t[found])
+        hidden = (origins[:, 1] > height) & (points[:, 1] < height)
         t[found[hidden]] = np.inf
         surface[found[hidden]] = SURFACE_NONE
 
     tick = time.perf_counter()
     if hits is not None:
         visible = surface[hits.index] == SURFACE_MESH
-        view = -_rays_at(camera, k, hits.index[visible])[1]
+        points = hits.position[visible]
+        view = _hit_origins(camera, points, hits.t[visible]) - points
+        view /= hits.t[visible, None]
         hit_colour[hits.index[visible]] = _shade_objects(prepared, hits, visible, view)
     timings["shade"] = time.perf_counter() - tick
 
@@ -774,13 +783,13 @@ def _mirror_objects(prepared: Prepared, camera: Camera, k: int, surface: NDArray
         return
     hits = surface_hits(geometry, camera, k)
     height = prepared.ground_height
-    origins, directions = _rays_at(camera, k, hits.index)
-    select = ((surface[hits.index] == SURFACE_NONE) & (origins[:, 1] > height)
-              & (directions[:, 1] < 0.0) & (hits.t > 0))
+    origins = _hit_origins(camera, hits.position, hits.t)
+    # the mirrored points lie below the plane: a ray from above reaches them through the ground
+    select = (surface[hits.index] == SURFACE_NONE) & (origins[:, 1] > height) & (hits.t > 0)
     if select.any():
         where = hits.index[select]
-        mirror_colour[where] = _shade_objects(prepared, hits, select, -directions[select],
-                                              reflect=True)
+        view = (origins[select] - hits.position[select]) / hits.t[select, None]
+        mirror_colour[where] = _shade_objects(prepared, hits, select, view, reflect=True)
         mirror_hit[where] = True
 
 
