@@ -1,6 +1,6 @@
 """The shading kernel's own lat-long lookup, against pure-Python and NumPy references.
 
-The renderer filters bilinear lat-long maps itself (``envmap.render._latlong``
+The renderer filters bilinear lat-long maps itself (``envmap.kernels.arctan``
 and the lookup pass of ``render_bands``) instead of calling the generic
 sampler; these tests hold it to a reference written here: the arc tangent
 against :func:`math.atan2`, texel points against ``latlong_uv``'s formulas,
@@ -19,7 +19,7 @@ import pytest
 import envmap
 import envmap.render as R
 from envmap.data.shapes import icosphere, torus_knot
-from envmap.render._latlong import atan2, latlong_points
+from envmap.kernels.arctan import atan2, latlong_points
 from envmap.render.analysis import surface_rays
 from envmap.render.camera import Camera
 from envmap.render.mesh import Mesh

@@ -576,6 +576,13 @@ def check_frame_memory(camera: Camera, supersample: int) -> int:
     return needed
 
 
+def _threads() -> int:
+    """numba's thread count (the compose kernel's workers)."""
+    from numba import get_num_threads
+
+    return int(get_num_threads())
+
+
 def _hit_origins(camera: Camera, points: F64, t: F64) -> F64:
     """(N, 3) where the rays reaching ``points`` after ``t`` left: the eye, or for an
     orthographic camera the point ``t`` back along the view."""
@@ -745,13 +752,15 @@ def draw(prepared: Prepared, camera: Camera, supersample: int = 1, background: A
     tables = env.projection.tables(image.shape[:2])
     lay = layout_of(env.projection.kind, image.shape, tables)
     channel_map = np.array([0, 1, 2] if env.channels >= 3 else [0, 0, 0], np.int64)
-    acc = np.zeros((camera.height, 1, env.channels), np.float32)     # one row per image row
+    slots = max(1, min(camera.height, _threads()))
+    scratch = np.empty((slots, compose.SCRATCH_ROWS, camera.width * k))     # per worker
+    acc = np.zeros((slots, 1, env.channels), np.float32)
     pixels = np.empty((camera.height, camera.width, 4 if transparent else 3), np.float32)
     coverage = np.empty((camera.height, camera.width), np.float32)
     compose.compose_frame(camera_parameters(camera, k), k, t, hit_colour, mirror_hit, mirror_colour,
                           albedo, parameters, shadow_texture, shadow_frame, image, lay.kind,
                           lay.basis, lay.origin, lay.axis_cell, lay.face_size, channel_map, code,
-                          background_colour, acc, pixels, coverage)
+                          background_colour, scratch, acc, pixels, coverage)
     timings["compose"] = time.perf_counter() - tick
     timings["total"] = time.perf_counter() - start
     return RenderResult(pixels, coverage, camera, "lookdev", k, None, timings, 0)

@@ -17,7 +17,7 @@ The phases, one helper each:
 * :func:`add_lookups` -- per sample row, the environment lookups, added to
   the pixels' sums: a bilinear lat-long map by the kernel itself (the texel
   points of the whole row at once, by
-  :func:`envmap.render._latlong.latlong_points`; the generic sampler only
+  :func:`envmap.kernels.arctan.latlong_points`; the generic sampler only
   for taps across the seam or a pole), any other map by
   :func:`envmap.kernels.resample.sample_direction`;
 * :func:`write_pixel_row` -- the box filter's result for one pixel row.
@@ -57,12 +57,12 @@ import math
 
 import numpy as np
 
+from ..kernels.arctan import latlong_points
 from ..kernels.codes import BILINEAR, LATLONG, MIRRORBALL
 from ..kernels.filters import sample_point
 from ..kernels.geometry import normalize
 from ..kernels.jit import jit, jit_parallel, prange
 from ..kernels.resample import sample_direction
-from ._latlong import latlong_points
 from ._raster_kernels import raster_band
 from .options import BACKGROUND_COLOUR, BACKGROUND_ENV
 
