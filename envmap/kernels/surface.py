@@ -55,8 +55,11 @@ def camera_ray(ex, ey, ez, fx, fy, fz, rx, ry, rz, ux, uy, uz, ortho, a, b):
 
 
 @jit_parallel
-def surface_points(index, ids, camera, vertices, faces, normals, texcoords, out):
+def surface_points(index, ids, camera, vertices, faces, normals, texcoords, derivatives, out):
     """Fill ``out`` (N, POINT_SIZE) with the surface point of each listed sample.
+
+    Without ``derivatives`` (no texture reads them) the neighbours' rays are
+    skipped and the derivative columns are zero.
 
     Parameters
     ----------
@@ -69,6 +72,7 @@ def surface_points(index, ids, camera, vertices, faces, normals, texcoords, out)
     vertices, normals : (V, 3) float64
     faces : (F, 3) int64
     texcoords : (V, 2) float64
+    derivatives : bool
     out : (N, POINT_SIZE) float64
     """
     ex, ey, ez = camera[CAMERA_EYE], camera[CAMERA_EYE + 1], camera[CAMERA_EYE + 2]
@@ -97,7 +101,7 @@ def surface_points(index, ids, camera, vertices, faces, normals, texcoords, out)
         dirx = diry = dirz = 0.0
         ox, oy, oz = ex, ey, ez
         # the ray, then its neighbours to the right (+1/f in a) and below (-1/f in b)
-        for which in range(3):
+        for which in range(3 if derivatives else 1):
             aa = a + step if which == 1 else a
             bb = b - step if which == 2 else b
             qx, qy, qz, dx, dy, dz = camera_ray(ex, ey, ez, fx, fy, fz, rx, ry, rz, ux, uy, uz,

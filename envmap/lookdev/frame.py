@@ -661,14 +661,16 @@ def draw(prepared: Prepared, camera: Camera, supersample: int = 1, background: A
     tick = time.perf_counter()
     t = np.full(count, np.inf)
     surface = np.zeros(count, np.int8)
-    hits = (surface_hits(prepared.geometry, camera, k) if prepared.geometry is not None
-            else None)
+    textured = any(prepared.textures)
+    hits = (surface_hits(prepared.geometry, camera, k, derivatives=textured)
+            if prepared.geometry is not None else None)
+    in_front = None
     if hits is not None:
         in_front = hits.t > 0
         t[hits.index[in_front]] = hits.t[in_front]
         surface[hits.index[in_front]] = SURFACE_MESH
     timings["raster"] = time.perf_counter() - tick
-    hit_colour = np.zeros((count, 3), np.float32)
+    hit_colour = np.empty((count, 3), np.float32)         # read only where a hit is
     if prepared.boards and rays is not None:
         t_board, board_colour = _billboard_pass(prepared, rays.origins, rays.directions,
                                                 camera.eye, -camera.forward, t, rays)
@@ -684,8 +686,8 @@ def draw(prepared: Prepared, camera: Camera, supersample: int = 1, background: A
             origins = rays.origins[found]
             points = origins + t[found, None] * rays.directions[found]
         else:                                     # meshes only: their points are known
-            points = hits.position[np.searchsorted(hits.index, found)] if hits is not None \
-                else np.zeros((0, 3))
+            points = (hits.position[in_front] if hits is not None and in_front is not None
+                      else np.zeros((0, 3)))
             origins = _hit_origins(camera, points, t[found])
         hidden = (origins[:, 1] > height) & (points[:, 1] < height)
         t[found[hidden]] = np.inf
@@ -702,7 +704,7 @@ def draw(prepared: Prepared, camera: Camera, supersample: int = 1, background: A
 
     tick = time.perf_counter()
     mirror_hit = np.zeros(count, bool)
-    mirror_colour = np.zeros((count, 3), np.float32)
+    mirror_colour = np.empty((count, 3), np.float32)      # read only where mirror_hit
     albedo = np.zeros((1, 3), np.float32)
     flags = 0
     shadow_texture = np.zeros((3, 3), np.float32)
@@ -790,7 +792,7 @@ def _mirror_objects(prepared: Prepared, camera: Camera, k: int, surface: NDArray
     geometry = prepared.mirror_geometry()
     if geometry is None:
         return
-    hits = surface_hits(geometry, camera, k)
+    hits = surface_hits(geometry, camera, k, derivatives=any(prepared.textures))
     height = prepared.ground_height
     origins = _hit_origins(camera, hits.position, hits.t)
     # the mirrored points lie below the plane: a ray from above reaches them through the ground

@@ -391,8 +391,8 @@ def _tangent_frames(frames: F64, weights: F64, normal: F64, facing: F64) -> tupl
     return _unit(tangent), frames[:, 0, 3] * facing
 
 
-def surface_hits(geometry: Geometry, camera: Camera, k: int, rays: Rays | None = None
-                 ) -> SurfaceHits:
+def surface_hits(geometry: Geometry, camera: Camera, k: int, rays: Rays | None = None, *,
+                 derivatives: bool = True) -> SurfaceHits:
     """Rasterize ``geometry`` and describe the surface point of every covered sample.
 
     The points come from :func:`envmap.kernels.surface.surface_points`
@@ -408,6 +408,9 @@ def surface_hits(geometry: Geometry, camera: Camera, k: int, rays: Rays | None =
     rays : Rays, optional
         Unused (the kernel makes each ray itself); accepted so both versions
         take the same arguments.
+    derivatives : bool
+        Compute the texture coordinates' derivatives (zeros otherwise: only
+        textures read them).
 
     Returns
     -------
@@ -420,7 +423,7 @@ def surface_hits(geometry: Geometry, camera: Camera, k: int, rays: Rays | None =
     index = np.flatnonzero(ids >= 0)
     out = np.empty((len(index), kernel.POINT_SIZE))
     kernel.surface_points(index, ids, camera_parameters(camera, k), mesh.vertices, mesh.faces,
-                          mesh.normals, geometry.texcoords, out)
+                          mesh.normals, geometry.texcoords, derivatives, out)
     face = ids[index]
 
     def part(offset: int, size: int) -> F64:
