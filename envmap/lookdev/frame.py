@@ -404,15 +404,16 @@ def _shade_objects(prepared: Prepared, hits: SurfaceHits, select: NDArray[np.boo
     With ``reflect``, the hits are of the mirrored geometry and are shaded as
     the real points they mirror (positions, normals and views reflected back).
     """
-    count = int(select.sum())
-    out = np.zeros((count, 3), np.float32)
-    objects = hits.obj[select]
-    normal = hits.normal[select]
+    everything = bool(select.all())
+    count = len(select) if everything else int(select.sum())
+    single = len(prepared.materials) == 1
+    out = np.zeros((0 if single else count, 3), np.float32)
+    objects = hits.obj if everything else hits.obj[select]
+    normal = hits.normal if everything else hits.normal[select]
     if reflect:
         normal = _reflect_y(normal)
         view = _reflect_y(view)
     selected = np.flatnonzero(select)
-    single = len(prepared.materials) == 1
     for index, material in enumerate(prepared.materials):
         mine = slice(None) if single else objects == index
         where = selected if single else selected[mine]
@@ -448,8 +449,11 @@ def _shade_objects(prepared: Prepared, hits: SurfaceHits, select: NDArray[np.boo
             bitangent = np.cross(n, tangent) * sign[:, None]
             bumped = tangent * texels[:, 0:1] + bitangent * texels[:, 1:2] + n * texels[:, 2:3]
             n = bumped / np.maximum(np.linalg.norm(bumped, axis=1, keepdims=True), 1e-12)
-        out[mine] = shade(material, prepared.lighting, n, view[mine], base, roughness, metalness)
-    return out
+        colour = shade(material, prepared.lighting, n, view[mine], base, roughness, metalness)
+        if single:
+            return colour
+        out[mine] = colour
+    return out if len(out) == count else np.zeros((count, 3), np.float32)
 
 
 class _MirroredRays:
@@ -696,10 +700,13 @@ def draw(prepared: Prepared, camera: Camera, supersample: int = 1, background: A
     tick = time.perf_counter()
     if hits is not None:
         visible = surface[hits.index] == SURFACE_MESH
-        points = hits.position[visible]
-        view = _hit_origins(camera, points, hits.t[visible]) - points
-        view /= hits.t[visible, None]
-        hit_colour[hits.index[visible]] = _shade_objects(prepared, hits, visible, view)
+        everything = bool(visible.all())
+        points = hits.position if everything else hits.position[visible]
+        distance = hits.t if everything else hits.t[visible]
+        view = _hit_origins(camera, points, distance) - points
+        view /= distance[:, None]
+        hit_colour[hits.index if everything else hits.index[visible]] = _shade_objects(
+            prepared, hits, visible, view)
     timings["shade"] = time.perf_counter() - tick
 
     tick = time.perf_counter()
