@@ -412,3 +412,28 @@ roughness = 0.3
         scale = max(float(expected.image.max()), 1.0)
         np.testing.assert_allclose(got.image, expected.image, rtol=0, atol=2e-6 * scale)
         np.testing.assert_array_equal(got.coverage, expected.coverage)
+
+
+def test_a_scene_turntable_writes_every_frame_and_a_gif_that_looks_like_them(repo_root, tmp_path):
+    from PIL import Image
+
+    from envmap.lookdev import render_scene_turntable
+
+    scene = _write(tmp_path, f"""environment = "{repo_root / SKY}"
+[ground]
+mode = "shadow+mirror"
+[[mesh]]
+path = "{repo_root / KNOT}"
+material = "metal"
+""")
+    report = render_scene_turntable(scene, tmp_path / "t_{frame}.png", 3, resolution=(48, 40))
+    assert [p.name for p in report["frames"]] == ["t_000.png", "t_001.png", "t_002.png"]
+    with Image.open(report["gif"]) as gif:
+        assert gif.n_frames == 3
+        gif.seek(1)
+        animated = np.asarray(gif.convert("RGB"), np.float64)
+    with Image.open(report["frames"][1]) as png:
+        still = np.asarray(png.convert("RGB"), np.float64)
+    # the GIF's 256-colour palette keeps each frame close to its PNG
+    assert np.mean(np.abs(animated - still)) < 3.0
+    assert not np.array_equal(np.asarray(Image.open(report["frames"][0])), still)

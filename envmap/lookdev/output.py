@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import os
 import time
+from concurrent.futures import Future, ThreadPoolExecutor
 from pathlib import Path
 from typing import Any
 
@@ -126,17 +127,27 @@ def render_scene_turntable(scene: Scene | Any, pattern: str | os.PathLike[str], 
     shown: list[NDArray[np.uint8]] = []
     first = None
     start = time.perf_counter()
-    for i, path in enumerate(paths):
-        result = draw(prepared, camera.rotated(360.0 * i / frames, centre), k, background)
-        displayed = None
-        if gif_path is not None or path.suffix.lower() in DISPLAY_EXTENSIONS:
-            displayed = display(result.image, exposure, alpha=result.has_alpha)
-        write_result(result, path, exposure=exposure, overwrite=overwrite, shown=displayed)
-        if gif_path is not None:
-            shown.append(gif_frame(result, exposure, displayed))
-        first = first or result
-        if progress is not None:
-            progress(i + 1, frames)
+    # each frame's file is encoded on a second thread while the next frame is drawn (the
+    # draw's NumPy stages leave a core free); one write is in flight at a time, and its
+    # errors surface at the next frame
+    with ThreadPoolExecutor(max_workers=1) as writer:
+        pending: Future[Path] | None = None
+        for i, path in enumerate(paths):
+            result = draw(prepared, camera.rotated(360.0 * i / frames, centre), k, background)
+            displayed = None
+            if gif_path is not None or path.suffix.lower() in DISPLAY_EXTENSIONS:
+                displayed = display(result.image, exposure, alpha=result.has_alpha)
+            if gif_path is not None:
+                shown.append(gif_frame(result, exposure, displayed))
+            if pending is not None:
+                pending.result()
+            pending = writer.submit(write_result, result, path, exposure=exposure,
+                                    overwrite=overwrite, shown=displayed)
+            first = first or result
+            if progress is not None:
+                progress(i + 1, frames)
+        if pending is not None:
+            pending.result()
     seconds = (time.perf_counter() - start) / frames
     if gif_path is not None:
         write_gif(gif_path, shown, overwrite=overwrite)

@@ -412,6 +412,10 @@ def gif_frame(result: RenderResult, exposure: float,
     return np.rint(np.clip(encoded, 0.0, 1.0) * 255.0).astype(np.uint8)
 
 
+GIF_COLOURS = 256
+"""Palette entries of each GIF frame."""
+
+
 def write_gif(path: Path, frames: list[NDArray[np.uint8]], *, overwrite: bool = False,
               fps: int = GIF_FPS) -> Path:
     """Write 8-bit RGB frames as a looping animated GIF, atomically (Pillow)."""
@@ -420,7 +424,10 @@ def write_gif(path: Path, frames: list[NDArray[np.uint8]], *, overwrite: bool = 
     from ..io import check_targets, staged_files
 
     check_targets([path], overwrite=overwrite)
-    images = [Image.fromarray(frame, "RGB") for frame in frames]
+    # each frame's own 256-colour palette by fast octree quantisation: Pillow's default for
+    # RGB frames (median cut) took 5 s for 36 frames of 512 x 512, this 0.2 s
+    images = [Image.fromarray(frame, "RGB").quantize(GIF_COLOURS, method=Image.Quantize.FASTOCTREE)
+              for frame in frames]
     with staged_files([path]) as (temporary,):
         images[0].save(temporary, format="GIF", save_all=True, append_images=images[1:],
                        duration=max(1, round(1000 / fps)), loop=0)
