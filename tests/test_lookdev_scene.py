@@ -92,6 +92,9 @@ height = 1.5
     ('environment = "s.exr"\n[[mesh]]\npath = "k.ply"\n[light]\ndirection = [0, 0, 0]',
      "must not be zero"),
     ("environment = ", "not a TOML scene file"),
+    ('environment = "s.exr"\n[[mesh]]\npath = "k.ply"\n[camera]\nsupersample = 2.5', "whole number"),
+    ('environment = "s.exr"\n[[mesh]]\npath = "k.ply"\n[camera]\nresolution = [64.5, 48]',
+     "whole pixels"),
 ])
 def test_a_bad_scene_file_is_one_line_naming_the_file(tmp_path, text, message):
     path = _write(tmp_path, text)
@@ -437,3 +440,32 @@ material = "metal"
     # the GIF's 256-colour palette keeps each frame close to its PNG
     assert np.mean(np.abs(animated - still)) < 3.0
     assert not np.array_equal(np.asarray(Image.open(report["frames"][0])), still)
+
+
+def test_the_command_line_choices_are_the_librarys_tables():
+    # cli/render.py keeps copies so that `envmap render --help` imports no look-development code
+    from envmap_cli import render as command
+
+    from envmap.lookdev import MATERIALS, WRAPS
+    from envmap.lookdev.texture import TEXTURE_SLOTS
+
+    assert command.MATERIAL_NAMES == tuple(MATERIALS)
+    assert command.GROUND_NAMES == tuple(GROUND_MODES)
+    assert command.WRAP_NAMES == tuple(WRAPS)
+    assert command.TEXTURE_SLOT_NAMES == tuple(TEXTURE_SLOTS)
+
+
+def test_a_frame_too_big_for_memory_is_refused_before_the_scene_is_prepared(repo_root, tmp_path,
+                                                                            monkeypatch):
+    from envmap.errors import ResourceError
+    from envmap.lookdev import frame
+
+    scene = load_scene(_write(tmp_path, f'environment = "{repo_root / SKY}"\n'
+                                        f'[[mesh]]\npath = "{repo_root / KNOT}"'))
+
+    def prepare(_scene):
+        raise AssertionError("the scene was prepared before the memory check")
+
+    monkeypatch.setattr(frame, "prepare", prepare)
+    with pytest.raises(ResourceError, match="60000x60000"):
+        frame.render_scene(scene, resolution=(60000, 60000), supersample=4)

@@ -65,8 +65,8 @@ from .scene import Scene, SceneObject
 from .texture import Texture, load_texture, sample, transform_uv
 
 __all__ = ["Prepared", "prepare", "prepared_scene", "draw", "render_scene", "scene_camera",
-           "SceneLight", "check_frame_memory", "VIEW_OPTIONS", "DEFAULT_SHADOW_STRENGTH",
-           "DEFAULT_LIGHT_RADIUS", "BYTES_PER_SAMPLE"]
+           "SceneLight", "check_frame_memory", "view_resolution", "VIEW_OPTIONS",
+           "DEFAULT_SHADOW_STRENGTH", "DEFAULT_LIGHT_RADIUS", "BYTES_PER_SAMPLE"]
 
 F64 = NDArray[np.float64]
 F32 = NDArray[np.float32]
@@ -517,21 +517,9 @@ def _ground_colour(prepared: Prepared, rays: Rays, ground_index: NDArray[np.int6
     """(colour, alpha) of the ground's own diffuse surface at ``points`` (shadow included)."""
     ground = prepared.scene.ground
     count = len(points)
-    base = np.broadcast_to(np.asarray(ground.colour, np.float32), (count, 3))
+    base: Any = np.asarray(ground.colour, np.float32)
     if prepared.ground_texture is not None:
-        # texture coordinates u = x, v = -z, and their change to the neighbouring samples,
-        # whose rays meet the plane at their own points
-        height = prepared.ground_height
-        uv = np.stack([points[:, 0], -points[:, 2]], axis=1)
-        steps = []
-        for axis in (0, 1):
-            o2, d2 = rays.neighbour(ground_index, axis)
-            with np.errstate(divide="ignore", invalid="ignore"):
-                p2 = o2 + ((height - o2[:, 1]) / d2[:, 1])[:, None] * d2
-            steps.append(np.nan_to_num(np.stack([p2[:, 0], -p2[:, 2]], axis=1) - uv))
-        texels = _texture(prepared.ground_texture, uv, steps[0], steps[1],
-                          ground.texture_matrix, ground.wrap)
-        base = base * texels[:, :3]
+        base = _ground_albedo(prepared, rays, ground_index, points)
     up = np.array([[0.0, 1.0, 0.0]])
     irradiance = prepared.lighting.irradiance(up)[0].astype(np.float64)     # E/pi, (3,)
     occlusion = np.zeros(count, np.float32)
@@ -540,26 +528,20 @@ def _ground_colour(prepared: Prepared, rays: Rays, ground_index: NDArray[np.int6
         shadow = prepared.shadow()
         if shadow is not None and prepared.light is not None:
             occlusion = shadow.lookup(points[:, 0], points[:, 2])
-            light = prepared.light
-            if ground.shadow_strength is not None:
-                strength = np.full(3, ground.shadow_strength)
-            elif light.irradiance is None:
-                strength = np.full(3, DEFAULT_SHADOW_STRENGTH)
-            else:
-                received = light.irradiance * max(0.0, float(light.direction[1])) / math.pi
-                strength = np.clip(received / np.maximum(irradiance, 1e-30), 0.0, 1.0)
+            strength = _ground_strength(prepared, irradiance)
     lit = irradiance[None, :] * (1.0 - occlusion[:, None] * strength[None, :])
     if transparent:
         return np.zeros((count, 3), np.float32), (occlusion * float(strength.mean())).astype(np.float32)
     return (base * lit).astype(np.float32), np.ones(count, np.float32)
 
 
-def check_frame_memory(camera: Camera, supersample: int) -> int:
+def check_frame_memory(camera: Camera | Sequence[int], supersample: int) -> int:
     """Refuse, before any work, a frame whose samples would not fit in memory.
 
     Parameters
     ----------
-    camera : Camera
+    camera : Camera or (width, height)
+        The view, or just its resolution (checked before a scene is prepared).
     supersample : int
 
     Returns
@@ -574,10 +556,19 @@ def check_frame_memory(camera: Camera, supersample: int) -> int:
     from .. import limits
 
     k = check_supersample(supersample)
-    needed = camera.width * camera.height * k * k * BYTES_PER_SAMPLE
-    limits.check_memory(needed, f"a {camera.width}x{camera.height} scene render at "
-                                f"supersample {k}")
+    width, height = (camera.width, camera.height) if isinstance(camera, Camera) \
+        else check_resolution(camera)
+    needed = width * height * k * k * BYTES_PER_SAMPLE
+    limits.check_memory(needed, f"a {width}x{height} scene render at supersample {k}")
     return needed
+
+
+def view_resolution(scene: Scene, resolution: Sequence[int] | None = None,
+                    camera: Camera | None = None) -> tuple[int, int]:
+    """The (width, height) a view of ``scene`` will have (known before it is prepared)."""
+    if camera is not None:
+        return camera.resolution
+    return check_resolution(resolution or scene.camera.get("resolution") or (512, 512))
 
 
 def _threads() -> int:
@@ -742,10 +733,10 @@ def draw(prepared: Prepared, camera: Camera, supersample: int = 1, background: A
             albedo[ground_index] = _ground_albedo(prepared, rays, ground_index, points)
         if ground.mirror and ground.reflectance > 0:
             flags |= compose.GROUND_MIRROR
-            _mirror_objects(prepared, camera, k, surface, mirror_hit, mirror_colour)
+            mirrored = _mirror_objects(prepared, camera, k, surface, mirror_hit, mirror_colour)
             if prepared.boards and rays is not None and ground_index is not None:
-                _mirror_billboards(prepared, camera, rays, ground_index, surface, t, mirror_hit,
-                                   mirror_colour, k)
+                _mirror_billboards(prepared, camera, rays, ground_index, mirrored, count,
+                                   mirror_hit, mirror_colour)
     parameters = np.zeros(compose.GROUND_SIZE)
     parameters[compose.GROUND_HEIGHT] = height
     parameters[compose.GROUND_ALBEDO:compose.GROUND_ALBEDO + 3] = ground.colour
@@ -794,11 +785,14 @@ def _ground_albedo(prepared: Prepared, rays: Rays, ground_index: NDArray[np.int6
 
 
 def _mirror_objects(prepared: Prepared, camera: Camera, k: int, surface: NDArray[np.int8],
-                    mirror_hit: NDArray[np.bool_], mirror_colour: F32) -> None:
-    """Shade the mirrored objects seen in the ground (samples that see no object directly)."""
+                    mirror_hit: NDArray[np.bool_], mirror_colour: F32) -> SurfaceHits | None:
+    """Shade the mirrored objects seen in the ground (samples that see no object directly).
+
+    Returns the mirrored geometry's hits (None without any), for the mirrored billboards.
+    """
     geometry = prepared.mirror_geometry()
     if geometry is None:
-        return
+        return None
     hits = surface_hits(geometry, camera, k, derivatives=any(prepared.textures))
     height = prepared.ground_height
     origins = _hit_origins(camera, hits.position, hits.t)
@@ -809,11 +803,12 @@ def _mirror_objects(prepared: Prepared, camera: Camera, k: int, surface: NDArray
         view = (origins[select] - hits.position[select]) / hits.t[select, None]
         mirror_colour[where] = _shade_objects(prepared, hits, select, view, reflect=True)
         mirror_hit[where] = True
+    return hits
 
 
 def _mirror_billboards(prepared: Prepared, camera: Camera, rays: Rays,
-                       ground_index: NDArray[np.int64], surface: NDArray[np.int8], t: F64,
-                       mirror_hit: NDArray[np.bool_], mirror_colour: F32, k: int) -> None:
+                       ground_index: NDArray[np.int64], hits: SurfaceHits | None, count: int,
+                       mirror_hit: NDArray[np.bool_], mirror_colour: F32) -> None:
     """The billboards the ground mirrors, where they are nearer than a mirrored object."""
     height = prepared.ground_height
     o = rays.origins[ground_index]
@@ -821,10 +816,8 @@ def _mirror_billboards(prepared: Prepared, camera: Camera, rays: Rays,
     t_ground = (height - o[:, 1]) / d[:, 1]
     points = o + t_ground[:, None] * d
     distance = np.full(len(ground_index), np.inf)
-    geometry = prepared.mirror_geometry()
-    if geometry is not None:
-        hits = surface_hits(geometry, camera, k)
-        at = np.full(len(surface), -1, np.int64)
+    if hits is not None:
+        at = np.full(count, -1, np.int64)
         at[ground_index] = np.arange(len(ground_index))
         slots = at[hits.index]
         keep = slots >= 0
@@ -1048,10 +1041,11 @@ def render_scene(scene: Scene | Any, *, resolution: Sequence[int] | None = None,
 
     if not isinstance(scene, Scene):
         scene = load_scene(scene)
+    k = supersample if supersample is not None else scene.camera.get("supersample", 1)
+    check_frame_memory(view_resolution(scene, resolution, camera), k)   # before preparing
     prepared = prepared_scene(scene)
     if camera is None:
         camera, _ = scene_camera(prepared, resolution=resolution, eye=eye, target=target, up=up,
                                  orbit=orbit, fov=fov, ortho=ortho)
-    k = supersample if supersample is not None else scene.camera.get("supersample", 1)
     chosen = background if background is not None else scene.camera.get("background", "env")
     return draw(prepared, camera, k, chosen)

@@ -33,7 +33,7 @@ import numpy as np
 from ..environment import EnvironmentMap
 from ..errors import ArgumentError, RenderError
 from .lighting import Lighting
-from .texture import WRAPS, parse_texture_matrix
+from .texture import TEXTURE_SLOTS, WRAPS, parse_texture_matrix
 
 __all__ = ["MATERIALS", "MaterialKind", "Material", "TEXTURE_SLOTS", "MIN_N_DOT_V",
            "DEFAULT_F0", "shade", "prepare_lighting", "schlick"]
@@ -43,9 +43,6 @@ MIN_N_DOT_V = 1e-4
 
 DEFAULT_F0 = 0.04
 """F0 of a dielectric (plastic): 4 %, an index of refraction of 1.5."""
-
-TEXTURE_SLOTS = ("base", "roughness", "normal")
-"""Texture slots a material may name (base colour, roughness, normal map)."""
 
 
 @dataclass(frozen=True)

@@ -24,7 +24,14 @@ from ..render.output import (
 )
 from ..render.renderer import RenderResult
 from ..render.tonemap import display
-from .frame import VIEW_OPTIONS, check_frame_memory, draw, prepared_scene, scene_camera
+from .frame import (
+    VIEW_OPTIONS,
+    check_frame_memory,
+    draw,
+    prepared_scene,
+    scene_camera,
+    view_resolution,
+)
 from .scene import Scene
 
 __all__ = ["render_scene_file", "render_scene_turntable"]
@@ -118,11 +125,11 @@ def render_scene_turntable(scene: Scene | Any, pattern: str | os.PathLike[str], 
     from ..io import check_targets
 
     check_targets(paths + ([gif_path] if gif_path is not None else []), overwrite=overwrite)
+    k = options.get("supersample") or scene.camera.get("supersample", 1)
+    check_frame_memory(view_resolution(scene, options.get("resolution")), k)  # before preparing
     prepared = prepared_scene(scene)
     camera, centre = scene_camera(prepared, **{k: v for k, v in options.items() if k in VIEW_OPTIONS})
-    k = options.get("supersample") or scene.camera.get("supersample", 1)
     background = options.get("background") or scene.camera.get("background", "env")
-    check_frame_memory(camera, k)
     exposure = _exposure(scene, exposure)
     shown: list[NDArray[np.uint8]] = []
     first = None

@@ -287,8 +287,12 @@ def _camera(table: _Table) -> dict[str, Any]:
     for key, count in (("orbit", (2, 3)), ("eye", (3,)), ("target", (3,)), ("up", (3,)),
                        ("resolution", (2,))):
         value = table.vector(key, count)
+        if value is not None and key == "resolution":
+            if not all(v == int(v) and v > 0 for v in value):
+                raise table.fail(key, "[width, height] in whole pixels")
+            value = tuple(int(v) for v in value)
         if value is not None:
-            out[key] = tuple(int(v) for v in value) if key == "resolution" else value
+            out[key] = value
     for key in ("fov", "ortho"):
         number = table.number(key, positive=True)
         if number is not None:
@@ -298,6 +302,8 @@ def _camera(table: _Table) -> dict[str, Any]:
         out["exposure"] = exposure
     supersample = table.number("supersample", positive=True)
     if supersample is not None:
+        if supersample != int(supersample):
+            raise table.fail("supersample", "a whole number k (k x k samples a pixel)")
         out["supersample"] = int(supersample)
     background = table.get("background")
     if background is not None:
