@@ -233,6 +233,16 @@ class IblOptions:
         return self.dfg_size, self.multiscatter, self.preset in DFG_GL_ORDER
 
 
+def _version() -> str:
+    """envmap's version, as ``envmap.__version__`` gives it (without importing the package)."""
+    from importlib.metadata import PackageNotFoundError, version
+
+    try:
+        return version("envmap")
+    except PackageNotFoundError:  # a source tree that is not installed
+        return "0+unknown"
+
+
 def _relative(path: Path, folder: Path) -> str:
     """``path`` relative to ``folder``, with ``/`` (the name for a record)."""
     return Path(os.path.relpath(path, folder)).as_posix()
@@ -382,8 +392,6 @@ def write_ibl(env: EnvironmentMap, options: IblOptions, paths: Mapping[str, Sequ
     dict
         The record written to ``paths["json"][0]`` (JSON-ready).
     """
-    import envmap
-
     from ..io import staged_files
     from ._source import output_preset
     from .mapping import mapping_for_preset
@@ -400,7 +408,7 @@ def write_ibl(env: EnvironmentMap, options: IblOptions, paths: Mapping[str, Sequ
         if progress is not None and count:
             progress(done[0], total)
 
-    record: dict[str, Any] = {"envmap_version": envmap.__version__, "input": input_name,
+    record: dict[str, Any] = {"envmap_version": _version(), "input": input_name,
                               "preset": preset, "quality": options.quality,
                               "format": options.format}
     if "specular" in options.only:
