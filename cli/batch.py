@@ -129,7 +129,10 @@ class _ProgressDisplay:
                 self.bar.update(0, self._current())
             return
         self.in_flight.pop(progress.current, None)
-        self._report(progress.record)
+        if progress.record is not None:
+            self._report(progress.record)
+        elif progress.shared is not None:
+            self._report_shared(progress.shared)
         if self.bar is not None:
             self.bar.update(1, self._current())
 
@@ -159,9 +162,18 @@ class _ProgressDisplay:
                 log.warning("%s: %s", output.name, warning)
         if self.verbosity > 0 and record.status in ("converted", "up-to-date"):
             self._echo_above()
-            made = ", ".join(f"{o.name} ({o.status})" for o in record.outputs)
+            made = ", ".join(f"{o.name} ({o.status})" for o in record.outputs + record.ibl)
             log.info("%s: %s in %.2f s: %s", record.path, record.status,
                       record.timings.get("total", 0.0), made)
+
+    def _report_shared(self, output) -> None:
+        """A file made once for the batch (a DFG table)."""
+        if output.status == "failed":
+            self._echo_above()
+            log.error("%s: %s", output.name, output.error)
+        elif self.verbosity > 0:
+            self._echo_above()
+            log.info("%s: %s", output.name, output.status)
 
     def close(self) -> None:
         if self.bar is not None:
@@ -171,6 +183,9 @@ class _ProgressDisplay:
 
 def _print_plan(result) -> None:
     """What a dry run found, on stdout."""
+    for output in result.shared:
+        action = "write" if output.status == "planned" else output.status
+        click.echo(f"batch: {action:<10} {output.name}  ({output.layout}, size {output.size})")
     for record in result.records:
         head = f"{record.path}: {record.status}"
         if record.layout:
@@ -178,7 +193,7 @@ def _print_plan(result) -> None:
         if record.reason:
             head += f": {record.reason}"
         click.echo(head)
-        for output in record.outputs:
+        for output in record.outputs + record.ibl:
             action = "write" if output.status == "planned" else output.status
             click.echo(f"  {action:<10} {output.name}  ({output.layout}, size {output.size})")
 
@@ -276,5 +291,5 @@ def batch(ctx, inputs, outdir, recipe_path, to_layout, from_layout, from_preset,
     if dry_run:
         _print_plan(result)
     log.info("%s", result.summary())
-    if result.failed:
+    if result.failed or result.shared_failed:
         ctx.exit(EXIT_FAILED)

@@ -28,9 +28,21 @@ Layout of the file (``format`` and ``version`` identify it)::
             "layout": "vstrip", "size": 256, "width": 256, "height": 1536,
             "status": "written", "settings": {...}, "settings_hash": "0123abcd...",
             "timings": {"convert": 0.1, "write": 0.02}, "error": null}
+         ],
+         "ibl": [
+           {"name": "sky_ibl/ibl.json", "layout": "ibl", "size": 64,
+            "files": ["sky_ibl/specular.ktx2", "sky_ibl/irradiance.ktx2", "sky_ibl/ibl.json"],
+            "status": "written", ...}
          ]}
+      ],
+      "shared": [
+        {"name": "dfg.exr", "layout": "dfg", "files": ["dfg.exr"], "size": 128, ...}
       ]
     }
+
+``ibl`` (the image-based lighting files of each ``[[ibl]]`` table, one record a
+table) and ``shared`` (files that depend on no input, such as the DFG table,
+written once per batch) appear only when the recipe asks for them.
 
 Output paths are relative to OUTDIR; input keys are absolute.
 
@@ -164,8 +176,12 @@ class InputRecord:
     settings : dict
         Its reading options (``from``, ``from_preset``, ``linear``).
     outputs : tuple of OutputRecord
+    ibl : tuple of OutputRecord
+        One per ``[[ibl]]`` table that makes files of each input (layout
+        ``ibl``; ``name`` is its record, ``ibl.json``; ``files`` all of them).
     timings : dict of str to float
-        Seconds: ``hash``, ``read``, ``convert``, ``write``, ``total``.
+        Seconds: ``hash``, ``read``, ``convert``, ``write``, ``total`` (and
+        ``ibl``, the image-based lighting's compute and write).
     worker : str or None
         ``host:pid`` of the process that did the work.
     finished : str or None
@@ -187,6 +203,7 @@ class InputRecord:
     timings: dict[str, float] = field(default_factory=dict)
     worker: str | None = None
     finished: str | None = None
+    ibl: tuple[OutputRecord, ...] = ()
 
     @property
     def ok(self) -> bool:
@@ -195,31 +212,42 @@ class InputRecord:
 
     @property
     def written(self) -> tuple[OutputRecord, ...]:
-        """The outputs written by this run."""
-        return tuple(output for output in self.outputs if output.status == "written")
+        """The outputs (and image-based lighting files) written by this run."""
+        return tuple(output for output in self.outputs + self.ibl if output.status == "written")
 
     def to_dict(self) -> dict[str, Any]:
-        """JSON-ready form (timings rounded to 0.1 ms)."""
+        """JSON-ready form (timings rounded to 0.1 ms; ``ibl`` only when there is any)."""
         data = asdict(self)
         data["timings"] = _rounded(data["timings"])
-        for output in data["outputs"]:
-            output["files"] = list(output["files"])
-            output["warnings"] = list(output["warnings"])
-            output["timings"] = _rounded(output["timings"])
+        data["outputs"] = [_output_dict(output) for output in data["outputs"]]
+        data["ibl"] = [_output_dict(output) for output in data["ibl"]]
+        if not data["ibl"]:
+            del data["ibl"]
         return data
 
     @classmethod
     def from_dict(cls, data: dict[str, Any]) -> InputRecord:
         """Rebuild a record from :meth:`to_dict` output (unknown keys are ignored)."""
         known = {f.name for f in fields(cls)}
-        output_known = {f.name for f in fields(OutputRecord)}
         values = {k: v for k, v in data.items() if k in known}
-        values["outputs"] = tuple(
-            OutputRecord(**{**{k: v for k, v in output.items() if k in output_known},
-                            "files": tuple(output.get("files", ())),
-                            "warnings": tuple(output.get("warnings", ()))})
-            for output in data.get("outputs", ()))
+        values["outputs"] = tuple(_output_record(output) for output in data.get("outputs", ()))
+        values["ibl"] = tuple(_output_record(output) for output in data.get("ibl", ()))
         return cls(**values)
+
+
+def _output_dict(output: dict[str, Any]) -> dict[str, Any]:
+    """An output's ``asdict`` made JSON-ready."""
+    output["files"] = list(output["files"])
+    output["warnings"] = list(output["warnings"])
+    output["timings"] = _rounded(output["timings"])
+    return output
+
+
+def _output_record(data: dict[str, Any]) -> OutputRecord:
+    known = {f.name for f in fields(OutputRecord)}
+    return OutputRecord(**{**{k: v for k, v in data.items() if k in known},
+                           "files": tuple(data.get("files", ())),
+                           "warnings": tuple(data.get("warnings", ()))})
 
 
 def _rounded(timings: dict[str, float]) -> dict[str, float]:
@@ -243,6 +271,9 @@ class Manifest:
         Summary of the last run: start, seconds, counts, jobs, scheduler.
     recipe : dict
         The last run's recipe (:meth:`Recipe.to_dict`).
+    shared : dict of str to OutputRecord
+        Outputs that depend on no input (the DFG table of ``[[ibl]]`` tables),
+        by name.
     """
 
     path: Path | None = None
@@ -253,6 +284,7 @@ class Manifest:
     updated: str | None = None
     last_run: dict[str, Any] = field(default_factory=dict)
     recipe: dict[str, Any] = field(default_factory=dict)
+    shared: dict[str, OutputRecord] = field(default_factory=dict)
 
     def __getitem__(self, path: str | os.PathLike[str]) -> InputRecord:
         """The record of an input, by key or by any path that resolves to it."""
@@ -278,13 +310,14 @@ class Manifest:
         """Absolute paths of every output file it records."""
         if self.outdir is None:
             return set()
+        outputs = [output for record in self.inputs.values()
+                   for output in record.outputs + record.ibl]
         return {os.path.normpath(os.path.join(self.outdir, name))
-                for record in self.inputs.values() for output in record.outputs
-                for name in output.files}
+                for output in outputs + list(self.shared.values()) for name in output.files}
 
     def to_dict(self) -> dict[str, Any]:
-        """JSON-ready form (inputs sorted by key)."""
-        return {
+        """JSON-ready form (inputs sorted by key; ``shared`` only when there is any)."""
+        data = {
             "format": MANIFEST_FORMAT,
             "version": MANIFEST_VERSION,
             "envmap_version": self.envmap_version,
@@ -295,6 +328,10 @@ class Manifest:
             "recipe": self.recipe,
             "inputs": [self.inputs[key].to_dict() for key in sorted(self.inputs)],
         }
+        if self.shared:
+            data["shared"] = [_output_dict(asdict(self.shared[name]))
+                              for name in sorted(self.shared)]
+        return data
 
     @classmethod
     def from_dict(cls, data: Any, path: Path | None = None) -> Manifest:
@@ -308,11 +345,13 @@ class Manifest:
                                 f"supported; expected {MANIFEST_VERSION}")
         try:
             records = [InputRecord.from_dict(entry) for entry in data.get("inputs", [])]
+            shared = [_output_record(entry) for entry in data.get("shared", [])]
         except (TypeError, AttributeError) as error:
             raise ManifestError(f"{where}: malformed input entry ({error})") from None
         return cls(path, data.get("outdir"), {record.key: record for record in records},
                    data.get("envmap_version"), data.get("created"), data.get("updated"),
-                   dict(data.get("last_run") or {}), dict(data.get("recipe") or {}))
+                   dict(data.get("last_run") or {}), dict(data.get("recipe") or {}),
+                   {output.name: output for output in shared})
 
     def save(self, path: str | os.PathLike[str] | None = None) -> Path:
         """Write the manifest atomically (temporary file in the same folder, then rename)."""

@@ -17,6 +17,12 @@ A name template is a relative path with tokens in braces:
 ``{dir}``
     The input's folder relative to the folder or glob it was found through
     (``.`` for files named directly), to mirror a tree of inputs.
+``{output}``
+    Only in the names of image-based lighting files (a recipe's ``[[ibl]]``
+    tables): the file's name as ``envmap ibl`` writes it, without extension
+    (``specular``, ``specular_<k>`` for one file a level, ``irradiance``,
+    ``ibl`` for the record, ``dfg``).  ``{layout}`` and ``{face}`` are not
+    theirs; ``{size}`` is the table's ``size`` (``dfg_size`` for the DFG table).
 
 Integer tokens take a format spec (``{size:04d}``).  A rendered name must be
 a relative path that stays inside OUTDIR: absolute paths, ``..`` and
@@ -39,17 +45,31 @@ __all__ = [
     "DEFAULT_NAME",
     "TemplateError",
     "check_template",
+    "check_ibl_template",
     "render_name",
     "check_relative_name",
     "safe_target",
     "input_stem",
 ]
 
-NAME_TOKENS: tuple[str, ...] = ("stem", "layout", "size", "face", "ext", "dir")
-"""Tokens a name template may use."""
+NAME_TOKENS: tuple[str, ...] = ("stem", "layout", "size", "face", "ext", "dir", "output")
+"""Tokens a name template may use (``{output}`` only in image-based lighting names)."""
 
 DEFAULT_NAME = "{stem}_{layout}.{ext}"
 """Name of an output when neither the output nor the recipe's defaults give one."""
+
+DEFAULT_IBL_NAME = "{stem}_ibl/{output}.{ext}"
+"""Names of an ``[[ibl]]`` table's files of one map: a folder per map, holding the files
+``envmap ibl`` writes in its OUTDIR."""
+
+DEFAULT_DFG_NAME = "{output}.{ext}"
+"""Name of an ``[[ibl]]`` table's DFG table, written once per batch (``dfg.exr``)."""
+
+IBL_TOKENS: tuple[str, ...] = ("stem", "dir", "size", "output", "ext")
+"""Tokens of the names of one map's image-based lighting files."""
+
+DFG_TOKENS: tuple[str, ...] = ("size", "output", "ext")
+"""Tokens of the DFG table's name (it depends on no input)."""
 
 _FORMATTER = string.Formatter()
 
@@ -86,7 +106,7 @@ def _fields(template: str) -> list[_Field]:
 
 
 def render_name(template: str, *, stem: str, layout: str, size: int | None, ext: str,
-                dir: str = ".") -> str:
+                dir: str = ".", output: str | None = None) -> str:
     """Fill a template; ``{face}`` (and ``{size}`` when ``size`` is None) are kept as written.
 
     Returns the name as a normalised relative POSIX path, checked with
@@ -98,7 +118,7 @@ def render_name(template: str, *, stem: str, layout: str, size: int | None, ext:
         Unknown tokens, bad format specs, or a name that would leave OUTDIR.
     """
     values: dict[str, object] = {"stem": stem, "layout": layout, "size": size, "ext": ext,
-                                 "dir": dir or "."}
+                                 "dir": dir or ".", "output": output}
     parts = []
     for field in _fields(template):
         parts.append(field.literal)
@@ -169,9 +189,48 @@ def check_template(template: str, *, layout: str, ext: str, single_file: bool = 
     if layout != "faces" and "face" in names:
         raise TemplateError(f"the {FACE_TOKEN} token is only for 'faces' outputs; this one is "
                          f"{layout!r}: {template!r}")
+    if "output" in names:
+        raise TemplateError(f"the {{output}} token is only for the files of [[ibl]] tables: "
+                            f"{template!r}")
     rendered = render_name(template, stem="x", layout=layout, size=1, ext=ext)
     if rendered.endswith("/" + FACE_TOKEN) or rendered == FACE_TOKEN:
         raise TemplateError(f"{template!r} gives a folder per face and no file name")
+
+
+def check_ibl_template(template: str, *, batch_wide: bool = False) -> None:
+    """Check the name template of image-based lighting files, before any input is seen.
+
+    One map's files (``batch_wide=False``) are several, each with its own
+    extension: the name needs ``{output}`` and ends with ``.{ext}``.  The DFG
+    table (``batch_wide=True``) depends on no input: ``{stem}`` and ``{dir}``
+    are refused, and the name ends with ``.{ext}`` or ``.exr``.
+
+    Raises
+    ------
+    TemplateError
+        A token that is not one of :data:`IBL_TOKENS` (:data:`DFG_TOKENS`), a
+        missing ``{output}`` or extension, a name that leaves OUTDIR.
+    """
+    allowed = DFG_TOKENS if batch_wide else IBL_TOKENS
+    what = "the DFG table's name" if batch_wide else "a name of [[ibl]] files"
+    names = {field.name for field in _fields(template) if field.name is not None}
+    for name in sorted(names - set(allowed)):
+        reason = (" (the table is made once for every input)" if name in ("stem", "dir")
+                  else "")
+        raise TemplateError(f"{what} takes " + ", ".join(f"{{{t}}}" for t in allowed)
+                            + f"; got {{{name}}}{reason} in {template!r}")
+    if batch_wide:
+        if not (template.endswith(".{ext}") or template.lower().endswith(".exr")):
+            raise TemplateError(f"the DFG table is an OpenEXR file: its name ends with .{{ext}} "
+                                f"or .exr; got {template!r}")
+    else:
+        if "output" not in names:
+            raise TemplateError(f"{template!r} names several files (specular, irradiance, the "
+                                "record): put {output} in it, e.g. '{stem}_ibl/{output}.{ext}'")
+        if not template.endswith(".{ext}"):
+            raise TemplateError(f"the files of [[ibl]] have several extensions (the cubes', "
+                                f".json): the name ends with .{{ext}}; got {template!r}")
+    render_name(template, stem="x", layout="ibl", size=1, ext="exr", output="x")
 
 
 def input_stem(path: str) -> str:

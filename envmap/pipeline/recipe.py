@@ -30,6 +30,13 @@ container (``format = "dds"`` or ``"ktx2"``) holds any cube layout in one file,
 so its name has no ``{face}``; ``mips = true`` adds the mip chain to a cube
 container or writes a tiled OpenEXR with mip levels (lat-longs and cube
 layouts).
+Image-based lighting (``[[ibl]]`` tables, see :class:`IblSpec`): the options
+of ``envmap ibl`` as keys (``only``, ``preset``, ``size``, ``levels``,
+``roughness``, ``mapping``, ``irradiance_size``, ``sh_order``, ``dfg_size``,
+``multiscatter``, ``quality``, ``format``), with ``name`` (one map's files,
+``{output}`` telling them apart) and ``dfg_name`` (the DFG table, made once
+per batch); ``preset`` and ``quality`` of ``[defaults]`` apply to them too.
+
 Input-rule keys: ``glob`` (required), ``from``, ``from_preset``, ``linear``,
 ``skip``.  Every input rule whose glob matches applies, in order, a later
 one's keys overriding an earlier one's.  A glob without ``/`` matches the
@@ -40,6 +47,7 @@ starts with ``FILE:LINE:`` and names the key.
 
 - :class:`Recipe` -- the parsed recipe; :meth:`Recipe.single` builds a one-output one.
 - :class:`OutputSpec` -- one output.
+- :class:`IblSpec` -- one ``[[ibl]]`` table: image-based lighting outputs of every input.
 - :class:`InputRule`, :class:`InputOptions` -- per-input reading options.
 - :func:`load_recipe` -- read a TOML file.
 """
@@ -59,6 +67,12 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from envmap.environment import FACE_TOKEN
+from envmap.ibl.mapping import MAPPINGS
+from envmap.ibl.output import FORMATS as IBL_FORMATS
+from envmap.ibl.output import LIMITS as IBL_LIMITS
+from envmap.ibl.output import OUTPUTS as IBL_OUTPUTS
+from envmap.ibl.output import IblFile, IblOptions
+from envmap.ibl.quality import IBL_QUALITY
 from envmap.io import FILE_FORMATS
 from envmap.projections import LAYOUT_NAMES, get_layout
 from envmap.projections.presets import PRESETS
@@ -66,7 +80,15 @@ from envmap.sampling.quality import NAN_POLICIES as _NAN_REGISTRY
 from envmap.sampling.quality import QUALITY_LEVELS
 
 from .errors import RecipeError
-from .naming import DEFAULT_NAME, TemplateError, check_template, render_name
+from .naming import (
+    DEFAULT_DFG_NAME,
+    DEFAULT_IBL_NAME,
+    DEFAULT_NAME,
+    TemplateError,
+    check_ibl_template,
+    check_template,
+    render_name,
+)
 
 if TYPE_CHECKING:
     from envmap.io import FileFormat
@@ -76,7 +98,7 @@ if sys.version_info >= (3, 11):
 else:  # pragma: no cover - exercised on Python 3.10 only
     import tomli as tomllib
 
-__all__ = ["Recipe", "OutputSpec", "InputRule", "InputOptions", "load_recipe", "FORMATS",
+__all__ = ["Recipe", "OutputSpec", "IblSpec", "InputRule", "InputOptions", "load_recipe", "FORMATS",
            "QUALITIES", "NAN_POLICIES", "MIP_FORMATS"]
 
 
@@ -110,7 +132,11 @@ _OUTPUT_KEYS = ("layout", "name", "format", "size", "dtype", "compression", "lin
                 "drop_alpha", "mips", "quality", "filter", "supersample", "prefilter", "lod_bias",
                 "rotate", "preset", "fill", "nan")
 _INPUT_KEYS = ("glob", "from", "from_preset", "linear", "skip")
-_TOP_KEYS = ("version", "defaults", "inputs", "outputs")
+_TOP_KEYS = ("version", "defaults", "inputs", "outputs", "ibl")
+_IBL_KEYS = ("name", "dfg_name", "only", "preset", "size", "levels", "roughness", "mapping",
+             "irradiance_size", "sh_order", "dfg_size", "multiscatter", "quality", "format")
+_IBL_DEFAULTS = ("preset", "quality")
+"""Keys of ``[defaults]`` that also apply to ``[[ibl]]`` tables."""
 _CONVERT_KEYS = ("quality", "filter", "supersample", "prefilter", "lod_bias", "rotate", "fill",
                  "nan")
 """Output keys passed on to :func:`envmap.convert` when set."""
@@ -183,6 +209,64 @@ class OutputSpec:
 
 
 @dataclass(frozen=True)
+class IblSpec:
+    """One ``[[ibl]]`` table: the image-based lighting outputs of every input.
+
+    Attributes
+    ----------
+    options : IblOptions
+        What to make, as ``envmap ibl``'s options (:class:`envmap.ibl.output.IblOptions`).
+    name : str
+        Name template of one map's files (``{output}`` tells them apart).
+    dfg_name : str
+        Name template of the DFG table, written once per batch.
+    """
+
+    options: IblOptions
+    name: str = DEFAULT_IBL_NAME
+    dfg_name: str = DEFAULT_DFG_NAME
+
+    @property
+    def per_map(self) -> bool:
+        """Whether it makes anything of each input (all but the DFG table)."""
+        return self.options.per_map
+
+    @property
+    def dfg(self) -> bool:
+        """Whether it asks for the DFG table."""
+        return "dfg" in self.options.only
+
+    def files(self) -> list[IblFile]:
+        """One map's files (the DFG table apart), as :meth:`IblOptions.files` lists them."""
+        return self.options.files(dfg=False) if self.per_map else []
+
+    def file_name(self, file: IblFile, *, stem: str, dir: str = ".") -> str:
+        """The rendered name of one map's file, relative to OUTDIR."""
+        return render_name(self.name, stem=stem, layout="ibl", size=self.options.size,
+                           ext=file.ext, dir=dir, output=file.output)
+
+    def dfg_file_name(self) -> str:
+        """The rendered name of the DFG table, relative to OUTDIR."""
+        file = self.options.dfg_file
+        return render_name(self.dfg_name, stem="", layout="ibl", size=self.options.dfg_size,
+                           ext=file.ext, output=file.output)
+
+    def dfg_settings(self) -> dict[str, Any]:
+        """What decides the DFG table's content and name, JSON-ready."""
+        size, multiscatter, gl_order = self.options.dfg_key()
+        return {"dfg": {"size": size, "multiscatter": multiscatter, "gl_order": gl_order},
+                "name": self.dfg_file_name()}
+
+    def settings(self) -> dict[str, Any]:
+        """Everything that decides one map's files and their names, JSON-ready."""
+        data = asdict(self.options)
+        for key, value in data.items():
+            if isinstance(value, tuple):
+                data[key] = list(value)
+        return {"name": self.name, "dfg_name": self.dfg_name, "options": data}
+
+
+@dataclass(frozen=True)
 class InputRule:
     """Reading options for the inputs whose name matches ``glob``."""
 
@@ -223,16 +307,19 @@ class Recipe:
     Attributes
     ----------
     outputs : tuple of OutputSpec
-        What every input becomes (at least one).
+        What every input becomes (at least one output or ``[[ibl]]`` table).
     inputs : tuple of InputRule
         Per-input reading options.
     source : str or None
         The file it was read from.
+    ibl : tuple of IblSpec
+        Image-based lighting outputs of every input (``[[ibl]]`` tables).
     """
 
     outputs: tuple[OutputSpec, ...]
     inputs: tuple[InputRule, ...] = ()
     source: str | None = None
+    ibl: tuple[IblSpec, ...] = ()
 
     # --- construction ---------------------------------------------------------
 
@@ -314,18 +401,21 @@ class Recipe:
                 output = replace(output, name=name)
             outputs.append(output)
         recipe = replace(self, outputs=tuple(outputs))
-        _Checker(None, _KeyLines("")).check_distinct_names(recipe.outputs)
+        _Checker(None, _KeyLines("")).check_distinct_names(recipe.outputs, recipe.ibl)
         return recipe
 
     def to_dict(self) -> dict[str, Any]:
         """A JSON-ready description (as recorded in the manifest)."""
-        return {
+        data = {
             "source": self.source,
             "outputs": [output.settings() for output in self.outputs],
             "inputs": [{("from" if k == "from_layout" else k): v
                         for k, v in asdict(rule).items() if v is not None}
                        for rule in self.inputs],
         }
+        if self.ibl:
+            data["ibl"] = [spec.settings() for spec in self.ibl]
+        return data
 
 
 def load_recipe(path: str | os.PathLike[str]) -> Recipe:
@@ -451,18 +541,24 @@ class _Checker:
                                 "defaults", key)
             self._known_key(key, _OUTPUT_KEYS, "defaults", key)
         outputs = data.get("outputs")
-        if outputs is None:
-            raise self.fail("a recipe needs at least one [[outputs]] table with a `layout`")
-        if not isinstance(outputs, list) or not outputs:
+        ibl = data.get("ibl")
+        if outputs is None and ibl is None:
+            raise self.fail("a recipe needs at least one [[outputs]] table with a `layout` "
+                            "(or an [[ibl]] table)")
+        if outputs is not None and (not isinstance(outputs, list) or not outputs):
             raise self.fail("`outputs` must be one or more [[outputs]] tables", "outputs")
+        if ibl is not None and (not isinstance(ibl, list) or not ibl):
+            raise self.fail("`ibl` must be one or more [[ibl]] tables", "ibl")
         specs = tuple(self.output(table, number, defaults) for number, table in
-                      enumerate(outputs))
-        self.check_distinct_names(specs)
+                      enumerate(outputs or ()))
+        ibl_specs = tuple(self.ibl(table, number, defaults) for number, table in
+                          enumerate(ibl or ()))
+        self.check_distinct_names(specs, ibl_specs)
         rules = data.get("inputs", [])
         if not isinstance(rules, list):
             raise self.fail("`inputs` must be [[inputs]] tables", "inputs")
         return Recipe(specs, tuple(self.rule(table, number) for number, table in
-                                   enumerate(rules)), self.source)
+                                   enumerate(rules)), self.source, ibl_specs)
 
     def _known_key(self, key: str, known: tuple[str, ...], *path: Any) -> None:
         if key not in known:
@@ -601,6 +697,85 @@ class _Checker:
             options[key] = value
         return options
 
+    # -- one [[ibl]] table
+
+    def ibl(self, table: Any, number: int, defaults: Mapping[str, Any]) -> IblSpec:
+        path = ("ibl", number)
+        if not isinstance(table, Mapping):
+            raise self.fail(f"expected a table of [[ibl]] keys; got {_kind(table)}", *path)
+        for key in table:
+            self._known_key(key, _IBL_KEYS, *path, key)
+        merged = {**{key: defaults[key] for key in _IBL_DEFAULTS if key in defaults}, **table}
+
+        def where(key: str) -> tuple[Any, ...]:
+            return (*path, key) if key in table else ("defaults", key)
+
+        values: dict[str, Any] = {}
+        only = merged.get("only")
+        if only is not None:
+            values["only"] = self.ibl_only(only, where("only"))
+        if "preset" in merged:
+            values["preset"] = self.choice(merged["preset"], tuple(PRESETS), "preset",
+                                           where("preset"))
+        for key, (low, high) in IBL_LIMITS.items():
+            if key in merged:
+                value = merged[key]
+                if (isinstance(value, bool) or not isinstance(value, int)
+                        or not low <= value <= high):
+                    raise self.fail(f"`{key}` must be an integer from {low} to {high}; "
+                                    f"got {value!r}", *where(key))
+                values[key] = value
+        if "roughness" in merged:
+            values["roughness"] = self.roughness(merged["roughness"], where("roughness"))
+        if "mapping" in merged:
+            values["mapping"] = self.choice(merged["mapping"], tuple(MAPPINGS), "mapping",
+                                            where("mapping"))
+        if "multiscatter" in merged:
+            values["multiscatter"] = bool(self.boolean(merged["multiscatter"], "multiscatter",
+                                                       where("multiscatter")))
+        if "quality" in merged:
+            values["quality"] = self.choice(merged["quality"], tuple(IBL_QUALITY), "quality",
+                                            where("quality"))
+        if "format" in merged:
+            text = self.string(merged["format"], "format", where("format")).lower().lstrip(".")
+            values["format"] = self.choice(text, IBL_FORMATS, "format", where("format"),
+                                           " for [[ibl]] cubes")
+        options = IblOptions(**values)
+        problem = options.problem()
+        if problem is not None:
+            raise self.fail(problem[1], *where(problem[0]))
+        name = self.string(merged.get("name", DEFAULT_IBL_NAME), "name", where("name"))
+        dfg_name = self.string(merged.get("dfg_name", DEFAULT_DFG_NAME), "dfg_name",
+                               where("dfg_name"))
+        for key, template, batch_wide in (("name", name, False), ("dfg_name", dfg_name, True)):
+            try:
+                check_ibl_template(template, batch_wide=batch_wide)
+            except TemplateError as error:
+                raise self.fail(f"`{key}`: {error}", *where(key)) from None
+        return IblSpec(options, name, dfg_name)
+
+    def ibl_only(self, value: Any, path) -> tuple[str, ...]:
+        """``only``: an array of output names (or one comma-separated string)."""
+        names = value.split(",") if isinstance(value, str) else value
+        if not isinstance(names, list) or not names or not all(isinstance(n, str)
+                                                                 for n in names):
+            raise self.fail(f"`only` must be an array of some of {_expected(IBL_OUTPUTS)}, "
+                            f"e.g. [\"specular\", \"irradiance\"]; got {value!r}", *path)
+        names = [name.strip() for name in names]
+        for name in names:
+            if name not in IBL_OUTPUTS:
+                raise self.fail(f"`only`: unknown output {name!r}{_suggestion(name, IBL_OUTPUTS)}"
+                                f"; expected some of {', '.join(IBL_OUTPUTS)}", *path)
+        return tuple(name for name in IBL_OUTPUTS if name in names)
+
+    def roughness(self, value: Any, path) -> tuple[float, ...]:
+        if (not isinstance(value, list) or not value
+                or not all(isinstance(v, (int, float)) and not isinstance(v, bool)
+                           and 0.0 <= v <= 1.0 for v in value)):
+            raise self.fail("`roughness` must be an array of numbers in [0, 1], one a level, "
+                            f"e.g. [0, 0.25, 0.5, 1]; got {value!r}", *path)
+        return tuple(float(v) for v in value)
+
     # -- one input rule
 
     def rule(self, table: Any, number: int) -> InputRule:
@@ -626,9 +801,25 @@ class _Checker:
 
     # -- names across outputs
 
-    def check_distinct_names(self, outputs: tuple[OutputSpec, ...]) -> None:
-        """Refuse two outputs that would write the same file for the same input."""
-        seen: dict[str, int] = {}
+    def check_distinct_names(self, outputs: tuple[OutputSpec, ...],
+                             ibl: tuple[IblSpec, ...] = ()) -> None:
+        """Refuse two outputs that would write the same file for the same input.
+
+        Two ``[[ibl]]`` tables may share a DFG table's name only if they ask
+        for the same table (it is then written once).
+        """
+        seen: dict[str, tuple[Any, ...]] = {}
+
+        def claim(name: str, owner: tuple[Any, ...], fix: str) -> None:
+            key = os.path.normcase(name)
+            if key in seen and seen[key] != owner:
+                other = seen[key]
+                shown = (f"[[outputs]] #{other[1] + 1}" if other[0] == "outputs"
+                         else f"[[ibl]] #{other[1] + 1}")
+                raise self.fail(f"this output has the same name as {shown} (both give "
+                                f"{name!r}); {fix}", *owner[:2], owner[2])
+            seen.setdefault(key, owner)
+
         for number, output in enumerate(outputs):
             rendered = render_name(output.name, stem="x", layout=output.layout,
                                    size=output.size, ext=output.format)
@@ -637,13 +828,30 @@ class _Checker:
                 names = [rendered.replace(FACE_TOKEN, face)
                          for face in PRESETS[output.preset].face_names]
             for name in names:
-                key = os.path.normcase(name)
-                if key in seen:
-                    raise self.fail(
-                        f"this output has the same name as [[outputs]] #{seen[key] + 1} "
-                        f"({output.name!r} gives {name!r} for both); put {{layout}} or "
-                        "{size} in the names, or name them apart", "outputs", number, "name")
-                seen[key] = number
+                claim(name, ("outputs", number, "name"),
+                      "put {layout} or {size} in the names, or name them apart")
+        for number, spec in enumerate(ibl):
+            for file in spec.files():
+                claim(spec.file_name(file, stem="x"), ("ibl", number, "name"),
+                      "put {size} in the names, or name them apart")
+        dfg_tables: dict[str, tuple[int, dict[str, Any]]] = {}
+        for number, spec in enumerate(ibl):
+            if not spec.dfg:
+                continue
+            name = spec.dfg_file_name()
+            key = os.path.normcase(name)
+            settings = spec.dfg_settings()
+            if key in dfg_tables:
+                first, first_settings = dfg_tables[key]
+                if first_settings != settings:
+                    raise self.fail(f"this table's DFG table differs from [[ibl]] #{first + 1}'s "
+                                    f"but has the same name {name!r}; put {{size}} in "
+                                    "`dfg_name`, or name them apart", "ibl", number, "dfg_name")
+                continue
+            if key in seen:
+                raise self.fail(f"the DFG table's name {name!r} is also an output's; name "
+                                "them apart", "ibl", number, "dfg_name")
+            dfg_tables[key] = (number, settings)
 
     # -- value checkers
 

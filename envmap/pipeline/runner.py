@@ -1,7 +1,9 @@
 """Running a batch: :func:`run`, its result, its progress reports, and local workers.
 
 A batch is one task per input (:func:`envmap.pipeline.worker.process`), so an
-input is read once however many outputs it has.  Tasks run in this process
+input is read once however many outputs it has.  Files that depend on no
+input (the DFG table an ``[[ibl]]`` table asks for) are made once, here,
+before the inputs, and recorded in the manifest's ``shared`` list.  Tasks run in this process
 (``jobs=1``), in local worker processes (``jobs=N``, a
 ``concurrent.futures.ProcessPoolExecutor`` started with ``forkserver`` or
 ``spawn``: numba and ``fork`` do not mix), or on a Dask cluster
@@ -38,11 +40,19 @@ from typing import Any
 from envmap.errors import BatchInterrupted
 
 from .errors import ManifestError, PipelineError
+from .hashing import settings_hash
 from .inputs import InputItem, expand_inputs
-from .manifest import DEFAULT_MANIFEST_NAME, InputRecord, Manifest, load_manifest, utc_now
-from .naming import TemplateError, input_stem, render_name
-from .recipe import Recipe, load_recipe
-from .worker import Job, configure_threads, process
+from .manifest import (
+    DEFAULT_MANIFEST_NAME,
+    InputRecord,
+    Manifest,
+    OutputRecord,
+    load_manifest,
+    utc_now,
+)
+from .naming import TemplateError, input_stem, render_name, safe_target
+from .recipe import IblSpec, Recipe, load_recipe
+from .worker import Job, configure_threads, files_intact, process
 
 __all__ = ["run", "BatchResult", "Progress", "BatchInterrupted", "TEMPORARY_FILE"]
 
@@ -64,12 +74,13 @@ class Progress:
     Attributes
     ----------
     event : str
-        ``"start"`` when an input is handed to a worker, ``"done"`` when its
-        record comes back.
+        ``"start"`` when an input is handed to a worker (or a batch-wide
+        file is begun), ``"done"`` when its record comes back.
     current : str
-        The input concerned (as found).
+        The input concerned (as found), or the batch-wide file's name.
     done, total : int
-        Inputs finished so far, and in all.
+        Inputs (and batch-wide files, such as a DFG table) finished so far,
+        and in all.
     converted, skipped, failed : int
         Counts so far (``skipped`` includes inputs already up to date).
     elapsed : float
@@ -77,7 +88,9 @@ class Progress:
     eta : float or None
         Estimated seconds left (None until an input has finished).
     record : InputRecord or None
-        The finished input's record (``"done"`` events only).
+        The finished input's record (``"done"`` events of inputs only).
+    shared : OutputRecord or None
+        The finished batch-wide file's record (``"done"`` events of those).
     """
 
     event: str
@@ -90,6 +103,7 @@ class Progress:
     elapsed: float
     eta: float | None
     record: InputRecord | None = None
+    shared: OutputRecord | None = None
 
 
 @dataclass(frozen=True)
@@ -110,6 +124,8 @@ class BatchResult:
         The batch was stopped before every input was done.
     total : int
         Number of inputs.
+    shared : tuple of OutputRecord
+        Files that depend on no input (DFG tables), made once for the batch.
     """
 
     records: tuple[InputRecord, ...]
@@ -119,6 +135,7 @@ class BatchResult:
     dry_run: bool = False
     interrupted: bool = False
     total: int = 0
+    shared: tuple[OutputRecord, ...] = ()
 
     def _with(self, *statuses: str) -> tuple[InputRecord, ...]:
         return tuple(record for record in self.records if record.status in statuses)
@@ -144,14 +161,20 @@ class BatchResult:
         return self._with("failed")
 
     @property
+    def shared_failed(self) -> tuple[OutputRecord, ...]:
+        """Batch-wide files that could not be made."""
+        return tuple(output for output in self.shared if output.status == "failed")
+
+    @property
     def ok(self) -> bool:
-        """No input failed and the batch was not interrupted."""
-        return not self.failed and not self.interrupted
+        """No input or batch-wide file failed and the batch was not interrupted."""
+        return not self.failed and not self.shared_failed and not self.interrupted
 
     @property
     def outputs_written(self) -> int:
-        """Outputs written by this run."""
-        return sum(len(record.written) for record in self.records)
+        """Outputs written by this run (batch-wide files included)."""
+        return (sum(len(record.written) for record in self.records)
+                + sum(output.status == "written" for output in self.shared))
 
     def summary(self) -> str:
         """One line: ``3 converted, 2 skipped (2 up to date), 1 failed in 4.2 s ...``."""
@@ -166,8 +189,10 @@ class BatchResult:
                 parts.append(f"{others} not converted")
             skipped += f" ({', '.join(parts)})"
         verb = "to convert" if self.dry_run else "converted"
-        text = (f"{len(self.converted)} {verb}, {skipped}, {len(self.failed)} failed "
-                f"in {self.seconds:.1f} s")
+        text = f"{len(self.converted)} {verb}, {skipped}, {len(self.failed)} failed"
+        if self.shared_failed:
+            text += f" (and {len(self.shared_failed)} batch-wide file(s))"
+        text += f" in {self.seconds:.1f} s"
         if not self.dry_run:
             text += f" ({self.outputs_written} outputs written"
             done = len(self.converted)
@@ -273,9 +298,11 @@ def run(
         exclude = book.output_files() | {os.path.abspath(manifest_path)}
         items = expand_inputs(inputs, exclude=exclude)
         plan = [_job(recipe, item, outdir_abs, book, force, dry_run) for item in items]
-        _check_collisions(plan, outdir_abs)
+        tables = _dfg_tables(recipe)
+        _check_collisions(plan, outdir_abs, tables)
 
-        tracker = _Tracker(len(plan), started, progress)
+        tracker = _Tracker(len(plan) + len(tables), started, progress)
+        shared: list[OutputRecord] = []
         records: dict[str, InputRecord] = {}
         saver = _Saver(book, manifest_path, enabled=not dry_run)
         book.outdir = outdir_abs
@@ -284,6 +311,13 @@ def run(
         executor = _executor(jobs, scheduler, threads)
         interrupted = False
         try:
+            for name, spec in tables.items():
+                tracker.start(name)
+                made = _make_dfg(spec, name, outdir_abs, book, force, dry_run)
+                shared.append(made)
+                if not dry_run:
+                    book.shared[name] = made
+                tracker.shared(name, made)
             for event, job, record in executor(plan):
                 if event == "start":
                     tracker.start(job.item.path)
@@ -301,7 +335,7 @@ def run(
         seconds = time.perf_counter() - started
         ordered = tuple(records[job.item.key] for job in plan if job.item.key in records)
         result = BatchResult(ordered, out, None if dry_run else manifest_path, seconds,
-                             dry_run, interrupted, len(plan))
+                             dry_run, interrupted, len(plan), tuple(shared))
         book.last_run = _run_summary(result, started_at, jobs, scheduler)
         saver.save()
     if interrupted:
@@ -375,20 +409,86 @@ def _job(recipe: Recipe, item: InputItem, outdir: str, book: Manifest, force: bo
          dry_run: bool) -> Job:
     previous = book.inputs.get(item.key)
     return Job(item, outdir, recipe.outputs, recipe.options_for(item.path), previous, force,
-               dry_run)
+               dry_run, ibl=recipe.ibl)
 
 
-def _check_collisions(plan: list[Job], outdir: str) -> None:
+def _dfg_tables(recipe: Recipe) -> dict[str, IblSpec]:
+    """The DFG tables the recipe asks for, by name: one file each, whatever the inputs.
+
+    The recipe has checked that [[ibl]] tables sharing a name ask for the same table.
+    """
+    tables: dict[str, IblSpec] = {}
+    for spec in recipe.ibl:
+        if spec.dfg:
+            tables.setdefault(spec.dfg_file_name(), spec)
+    return tables
+
+
+_DFG_CACHE: dict[tuple[int, bool], Any] = {}
+"""DFG tables computed in this process, by (size, multiscatter): every file of a run reuses one."""
+
+
+def _make_dfg(spec: IblSpec, name: str, outdir: str, book: Manifest, force: bool,
+              dry_run: bool) -> OutputRecord:
+    """Write (or keep, when up to date) one DFG table; failures become a record."""
+    from envmap.errors import EnvmapError
+    from envmap.ibl.output import write_dfg
+
+    options = spec.options
+    settings = spec.dfg_settings()
+    key = settings_hash(settings)
+    common: dict[str, Any] = {"name": name, "layout": "dfg", "settings": settings,
+                              "settings_hash": key, "files": (name,), "size": options.dfg_size,
+                              "width": options.dfg_size, "height": options.dfg_size}
+    previous = book.shared.get(name)
+    if (not force and previous is not None and previous.settings_hash == key and previous.ok
+            and files_intact(outdir, previous)):
+        return OutputRecord(status="up-to-date", bytes=previous.bytes, **common)
+    if dry_run:
+        return OutputRecord(status="planned", **common)
+    timings: dict[str, float] = {}
+    try:
+        target = safe_target(Path(outdir), name)
+        clock = time.perf_counter()
+        cache_key = (options.dfg_size, options.multiscatter)
+        if cache_key not in _DFG_CACHE:
+            from envmap.ibl import dfg_table
+
+            _DFG_CACHE.clear()  # keep one: a batch rarely asks for two sizes
+            _DFG_CACHE[cache_key] = dfg_table(options.dfg_size, options.multiscatter)
+        timings["compute"] = time.perf_counter() - clock
+        clock = time.perf_counter()
+        target.parent.mkdir(parents=True, exist_ok=True)
+        write_dfg(options.dfg_size, options.multiscatter, options.preset or "openexr", target,
+                  overwrite=True, table=_DFG_CACHE[cache_key])
+        timings["write"] = time.perf_counter() - clock
+    except (EnvmapError, OSError) as error:
+        text = " ".join(str(error).split()) or type(error).__name__
+        return OutputRecord(status="failed", timings=timings, error=text, **common)
+    return OutputRecord(status="written", bytes=os.stat(target).st_size, timings=timings,
+                        **common)
+
+
+def _check_collisions(plan: list[Job], outdir: str,
+                      tables: Mapping[str, IblSpec] | None = None) -> None:
     """Refuse, before any work, two outputs with one name, or an output that is an input.
 
     Names are compared with ``{size}`` filled in where the recipe fixes the
-    size and kept as a placeholder where it follows the input.
+    size and kept as a placeholder where it follows the input.  Batch-wide
+    files (DFG tables) are owned by the batch.
     """
     from envmap.environment import FACE_TOKEN
     from envmap.projections.presets import PRESETS
 
     owners: dict[str, str] = {}
     inputs = {os.path.normcase(path): job.item.path for job in plan for path in job.item.files}
+    batch = "the batch's DFG table"
+    for name in tables or {}:
+        target = os.path.normcase(os.path.normpath(os.path.join(outdir, name)))
+        if target in inputs:
+            raise PipelineError(f"the DFG table {name!r} would overwrite the input "
+                                f"{inputs[target]}; choose another OUTDIR or dfg_name")
+        owners[target] = batch
     for job in plan:
         item = job.item
         if item.skip_reason or item.error or job.options.skip:
@@ -402,16 +502,29 @@ def _check_collisions(plan: list[Job], outdir: str) -> None:
             names = [name]
             if output.layout == "faces" and not output.container:
                 names = [name.replace(FACE_TOKEN, f) for f in PRESETS[output.preset].face_names]
-            for each in names:
-                target = os.path.normcase(os.path.normpath(os.path.join(outdir, each)))
-                if target in inputs:
-                    raise PipelineError(f"{item.path}: its output {each!r} would overwrite the "
-                                        f"input {inputs[target]}; choose another OUTDIR or name")
-                if target in owners and owners[target] != item.path:
-                    raise PipelineError(
-                        f"{owners[target]} and {item.path} would both write {each!r}; put "
-                        "{dir} in the name (to mirror the input folders) or rename one input")
-                owners[target] = item.path
+            _claim(names, item.path, owners, inputs, outdir)
+        for spec in job.ibl:
+            try:
+                names = [spec.file_name(file, stem=input_stem(item.path), dir=item.dir)
+                         for file in spec.files()]
+            except TemplateError as error:
+                raise PipelineError(f"{item.path}: {error}") from None
+            _claim(names, item.path, owners, inputs, outdir)
+
+
+def _claim(names: list[str], path: str, owners: dict[str, str], inputs: dict[str, str],
+           outdir: str) -> None:
+    """Record that input ``path`` writes ``names``, refusing a name already taken."""
+    for each in names:
+        target = os.path.normcase(os.path.normpath(os.path.join(outdir, each)))
+        if target in inputs:
+            raise PipelineError(f"{path}: its output {each!r} would overwrite the "
+                                f"input {inputs[target]}; choose another OUTDIR or name")
+        if target in owners and owners[target] != path:
+            raise PipelineError(
+                f"{owners[target]} and {path} would both write {each!r}; put "
+                "{dir} in the name (to mirror the input folders) or rename one input")
+        owners[target] = path
 
 
 def _first_existing(folder: Path) -> Path:
@@ -590,7 +703,8 @@ class _Tracker:
         self.done_count = 0
         self.counts = {"converted": 0, "skipped": 0, "failed": 0}
 
-    def _report(self, event: str, current: str, record: InputRecord | None) -> None:
+    def _report(self, event: str, current: str, record: InputRecord | None,
+                shared: OutputRecord | None = None) -> None:
         if self.callback is None:
             return
         elapsed = time.perf_counter() - self.started
@@ -599,10 +713,15 @@ class _Tracker:
             eta = elapsed / self.done_count * (self.total - self.done_count)
         self.callback(Progress(event, current, self.done_count, self.total,
                                self.counts["converted"], self.counts["skipped"],
-                               self.counts["failed"], elapsed, eta, record))
+                               self.counts["failed"], elapsed, eta, record, shared))
 
     def start(self, current: str) -> None:
         self._report("start", current, None)
+
+    def shared(self, name: str, record: OutputRecord) -> None:
+        """A batch-wide file is done (it counts in ``done``, not in the input counts)."""
+        self.done_count += 1
+        self._report("done", name, None, record)
 
     def done(self, current: str, record: InputRecord) -> None:
         self.done_count += 1

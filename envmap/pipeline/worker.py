@@ -2,7 +2,10 @@
 
 :func:`process` hashes the input, decides which outputs are up to date,
 reads the input once (if any output needs it), converts it to each stale
-output and writes each one atomically.  It takes a small :class:`Job`
+output and writes each one atomically, and makes the image-based lighting
+files of each stale ``[[ibl]]`` table (:func:`envmap.ibl.output.write_ibl`,
+the writer ``envmap ibl`` uses; the DFG table is the batch's, made once by
+the runner).  It takes a small :class:`Job`
 (paths and settings) and returns a small
 :class:`~envmap.pipeline.manifest.InputRecord`: image data never travels
 between processes.
@@ -31,9 +34,9 @@ from .hashing import hash_files, settings_hash
 from .inputs import InputItem
 from .manifest import InputRecord, OutputRecord, utc_now
 from .naming import TemplateError, input_stem, render_name, safe_target
-from .recipe import InputOptions, OutputSpec
+from .recipe import IblSpec, InputOptions, OutputSpec
 
-__all__ = ["Job", "process", "output_settings", "configure_threads"]
+__all__ = ["Job", "process", "output_settings", "ibl_settings", "configure_threads"]
 
 _LAUNCH_LOCK = threading.Lock()
 """Serialises conversions inside one process when numba's threading layer cannot
@@ -61,6 +64,9 @@ class Job:
         Hash and read, decide, but convert and write nothing.
     threads : int or None
         Compute threads for each conversion (None: numba's default).
+    ibl : tuple of IblSpec
+        The recipe's ``[[ibl]]`` tables (those that make nothing of an input
+        are passed over).
     """
 
     item: InputItem
@@ -71,6 +77,7 @@ class Job:
     force: bool = False
     dry_run: bool = False
     threads: int | None = None
+    ibl: tuple[IblSpec, ...] = ()
 
 
 class _RecordFields(TypedDict, total=False):
@@ -96,6 +103,11 @@ class _OutputFields(TypedDict):
 def output_settings(options: InputOptions, output: OutputSpec) -> dict[str, Any]:
     """The settings recorded (and hashed) for one output of one input."""
     return {"input": options.settings(), "output": output.settings()}
+
+
+def ibl_settings(options: InputOptions, spec: IblSpec) -> dict[str, Any]:
+    """The settings recorded (and hashed) for one ``[[ibl]]`` table of one input."""
+    return {"input": options.settings(), "ibl": spec.settings()}
 
 
 def configure_threads(threads: int | None) -> None:
@@ -132,7 +144,7 @@ def _message(error: BaseException, item: InputItem) -> str:
     return text
 
 
-def _files_intact(outdir: str, output: OutputRecord) -> bool:
+def files_intact(outdir: str, output: OutputRecord) -> bool:
     """Every file of a recorded output is present with its recorded total size."""
     total = 0
     for name in output.files:
@@ -143,13 +155,14 @@ def _files_intact(outdir: str, output: OutputRecord) -> bool:
     return bool(output.files) and total == output.bytes
 
 
-def _previous_output(job: Job, digest: str, key: str) -> OutputRecord | None:
+def _previous_output(job: Job, digest: str, key: str, ibl: bool = False
+                     ) -> OutputRecord | None:
     """The recorded output with these settings, if the input is unchanged and the files intact."""
     previous = job.previous
     if job.force or previous is None or previous.hash != digest:
         return None
-    for output in previous.outputs:
-        if output.settings_hash == key and output.ok and _files_intact(job.outdir, output):
+    for output in (previous.ibl if ibl else previous.outputs):
+        if output.settings_hash == key and output.ok and files_intact(job.outdir, output):
             return output
     return None
 
@@ -167,6 +180,9 @@ def process(job: Job) -> InputRecord:
                            finished=utc_now(), **base)
     if item.error is not None:
         return InputRecord(status="failed", reason=item.error, finished=utc_now(), **base)
+    if not job.outputs and not any(spec.per_map for spec in job.ibl):
+        return InputRecord(status="skipped", reason="the recipe makes nothing of each input "
+                           "(only files made once per batch)", finished=utc_now(), **base)
     try:
         return _process(job, started, base)
     except (KeyboardInterrupt, SystemExit):
@@ -193,15 +209,23 @@ def _process(job: Job, started: float, base: _RecordFields) -> InputRecord:
         settings = output_settings(job.options, output)
         key = settings_hash(settings)
         plans.append((output, settings, key, _previous_output(job, digest, key)))
+    ibl_plans = []
+    for spec in job.ibl:
+        if spec.per_map:
+            settings = ibl_settings(job.options, spec)
+            key = settings_hash(settings)
+            ibl_plans.append((spec, settings, key, _previous_output(job, digest, key, ibl=True)))
     kept_outputs = [kept for *_, kept in plans if kept is not None]
+    kept_ibl = [kept for *_, kept in ibl_plans if kept is not None]
     previous = job.previous
-    if previous is not None and len(kept_outputs) == len(plans):
+    if previous is not None and len(kept_outputs) == len(plans) \
+            and len(kept_ibl) == len(ibl_plans):
         timings["total"] = time.perf_counter() - started
         return InputRecord(
             status="up-to-date", layout=previous.layout, size=previous.size,
             width=previous.width, height=previous.height, timings=timings,
-            outputs=tuple(_as_up_to_date(kept) for kept in kept_outputs), finished=utc_now(),
-            **base)
+            outputs=tuple(_as_up_to_date(kept) for kept in kept_outputs),
+            ibl=tuple(_as_up_to_date(kept) for kept in kept_ibl), finished=utc_now(), **base)
 
     import envmap
 
@@ -233,19 +257,30 @@ def _process(job: Job, started: float, base: _RecordFields) -> InputRecord:
         timings["convert"] += record.timings.get("convert", 0.0)
         timings["write"] += record.timings.get("write", 0.0)
         records.append(record)
+    ibl_records = []
+    if ibl_plans:
+        timings["ibl"] = 0.0
+    for spec, settings, key, kept in ibl_plans:
+        if kept is not None:
+            ibl_records.append(_as_up_to_date(kept))
+            continue
+        record = _make_ibl(job, env, spec, settings, key)
+        timings["ibl"] += record.timings.get("ibl", 0.0)
+        ibl_records.append(record)
     timings["total"] = time.perf_counter() - started
 
-    failed = [record for record in records if record.status == "failed"]
+    every = records + ibl_records
+    failed = [record for record in every if record.status == "failed"]
     why: str | None = None
     if failed:
         status = "failed"
-        why = (f"{len(failed)} of {len(records)} outputs failed; {failed[0].name}: "
+        why = (f"{len(failed)} of {len(every)} outputs failed; {failed[0].name}: "
                f"{failed[0].error}")
     else:
         status = "planned" if job.dry_run else "converted"
     return InputRecord(status=status, reason=why, outputs=tuple(records), timings=timings,
                        finished=utc_now(), layout=read_layout, size=read_size,
-                       width=read_width, height=read_height, **base)
+                       width=read_width, height=read_height, ibl=tuple(ibl_records), **base)
 
 
 def _as_up_to_date(record: OutputRecord) -> OutputRecord:
@@ -295,6 +330,52 @@ def _make_output(job: Job, env, output: OutputSpec, settings: dict[str, Any],
                         bytes=sum(os.stat(path).st_size for path in written),
                         width=int(width), height=int(height), timings=timings, warnings=notes,
                         **common)
+
+
+def _make_ibl(job: Job, env, spec: IblSpec, settings: dict[str, Any], key: str
+              ) -> OutputRecord:
+    """Make and write one ``[[ibl]]`` table's files of one input; failures become a record."""
+    from envmap.ibl.output import dfg_record, write_ibl
+
+    item = job.item
+    options = spec.options
+    size = options.size if "specular" in options.only else options.irradiance_size
+    common = _OutputFields(layout="ibl", settings=settings, settings_hash=key, size=int(size))
+    files = spec.files()
+    try:
+        names = [spec.file_name(file, stem=input_stem(item.path), dir=item.dir)
+                 for file in files]
+        targets = [safe_target(Path(job.outdir), name) for name in names]
+    except TemplateError as error:
+        return OutputRecord(name=spec.name, status="failed", error=str(error), **common)
+    record_name = names[-1]  # the record, ibl.json, comes last
+    if job.dry_run:
+        return OutputRecord(name=record_name, status="planned", files=tuple(names), **common)
+    paths: dict[str, list[Path]] = {}
+    for file, target in zip(files, targets):
+        paths.setdefault(file.kind, []).append(target)
+    dfg = None
+    if spec.dfg:
+        table = Path(job.outdir) / spec.dfg_file_name()
+        dfg = dfg_record(options.dfg_size, options.multiscatter, options.preset or "openexr",
+                         Path(os.path.relpath(table, targets[-1].parent)).as_posix())
+    timings: dict[str, float] = {}
+    clock = time.perf_counter()
+    try:
+        for target in targets:
+            target.parent.mkdir(parents=True, exist_ok=True)
+        with _launch_guard(), warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always")
+            write_ibl(env, options, paths, input_name=item.path, overwrite=True, dfg=dfg)
+        timings["ibl"] = time.perf_counter() - clock
+    except (EnvmapError, OSError) as error:
+        timings["ibl"] = time.perf_counter() - clock
+        return OutputRecord(name=record_name, status="failed", files=tuple(names),
+                            timings=timings, error=_message(error, item), **common)
+    notes = tuple(dict.fromkeys(_note(str(w.message), job.outdir, record_name) for w in caught))
+    return OutputRecord(name=record_name, status="written", files=tuple(names),
+                        bytes=sum(os.stat(target).st_size for target in targets),
+                        timings=timings, warnings=notes, **common)
 
 
 def _note(text: str, outdir: str, name: str) -> str:
