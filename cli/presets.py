@@ -24,6 +24,16 @@ def _pixel_text(preset) -> str:
     return f"{rule.name}, texel i at {rule.across} across, row j at {rule.down} down"
 
 
+def _cross(preset) -> str:
+    """The preset's hcross as a grid of cells, each the envmap axis its face shows."""
+    cells = {(row, col): _AXIS_NAMES[axis] for row, col, axis, _, _ in preset.cell_axes("hcross")}
+    lines = []
+    for row in range(3):
+        lines.append("  " + "".join(f"[{cells[row, col]:^4}]" if (row, col) in cells else " " * 6
+                                    for col in range(4)).rstrip())
+    return "\n".join(lines)
+
+
 def _strip(preset) -> str:
     """The six stored faces as a strip of boxes: the file token, then the envmap axes."""
     axes = preset.face_axes()
@@ -84,6 +94,10 @@ def presets(name, picture_path, overwrite):
         click.echo("  recorded only: envmap converts with texel centres (i + 0.5) / N")
     click.echo("stored faces (hstrip, faces files and DDS/KTX2 order):")
     click.echo(_strip(preset))
+    click.echo(f"hcross ({preset.crosses} cross: {preset.cross_source}), the envmap axis each "
+               "cell shows (vcross: the first three columns, the fourth cell under the "
+               "bottom one, turned 180 degrees):")
+    click.echo(_cross(preset))
     if picture_path is not None:
         _write_picture(picture_path, name, overwrite)
 

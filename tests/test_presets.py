@@ -142,8 +142,13 @@ def test_presets_that_share_a_frame_say_so():
 def test_preset_then_from_preset_gives_the_source_back_texel_for_texel(name):
     source = envmap.convert(envmap.read("samples/sky_latlong.exr"), "hcross", size=16)
     faces = envmap.convert(source, "faces", preset=name)
-    back = envmap.convert(faces, "hcross")
+    back = envmap.convert(faces, "hcross", preset="openexr")
     np.testing.assert_array_equal(back.pixels, source.pixels)
+    # and through the preset's own cross (its cells, its turns) and back
+    cross = envmap.convert(faces, "hcross")
+    assert cross.preset == name
+    np.testing.assert_array_equal(envmap.convert(cross, "vcross", preset="openexr").pixels,
+                                  envmap.convert(source, "vcross").pixels)
 
 
 def test_the_presets_command_lists_every_preset_and_shows_one(tmp_path):
@@ -182,7 +187,8 @@ def test_a_studio_preset_from_a_toml_file_works_like_a_built_in_one(tmp_path):
     turned.write_text(STUDIO + "rotate = { top = 90 }\nflip = { back = 'horizontal' }\n")
     source = envmap.convert(envmap.read("samples/sky_latlong.exr"), "hcross", size=16)
     faces = envmap.convert(source, "faces", preset=str(plain))
-    np.testing.assert_array_equal(envmap.convert(faces, "hcross").pixels, source.pixels)
+    np.testing.assert_array_equal(envmap.convert(faces, "hcross", preset="openexr").pixels,
+                                  source.pixels)
     other = envmap.convert(source, "faces", preset=str(turned))
     # rotate: the stored image turned a quarter clockwise; flip: mirrored left to right
     np.testing.assert_array_equal(other.pixels[2], np.rot90(faces.pixels[2], k=-1))
@@ -201,6 +207,7 @@ def test_a_studio_preset_from_a_toml_file_works_like_a_built_in_one(tmp_path):
     ("face_names = ['a', 'a', 'b', 'c', 'd', 'e']", "face_names"),
     ("rotate = { px = 45 }", "rotate.px"),
     ("pixel_centres = 'middle'", "pixel_centres"),
+    ("crosses = 'unity'", "crosses"),
     ("colour = 'red'", "colour"),
 ])
 def test_a_bad_studio_preset_names_the_key(tmp_path, text, key):

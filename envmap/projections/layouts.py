@@ -2,14 +2,16 @@
 
 Each cell is a face placed at a (row, column) of a grid of face-sized squares,
 with its axis F, image right R and image up U given as axis codes
-(0..5 = +X -X +Y -Y +Z -Z).  The crosses are fixed by seamlessness, with the
-front cell showing +Z (the lat-long centre)::
+(0..5 = +X -X +Y -Y +Z -Z).  A cross is the preset's (its ``crosses`` table):
+with ``openexr`` (the default) it is envmap's, seamless with the front cell
+showing +Z (the lat-long centre); with the GL-table presets it is the cross
+cmft, Unity and Filament slice, the preset's stored faces as they are, in the
+program's own frame::
 
-    hcross (4:3)              vcross (3:4)
-          [up]                    [up]
-    [left][front][right][back]    [left][front][right]
-          [down]                  [down]
-                                  [back]   <- rotated 180 degrees
+    openexr hcross (4:3)        GL presets' hcross       vcross (3:4): the same
+          [+Y]                        [+Y]               rows, one column of
+    [+X] [+Z] [-X] [-Z]         [-X] [+Z] [+X] [-Z]      three; -Z under -Y,
+          [-Y]                        [-Y]               turned 180 degrees
 
 ``hstrip`` (6:1), ``vstrip`` (1:6), ``grid2x3`` (2 columns, 3 rows) and
 ``grid3x2`` (3 columns, 2 rows) hold the faces in storage order
@@ -31,14 +33,15 @@ from ..conventions import AXES
 from .presets import get_preset
 from .registry import CUBE_LAYOUTS, LAYOUTS
 
-__all__ = ["Cell", "CUBE_LAYOUTS", "CROSS_CELLS", "cells_of", "CubeTables", "cube_tables"]
+__all__ = ["Cell", "CUBE_LAYOUTS", "CROSS_LAYOUTS", "cells_of", "CubeTables", "cube_tables"]
 
 GRID_SHAPES: dict[str, tuple[int, int]] = {
     name: layout.grid for name, layout in LAYOUTS.items() if layout.grid is not None
 }
 """(rows, columns) of face-sized cells of each cube layout (from the layout registry)."""
 
-PX, NX, PY, NY, PZ, NZ = range(6)
+CROSS_LAYOUTS = ("hcross", "vcross")
+"""The cube layouts whose cells a preset places (:attr:`Preset.crosses`)."""
 
 
 @dataclass(frozen=True)
@@ -60,27 +63,6 @@ class Cell:
     up: int
 
 
-CROSS_CELLS: dict[str, tuple[Cell, ...]] = {
-    "hcross": (
-        Cell(0, 1, PY, NX, NZ),
-        Cell(1, 0, PX, PZ, PY),
-        Cell(1, 1, PZ, NX, PY),
-        Cell(1, 2, NX, NZ, PY),
-        Cell(1, 3, NZ, PX, PY),
-        Cell(2, 1, NY, NX, PZ),
-    ),
-    "vcross": (
-        Cell(0, 1, PY, NX, NZ),
-        Cell(1, 0, PX, PZ, PY),
-        Cell(1, 1, PZ, NX, PY),
-        Cell(1, 2, NX, NZ, PY),
-        Cell(2, 1, NY, NX, PZ),
-        Cell(3, 1, NZ, NX, NY),
-    ),
-}
-"""The cells of each cross; the same for every preset."""
-
-
 def cells_of(layout: str, preset: str = "openexr") -> tuple[Cell, ...]:
     """The six cells of a cube layout, in face storage order for strips and faces.
 
@@ -89,10 +71,11 @@ def cells_of(layout: str, preset: str = "openexr") -> tuple[Cell, ...]:
     layout : str
         One of :data:`CUBE_LAYOUTS`.
     preset : str
-        Face convention for strips, grids and faces (crosses ignore it).
+        Face convention: the faces' orientation, and for crosses which cell holds
+        which face and which cells are turned (the preset's cross table).
     """
-    if layout in CROSS_CELLS:
-        return CROSS_CELLS[layout]
+    if layout in CROSS_LAYOUTS:
+        return tuple(Cell(*cell) for cell in get_preset(preset).cell_axes(layout))
     axes = get_preset(preset).face_axes()
     columns = GRID_SHAPES[layout][1]        # strips and grids: storage order, row by row
     return tuple(Cell(k // columns, k % columns, *map(int, axes[k])) for k in range(6))

@@ -8,9 +8,10 @@ R and image up U, plus the matrix that takes the program's frame to envmap's
 
 Presets only concern cube faces: a lat-long, mirror ball or angular map is the
 same image in every one of these programs (each shows it in its own way, and
-that way is its frame M), and every cross is fixed by seamlessness and by its
-front face showing the lat-long centre.  A cube written with an engine's preset
-shows in that engine what the engine shows for the source lat-long itself.
+that way is its frame M).  A preset also says where its program puts the faces
+in a cross: which cell holds which face and which cells are turned
+(:data:`CROSS_TABLES`).  A cube written with an engine's preset shows in that
+engine what the engine shows for the source lat-long itself.
 """
 
 from __future__ import annotations
@@ -25,8 +26,8 @@ from ..conventions import AXES, FACE_NAMES
 from ..errors import LayoutError
 from .registry import registry_entry
 
-__all__ = ["Preset", "PRESETS", "PixelRule", "PIXEL_RULES", "get_preset", "load_preset",
-           "USER_PRESET_SUFFIX"]
+__all__ = ["Preset", "PRESETS", "PixelRule", "PIXEL_RULES", "CrossCell", "CROSS_TABLES",
+           "get_preset", "load_preset", "USER_PRESET_SUFFIX"]
 
 _AXIS = {"+x": 0, "-x": 1, "+y": 2, "-y": 3, "+z": 4, "-z": 5}
 
@@ -70,6 +71,53 @@ preset records the rule its program uses, which conversions do not apply yet."""
 
 
 @dataclass(frozen=True)
+class CrossCell:
+    """Where a cross holds one stored face.
+
+    Attributes
+    ----------
+    row, col : int
+        Position in the cross's grid of face-sized squares (rows from the top).
+    face : str
+        The face's axis in the program's frame (``"+x"``...), naming a stored face.
+    turns : int
+        Quarter turns clockwise of the stored face's image in this cell (0 to 3).
+    """
+
+    row: int
+    col: int
+    face: str
+    turns: int = 0
+
+
+CrossTable = tuple[tuple[str, tuple[CrossCell, ...]], ...]
+"""The cells of each cross layout (``hcross``, ``vcross``), as (layout, cells) pairs."""
+
+CROSS_TABLES: dict[str, CrossTable] = {
+    # the cross every GL-table program reads and writes: cmft image.cpp
+    # imageCrossFromCubemap (the diagrams "-X +Z +X -Z" and the vertical one, -Z flipped
+    # in x and y), Unity's 6-frame layout (Skybox-Panoramic.shader ToCubeCoords: face
+    # centres per layout, -Z turned for the vertical cross only), Filament's crossToCubemap
+    "gl": (
+        ("hcross", (CrossCell(0, 1, "+y"), CrossCell(1, 0, "-x"), CrossCell(1, 1, "+z"),
+                    CrossCell(1, 2, "+x"), CrossCell(1, 3, "-z"), CrossCell(2, 1, "-y"))),
+        ("vcross", (CrossCell(0, 1, "+y"), CrossCell(1, 0, "-x"), CrossCell(1, 1, "+z"),
+                    CrossCell(1, 2, "+x"), CrossCell(2, 1, "-y"), CrossCell(3, 1, "-z", 2))),
+    ),
+    # envmap's own cross of OpenEXR faces: seamless, +Z in front, the upright views of a
+    # right-handed world; +-Y (and the vertical cross's -Z) turned 180 degrees
+    "openexr": (
+        ("hcross", (CrossCell(0, 1, "+y", 2), CrossCell(1, 0, "+x"), CrossCell(1, 1, "+z"),
+                    CrossCell(1, 2, "-x"), CrossCell(1, 3, "-z"), CrossCell(2, 1, "-y", 2))),
+        ("vcross", (CrossCell(0, 1, "+y", 2), CrossCell(1, 0, "+x"), CrossCell(1, 1, "+z"),
+                    CrossCell(1, 2, "-x"), CrossCell(2, 1, "-y", 2), CrossCell(3, 1, "-z", 2))),
+    ),
+}
+"""Cross conventions, by name: every face table implies one (the GL table the ``gl``
+cross, OpenEXR's the ``openexr`` cross); a preset file may name either."""
+
+
+@dataclass(frozen=True)
 class Preset:
     """One program's cube-face convention.
 
@@ -98,6 +146,10 @@ class Preset:
         for listings; envmap converts with texel centres whatever it is.
     pixel_source : str
         Where the rule was read.
+    crosses : str
+        The key of :data:`CROSS_TABLES` giving the program's crosses.
+    cross_source : str
+        Where the cross layout was read.
     """
 
     name: str
@@ -109,6 +161,28 @@ class Preset:
     verified: str = ""
     pixel_centres: str = "centre"
     pixel_source: str = "GPU texture sampling (texel centres)"
+    crosses: str = "openexr"
+    cross_source: str = "envmap's cross (seamless, +Z in front)"
+
+    def cross_cells(self, layout: str) -> tuple[CrossCell, ...]:
+        """The six :class:`CrossCell` of ``layout`` (``hcross`` or ``vcross``)."""
+        return dict(CROSS_TABLES[self.crosses])[layout]
+
+    def cell_axes(self, layout: str) -> list[tuple[int, int, int, int, int]]:
+        """(row, col, F, R, U) of each cell of a cross, axis codes in envmap's frame.
+
+        A cell holds the stored face named by its axis, turned as the cell says.
+        """
+        matrix = np.asarray(self.to_envmap, dtype=np.float64)
+        axes = np.asarray(AXES)
+        by_axis = {face[0]: face for face in self.faces}
+        cells = []
+        for cell in self.cross_cells(layout):
+            turned = _turned(by_axis[cell.face], cell.turns, None)
+            codes = [int(np.flatnonzero((axes == matrix @ axes[_AXIS[a]]).all(axis=1))[0])
+                     for a in turned]
+            cells.append((cell.row, cell.col, codes[0], codes[1], codes[2]))
+        return cells
 
     @property
     def pixel_rule(self) -> PixelRule:
@@ -169,13 +243,17 @@ _GL_FACES: tuple[tuple[str, str, str], ...] = (
 up = -tc; faces +X -X +Y -Y +Z -Z, rows from the top."""
 
 
+_GL_CROSS_SOURCE = ("the GL programs' cross: cmft image.cpp imageCrossFromCubemap, Unity "
+                    "Skybox-Panoramic.shader's 6-frame layout")
+
+
 def _gl_preset(name: str, description: str, matrix, source: str, verified: str,
                pixels: tuple[str, str] | None = None) -> Preset:
     if pixels is None:
         pixels = ("centre", "GPU texture sampling (texel centres)")
     return Preset(name=name, description=description, faces=_GL_FACES, to_envmap=matrix,
                   source=source, verified=verified, pixel_centres=pixels[0],
-                  pixel_source=pixels[1])
+                  pixel_source=pixels[1], crosses="gl", cross_source=_GL_CROSS_SOURCE)
 
 
 _IDENTITY = ((1, 0, 0), (0, 1, 0), (0, 0, 1))
@@ -296,7 +374,8 @@ def load_preset(path: str) -> Preset:
     file tokens; ``rotate``: per stored face token, 0, 90, 180 or 270 degrees
     clockwise; ``flip``: per token, ``"horizontal"`` or ``"vertical"``;
     ``pixel_centres``: a key of :data:`PIXEL_RULES` (recorded, default
-    ``"centre"``); ``source``: where the convention comes from.
+    ``"centre"``); ``crosses``: a key of :data:`CROSS_TABLES` (default ``"openexr"``
+    for OpenEXR's faces, else ``"gl"``); ``source``: where the convention comes from.
 
     Raises
     ------
@@ -319,7 +398,7 @@ def load_preset(path: str) -> Preset:
     except (OSError, tomllib.TOMLDecodeError) as error:
         raise LayoutError(f"{path}: cannot read preset: {error}") from None
     known = {"name", "description", "faces", "matrix", "face_names", "rotate", "flip", "source",
-             "pixel_centres"}
+             "pixel_centres", "crosses"}
     for key in data:
         if key not in known:
             raise fail(key, f"one of {', '.join(sorted(known))}", key)
@@ -352,6 +431,9 @@ def load_preset(path: str) -> Preset:
     pixel_centres = data.get("pixel_centres", "centre")
     if pixel_centres not in PIXEL_RULES:
         raise fail("pixel_centres", "one of " + ", ".join(PIXEL_RULES), pixel_centres)
+    crosses = data.get("crosses", "openexr" if faces_value == "openexr" else "gl")
+    if crosses not in CROSS_TABLES:
+        raise fail("crosses", "one of " + ", ".join(CROSS_TABLES), crosses)
     turned = list(faces)
     for key, table, allowed in (("rotate", data.get("rotate", {}), tuple(_ROTATIONS)),
                                 ("flip", data.get("flip", {}), ("horizontal", "vertical"))):
@@ -375,7 +457,8 @@ def load_preset(path: str) -> Preset:
                         (float(row[0]), float(row[1]), float(row[2])) for row in matrix),
                     face_names=tuple(face_names), source=str(data.get("source", path)),
                     verified="user preset (not verified by envmap)",
-                    pixel_centres=pixel_centres, pixel_source=f"{path} (pixel_centres)")
+                    pixel_centres=pixel_centres, pixel_source=f"{path} (pixel_centres)",
+                    crosses=crosses, cross_source=f"{path} (crosses)")
     seen = sorted(int(axis) for axis in preset.face_axes()[:, 0])
     if seen != list(range(6)):
         raise fail("faces", "the six faces looking along six different axes", faces_value)
