@@ -385,8 +385,35 @@ def test_the_surface_kernel_equals_its_numpy_reference(repo_root, ortho):
     assert len(got.index) > 500
     for name in ("index", "obj", "sign"):
         np.testing.assert_array_equal(getattr(got, name), getattr(expected, name))
-    for name in ("t", "position", "normal", "geometric", "uv", "duv_dx", "duv_dy", "tangent"):
+    for name in ("t", "position", "normal", "geometric", "uv", "duv_dx", "duv_dy", "tangent",
+                 "view", "origin_y"):
         np.testing.assert_allclose(getattr(got, name), getattr(expected, name), rtol=0, atol=1e-9)
+    # the view vectors lead back to where the rays start: the eye, or the orthographic plane
+    back = got.position + got.t[:, None] * got.view
+    if ortho is None:
+        np.testing.assert_allclose(back, np.broadcast_to(camera.eye, back.shape), atol=1e-9)
+    else:
+        np.testing.assert_allclose((back - camera.eye) @ np.asarray(camera.forward), 0.0, atol=1e-9)
+    np.testing.assert_allclose(got.origin_y, back[:, 1], atol=1e-9)
+
+
+def test_the_surface_points_keep_only_the_samples_asked_for(repo_root):
+    from envmap.lookdev.geometry import merge, surface_hits
+    from envmap.render.camera import Camera
+    from envmap.render.mesh import load_mesh
+
+    mesh = load_mesh(repo_root / KNOT)
+    geometry = merge([Part(mesh.vertices, mesh.faces, mesh.normals,
+                           np.zeros((len(mesh.vertices), 2)))], tangents=False)
+    camera = Camera.look_at((0.5, 1.0, 4.0), (0.0, 0.0, 0.0), (0.0, 1.0, 0.0),
+                            resolution=(64, 48))
+    every = surface_hits(geometry, camera, 2)
+    keep = np.random.default_rng(3).random(64 * 48 * 4) < 0.5
+    some = surface_hits(geometry, camera, 2, keep=keep)
+    chosen = keep[every.index]
+    assert 0 < len(some.index) < len(every.index)
+    np.testing.assert_array_equal(some.index, every.index[chosen])
+    np.testing.assert_array_equal(some.position, every.position[chosen])
 
 
 @pytest.mark.parametrize("background", ["env", "transparent", "0.2,0.3,0.4"])

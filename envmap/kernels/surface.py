@@ -33,8 +33,10 @@ POINT_X, POINT_NORMAL, POINT_GEOMETRIC, POINT_UV, POINT_DX, POINT_DY = 0, 3, 6, 
 turned towards the ray's origin), texture coordinates, their change to the next sample right
 and below;"""
 POINT_T, POINT_B = 15, 16
-"""the distance along the unit ray, and the barycentrics (b1, b2) of vertices 1 and 2."""
-POINT_SIZE = 18
+"""the distance along the unit ray, and the barycentrics (b1, b2) of vertices 1 and 2;"""
+POINT_VIEW, POINT_ORIGIN_Y = 18, 21
+"""the unit vector from the point back along the ray, and the height of the ray's origin."""
+POINT_SIZE = 22
 """Length of a row of ``out``."""
 
 
@@ -154,3 +156,7 @@ def surface_points(index, ids, camera, vertices, faces, normals, texcoords, deri
         out[n, POINT_T] = t
         out[n, POINT_B] = b1
         out[n, POINT_B + 1] = b2
+        out[n, POINT_VIEW] = -dirx
+        out[n, POINT_VIEW + 1] = -diry
+        out[n, POINT_VIEW + 2] = -dirz
+        out[n, POINT_ORIGIN_Y] = oy

@@ -578,14 +578,6 @@ def _threads() -> int:
     return int(get_num_threads())
 
 
-def _hit_origins(camera: Camera, points: F64, t: F64) -> F64:
-    """(N, 3) where the rays reaching ``points`` after ``t`` left: the eye, or for an
-    orthographic camera the point ``t`` back along the view."""
-    if camera.perspective:
-        return np.broadcast_to(camera.eye, points.shape)
-    return points - t[:, None] * camera.forward
-
-
 def _sees_plane(camera: Camera, height: float) -> bool:
     """Whether some ray of the view meets the plane y = ``height`` from above.
 
@@ -676,26 +668,23 @@ def draw(prepared: Prepared, camera: Camera, supersample: int = 1, background: A
     if plane_seen:
         # a hit below the ground plane is hidden by the ground (the ray crosses the plane on
         # its way down to it)
-        found = np.flatnonzero(surface != SURFACE_NONE)
         if rays is not None:
+            found = np.flatnonzero(surface != SURFACE_NONE)
             origins = rays.origins[found]
             points = origins + t[found, None] * rays.directions[found]
-        else:                                     # meshes only: their points are known
-            points = (hits.position[in_front] if hits is not None and in_front is not None
-                      else np.zeros((0, 3)))
-            origins = _hit_origins(camera, points, t[found])
-        hidden = (origins[:, 1] > height) & (points[:, 1] < height)
-        t[found[hidden]] = np.inf
-        surface[found[hidden]] = SURFACE_NONE
+            hidden = found[(origins[:, 1] > height) & (points[:, 1] < height)]
+        elif hits is not None:                    # meshes only: their points are known
+            hidden = hits.index[(hits.origin_y > height) & (hits.position[:, 1] < height)]
+        else:
+            hidden = np.zeros(0, np.int64)
+        t[hidden] = np.inf
+        surface[hidden] = SURFACE_NONE
 
     tick = time.perf_counter()
     if hits is not None:
         visible = surface[hits.index] == SURFACE_MESH
         everything = bool(visible.all())
-        points = hits.position if everything else hits.position[visible]
-        distance = hits.t if everything else hits.t[visible]
-        view = _hit_origins(camera, points, distance) - points
-        view /= distance[:, None]
+        view = hits.view if everything else hits.view[visible]
         hit_colour[hits.index if everything else hits.index[visible]] = _shade_objects(
             prepared, hits, visible, view)
     timings["shade"] = time.perf_counter() - tick
@@ -793,14 +782,14 @@ def _mirror_objects(prepared: Prepared, camera: Camera, k: int, surface: NDArray
     geometry = prepared.mirror_geometry()
     if geometry is None:
         return None
-    hits = surface_hits(geometry, camera, k, derivatives=any(prepared.textures))
-    height = prepared.ground_height
-    origins = _hit_origins(camera, hits.position, hits.t)
+    hits = surface_hits(geometry, camera, k, derivatives=any(prepared.textures),
+                        keep=surface == SURFACE_NONE)
     # the mirrored points lie below the plane: a ray from above reaches them through the ground
-    select = (surface[hits.index] == SURFACE_NONE) & (origins[:, 1] > height) & (hits.t > 0)
+    select = (hits.origin_y > prepared.ground_height) & (hits.t > 0)
     if select.any():
-        where = hits.index[select]
-        view = (origins[select] - hits.position[select]) / hits.t[select, None]
+        everything = bool(select.all())
+        where = hits.index if everything else hits.index[select]
+        view = hits.view if everything else hits.view[select]
         mirror_colour[where] = _shade_objects(prepared, hits, select, view, reflect=True)
         mirror_hit[where] = True
     return hits

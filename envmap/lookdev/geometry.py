@@ -321,6 +321,10 @@ class SurfaceHits:
         both turned to face the ray's origin.
     uv, duv_dx, duv_dy : (N, 2) float64
         Texture coordinates and their change to the next sample right and down.
+    view : (N, 3) float64
+        Unit vector from the point back along the ray (towards the eye).
+    origin_y : (N,) float64
+        Height of the ray's origin (the eye's, or an orthographic ray's start).
     tangent : (N, 3) float64 or None
         Unit tangent orthogonal to ``normal`` (bitangent = sign * normal x tangent).
     sign : (N,) float64 or None
@@ -335,6 +339,8 @@ class SurfaceHits:
     uv: F64
     duv_dx: F64
     duv_dy: F64
+    view: F64
+    origin_y: F64
     tangent: F64 | None = None
     sign: F64 | None = None
 
@@ -392,7 +398,8 @@ def _tangent_frames(frames: F64, weights: F64, normal: F64, facing: F64) -> tupl
 
 
 def surface_hits(geometry: Geometry, camera: Camera, k: int, rays: Rays | None = None, *,
-                 derivatives: bool = True) -> SurfaceHits:
+                 derivatives: bool = True, keep: NDArray[np.bool_] | None = None
+                 ) -> SurfaceHits:
     """Rasterize ``geometry`` and describe the surface point of every covered sample.
 
     The points come from :func:`envmap.kernels.surface.surface_points`
@@ -411,6 +418,10 @@ def surface_hits(geometry: Geometry, camera: Camera, k: int, rays: Rays | None =
     derivatives : bool
         Compute the texture coordinates' derivatives (zeros otherwise: only
         textures read them).
+    keep : (H k * W k,) bool, optional
+        Only the samples marked here are described (the others are left out
+        as if uncovered): the mirror pass needs no point where an object is
+        seen directly.
 
     Returns
     -------
@@ -420,7 +431,10 @@ def surface_hits(geometry: Geometry, camera: Camera, k: int, rays: Rays | None =
 
     mesh = geometry.mesh
     ids = triangle_ids(mesh, camera, k).reshape(-1)
-    index = np.flatnonzero(ids >= 0)
+    covered = ids >= 0
+    if keep is not None:
+        covered &= keep
+    index = np.flatnonzero(covered)
     out = np.empty((len(index), kernel.POINT_SIZE))
     kernel.surface_points(index, ids, camera_parameters(camera, k), mesh.vertices, mesh.faces,
                           mesh.normals, geometry.texcoords, derivatives, out)
@@ -443,7 +457,7 @@ def surface_hits(geometry: Geometry, camera: Camera, k: int, rays: Rays | None =
     return SurfaceHits(index, geometry.face_object[face], out[:, kernel.POINT_T],
                        part(kernel.POINT_X, 3), normal, part(kernel.POINT_GEOMETRIC, 3),
                        part(kernel.POINT_UV, 2), part(kernel.POINT_DX, 2), part(kernel.POINT_DY, 2),
-                       tangent, sign)
+                       part(kernel.POINT_VIEW, 3), out[:, kernel.POINT_ORIGIN_Y], tangent, sign)
 
 
 def surface_hits_reference(geometry: Geometry, camera: Camera, k: int, rays: Rays | None = None
@@ -497,4 +511,5 @@ def surface_hits_reference(geometry: Geometry, camera: Camera, k: int, rays: Ray
         tangent, sign = _tangent_frames(geometry.tangents[corners], weights, normal, facing[:, 0])
     position = origins + t[:, None] * directions
     return SurfaceHits(index, geometry.face_object[face], t, position, normal, geometric, uv,
-                       derivatives[0], derivatives[1], tangent, sign)
+                       derivatives[0], derivatives[1], -directions, origins[:, 1].copy(),
+                       tangent, sign)
