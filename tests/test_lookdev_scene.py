@@ -496,3 +496,16 @@ def test_a_frame_too_big_for_memory_is_refused_before_the_scene_is_prepared(repo
     monkeypatch.setattr(frame, "prepare", prepare)
     with pytest.raises(ResourceError, match="60000x60000"):
         frame.render_scene(scene, resolution=(60000, 60000), supersample=4)
+
+
+@pytest.mark.parametrize("k", [1, 2, 3, 4])
+def test_shadow_texel_coverage_is_the_mean_of_its_raster_samples(k):
+    from envmap.lookdev.ground import _coverage
+
+    size = 7
+    ids = np.where(np.random.default_rng(k).random((size * k, size * k)) < 0.4, 3, -1)
+    expected = np.zeros((size, size))
+    for i in range(size):
+        for j in range(size):
+            expected[i, j] = np.mean(ids[i * k:(i + 1) * k, j * k:(j + 1) * k] >= 0)
+    np.testing.assert_array_equal(_coverage(ids.astype(np.int32), size, k), expected)

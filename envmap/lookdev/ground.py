@@ -263,20 +263,36 @@ def _card_occlusion(card: Card, direction: F64, height: float, x0: float, z0: fl
     np.maximum(block, blocked.reshape(block.shape), out=block)
 
 
-def _flat_mesh(vertices: F64, faces: NDArray[np.int64], normals: F64) -> Mesh:
+def _flat_mesh(vertices: F64, faces: NDArray[np.int64], normals: F64,
+               used: NDArray[np.int64]) -> Mesh:
     """The flattened casters as a Mesh for the raster pass, without :meth:`Mesh.from_arrays`.
 
     Its cleaning (degenerate faces, windings, normals) is not needed here:
     faces edge-on to the light were left out, both windings are drawn, and
     normals are not read; only the unit frame is made (box centre, sphere
-    radius), which the rasterizer works in.
+    radius) from the vertices ``used`` by the casters' faces, which the
+    rasterizer works in.
     """
-    used = vertices[np.unique(faces)]
-    low, high = used.min(axis=0), used.max(axis=0)
+    points = vertices[used]
+    low, high = points.min(axis=0), points.max(axis=0)
     centre = 0.5 * (low + high)
-    radius = max(float(np.max(np.linalg.norm(used - centre, axis=1))), 1e-300)
+    radius = max(float(np.max(np.linalg.norm(points - centre, axis=1))), 1e-300)
     return Mesh(vertices, faces, normals, (vertices - centre) / radius, 1.0, centre, radius,
                 True, "shadow pass")
+
+
+def _coverage(ids: NDArray[np.int32], size: int, k: int) -> F64:
+    """(size, size) fraction of each texel's k x k raster samples that a triangle covers.
+
+    The k rows of a texel are added first (whole rows at once), then the k
+    columns by strided slices: NumPy's reduction over a short innermost axis
+    costs ten times as much.
+    """
+    rows = (ids >= 0).view(np.uint8).reshape(size, k, size * k).sum(axis=1, dtype=np.uint16)
+    counts = rows[:, 0::k].copy()
+    for j in range(1, k):
+        counts += rows[:, j::k]
+    return counts / float(k * k)
 
 
 def shadow_map(parts: Sequence[Part], height: float, directions: F64, *,
@@ -327,6 +343,7 @@ def shadow_map(parts: Sequence[Part], height: float, directions: F64, *,
         faces = np.concatenate([p.faces + offsets[i] for i, p in enumerate(parts)])
         up = np.zeros_like(vertices)
         up[:, 1] = 1.0
+        used = np.unique(faces)
     occlusion = np.zeros((size, size), np.float64)
     for direction in directions:
         this = np.zeros((size, size), np.float64)
@@ -336,9 +353,8 @@ def shadow_map(parts: Sequence[Part], height: float, directions: F64, *,
                             flat[faces[:, 2]] - flat[faces[:, 0]])
             keep = np.abs(area[:, 1]) > 1e-18 * extent * extent    # edge-on to the light: nothing
             if keep.any():
-                ids = triangle_ids(_flat_mesh(flat, faces[keep], up), camera, k)
-                counts = (ids >= 0).view(np.uint8).reshape(size, k, size, k)
-                this += counts.sum(axis=(1, 3), dtype=np.uint16) / float(k * k)
+                ids = triangle_ids(_flat_mesh(flat, faces[keep], up, used), camera, k)
+                this += _coverage(ids, size, k)
         for card in cards:
             _card_occlusion(card, direction, height, x0, z0, texel, size, this)
         occlusion += this
