@@ -311,9 +311,10 @@ def run(
         executor = _executor(jobs, scheduler, threads)
         interrupted = False
         try:
+            computed: dict[tuple[int, bool], Any] = {}
             for name, spec in tables.items():
                 tracker.start(name)
-                made = _make_dfg(spec, name, outdir_abs, book, force, dry_run)
+                made = _make_dfg(spec, name, outdir_abs, book, force, dry_run, computed)
                 shared.append(made)
                 if not dry_run:
                     book.shared[name] = made
@@ -424,13 +425,13 @@ def _dfg_tables(recipe: Recipe) -> dict[str, IblSpec]:
     return tables
 
 
-_DFG_CACHE: dict[tuple[int, bool], Any] = {}
-"""DFG tables computed in this process, by (size, multiscatter): every file of a run reuses one."""
-
-
 def _make_dfg(spec: IblSpec, name: str, outdir: str, book: Manifest, force: bool,
-              dry_run: bool) -> OutputRecord:
-    """Write (or keep, when up to date) one DFG table; failures become a record."""
+              dry_run: bool, computed: dict[tuple[int, bool], Any]) -> OutputRecord:
+    """Write (or keep, when up to date) one DFG table; failures become a record.
+
+    ``computed`` holds the tables this run has computed, by (size,
+    multiscatter): files that differ only in row order share one.
+    """
     from envmap.errors import EnvmapError
     from envmap.ibl.output import write_dfg
 
@@ -451,16 +452,15 @@ def _make_dfg(spec: IblSpec, name: str, outdir: str, book: Manifest, force: bool
         target = safe_target(Path(outdir), name)
         clock = time.perf_counter()
         cache_key = (options.dfg_size, options.multiscatter)
-        if cache_key not in _DFG_CACHE:
+        if cache_key not in computed:
             from envmap.ibl import dfg_table
 
-            _DFG_CACHE.clear()  # keep one: a batch rarely asks for two sizes
-            _DFG_CACHE[cache_key] = dfg_table(options.dfg_size, options.multiscatter)
+            computed[cache_key] = dfg_table(options.dfg_size, options.multiscatter)
         timings["compute"] = time.perf_counter() - clock
         clock = time.perf_counter()
         target.parent.mkdir(parents=True, exist_ok=True)
         write_dfg(options.dfg_size, options.multiscatter, options.preset or "openexr", target,
-                  overwrite=True, table=_DFG_CACHE[cache_key])
+                  overwrite=True, table=computed[cache_key])
         timings["write"] = time.perf_counter() - clock
     except (EnvmapError, OSError) as error:
         text = " ".join(str(error).split()) or type(error).__name__
