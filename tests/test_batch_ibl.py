@@ -251,7 +251,7 @@ def test_ibl_names_that_collide_across_inputs_stop_the_batch(maps, tmp_path):
     (maps / "deep").mkdir()
     shutil.copy(maps / "sky.exr", maps / "deep" / "sky.exr")
     recipe = {"ibl": [{"only": ["sh"], "name": "{stem}_{output}.{ext}"}]}
-    with pytest.raises(pipeline.PipelineError, match="would both write 'sky_ibl.json'"):
+    with pytest.raises(pipeline.PipelineError, match=r"would both write 'sky_ibl\.json'"):
         pipeline.run(recipe, [maps, maps / "deep"], tmp_path / "out")
     recipe = {"ibl": [{"only": ["dfg"], "dfg_name": "sky.exr", "dfg_size": 4}]}
     with pytest.raises(pipeline.PipelineError, match="would overwrite the input"):
