@@ -204,6 +204,25 @@ def test_convert_and_reading_a_ply_do_not_import_trimesh(tmp_path):
     assert run_python(code) == "[]"
 
 
+
+def test_a_convert_imports_no_scipy_and_numbas_blas_functions_still_work(tmp_path):
+    # numba's BLAS probe imports SciPy's linear algebra at start-up; envmap hides SciPy
+    # from that probe. A conversion must then run without SciPy, and afterwards SciPy must
+    # import and numba's np.dot (which needs it) and np.convolve (which took its loop
+    # version) must still give the right numbers.
+    code = ("import sys\nfrom envmap_cli.main import cli\n"
+            f"args = ['convert', {str(SKY)!r}, {str(tmp_path / 'out.exr')!r}, '--to', 'hcross',"
+            " '--size', '8', '--quality', 'fast']\n"
+            "try:\n    cli(args, prog_name='envmap')\nexcept SystemExit as e:\n"
+            "    assert not e.code, e.code\n"
+            "loaded = 'scipy' in sys.modules\n"
+            "import numba, numpy as np\n"
+            "dot = numba.njit(lambda a, b: np.dot(a, b))\n"
+            "conv = numba.njit(lambda a, b: np.convolve(a, b))\n"
+            "a, b = np.arange(1.0, 4.0), np.array([2.0, -1.0, 0.5])\n"
+            "print(loaded, dot(a, b), conv(a, b).tolist())")
+    assert run_python(code) == "False 1.5 [2.0, 3.0, 4.5, -2.0, 1.5]"
+
 # --- the PLY reader ---------------------------------------------------------------------
 
 

@@ -83,9 +83,39 @@ def choose_cache_dir(environ: MutableMapping[str, str] = os.environ,
     return chosen
 
 
+def import_numba() -> Any:
+    """Import numba and its array functions without their SciPy probe.
+
+    When numba's array functions are first loaded (at import here, or at a
+    process's first kernel call otherwise) they import SciPy's linear algebra
+    only to learn whether ``np.convolve`` and ``np.correlate`` may call BLAS:
+    0.2-0.3 s of every process start (benchmarks/startup.py), for functions no
+    envmap kernel uses.  With SciPy hidden for that one import, numba takes its
+    loop version of those two; ``np.dot`` and ``np.linalg`` still find SciPy
+    when a kernel that uses them is compiled.  Nothing changes when SciPy is
+    already imported.
+
+    Returns
+    -------
+    module
+        numba.
+    """
+    modules: MutableMapping[str, Any] = sys.modules
+    hide = "scipy" not in modules
+    if hide:
+        modules["scipy"] = None                   # an import of SciPy now raises ImportError
+    try:
+        import numba
+        import numba.np.arraymath  # loaded now, while SciPy is hidden
+    finally:
+        if hide and modules.get("scipy", 0) is None:
+            del modules["scipy"]
+    return numba
+
+
 choose_cache_dir()
 
-import numba  # noqa: E402 - after the cache directory is chosen
+numba = import_numba()
 
 F = TypeVar("F", bound=Callable[..., Any])
 
