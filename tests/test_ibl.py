@@ -321,6 +321,53 @@ def test_gather_kernel_at_level_zero_matches_the_seamless_sampler():
     np.testing.assert_allclose(out, want, rtol=2e-3)
 
 
+@pytest.mark.parametrize("channels", [1, 3, 5])
+def test_gather_kernel_reads_each_sample_at_its_level_as_the_reference(channels):
+    """Every lane count (1, 3, and 5 = one pass of 4 and one of 1), samples over every level."""
+    rng = np.random.default_rng(7)
+    dirs, _ = envmap.texel_directions("latlong", 128)
+    base = 1.0 + 0.5 * dirs[..., 1:2] + 0.2 * dirs[..., 0:1]
+    pixels = base * (1.0 + 0.3 * rng.random(dirs.shape[:2] + (channels,)))
+    env = envmap.EnvironmentMap.from_array(pixels.astype(np.float32), "latlong")
+    split = specular_module.prepared_split(env, "balanced")
+    table = specular_module.ggx_samples(0.5, 64, 0.0)       # levels 2 .. 5 of a 32^2 cube
+    out_dirs = cube_directions(4, "openexr")
+    from envmap.kernels.ibl import prefilter_gather
+
+    pyramid = split.pyramid
+    tables = split.cube.projection.tables(split.cube.image.shape[:2])
+    out = np.zeros((out_dirs.shape[0], channels))
+    prefilter_gather(pyramid.levels, pyramid.offsets, pyramid.sizes, tables.basis,
+                     tables.axis_cell, out_dirs, table, True, out)
+    want = reference.prefilter_reference(pyramid, tables.basis, tables.axis_cell, out_dirs,
+                                         table, True)
+    np.testing.assert_allclose(out, want, rtol=1e-5)
+
+
+@pytest.mark.parametrize("channels, normalise", [(1, True), (3, False), (5, True)])
+def test_ggx_sums_kernel_matches_its_numpy_reference(channels, normalise):
+    from envmap.kernels.ibl import GGX_LOBE, ggx_sums, lobe_sums
+
+    rng = np.random.default_rng(3)
+    out_dirs = rng.normal(size=(40, 3))
+    out_dirs /= np.linalg.norm(out_dirs, axis=1, keepdims=True)
+    src_dirs = rng.normal(size=(300, 3))
+    src_dirs /= np.linalg.norm(src_dirs, axis=1, keepdims=True)
+    values = rng.random((300, channels))
+    omega = rng.random(300) * 0.04
+    alpha = 0.2
+    lanes = np.zeros((-(-channels // 4) * 4, 300))
+    lanes[:channels] = values.T
+    out = np.zeros((40, channels))
+    ggx_sums(out_dirs, np.vstack([src_dirs.T, omega[None]]), lanes, alpha, normalise, out)
+    want = reference.ggx_sums_reference(out_dirs, src_dirs, values, omega, alpha, normalise)
+    np.testing.assert_allclose(out, want, rtol=1e-10)
+    if normalise:                                   # the same lobe as the exact mode's kernel
+        exact = np.zeros_like(out)
+        lobe_sums(out_dirs, src_dirs, values, omega, alpha, GGX_LOBE, exact)
+        np.testing.assert_allclose(out, exact, rtol=1e-10)
+
+
 @pytest.fixture(scope="module")
 def sunny():
     env = sunny_map(512)

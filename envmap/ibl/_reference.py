@@ -4,7 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["lobe_sums_reference", "prefilter_level0_reference", "dfg_reference"]
+__all__ = ["lobe_sums_reference", "ggx_sums_reference", "prefilter_level0_reference",
+           "prefilter_reference", "dfg_reference"]
 
 
 def lobe_sums_reference(out_dirs: np.ndarray, src_dirs: np.ndarray, values: np.ndarray,
@@ -19,6 +20,23 @@ def lobe_sums_reference(out_dirs: np.ndarray, src_dirs: np.ndarray, values: np.n
     d = a2 / (np.pi * ((a2 - 1.0) * cos_h2 + 1.0) ** 2)
     weights = d * positive * omega
     return weights @ values / weights.sum(axis=1, keepdims=True)
+
+
+def ggx_sums_reference(out_dirs: np.ndarray, src_dirs: np.ndarray, values: np.ndarray,
+                       omega: np.ndarray, alpha: float, normalise: bool) -> np.ndarray:
+    """(N, C) float64: :func:`~envmap.kernels.ibl.ggx_sums`, from D(h) with h itself.
+
+    h = normalize(r + l) is formed and D(r.h) evaluated as defined, so this
+    shares nothing with the kernel's rewritten weight but the definition.
+    """
+    h = out_dirs[:, None, :] + src_dirs[None, :, :]                        # (N, M, 3)
+    norm = np.linalg.norm(h, axis=-1)
+    cos_h = np.einsum("nj,nmj->nm", out_dirs, h) / np.maximum(norm, 1e-300)
+    a2 = alpha * alpha
+    d = a2 / (np.pi * ((a2 - 1.0) * cos_h ** 2 + 1.0) ** 2)
+    weights = d * np.maximum(out_dirs @ src_dirs.T, 0.0) * omega
+    sums = weights @ values
+    return sums / weights.sum(axis=1, keepdims=True) if normalise else sums
 
 
 def _frame(r: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -50,6 +68,58 @@ def prefilter_level0_reference(env, out_dirs: np.ndarray, samples: np.ndarray,
              + out_dirs[:, None] * samples[None, :, 2, None])
     values = sample(env, light).astype(np.float64)                       # (N, S, C)
     weights = samples[:, 3]
+    return (values * weights[None, :, None]).sum(axis=1) / weights.sum()
+
+
+def prefilter_reference(pyramid, basis: np.ndarray, axis_cell: np.ndarray,
+                        out_dirs: np.ndarray, samples: np.ndarray, jitter: bool) -> np.ndarray:
+    """(N, C): :func:`~envmap.kernels.ibl.prefilter_gather`, vectorised over every sample.
+
+    ``pyramid`` is the :class:`~envmap.ibl.specular.BorderedPyramid` the kernel
+    reads.  A sample's level is ``samples[:, 4] + log2(s0 / 2) - 1.5 log2(m)``
+    (m its largest |component|, ``np.log2``) clamped to the chain and
+    rounded to the nearest; its face is that of its largest component and it
+    is read bilinearly from that level's bordered face.
+    """
+    golden = 0.6180339887498949
+    n = np.arange(out_dirs.shape[0])
+    turn = 2.0 * np.pi * ((n * golden) % 1.0) if jitter else np.zeros(out_dirs.shape[0])
+    cos_t, sin_t = np.cos(turn)[:, None], np.sin(turn)[:, None]
+    u = samples[None, :, 0] * cos_t - samples[None, :, 1] * sin_t       # (N, S)
+    v = samples[None, :, 0] * sin_t + samples[None, :, 1] * cos_t
+    t, s = _frame(out_dirs)
+    light = (t[:, None] * u[..., None] + s[:, None] * v[..., None]
+             + out_dirs[:, None] * samples[None, :, 2, None]).reshape(-1, 3)
+    sizes = np.asarray(pyramid.sizes)
+    lod = (np.broadcast_to(samples[None, :, 4], (out_dirs.shape[0], samples.shape[0])).ravel()
+           + np.log2(sizes[0] / 2.0) - 1.5 * np.log2(np.abs(light).max(axis=1)))
+    level = np.floor(np.clip(lod, 0, sizes.size - 1) + 0.5).astype(np.int64)
+    axis = np.argmax(np.abs(light), axis=1)
+    negative = light[np.arange(light.shape[0]), axis] < 0
+    face = np.asarray(axis_cell)[2 * axis + negative]
+    frame = np.asarray(basis)[face]                                        # (K, 3, 3)
+    along = np.einsum("kj,kj->k", light, frame[:, 0])
+    fu = 0.5 * (np.einsum("kj,kj->k", light, frame[:, 1]) / along + 1.0)
+    fv = 0.5 * (-np.einsum("kj,kj->k", light, frame[:, 2]) / along + 1.0)
+    channels = pyramid.levels.size // int(np.sum(6 * (sizes + 2) ** 2))
+    values = np.zeros((light.shape[0], channels))
+    for k in np.unique(level):
+        pick = level == k
+        size = int(sizes[k])
+        edge = size + 2
+        start = int(pyramid.offsets[k])
+        grid = pyramid.levels[start:start + 6 * edge * edge * channels].reshape(
+            6, edge, edge, channels).astype(np.float64)
+        x = fu[pick] * size + 0.5
+        y = fv[pick] * size + 0.5
+        i0 = np.minimum(np.floor(x).astype(np.int64), size)
+        j0 = np.minimum(np.floor(y).astype(np.int64), size)
+        fx, fy = (x - i0)[:, None], (y - j0)[:, None]
+        f = face[pick]
+        values[pick] = ((1 - fx) * (1 - fy) * grid[f, j0, i0] + fx * (1 - fy) * grid[f, j0, i0 + 1]
+                        + (1 - fx) * fy * grid[f, j0 + 1, i0] + fx * fy * grid[f, j0 + 1, i0 + 1])
+    weights = samples[:, 3]
+    values = values.reshape(out_dirs.shape[0], samples.shape[0], channels)
     return (values * weights[None, :, None]).sum(axis=1) / weights.sum()
 
 

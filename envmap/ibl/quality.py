@@ -33,12 +33,14 @@ class IblQuality:
         (0: every source texel).
     sum_pairs : float
         A blurred level is summed exactly over a mip of the source (instead
-        of sampled) when (output texels) x (mip texels) is at most this.
+        of sampled) when (output texels) x (mip texels) is at most this, or
+        when the sums cost less time than the samples would.
     lod_bias : float
         Added to each sample's mip level: 0.5 log2 K of Krivanek & Colbert's
         footprint factor K (Filament and Babylon use K = 4, bias 1; measured
-        here against the exact mode, K = 1/2 gives the least error: a larger
-        K blurs the lobe, a smaller one brings back noise).
+        here against the exact mode with each sample read at the nearest
+        level, K = 1/4 gives the least error at 256 and 1024 samples: a
+        larger K blurs the lobe, a smaller one brings back noise).
     description : str
     """
 
@@ -55,9 +57,9 @@ IBL_QUALITY: dict[str, IblQuality] = {
     level.name: level for level in (
         IblQuality("fast", "fast", 64, 16, 1e7, 0.0,
                    "64 GGX samples a texel, irradiance from a 16x16-face cube: previews"),
-        IblQuality("balanced", "fast", 256, 32, 5e7, -0.5,
+        IblQuality("balanced", "fast", 256, 32, 1e9, -1.0,
                    "256 GGX samples a texel, irradiance from a 32x32-face cube: the default"),
-        IblQuality("best", "balanced", 1024, 64, 2e8, -0.5,
+        IblQuality("best", "balanced", 1024, 64, 1e9, -1.0,
                    "1024 GGX samples a texel, irradiance from a 64x64-face cube: final assets"),
         IblQuality("exact", "best", 0, 0, 0.0, 0.0,
                    "float64 sums over every source texel (small sizes only): the reference"),

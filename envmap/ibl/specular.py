@@ -58,8 +58,11 @@ MIN_SUM_FACE = 16
 SMALLEST_FACE = 8
 """The default chain stops at 8 x 8 faces (Filament stops at 16)."""
 
-NS_PER_GGX_SAMPLE = 60.0
-"""Serial cost of one importance sample (trilinear, two levels; measured 40-70 ns)."""
+NS_PER_GGX_SAMPLE = 45.0
+"""Serial cost of one importance sample (one bilinear read; measured 40-50 ns)."""
+
+NS_PER_GGX_PAIR = 0.7
+"""Serial cost of one (output, source texel) pair of the GGX sums (measured 0.6-0.8 ns)."""
 
 _SOURCES: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
 
@@ -364,34 +367,48 @@ def _mip_face(roughness: float, source_face: int) -> int:
     return min(face, source_face)
 
 
+def _lanes(values: np.ndarray) -> np.ndarray:
+    """(G, M) float64: (M, C) values channel by channel, zero rows up to a multiple of 4."""
+    from ..kernels.ibl import LANES
+
+    rows = -(-values.shape[1] // LANES) * LANES
+    out = np.zeros((rows, values.shape[0]), dtype=np.float64)
+    out[:values.shape[1]] = values.T
+    return out
+
+
+def _sources(dirs: np.ndarray, omega: np.ndarray) -> np.ndarray:
+    """(4, M) float64: rows x, y, z of ``dirs`` (M, 3) and the solid angles ``omega`` (M,)."""
+    return np.ascontiguousarray(np.vstack([np.asarray(dirs, np.float64).T,
+                                           np.asarray(omega, np.float64)[None]]))
+
+
 def _summed(split: Split, dirs: np.ndarray, roughness: float, face: int) -> np.ndarray:
     """LD by exact sums over every texel of the clamped cube's mip of edge ``face``,
     plus the bright remainder summed at full resolution."""
-    from ..kernels.ibl import GGX_LOBE, lobe_sums
+    from ..kernels.ibl import ggx_sums
     from ..kernels.jit import threads_for
 
     small = split.chain[split.cube.size.bit_length() - face.bit_length()]
-    src_dirs = cube_directions(face, "openexr")
-    omega = cube_texel_solid_angles(face)
-    omega = np.ascontiguousarray(np.broadcast_to(omega, (6, face, face)).reshape(-1),
-                                 dtype=np.float64)
-    values = np.ascontiguousarray(small.reshape(-1, small.shape[-1]), dtype=np.float64)
-    out = np.zeros((dirs.shape[0], values.shape[1]), dtype=np.float64)
-    with threads_for(float(dirs.shape[0]) * src_dirs.shape[0] * 4.0):
-        lobe_sums(dirs, src_dirs, values, omega, float(roughness) ** 2, GGX_LOBE, out)
+    omega = np.broadcast_to(cube_texel_solid_angles(face), (6, face, face)).reshape(-1)
+    sources = _sources(cube_directions(face, "openexr"), omega)
+    values = _lanes(small.reshape(-1, small.shape[-1]).astype(np.float64))
+    out = np.zeros((dirs.shape[0], small.shape[-1]), dtype=np.float64)
+    with threads_for(float(dirs.shape[0]) * sources.shape[1] * NS_PER_GGX_PAIR):
+        ggx_sums(dirs, sources, values, float(roughness) ** 2, True, out)
     return out + _bright_sums(split, dirs, roughness)
 
 
 def _bright_sums(split: Split, dirs: np.ndarray, roughness: float) -> np.ndarray:
     """The bright remainder's share of LD: its exact sum over the lobe's integral."""
-    from ..kernels.ibl import GGX_SUM_LOBE, lobe_sums
+    from ..kernels.ibl import ggx_sums
     from ..kernels.jit import threads_for
 
     extra = np.zeros((dirs.shape[0], split.values.shape[1]), dtype=np.float64)
     if split.dirs.shape[0]:
-        with threads_for(dirs.shape[0] * split.dirs.shape[0] * 4.0):
-            lobe_sums(dirs, split.dirs, split.values, split.omega, float(roughness) ** 2,
-                      GGX_SUM_LOBE, extra)
+        with threads_for(dirs.shape[0] * split.dirs.shape[0] * NS_PER_GGX_PAIR):
+            ggx_sums(dirs, _sources(split.dirs, split.omega), _lanes(split.values),
+                     float(roughness) ** 2, False, extra)
     return extra / lobe_integral(roughness)
 
 
@@ -482,7 +499,9 @@ def specular(
             dirs = cube_directions(face, preset)
             split = prepared_split(env, level.convert)
             sum_face = _mip_face(rho, split.cube.size)
-            if dirs.shape[0] * 6.0 * sum_face ** 2 <= level.sum_pairs:
+            pairs = dirs.shape[0] * 6.0 * sum_face ** 2
+            sampled_ns = dirs.shape[0] * count * NS_PER_GGX_SAMPLE
+            if pairs <= max(level.sum_pairs, sampled_ns / NS_PER_GGX_PAIR):
                 pixels = _summed(split, dirs, rho, sum_face).reshape(6, face, face, -1)
                 method = f"summed {sum_face}x{sum_face}"
             else:

@@ -9,6 +9,9 @@ prefiltering, and the split-sum DFG integral.
   sampling: each sample reads the source cube's pyramid (faces with a
   one-texel seamless border) at the mip level whose texel matches the
   sample's solid angle (Krivanek & Colbert);
+* :func:`ggx_sums`: the GGX lobe sums of :func:`lobe_sums` in a form that runs
+  on SIMD lanes (the summed levels and the bright remainder; the exact mode
+  keeps :func:`lobe_sums`);
 * :func:`dfg_integrate`: the scale and bias of F0 in the split sum.
 
 The NumPy references they are checked against are in
@@ -20,7 +23,7 @@ from __future__ import annotations
 import math
 
 from .geometry import cube_face_uv
-from .jit import jit, jit_parallel, prange
+from .jit import jit, jit_blend, jit_parallel, jit_parallel_blend, prange
 
 COSINE_LOBE = 0
 """Lobe code of :func:`lobe_sums`: max(0, n.l) / pi (irradiance as E / pi)."""
@@ -112,16 +115,36 @@ def lobe_sums(out_dirs, src_dirs, src_values, src_omega, alpha, lobe, out):
             out[n, ch] *= scale
 
 
+LN2 = math.log(2.0)
+"""ln 2."""
+
+
 @jit
-def add_bordered_bilinear(levels, offset, size, k, col, row, scale, out, n):
-    """Add scale x a bilinear sample of face k of one bordered level to out[n].
+def log2_near_one(m):
+    """log2(m) for m in [1/sqrt(3), 1] (a cube direction's largest |component|), to 5e-5.
+
+    ``ln m = 2 atanh(z) = 2 (z + z^3 / 3 + z^5 / 5)``, z = (m - 1) / (m + 1),
+    |z| <= 0.27: a third of the time of ``math.log2`` in the sampling loop.
+    """
+    z = (m - 1.0) / (m + 1.0)
+    z2 = z * z
+    return 2.0 * z * (1.0 + z2 * (1.0 / 3.0 + z2 * (1.0 / 5.0))) / LN2
+
+
+LANES = 4
+"""Channels one pass of :func:`prefilter_gather` and :func:`ggx_sums` accumulates in registers
+(more channels take more passes; fewer leave lanes unused)."""
+
+
+@jit_blend
+def bordered_bilinear(levels, offset, size, k, col, row, first, lanes, channels):
+    """A bilinear sample of face k of one bordered level: channels first .. first + lanes - 1.
 
     A bordered level is (6, size + 2, size + 2, C) flattened from ``offset``:
     each face with a one-texel border holding what its neighbours show
     there, so a sample anywhere on the face, (col, row) in [0, size], reads
-    four texels of one array.
+    four texels of one array.  Returns :data:`LANES` values (0 past ``lanes``).
     """
-    channels = out.shape[1]
     edge = size + 2
     x = col + 0.5
     y = row + 0.5
@@ -129,18 +152,31 @@ def add_bordered_bilinear(levels, offset, size, k, col, row, scale, out, n):
     j0 = min(int(math.floor(y)), size)
     fx = x - i0
     fy = y - j0
-    top = offset + ((k * edge + j0) * edge + i0) * channels
+    top = offset + ((k * edge + j0) * edge + i0) * channels + first
     bottom = top + edge * channels
-    w00 = (1.0 - fx) * (1.0 - fy) * scale
-    w01 = fx * (1.0 - fy) * scale
-    w10 = (1.0 - fx) * fy * scale
-    w11 = fx * fy * scale
-    for ch in range(channels):
-        out[n, ch] += (w00 * levels[top + ch] + w01 * levels[top + channels + ch]
-                       + w10 * levels[bottom + ch] + w11 * levels[bottom + channels + ch])
+    w00 = (1.0 - fx) * (1.0 - fy)
+    w01 = fx * (1.0 - fy)
+    w10 = (1.0 - fx) * fy
+    w11 = fx * fy
+    right = channels
+    v0 = (w00 * levels[top] + w01 * levels[top + right]
+          + w10 * levels[bottom] + w11 * levels[bottom + right])
+    v1 = 0.0
+    v2 = 0.0
+    v3 = 0.0
+    if lanes > 1:
+        v1 = (w00 * levels[top + 1] + w01 * levels[top + right + 1]
+              + w10 * levels[bottom + 1] + w11 * levels[bottom + right + 1])
+    if lanes > 2:
+        v2 = (w00 * levels[top + 2] + w01 * levels[top + right + 2]
+              + w10 * levels[bottom + 2] + w11 * levels[bottom + right + 2])
+    if lanes > 3:
+        v3 = (w00 * levels[top + 3] + w01 * levels[top + right + 3]
+              + w10 * levels[bottom + 3] + w11 * levels[bottom + right + 3])
+    return v0, v1, v2, v3
 
 
-@jit_parallel
+@jit_parallel_blend
 def prefilter_gather(levels, offsets, sizes, basis, axis_cell, out_dirs, samples, jitter, out):
     """GGX-prefiltered values by importance sampling from a bordered cube pyramid.
 
@@ -160,14 +196,24 @@ def prefilter_gather(levels, offsets, sizes, basis, axis_cell, out_dirs, samples
         lz), its weight n.l (> 0), and 0.5 log2 of its solid angle 1 / (S
         pdf) plus the lod bias.  Its mip level takes off 0.5 log2 of the
         level-0 texel's solid angle at the hit point, (2 / s0)^2 m^3 with m
-        the direction's largest |component|.
+        the direction's largest |component|, and is rounded to the nearest
+        level, read bilinearly.
     jitter : bool
         Turn texel n's sample set about r by 2 pi frac(n x golden ratio).
     out : (N, C) float64
         Written: sum L(l) n.l / sum n.l.
+
+    Notes
+    -----
+    The sums run in registers, :data:`LANES` channels a pass (measured: half
+    the time of adding into ``out`` sample by sample); the geometry helpers
+    keep their strict flags, only this loop's blending may be reordered.
+    Each sample reads one level, the nearest to its footprint, not two
+    (trilinear): measured against the exact mode, the same error for 30 %
+    less time (a sample's footprint is a choice within a factor of 2 anyway).
     """
     channels = out.shape[1]
-    count = sizes.shape[0]
+    top_level = sizes.shape[0] - 1.0
     texel_lod = math.log2(sizes[0] / 2.0)
     for n in prange(out_dirs.shape[0]):
         x = out_dirs[n, 0]
@@ -180,34 +226,102 @@ def prefilter_gather(levels, offsets, sizes, basis, axis_cell, out_dirs, samples
             turn = 2.0 * math.pi * ((n * GOLDEN_FRACTION) % 1.0)
             cos_turn = math.cos(turn)
             sin_turn = math.sin(turn)
-        for ch in range(channels):
-            out[n, ch] = 0.0
-        total = 0.0
-        for s in range(samples.shape[0]):
-            u = samples[s, 0] * cos_turn - samples[s, 1] * sin_turn
-            v = samples[s, 0] * sin_turn + samples[s, 1] * cos_turn
-            w = samples[s, 2]
-            lx = t[0] * u + b[0] * v + x * w
-            ly = t[1] * u + b[1] * v + y * w
-            lz = t[2] * u + b[2] * v + z * w
-            major = max(abs(lx), max(abs(ly), abs(lz)))
-            lod = samples[s, 4] + texel_lod - 1.5 * math.log2(major)
-            lod = min(max(lod, 0.0), count - 1.0)
-            k, fu, fv = cube_face_uv(lx, ly, lz, basis, axis_cell)
-            base = int(math.floor(lod))
-            frac = lod - base
-            weight = samples[s, 3]
-            size = sizes[base]
-            add_bordered_bilinear(levels, offsets[base], size, k, fu * size, fv * size,
-                                  weight * (1.0 - frac), out, n)
-            if frac > 0.0 and base + 1 < count:
-                size = sizes[base + 1]
-                add_bordered_bilinear(levels, offsets[base + 1], size, k, fu * size,
-                                      fv * size, weight * frac, out, n)
-            total += weight
-        if total > 0.0:
-            for ch in range(channels):
-                out[n, ch] /= total
+        for first in range(0, channels, LANES):
+            lanes = min(LANES, channels - first)
+            a0 = 0.0
+            a1 = 0.0
+            a2 = 0.0
+            a3 = 0.0
+            total = 0.0
+            for s in range(samples.shape[0]):
+                u = samples[s, 0] * cos_turn - samples[s, 1] * sin_turn
+                v = samples[s, 0] * sin_turn + samples[s, 1] * cos_turn
+                w = samples[s, 2]
+                lx = t[0] * u + b[0] * v + x * w
+                ly = t[1] * u + b[1] * v + y * w
+                lz = t[2] * u + b[2] * v + z * w
+                major = max(abs(lx), max(abs(ly), abs(lz)))
+                lod = samples[s, 4] + texel_lod - 1.5 * log2_near_one(major)
+                base = int(math.floor(min(max(lod, 0.0), top_level) + 0.5))
+                k, fu, fv = cube_face_uv(lx, ly, lz, basis, axis_cell)
+                size = sizes[base]
+                v0, v1, v2, v3 = bordered_bilinear(levels, offsets[base], size, k, fu * size,
+                                                   fv * size, first, lanes, channels)
+                weight = samples[s, 3]
+                a0 += weight * v0
+                a1 += weight * v1
+                a2 += weight * v2
+                a3 += weight * v3
+                total += weight
+            scale = 1.0 / total if total > 0.0 else 0.0
+            out[n, first] = a0 * scale
+            if lanes > 1:
+                out[n, first + 1] = a1 * scale
+            if lanes > 2:
+                out[n, first + 2] = a2 * scale
+            if lanes > 3:
+                out[n, first + 3] = a3 * scale
+
+
+@jit_parallel_blend
+def ggx_sums(out_dirs, sources, values, alpha, normalise, out):
+    """GGX lobe sums over a list of texels: the fast form of :func:`lobe_sums`' GGX lobes.
+
+    With c = r.l and (r.h)^2 = (1 + c) / 2, the lobe D(h) max(0, c) is
+    ``a^2 / pi x max(0, c) / q^2`` with ``q = a^2 + (1 - a^2) (1 - c) / 2``:
+    no square root, no branch, so the inner loop runs on SIMD lanes (its
+    float64 sums may be reordered; measured 0.7 ns a pair against 4 ns).
+
+    Parameters
+    ----------
+    out_dirs : (N, 3) float64
+        Unit output directions r.
+    sources : (4, M) float64
+        Rows x, y, z of the texels' unit directions, and their solid angles.
+    values : (G, M) float64
+        Their values, channel by channel, G a multiple of :data:`LANES`
+        (zero rows past the channels).
+    alpha : float
+        GGX alpha = roughness^2 (> 0).
+    normalise : bool
+        True: out = sum L D c Omega / sum D c Omega (as :data:`GGX_LOBE`);
+        False: out = sum L D c Omega (as :data:`GGX_SUM_LOBE`).
+    out : (N, C) float64
+        Written, C <= G.
+    """
+    alpha2 = alpha * alpha
+    half = 0.5 * (1.0 - alpha2)
+    channels = out.shape[1]
+    for n in prange(out_dirs.shape[0]):
+        x = out_dirs[n, 0]
+        y = out_dirs[n, 1]
+        z = out_dirs[n, 2]
+        for first in range(0, channels, LANES):
+            a0 = 0.0
+            a1 = 0.0
+            a2 = 0.0
+            a3 = 0.0
+            total = 0.0
+            for m in range(sources.shape[1]):
+                c = x * sources[0, m] + y * sources[1, m] + z * sources[2, m]
+                q = alpha2 + half * (1.0 - c)
+                weight = max(c, 0.0) * sources[3, m] / (q * q)
+                total += weight
+                a0 += weight * values[first, m]
+                a1 += weight * values[first + 1, m]
+                a2 += weight * values[first + 2, m]
+                a3 += weight * values[first + 3, m]
+            if normalise:
+                scale = 1.0 / total if total > 0.0 else 0.0
+            else:
+                scale = alpha2 / math.pi
+            out[n, first] = a0 * scale
+            if first + 1 < channels:
+                out[n, first + 1] = a1 * scale
+            if first + 2 < channels:
+                out[n, first + 2] = a2 * scale
+            if first + 3 < channels:
+                out[n, first + 3] = a3 * scale
 
 
 @jit
