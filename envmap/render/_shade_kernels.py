@@ -333,9 +333,11 @@ def list_lookups(ids, lr, k, b, view, params, background_code, mode, faces, posi
             t = 1.0 - t
         for ch in range(channels):
             acc[slot, 0, ch] = 0.0
-        weight = sample_point(ball, MIRRORBALL_KIND, s * ball_size, (1.0 - t) * ball_size, -1,
-                              filter_code, ball_basis, ball_origin, ball_axis_cell, 0, acc,
-                              slot, 0)
+        # constants go to helpers as np.int64: numba compiles a helper (and all it calls)
+        # once more for every literal value it is called with
+        weight = sample_point(ball, np.int64(MIRRORBALL_KIND), s * ball_size,
+                              (1.0 - t) * ball_size, np.int64(-1), filter_code, ball_basis,
+                              ball_origin, ball_axis_cell, np.int64(0), acc, slot, np.int64(0))
         scale = filtered_scale(acc, slot, weight, alpha_index, scale)
         sums[SUM_RED, c] += acc[slot, 0, red_ch] * scale * tint_r
         sums[SUM_GREEN, c] += acc[slot, 0, green_ch] * scale * tint_g
@@ -421,12 +423,8 @@ def add_lookups(count, rays, qx, qy, qz, cols, rows, env, kind, basis, origin, a
                 continue
         for ch in range(channels):
             acc[slot, 0, ch] = 0.0
-        if latlong_bilinear:
-            weight = sample_direction(env, LATLONG, basis, origin, axis_cell, 0, qx[n], qy[n],
-                                      qz[n], BILINEAR, acc, slot, 0)
-        else:
-            weight = sample_direction(env, kind, basis, origin, axis_cell, face_size, qx[n],
-                                      qy[n], qz[n], filter_code, acc, slot, 0)
+        weight = sample_direction(env, kind, basis, origin, axis_cell, face_size, qx[n], qy[n],
+                                  qz[n], filter_code, acc, slot, np.int64(0))
         scale = filtered_scale(acc, slot, weight, alpha_index, 1.0)
         sums[SUM_RED, c] += acc[slot, 0, red_ch] * scale * mul_r[n]
         sums[SUM_GREEN, c] += acc[slot, 0, green_ch] * scale * mul_g[n]
@@ -529,7 +527,8 @@ def render_bands(slots, band_px, spp, bins, offsets, tri_fixed, tri_q, tri_src, 
     inv_samples = 1.0 / (spp * spp)
     inv_focal = 1.0 / view[VIEW_FOCAL]
     cy = view[VIEW_CY]
-    for slot in prange(slots):
+    for worker in prange(slots):
+        slot = np.int64(worker)                   # one type of index for the helpers called
         depth = depth_scratch[slot]
         ids = id_scratch[slot]
         lookups = rays[slot]
