@@ -205,7 +205,8 @@ def _print_plan(result) -> None:
               help="Folder for the outputs (created).")
 @click.option("--recipe", "recipe_path", metavar="RECIPE.toml",
               type=click.Path(dir_okay=False),
-              help="TOML recipe: several outputs per input (see docs/batch.md).")
+              help="TOML recipe: several outputs per input, image-based lighting "
+                   "([[ibl]]) too (see docs/batch.md).")
 @click.option("--to", "to_layout", type=click.Choice(options.LAYOUT_NAMES), default=None,
               help="Output layout, for one output per input without a recipe.")
 @options.resampling_options
@@ -244,8 +245,9 @@ def batch(ctx, inputs, outdir, recipe_path, to_layout, from_layout, from_preset,
     recurses).  Files that are not images are skipped; six face files
     NAMEpx.EXT ... NAMEnz.EXT found together are one input.  A recipe gives
     several outputs per input, each with its own layout, size, quality and
-    format; without one, --to and the options of 'envmap convert' describe
-    the one output.
+    format, and [[ibl]] tables the outputs of 'envmap ibl' (the DFG table
+    once per batch); without one, --to and the options of 'envmap convert'
+    describe the one output.
 
     Outputs appear complete or not at all, and a rerun skips the outputs
     whose input content and settings have not changed (--force redoes them),
