@@ -409,6 +409,19 @@ def test_ibl_outputs_are_recorded_and_skipped_when_up_to_date(maps, tmp_path, sp
     assert forced.shared[0].status == "written"
 
 
+def test_options_of_outputs_not_asked_for_redo_nothing(maps, tmp_path, spies):
+    recipe = {"ibl": [{"only": ["irradiance"], "irradiance_size": 4, "quality": "fast"}]}
+    out = tmp_path / "out"
+    assert pipeline.run(recipe, [maps / "sky.exr"], out).ok
+    assert len(spies["irradiance"].calls) == 1
+    recipe["ibl"][0].update(sh_order=4, dfg_size=16, levels=2, dfg_name="other.exr")
+    again = pipeline.run(recipe, [maps / "sky.exr"], out)
+    assert again.records[0].status == "up-to-date" and len(spies["irradiance"].calls) == 1
+    recipe["ibl"][0]["only"] = ["irradiance", "sh"]           # asking for more redoes the set
+    third = pipeline.run(recipe, [maps / "sky.exr"], out)
+    assert third.records[0].ibl[0].status == "written" and len(spies["sh"].calls) == 1
+
+
 def test_a_dry_run_plans_the_ibl_files_and_writes_nothing(maps, tmp_path, runner, spies):
     for spy in spies.values():
         spy.refuse = True

@@ -135,6 +135,10 @@ _INPUT_KEYS = ("glob", "from", "from_preset", "linear", "skip")
 _TOP_KEYS = ("version", "defaults", "inputs", "outputs", "ibl")
 _IBL_KEYS = ("name", "dfg_name", "only", "preset", "size", "levels", "roughness", "mapping",
              "irradiance_size", "sh_order", "dfg_size", "multiscatter", "quality", "format")
+_IBL_OUTPUT_KEYS = {"specular": ("levels", "roughness", "mapping"),
+                    "irradiance": ("irradiance_size",), "sh": ("sh_order",),
+                    "dfg": ("dfg_size", "multiscatter")}
+"""The [[ibl]] keys that matter only to one output."""
 _IBL_DEFAULTS = ("preset", "quality")
 """Keys of ``[defaults]`` that also apply to ``[[ibl]]`` tables."""
 _CONVERT_KEYS = ("quality", "filter", "supersample", "prefilter", "lod_bias", "rotate", "fill",
@@ -258,12 +262,21 @@ class IblSpec:
                 "name": self.dfg_file_name()}
 
     def settings(self) -> dict[str, Any]:
-        """Everything that decides one map's files and their names, JSON-ready."""
+        """Everything that decides one map's files and their names, JSON-ready.
+
+        Options of outputs not asked for are left out (a new ``sh_order`` does
+        not redo a table that makes no SH coefficients).
+        """
         data = asdict(self.options)
-        for key, value in data.items():
-            if isinstance(value, tuple):
-                data[key] = list(value)
-        return {"name": self.name, "dfg_name": self.dfg_name, "options": data}
+        asked = set(self.options.only)
+        unused = {key for output, keys in _IBL_OUTPUT_KEYS.items() if output not in asked
+                  for key in keys}
+        options = {key: (list(value) if isinstance(value, tuple) else value)
+                   for key, value in data.items() if key not in unused}
+        settings: dict[str, Any] = {"name": self.name, "options": options}
+        if "dfg" in asked:
+            settings["dfg_name"] = self.dfg_name
+        return settings
 
 
 @dataclass(frozen=True)
