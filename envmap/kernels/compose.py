@@ -17,6 +17,8 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
+
 from .arctan import latlong_points
 from .codes import BILINEAR, LATLONG
 from .jit import jit, jit_parallel, prange
@@ -73,8 +75,10 @@ def environment_rgb(src, kind, basis, origin, axis_cell, face_size, x, y, z, cha
                 + w10 * src[tj + 1, ti, b] + w11 * src[tj + 1, ti + 1, b])
     for ch in range(acc.shape[2]):
         acc[slot, 0, ch] = 0.0
-    weight = sample_direction(src, kind, basis, origin, axis_cell, face_size, x, y, z, BILINEAR,
-                              acc, slot, 0)
+    # constants go to helpers as np.int64: numba compiles a helper (and all it calls) once
+    # more for every literal value it is called with
+    weight = sample_direction(src, kind, basis, origin, axis_cell, face_size, x, y, z,
+                              np.int64(BILINEAR), acc, slot, np.int64(0))
     return (acc[slot, 0, channel_map[0]] / weight, acc[slot, 0, channel_map[1]] / weight,
             acc[slot, 0, channel_map[2]] / weight)
 
@@ -234,7 +238,7 @@ def compose_rows(slot, camera, k, hit_t, hit_colour, mirror_hit, mirror_colour, 
                     block[SCRATCH_SUM + 3, pixel] += 1.0
             # the listed lookups: a lat-long's texel points in one vectorised loop
             if latlong and count > 0:
-                latlong_points(qx, qy, qz, count, env_height, env_width, qcol, qrow)
+                latlong_points(qx, qy, qz, np.int64(count), env_height, env_width, qcol, qrow)
             for m in range(count):
                 pixel = int(block[SCRATCH_PIXEL, m])
                 weight = block[SCRATCH_WEIGHT, m]
@@ -322,8 +326,8 @@ def compose_frame(camera, k, hit_t, hit_colour, mirror_hit, mirror_colour, albed
     pixels : (H, W, 3 or 4) float32
     coverage : (H, W) float32
     """
-    for slot in prange(scratch.shape[0]):
-        compose_rows(slot, camera, k, hit_t, hit_colour, mirror_hit, mirror_colour, albedo,
+    for worker in prange(scratch.shape[0]):
+        compose_rows(np.int64(worker), camera, k, hit_t, hit_colour, mirror_hit, mirror_colour, albedo,
                      ground, shadow, shadow_frame, env, kind, basis, origin, axis_cell,
                      face_size, channel_map, background_code, background_colour, scratch, acc,
                      pixels, coverage)
