@@ -436,15 +436,20 @@ def test_a_dry_run_plans_the_ibl_files_and_writes_nothing(maps, tmp_path, runner
 
 
 def test_a_failing_ibl_set_fails_its_input_only(maps, tmp_path):
-    """The exact mode refuses sizes it cannot sum: the input fails, the batch goes on."""
-    big = _write_sky(tmp_path / "big.exr", width=2048)
-    recipe = {"ibl": [{"only": ["irradiance"], "irradiance_size": 256, "quality": "exact"}]}
-    result = pipeline.run(recipe, [big, maps / "sky.exr"], tmp_path / "out")
+    """Radiance HDR holds no alpha: a map with alpha fails, the batch goes on."""
+    rgb = envmap.read(maps / "sky.exr").pixels
+    alpha = np.ones(rgb.shape[:2] + (1,), np.float32)
+    envmap.EnvironmentMap.from_array(np.concatenate([rgb, alpha], axis=-1), "latlong").write(
+        tmp_path / "alpha.exr", dtype="float")
+    recipe = {"ibl": [{"only": ["irradiance", "sh"], "irradiance_size": 4, "format": "hdr",
+                       "quality": "fast"}]}
+    result = pipeline.run(recipe, [tmp_path / "alpha.exr", maps / "sky.exr"], tmp_path / "out")
     statuses = {Path(r.path).stem: r.status for r in result.records}
-    assert statuses["big"] == "failed"
+    assert statuses == {"alpha": "failed", "sky": "converted"}
     failed = next(r for r in result.records if r.status == "failed")
-    assert failed.ibl[0].status == "failed" and failed.ibl[0].error
-    assert "\n" not in failed.reason
+    assert failed.ibl[0].status == "failed" and "4 channels" in failed.ibl[0].error
+    assert "\n" not in failed.reason and not result.ok
+    assert (tmp_path / "out" / "sky_ibl" / "irradiance.hdr").is_file()
 
 
 # --- the shipped recipes --------------------------------------------------------------------
