@@ -6,7 +6,8 @@
 12 converted, 0 skipped, 0 failed in 9.8 s (48 outputs written, 73.5 maps/min)
 
 - :func:`run` -- convert inputs as a recipe says; returns a :class:`BatchResult`.
-- :class:`Recipe`, :func:`load_recipe` -- what to make of each input (TOML).
+- :class:`Recipe`, :func:`load_recipe` -- what to make of each input (TOML);
+  :class:`IblSpec` -- one ``[[ibl]]`` table (image-based lighting of every input).
 - :func:`load_manifest` -- read the JSON manifest a batch keeps (:class:`Manifest`).
 - :func:`expand_inputs` -- the inputs a list of files, folders and globs names.
 - :func:`hash_file` -- the streamed content hash used to tell inputs apart.
@@ -27,13 +28,14 @@ from .hashing import hash_file
 from .inputs import InputItem, expand_inputs
 from .manifest import InputRecord, Manifest, OutputRecord, load_manifest
 from .naming import DEFAULT_NAME, NAME_TOKENS
-from .recipe import InputOptions, InputRule, OutputSpec, Recipe, load_recipe
+from .recipe import IblSpec, InputOptions, InputRule, OutputSpec, Recipe, load_recipe
 from .runner import BatchInterrupted, BatchResult, Progress, run
 
 __all__ = [
     "run",
     "Recipe",
     "OutputSpec",
+    "IblSpec",
     "InputRule",
     "InputOptions",
     "load_recipe",
