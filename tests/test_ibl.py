@@ -368,6 +368,42 @@ def test_ggx_sums_kernel_matches_its_numpy_reference(channels, normalise):
         np.testing.assert_allclose(out, exact, rtol=1e-10)
 
 
+def test_face_chain_is_the_solid_angle_weighted_mean_of_the_texels_under_each():
+    from envmap.projections.cube import cube_texel_solid_angles
+
+    faces = np.random.default_rng(5).random((6, 16, 16, 2)).astype(np.float32)
+    chain = specular_module.face_chain(faces)
+    assert [level.shape[1] for level in chain] == [16, 8, 4, 2, 1]
+    omega = cube_texel_solid_angles(16)
+    for k, level in enumerate(chain):
+        step = 1 << k
+        w = omega.reshape(16 // step, step, 16 // step, step)
+        v = faces.astype(np.float64).reshape(6, 16 // step, step, 16 // step, step, 2)
+        want = (v * w[None, ..., None]).sum(axis=(2, 4)) / w.sum(axis=(1, 3))[None, ..., None]
+        np.testing.assert_allclose(level, want, rtol=1e-6)
+
+
+def test_full_levels_put_the_bright_remainder_back_where_it_was():
+    """Each level of the full chain is the chain of the clamped cube with the remainder added
+    into its level-0 texels (flux kept), built here the long way round."""
+    from envmap.projections.cube import cube_texel_solid_angles
+
+    env = sunny_map(256)
+    split = specular_module.split_bright(env, "balanced")
+    assert split.dirs.shape[0] > 0
+    size = split.cube.size
+    full = split.cube.pixels.astype(np.float64)
+    face, row, col = split.texels
+    np.add.at(full, (face, row, col),
+              split.values * (split.omega / cube_texel_solid_angles(size)[row, col])[:, None])
+    want = specular_module.face_chain(full.astype(np.float32))
+    for k in range(len(want)):
+        np.testing.assert_allclose(split.full_level(k), want[k], rtol=2e-5, atol=1e-6)
+    source = env.flux()
+    level = envmap.EnvironmentMap(split.full_level(2), "faces", "openexr")
+    np.testing.assert_allclose(level.flux(), source, rtol=1e-4)
+
+
 @pytest.fixture(scope="module")
 def sunny():
     env = sunny_map(512)

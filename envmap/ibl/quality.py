@@ -39,7 +39,7 @@ class IblQuality:
         Added to each sample's mip level: 0.5 log2 K of Krivanek & Colbert's
         footprint factor K (Filament and Babylon use K = 4, bias 1; measured
         here against the exact mode with each sample read at the nearest
-        level, K = 1/4 gives the least error at 256 and 1024 samples: a
+        level, K = 1/4 gives the least error from 64 to 512 samples: a
         larger K blurs the lobe, a smaller one brings back noise).
     description : str
     """
@@ -57,10 +57,10 @@ IBL_QUALITY: dict[str, IblQuality] = {
     level.name: level for level in (
         IblQuality("fast", "fast", 64, 16, 1e7, 0.0,
                    "64 GGX samples a texel, irradiance from a 16x16-face cube: previews"),
-        IblQuality("balanced", "fast", 256, 32, 1e9, -1.0,
-                   "256 GGX samples a texel, irradiance from a 32x32-face cube: the default"),
-        IblQuality("best", "balanced", 1024, 64, 1e9, -1.0,
-                   "1024 GGX samples a texel, irradiance from a 64x64-face cube: final assets"),
+        IblQuality("balanced", "fast", 128, 32, 1e9, -1.0,
+                   "128 GGX samples a texel, irradiance from a 32x32-face cube: the default"),
+        IblQuality("best", "balanced", 512, 64, 1e9, -1.0,
+                   "512 GGX samples a texel, irradiance from a 64x64-face cube: final assets"),
         IblQuality("exact", "best", 0, 0, 0.0, 0.0,
                    "float64 sums over every source texel (small sizes only): the reference"),
     )

@@ -6,13 +6,15 @@ texel-centre direction r (with n = v = r),
 ``LD(r) = int L(l) D(h) max(0, r.l) dl / int D(h) max(0, r.l) dl``.
 A level of roughness 0 is the map itself (a conversion).
 
-The other levels are computed by GGX importance sampling with filtered
-importance sampling: light directions l are drawn from pdf(l) = D(h) / 4
-(a Hammersley set, the same for every texel, turned about r by a fixed
-per-texel angle), and each reads the source cube's solid-angle-weighted
-pyramid at the level whose texel covers the sample's solid angle
-1 / (S pdf) times K = 4 (Krivanek & Colbert; Filament's K); the estimate is
-``sum L(l) n.l / sum n.l``.  Samples read through the seamless sampler, so
+The other levels are summed exactly over a mip of the source when that
+costs less than sampling (or is small), else computed by GGX sampling with
+filtered importance sampling: light directions l are drawn from the lobe's
+core by importance and from its tail uniformly in log distance
+(:func:`ggx_samples`; a Hammersley set, the same for every texel, turned
+about r by a fixed per-texel angle), and each reads the source cube's
+solid-angle-weighted pyramid at the level whose texel covers the sample's
+footprint m / pdf (its share m of the lobe, Krivanek & Colbert) times K;
+the estimate is ``sum L(l) n.l m / sum n.l m``.  Samples read through the seamless sampler, so
 there are no edge fix-ups and no special directions.
 """
 
@@ -63,6 +65,9 @@ NS_PER_GGX_SAMPLE = 45.0
 
 NS_PER_GGX_PAIR = 0.7
 """Serial cost of one (output, source texel) pair of the GGX sums (measured 0.6-0.8 ns)."""
+
+NS_PER_BORDER_TEXEL = 30.0
+"""Serial cost of sampling one border texel of the bordered pyramid."""
 
 _SOURCES: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
 
@@ -118,11 +123,13 @@ def face_chain(faces: np.ndarray) -> list[np.ndarray]:
     levels = [faces]
     size = faces.shape[1]
     omega = cube_texel_solid_angles(size)
+    weighted = faces.astype(np.float64) * omega[None, ..., None]
     while size > 1:
         half = size // 2
-        weighted = (levels[-1].astype(np.float64) * omega[None, ..., None]).reshape(
-            6, half, 2, half, 2, -1).sum(axis=(2, 4))
-        omega = omega.reshape(half, 2, half, 2).sum(axis=(1, 3))
+        # the four texels under each: strided adds, not a reduction over a 6-d view
+        weighted = (weighted[:, 0::2, 0::2] + weighted[:, 0::2, 1::2]
+                    + weighted[:, 1::2, 0::2] + weighted[:, 1::2, 1::2])
+        omega = omega[0::2, 0::2] + omega[0::2, 1::2] + omega[1::2, 0::2] + omega[1::2, 1::2]
         levels.append((weighted / omega[None, ..., None]).astype(np.float32))
         size = half
     return levels
@@ -136,6 +143,7 @@ def bordered_pyramid(chain: list[np.ndarray], basis: np.ndarray) -> BorderedPyra
     (:func:`envmap.convert.sample`) from the same level.
     """
     from ..convert import sample
+    from ..kernels.jit import threads_for
 
     parts, sizes = [], []
     for level in chain:
@@ -151,7 +159,8 @@ def bordered_pyramid(chain: list[np.ndarray], basis: np.ndarray) -> BorderedPyra
         dirs = (basis[:, None, 0] + a[None, :, None] * basis[:, None, 1]
                 - b[None, :, None] * basis[:, None, 2])                 # (6, R, 3)
         level_map = EnvironmentMap(level, "faces", "openexr")
-        bordered[:, rows, cols] = sample(level_map, dirs)
+        with threads_for(dirs.size * NS_PER_BORDER_TEXEL):    # a ring: little work
+            bordered[:, rows, cols] = sample(level_map, dirs)
         parts.append(bordered.reshape(-1))
         sizes.append(size)
     lengths = [part.size for part in parts]
@@ -179,8 +188,9 @@ class Split:
         Of ``cube``.
     chain : list of (6, n, n, C) float32
         The mip chain of ``cube`` (clamped).
-    full_chain : list of (6, n, n, C) float32
-        The mip chain of ``cube`` with the remainder added back.
+    texels : (3, K) int64
+        Face, row and column of the level-0 texel of ``cube`` holding each
+        of ``dirs``.
     """
 
     cube: EnvironmentMap
@@ -190,14 +200,38 @@ class Split:
     threshold: float
     pyramid: BorderedPyramid
     chain: list
-    full_chain: list
+    texels: np.ndarray
+
+    def full_level(self, index: int) -> np.ndarray:
+        """Level ``index`` of the mip chain of ``cube`` with the remainder added back.
+
+        The chain is linear, so that is the clamped level plus each bright
+        texel's value x solid angle over the solid angle of the level's texel
+        that holds it (flux kept), without a second chain.
+        """
+        level = self.chain[index]
+        if not self.dirs.shape[0]:
+            return level
+        size = level.shape[1]
+        face, row, col = self.texels[0], self.texels[1] >> index, self.texels[2] >> index
+        share = self.omega / cube_texel_solid_angles(size)[row, col]
+        full = level.astype(np.float64)
+        np.add.at(full, (face, row, col), self.values * share[:, None])
+        return full.astype(np.float32)
 
 
 def _bright_texels(env: EnvironmentMap) -> tuple[np.ndarray, float]:
     """Flat indices of the input's texels above the threshold, and the threshold."""
     flat = env.pixels.reshape(-1, env.channels)
-    peak = np.where(np.isfinite(flat), flat, 0.0).max(axis=1)
-    threshold = BRIGHT_FACTOR * float(np.max(env.flux())) / (4.0 * math.pi)
+    omega = env.solid_angles().reshape(-1).astype(np.float64)
+    peak = np.zeros(flat.shape[0], dtype=np.float32)
+    flux = 0.0
+    for ch in range(env.channels):        # channel by channel: no (M, C) float64 copies
+        column = flat[:, ch]
+        column = np.where(np.isfinite(column), column, np.float32(0.0))
+        np.maximum(peak, column, out=peak)
+        flux = max(flux, float(omega @ column.astype(np.float64)))
+    threshold = BRIGHT_FACTOR * flux / (4.0 * math.pi)
     if np.count_nonzero(peak > threshold) > BRIGHT_MAX:
         threshold = float(np.partition(peak, peak.size - BRIGHT_MAX - 1)[peak.size - BRIGHT_MAX - 1])
     if not threshold > 0.0:
@@ -252,17 +286,12 @@ def split_bright(env: EnvironmentMap, quality: str) -> Split:
     cube = source_cube(clamped, quality)
     tables = cube.projection.tables(cube.image.shape[:2])
     chain = face_chain(cube.pixels)
-    full = cube.pixels.copy()
-    if bright.size:
-        face, row, col = _cube_texels(dirs, tables.basis, tables.axis_cell, cube.size)
-        texel_omega = cube_texel_solid_angles(cube.size)[row, col]
-        np.add.at(full, (face, row, col), (values * (omega / texel_omega)[:, None]).astype(
-            np.float32))
-    full_chain = face_chain(full) if bright.size else chain
+    texels = np.stack(_cube_texels(dirs, tables.basis, tables.axis_cell, cube.size)) \
+        if bright.size else np.zeros((3, 0), np.int64)
     return Split(cube, np.ascontiguousarray(dirs, dtype=np.float64),
                  np.ascontiguousarray(values, dtype=np.float64),
                  np.ascontiguousarray(omega, dtype=np.float64), threshold,
-                 bordered_pyramid(chain, tables.basis), chain, full_chain)
+                 bordered_pyramid(chain, tables.basis), chain, texels)
 
 
 def prepared_split(env: EnvironmentMap, quality: str) -> Split:
@@ -291,35 +320,93 @@ def lobe_integral(roughness: float) -> float:
     return 4.0 * a2 / (b * b) * (primitive(a2) - primitive(0.5 * (a2 + 1.0)))
 
 
+CORE_MASS = 0.8
+"""Share of the lobe (in the sampled measure D(h) (r.h)) drawn as its core, r.h near 1."""
+
+TAIL_SHARE = 0.5
+"""Share of a level's samples spent on the rest, the tail (measured: 0.5 beats 0.4 and 0.65;
+both halves are then powers of two, the Hammersley set's best counts)."""
+
+TAIL_MIN_TAN = 0.5
+"""No separate tail when the core already reaches tan(theta_h) = 0.5 (alpha >= 1/4)."""
+
+
+def _lobe_points(alpha2: float, xi: np.ndarray, phi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Light directions (K, 3) in r's frame at GGX coordinates xi and their pdf(l) = D(h) / 4."""
+    cos_h2 = (1.0 - xi) / (1.0 + (alpha2 - 1.0) * xi)
+    cos_h = np.sqrt(cos_h2)
+    sin_h = np.sqrt(np.maximum(0.0, 1.0 - cos_h2))
+    cos_l = 2.0 * cos_h2 - 1.0
+    denom = (alpha2 - 1.0) * cos_h2 + 1.0
+    pdf = alpha2 / (np.pi * denom * denom) / 4.0
+    dirs = np.stack([2.0 * cos_h * sin_h * np.cos(phi), 2.0 * cos_h * sin_h * np.sin(phi),
+                     cos_l], axis=1)
+    return dirs, pdf
+
+
 def ggx_samples(roughness: float, count: int, lod_bias: float) -> np.ndarray:
-    """The importance samples of one level, in the frame whose z is r = n = v.
+    """The samples of one level, in the frame whose z is r = n = v.
+
+    In the GGX coordinate ``xi = tan^2 / (alpha^2 + tan^2)`` of theta_h
+    (the share of the lobe's measure D(h) (r.h) inside theta_h; r.l >= 0
+    is ``xi <= xi_1 = 1 / (1 + alpha^2)``), the lobe is split in two:
+
+    * the core, ``xi < CORE_MASS`` (theta_h up to atan(2 alpha)), drawn by
+      importance, a Hammersley set of ``count / 2`` points, uniform in xi;
+    * the tail, from there to r.l = 0, a Hammersley set of the other
+      ``count / 2`` points uniform in ``log tan(theta_h)``: a sample at
+      distance theta covers a patch about as wide as theta, so the tail,
+      a small share of the lobe spread over most of the hemisphere, is
+      read at the right scale everywhere instead of by a few samples on
+      the face-sized mips (measured against the exact mode, level 1 of a
+      256 chain: 1024 importance samples 0.18 % RMS, 256 split ones 0.14 %).
+
+    A lobe whose core already reaches tan(theta_h) = :data:`TAIL_MIN_TAN`
+    has no tail: all samples are its core, up to r.l = 0.  Each sample
+    carries its share m of the lobe (the xi-width of its stratum), and its
+    footprint is m / pdf(l) (Krivanek & Colbert), pdf(l) = D(h) / 4.
 
     Parameters
     ----------
     roughness : float
         Perceptual roughness (> 0); alpha = roughness^2.
     count : int
-        Hammersley points drawn (those with n.l <= 0 are dropped).
+        Samples drawn (a power of two keeps both halves Hammersley's best).
     lod_bias : float
         Added to each sample's mip level.
 
     Returns
     -------
     (S, 5) float64
-        lx, ly, lz, n.l, and 0.5 log2(1 / (count pdf(l))) + lod_bias, with
-        pdf(l) = D(h) / 4.
+        lx, ly, lz, weight (n.l times count m), and
+        ``0.5 log2(m / pdf(l)) + lod_bias``.
     """
     alpha2 = float(roughness) ** 4
-    points = hammersley(count)
-    first, phi = points[:, 0], 2.0 * np.pi * points[:, 1]
-    cos_h = np.sqrt((1.0 - first) / (1.0 + (alpha2 - 1.0) * first))
-    sin_h = np.sqrt(np.maximum(0.0, 1.0 - cos_h * cos_h))
-    cos_l = 2.0 * cos_h * cos_h - 1.0
-    denom = (alpha2 - 1.0) * cos_h * cos_h + 1.0
-    pdf = alpha2 / (np.pi * denom * denom) / 4.0
-    table = np.stack([2.0 * cos_h * sin_h * np.cos(phi), 2.0 * cos_h * sin_h * np.sin(phi),
-                      cos_l, cos_l, 0.5 * np.log2(1.0 / (count * pdf)) + lod_bias], axis=1)
-    return np.ascontiguousarray(table[cos_l > 0.0])
+    xi_top = 1.0 / (1.0 + alpha2)
+    core_tan = math.sqrt(alpha2 * CORE_MASS / (1.0 - CORE_MASS))
+    tail = 0 if core_tan >= TAIL_MIN_TAN or count < 2 else int(round(count * TAIL_SHARE))
+    core = count - tail
+    xi_core = CORE_MASS if tail else xi_top
+    points = hammersley(core)
+    xi = xi_core * points[:, 0]
+    phi = 2.0 * np.pi * points[:, 1]
+    share = np.full(core, xi_core / core)
+    if tail:
+        points = hammersley(tail)
+        span = math.log(1.0 / core_tan)
+
+        def xi_at(u: np.ndarray) -> np.ndarray:
+            t2 = (core_tan * np.exp(span * u)) ** 2
+            return t2 / (alpha2 + t2)
+
+        edges = np.arange(tail + 1) / tail
+        xi = np.concatenate([xi, xi_at(points[:, 0])])
+        phi = np.concatenate([phi, 2.0 * np.pi * points[:, 1]])
+        share = np.concatenate([share, np.diff(xi_at(edges))])
+    dirs, pdf = _lobe_points(alpha2, xi, phi)
+    table = np.column_stack([dirs, dirs[:, 2] * share * count,
+                             0.5 * np.log2(share / pdf) + lod_bias])
+    return np.ascontiguousarray(table[dirs[:, 2] > 0.0])
 
 
 def _prefilter(split: Split, dirs: np.ndarray, roughness: float, count: int,
@@ -348,7 +435,7 @@ def _level_zero(env: EnvironmentMap, face: int, preset: str, quality: str, exact
         split = prepared_split(env, quality)
         size = split.cube.size
         if face <= size and not face & (face - 1):
-            level = split.full_chain[size.bit_length() - face.bit_length()]
+            level = split.full_level(size.bit_length() - face.bit_length())
             if preset == "openexr":
                 return level
             index, _ = rearrangement("faces", "openexr", "faces", preset, face)

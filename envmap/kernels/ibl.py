@@ -193,15 +193,16 @@ def prefilter_gather(levels, offsets, sizes, basis, axis_cell, out_dirs, samples
         Unit output directions r (= n = v).
     samples : (S, 5) float64
         Per sample, in the frame whose z is r: the light direction (lx, ly,
-        lz), its weight n.l (> 0), and 0.5 log2 of its solid angle 1 / (S
-        pdf) plus the lod bias.  Its mip level takes off 0.5 log2 of the
-        level-0 texel's solid angle at the hit point, (2 / s0)^2 m^3 with m
+        lz), its weight (n.l times its share of the lobe, > 0), and 0.5
+        log2 of its footprint (share / pdf, a solid angle) plus the lod
+        bias.  Its mip level takes off 0.5 log2 of the level-0 texel's
+        solid angle at the hit point, (2 / s0)^2 m^3 with m
         the direction's largest |component|, and is rounded to the nearest
         level, read bilinearly.
     jitter : bool
         Turn texel n's sample set about r by 2 pi frac(n x golden ratio).
     out : (N, C) float64
-        Written: sum L(l) n.l / sum n.l.
+        Written: sum L(l) weight / sum weight.
 
     Notes
     -----
