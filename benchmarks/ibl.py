@@ -8,7 +8,9 @@ For each scene (the sample sky, and the analytic scene of
 
 * the specular chain, 256^2 faces (``--quick``: 128^2), 6 levels, mapping
   ``filament``, at ``fast``, ``balanced`` and ``best``: wall time of the whole
-  chain (median of warm runs), and per level the relative error in linear
+  chain (median of warm runs, each on a new map object, so that making the
+  source cube and its pyramid is in the time), the time of each level (level
+  0 holds making the source), and per level the relative error in linear
   radiance, RMS and max over every channel of N random texels (default 256 a
   level, the same texels for every quality), against the exact mode's sums
   over all 2 M source texels in float64 at those texels.  Level 0
@@ -79,11 +81,22 @@ def _specular(env, size: int, texels: int, rng, repeats: int) -> dict[str, Any]:
     source_flux = env.flux()
     chains = {}
     for quality in QUALITIES:
-        ibl.specular(env, 16, levels=2, quality=quality)        # compile / warm the kernels
-        run = common.timed(lambda q=quality: chains.__setitem__(
-            q, ibl.specular(env, size, levels=LEVELS, quality=q)),
-            repeats=repeats if quality != "best" else 1, warmup=0)
-        rows[quality] = {"time_s": run["median_s"], "cpu_s": run["cpu_median_s"], "levels": []}
+        marks: list[float] = []
+
+        def chain(q: str = quality, marks: list[float] = marks) -> None:
+            # a new map object each run: the source cube and its pyramid are made in the
+            # time, as cmft's time includes reading and converting its input
+            fresh = env.with_pixels(env.pixels, env.layout, env.preset)
+            marks[:] = [time.perf_counter()]
+            chains[q] = ibl.specular(fresh, size, levels=LEVELS, quality=q,
+                                     progress=lambda done, total: marks.append(
+                                         time.perf_counter()))
+
+        run = common.timed(chain, repeats=repeats, warmup=1)
+        rows[quality] = {"time_s": run["median_s"], "cpu_s": run["cpu_median_s"],
+                         "runs_s": run["runs_s"],
+                         "level_times_s": [b - a for a, b in zip(marks, marks[1:])],
+                         "levels": []}
     first = chains[QUALITIES[0]]
     reference_zero = env.convert("faces", size=size, quality="best").pixels
     for k, level in enumerate(first):
@@ -105,6 +118,8 @@ def _specular(env, size: int, texels: int, rng, repeats: int) -> dict[str, Any]:
             rows[quality]["levels"].append({
                 "level": k, "size": face, "roughness": rho,
                 "samples": chain_level.metadata["envmap:ibl_samples"],
+                "method": chain_level.metadata["envmap:ibl_method"],
+                "time_s": rows[quality]["level_times_s"][k],
                 "against": against, **_errors(got, exact),
                 "flux_error": float(np.max(np.abs(flux / source_flux - 1.0))),
             })
@@ -211,8 +226,20 @@ def _markdown(results: dict[str, Any]) -> str:
             flux = max(lv["flux_error"] for lv in row["levels"][1:])
             lines.append(f"| {quality} | {row['time_s']:.2f} | " + " | ".join(cells)
                          + f" | {flux * 100:.3f} % |")
+        lines += ["", "| quality | " + " | ".join(f"L{k} time (s), method" for k in range(LEVELS))
+                  + " |", "|---|" + "---|" * LEVELS]
+        for quality in QUALITIES:
+            row = scene["specular"][quality]
+            cells = [f"{lv['time_s']:.2f}, {lv['method']}"
+                     + (f" {lv['samples']}" if lv["samples"] else "") for lv in row["levels"]]
+            lines.append(f"| {quality} | " + " | ".join(cells) + " |")
+        lines.append("\nLevel 0's time holds making the source cube, its pyramid and the "
+                     "bright-texel split (shared by the levels).\n")
         cmft = scene.get("cmft", {})
         if cmft.get("ran"):
+            lines += ["| quality | chain wall time (s) | " + " | ".join(
+                f"L{k} rms / max" for k in range(LEVELS)) + " | |", "|---|---|" + "---|" * LEVELS
+                + "---|"]
             cells = [f"{lv['rms'] * 100:.2f} % / {lv['max'] * 100:.1f} %" for lv in cmft["levels"]]
             lines.append(f"| cmft (own lobe) | {cmft['time_s']:.2f} | " + " | ".join(cells)
                          + " | |")
