@@ -42,6 +42,12 @@ class IblQuality:
         level, K = 1/4 gives the least error from 64 to 512 samples: a
         larger K blurs the lobe, a smaller one brings back noise).
     description : str
+    core_texels : float
+        A summed level is summed over the smallest mip whose texels are at
+        most 1/core_texels of the lobe's core (2 alpha radians).  Measured
+        against the exact mode at level 2 of a 256 chain (alpha 0.05): 2
+        (32^2 faces) 0.12-0.24 % RMS, 4 (64^2 faces, a quarter of the
+        time) 0.04-0.07 %.
     """
 
     name: str
@@ -51,14 +57,16 @@ class IblQuality:
     sum_pairs: float
     lod_bias: float
     description: str
+    core_texels: float = 4.0
 
 
 IBL_QUALITY: dict[str, IblQuality] = {
     level.name: level for level in (
         IblQuality("fast", "fast", 64, 16, 1e7, 0.0,
-                   "64 GGX samples a texel, irradiance from a 16x16-face cube: previews"),
+                   "64 GGX samples a texel, irradiance from a 16x16-face cube: previews", 2.0),
         IblQuality("balanced", "fast", 128, 32, 1e9, -1.0,
-                   "128 GGX samples a texel, irradiance from a 32x32-face cube: the default"),
+                   "128 GGX samples a texel, irradiance from a 32x32-face cube: the default",
+                   2.0),
         IblQuality("best", "balanced", 512, 64, 1e9, -1.0,
                    "512 GGX samples a texel, irradiance from a 64x64-face cube: final assets"),
         IblQuality("exact", "best", 0, 0, 0.0, 0.0,

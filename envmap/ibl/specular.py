@@ -50,10 +50,6 @@ SAMPLES_ATTRIBUTE = "envmap:ibl_samples"
 METHOD_ATTRIBUTE = "envmap:ibl_method"
 """Metadata key of how a level was made (``map``, ``summed NxN``, ``sampled``, ``exact``)."""
 
-CORE_TEXELS = 4.0
-"""A rough level is summed exactly over a mip whose texel is at most 1/4 of its lobe's core
-(2 alpha radians across): then the sum is as good as one over the full map."""
-
 MIN_SUM_FACE = 16
 """Smallest mip face summed over (the clamped cosine needs a few texels per face)."""
 
@@ -444,10 +440,11 @@ def _level_zero(env: EnvironmentMap, face: int, preset: str, quality: str, exact
     return env.convert("faces", size=face, preset=preset, quality=quality, nan="zero").pixels
 
 
-def _mip_face(roughness: float, source_face: int) -> int:
-    """Face edge of the smallest mip whose texels are at most 1/:data:`CORE_TEXELS` of the lobe."""
+def _mip_face(roughness: float, source_face: int, core_texels: float) -> int:
+    """Face edge of the smallest mip whose texels are at most 1/``core_texels`` of the lobe's
+    core (2 alpha radians across; :attr:`.quality.IblQuality.core_texels`)."""
     alpha = float(roughness) ** 2
-    wanted = 0.5 * math.pi * CORE_TEXELS / (2.0 * alpha)
+    wanted = 0.5 * math.pi * core_texels / (2.0 * alpha)
     face = MIN_SUM_FACE
     while face < wanted and face < source_face:
         face *= 2
@@ -585,7 +582,7 @@ def specular(
         else:
             dirs = cube_directions(face, preset)
             split = prepared_split(env, level.convert)
-            sum_face = _mip_face(rho, split.cube.size)
+            sum_face = _mip_face(rho, split.cube.size, level.core_texels)
             pairs = dirs.shape[0] * 6.0 * sum_face ** 2
             sampled_ns = dirs.shape[0] * count * NS_PER_GGX_SAMPLE
             if pairs <= max(level.sum_pairs, sampled_ns / NS_PER_GGX_PAIR):
