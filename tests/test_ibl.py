@@ -305,6 +305,21 @@ def test_sampled_levels_are_seamless_and_have_no_special_directions():
         assert np.max(error[poles]) < 3 * np.sqrt(np.mean(error ** 2)) + 1e-3
 
 
+@pytest.mark.parametrize("rho", [0.05, 0.106, 0.225, 0.6, 1.0])
+def test_ggx_samples_integrate_the_lobe_and_tile_the_hemisphere(rho):
+    """The weighted samples are a quadrature of the normalised lobe: its mean r.l against a
+    dense midpoint rule written here; their footprints (share / pdf) add up to the
+    hemisphere's 2 pi (a sample set whose footprints overlapped or left gaps would not)."""
+    table = specular_module.ggx_samples(rho, 256, 0.0)
+    cos_l, weight = table[:, 2], table[:, 3]
+    assert np.all(cos_l > 0) and np.all(weight > 0)
+    np.testing.assert_allclose(np.linalg.norm(table[:, :3], axis=1), 1.0, rtol=1e-12)
+    mean = float(np.sum(weight * cos_l) / np.sum(weight))
+    assert mean == pytest.approx(ggx_mean_cosine(rho), rel=2e-3)
+    footprints = 4.0 ** table[:, 4]                        # share / pdf, in steradians
+    assert np.sum(footprints) == pytest.approx(2 * np.pi, rel=0.05)
+
+
 def test_gather_kernel_at_level_zero_matches_the_seamless_sampler():
     env = sunny_map(128, sun=20.0)
     split = specular_module.prepared_split(env, "balanced")
