@@ -11,6 +11,8 @@ from pathlib import Path
 
 import click
 
+from envmap.projections.presets import PIXEL_RULES
+
 from . import options
 
 __all__ = ["convert", "describe"]
@@ -30,6 +32,11 @@ def describe(env) -> str:
         if env.preset != "openexr":
             text += f", {env.preset}"
     return text
+
+
+_PIXEL_CHOICES = (*PIXEL_RULES, "preset")
+"""``--pixel-centres`` values: the rules of ``envmap.projections.presets.PIXEL_RULES`` and
+``preset``."""
 
 
 def _check_exposure(ctx, param, value: float) -> float:
@@ -160,11 +167,19 @@ def _check_mips(ctx, out_path: str, to_layout: str) -> None:
               help="Also write the mip chain (box-filtered, weighted by solid angle): into a "
                    ".dds or .ktx2 cube (power-of-two faces), or a tiled .exr of a lat-long or "
                    "one cube image.")
+@click.option("--pixel-centres", "pixel_centres", type=click.Choice(_PIXEL_CHOICES),
+              default=None, help="Where OUT's texel i of N sits: centre ((i + 0.5) / N, the "
+                                 "default), edge (i / (N - 1), OpenEXR's), corner (i / N), "
+                                 "centre-edge, or preset: what --preset's program uses.")
+@click.option("--from-pixel-centres", "from_pixel_centres", type=click.Choice(_PIXEL_CHOICES),
+              default=None, help="The same for IN (preset: what --from-preset's program "
+                                 "uses).")
 @options.overwrite_opt
 @click.pass_context
 def convert(ctx, in_path, out_path, to_layout, from_layout, from_preset, size, quality,
             filter_name, supersample, nan_policy, rotate, preset, dtype, compression, linear,
-            linear_input, faces, preview_path, exposure, drop_alpha, mips, overwrite):
+            linear_input, faces, preview_path, exposure, drop_alpha, mips, pixel_centres,
+            from_pixel_centres, overwrite):
     """Convert the environment map IN to the layout --to and write it to OUT.
 
     The format of OUT follows its extension (.exr, .hdr, .png, .jpg, .tif, and
@@ -184,6 +199,7 @@ def convert(ctx, in_path, out_path, to_layout, from_layout, from_preset, size, q
       envmap convert sky.exr cross.exr --to hcross --preview cross.png --exposure -1
       envmap convert sky.exr sky.ktx2 --to faces --size 512 --mips --dtype rgb9e5
       envmap convert sky.exr sky_mips.exr --to latlong --mips
+      envmap convert sky.exr sky_ue.exr --to latlong --preset unreal --pixel-centres preset
     """
     from_layout = _check_arguments(ctx, in_path, out_path, to_layout, from_layout, size)
     if mips:
@@ -217,13 +233,15 @@ def convert(ctx, in_path, out_path, to_layout, from_layout, from_preset, size, q
     dropped = env.alpha_channel is not None and drop_alpha
     check_output(out_path, to_layout, preset, env.channels - dropped,
                  alpha=env.alpha_channel is not None and not dropped, **check)
+    rules = dict(pixel_centres=pixel_centres, source_pixel_centres=from_pixel_centres)
     envmap.check_convert(env, to_layout, size=size, filter=filter_name, rotate=rotate,
-                         preset=preset, quality=quality, supersample=supersample, nan=nan_policy)
+                         preset=preset, quality=quality, supersample=supersample, nan=nan_policy,
+                         **rules)
     _announce_first_compile(env, to_layout, size, quality, filter_name, supersample, rotate)
     with _progress_bar(ctx, env, to_layout, size, preset) as report:
         out = envmap.convert(env, to_layout, size=size, filter=filter_name, rotate=rotate,
                              preset=preset, quality=quality, supersample=supersample,
-                             nan=nan_policy, progress=report, faces=faces)
+                             nan=nan_policy, progress=report, faces=faces, **rules)
     log.debug("converted in %.2f s: %r", time.perf_counter() - start, out)
     out.write(out_path, overwrite=overwrite, dtype=dtype, compression=compression,
               linear=True if linear else None, drop_alpha=drop_alpha, mips=mips)

@@ -90,8 +90,10 @@ def presets(name, picture_path, overwrite):
     click.echo(f"source: {preset.source}")
     click.echo(f"verified: {preset.verified}")
     click.echo(f"pixel centres: {_pixel_text(preset)} ({preset.pixel_source})")
-    if preset.pixel_centres != "centre":
-        click.echo("  recorded only: envmap converts with texel centres (i + 0.5) / N")
+    click.echo(f"face pixel centres: {preset.face_pixel_centres} ({preset.face_pixel_source})")
+    if preset.pixel_centres != "centre" or preset.face_pixel_centres != "centre":
+        click.echo("  applied with --pixel-centres preset (OUT) or --from-pixel-centres preset "
+                   "(IN); envmap's own is centre")
     click.echo("stored faces (hstrip, faces files and DDS/KTX2 order):")
     click.echo(_strip(preset))
     click.echo(f"hcross ({preset.crosses} cross: {preset.cross_source}), the envmap axis each "

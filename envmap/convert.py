@@ -14,7 +14,7 @@ from .conventions import ANGULAR, CUBE, FILTER_CODES, LATLONG, MIRRORBALL
 from .errors import ArgumentError, EnvmapError, LayoutError
 from .limits import check_memory, check_supersample
 from .projections import LAYOUT_NAMES, get_layout, get_projection
-from .projections.presets import PresetName, get_preset
+from .projections.presets import PIXEL_RULES, PixelRuleName, PresetName, get_preset
 from .projections.registry import LayoutName
 from .rotation import RotationLike, as_rotation
 from .sampling.buffers import output_buffer
@@ -46,6 +46,9 @@ __all__ = ["convert", "check_convert", "sample", "natural_size", "QUALITY_LEVELS
            "QualityName"]
 
 BILINEAR = FILTER_CODES["bilinear"]
+
+CENTRE_RULE = (0.5, 0.0, 0.5, 0.0)
+"""(offset_x, shrink_x, offset_y, shrink_y) of texel centres (``envmap.kernels.layout``)."""
 
 PROGRESS_BANDS = 20
 """Bands of rows a conversion is split into when progress is reported."""
@@ -109,6 +112,8 @@ def convert(
     fill: float = 0.0,
     progress: Callable[[int, int], None] | None = None,
     faces: Sequence[str] | None = None,
+    pixel_centres: PixelRuleName | None = None,
+    source_pixel_centres: PixelRuleName | None = None,
 ) -> EnvironmentMap:
     """Resample an environment map into another layout.
 
@@ -162,6 +167,14 @@ def convert(
         For ``to="faces"``: compute only these faces (names of the preset,
         ``px nx py ny pz nz`` by default).  The others stay 0, and
         :meth:`EnvironmentMap.write` writes only the faces computed.
+    pixel_centres : str, optional
+        Where the output's texel i of N sits (``envmap.projections.PIXEL_RULES``):
+        ``"centre"`` (the default, (i + 0.5) / N), ``"edge"`` (i / (N - 1),
+        OpenEXR's), ``"corner"`` (i / N), ``"centre-edge"``, or ``"preset"``: the
+        rule the output preset's program uses for this layout (its lat-longs'
+        or its faces').  For lat-longs and cube layouts.
+    source_pixel_centres : str, optional
+        The same for ``env`` (``"preset"``: its preset's program's rule).
 
     Returns
     -------
@@ -170,23 +183,30 @@ def convert(
     """
     chosen = _resolve(env, to, size=size, filter=filter, rotate=rotate, preset=preset,
                       quality=quality, supersample=supersample, prefilter=prefilter,
-                      lod_bias=lod_bias, nan=nan)
+                      lod_bias=lod_bias, nan=nan, pixel_centres=pixel_centres,
+                      source_pixel_centres=source_pixel_centres)
     filter_name, samples, use_prefilter = chosen.filter, chosen.supersample, chosen.prefilter
     target, preset, rotation = chosen.target, chosen.preset, chosen.rotation
     metric = chosen.level.solid_angle_weights
     same_image = False
-    if not chosen.chosen_sampling and _copies_texels(env, target, chosen.size, rotation):
+    rules = chosen.rules
+    if (not chosen.chosen_sampling and rules[0] == rules[1]
+            and _copies_texels(env, target, chosen.size, rotation)):
         # the same texels, or the same cube texels in another layout or preset:
         # each output texel is the source texel with its centre's direction,
         # copied, at every quality (a filter would only blur it)
         filter_name, samples, use_prefilter, metric = "nearest", 1, False, False
+        # (under one rule both sides' texels are the same permutation as under texel
+        # centres, which keep every texel inside its cell: edge-inclusive faces share
+        # their edges' directions with their neighbours)
+        rules = (CENTRE_RULE, CENTRE_RULE)
         # a disk's rim texels hold coverage a nearest tap would not: copy the image
         same_image = target.kind != CUBE
     settings = dict(same_image=same_image, target=target, size=chosen.size, rotation=rotation,
                     filter_code=FILTER_CODES[filter_name], supersample=samples,
                     prefilter=use_prefilter, lod_bias=chosen.lod_bias, adaptive=chosen.adaptive,
                     metric=metric, fill=float(fill),
-                    subset=_face_subset(faces, to, preset), progress=progress)
+                    subset=_face_subset(faces, to, preset), progress=progress, rules=rules)
     out, finite = _resample_image(env, env.image, **settings)
     if not finite and nan != "keep":
         # a NaN or Inf was read (or a sum overflowed): find out which, on the whole source
@@ -217,10 +237,31 @@ class _Choices(NamedTuple):
     size: int
     rotation: np.ndarray
     target: Any
+    rules: tuple[tuple[float, ...], tuple[float, ...]]
+
+
+def _pixel_rule(name, layout: str, preset: str, what: str) -> tuple[float, ...]:
+    """(offset_x, shrink_x, offset_y, shrink_y) of a ``pixel_centres`` value for a layout."""
+    if name is None:
+        return CENTRE_RULE
+    if name == "preset":
+        program = get_preset(preset)
+        name = (program.face_pixel_centres if get_layout(layout).is_cube
+                else program.pixel_centres)
+    if name not in PIXEL_RULES:
+        raise ArgumentError(f"unknown {what} {name!r}; expected one of "
+                            f"{', '.join(PIXEL_RULES)}, preset")
+    numbers = PIXEL_RULES[name].numbers
+    kind = get_layout(layout).projection
+    if numbers != CENTRE_RULE and kind in ("mirrorball", "angular"):
+        raise ArgumentError(f"{what} {name!r} applies to lat-longs and cube layouts; the "
+                            f"{layout} is read and written with texel centres (centre)")
+    return numbers
 
 
 def _resolve(env: EnvironmentMap, to: str, *, size, filter, rotate, preset, quality, supersample,
-             prefilter, lod_bias, nan) -> _Choices:
+             prefilter, lod_bias, nan, pixel_centres=None, source_pixel_centres=None
+             ) -> _Choices:
     """Check a conversion's options and fill in the quality level's, before any work."""
     if to not in LAYOUT_NAMES:
         raise LayoutError(f"unknown layout {to!r}; expected one of {', '.join(LAYOUT_NAMES)}")
@@ -255,9 +296,44 @@ def _resolve(env: EnvironmentMap, to: str, *, size, filter, rotate, preset, qual
         raise ArgumentError(
             f"unknown nan policy {nan!r}; expected one of {', '.join(NAN_POLICIES)}")
     target = get_projection(to, preset)
+    rules = (_pixel_rule(source_pixel_centres, env.layout, env.preset, "source_pixel_centres"),
+             _pixel_rule(pixel_centres, to, preset, "pixel_centres"))
+    _check_rules(env, target, int(size), rules, filter, bool(prefilter))
     _check_resources(env, target, to, int(size), supersample)
     return _Choices(level, chosen_sampling, filter, supersample, bool(prefilter), float(lod_bias),
-                    adaptive, preset, int(size), rotation, target)
+                    adaptive, preset, int(size), rotation, target, rules)
+
+
+def _check_rules(env: EnvironmentMap, target, size: int, rules, filter: str,
+                 prefilter: bool) -> None:
+    """Refuse what a pixel-centre rule other than texel centres cannot be applied to.
+
+    A source with another rule is read by bilinear (or nearest) taps that stay
+    inside its image (an edge-inclusive lat-long's first and last columns are one
+    meridian, its rows end on the poles): bicubic taps would cross them, and it
+    has no mip levels (a lat-long read without its repeated column does not halve).
+    """
+    source_rule = rules[0]
+    if source_rule == CENTRE_RULE:
+        return
+    source = env.projection
+    if source.kind == CUBE and source_rule not in (CENTRE_RULE, PIXEL_RULES["edge"].numbers):
+        raise ArgumentError("source_pixel_centres: a cube layout is read with the centre or "
+                            "edge rule (its faces' taps stay inside their cells); got "
+                            f"{_rule_name(source_rule)!r}")
+    if filter == "bicubic":
+        raise ArgumentError("source_pixel_centres other than centre are read with the "
+                            "bilinear or nearest filter; got filter 'bicubic'")
+    target_shape = target.image_shape(size)
+    if prefilter and _minifies(source, env.image.shape, target, target_shape):
+        raise ArgumentError(
+            f"a source with source_pixel_centres {_rule_name(source_rule)!r} is read without "
+            f"mip levels, and this {target.name} of size {size} minifies it: pass "
+            "prefilter=False (--quality fast), or a larger size")
+
+
+def _rule_name(numbers) -> str:
+    return next(name for name, rule in PIXEL_RULES.items() if rule.numbers == tuple(numbers))
 
 
 def check_convert(
@@ -271,6 +347,9 @@ def check_convert(
     quality: QualityName = "balanced",
     supersample: int | Literal["adaptive"] | None = None,
     nan: NanPolicyName = "error",
+    prefilter: bool | None = None,
+    pixel_centres: PixelRuleName | None = None,
+    source_pixel_centres: PixelRuleName | None = None,
 ) -> None:
     """Check what :func:`convert` would check, without converting.
 
@@ -286,7 +365,8 @@ def check_convert(
         When the output would not fit in the memory available.
     """
     _resolve(env, to, size=size, filter=filter, rotate=rotate, preset=preset, quality=quality,
-             supersample=supersample, prefilter=None, lod_bias=None, nan=nan)
+             supersample=supersample, prefilter=prefilter, lod_bias=None, nan=nan,
+             pixel_centres=pixel_centres, source_pixel_centres=source_pixel_centres)
 
 
 def _check_resources(env: EnvironmentMap, target, to: str, size: int, supersample: int) -> None:
@@ -305,7 +385,8 @@ def _check_resources(env: EnvironmentMap, target, to: str, size: int, supersampl
 
 
 def _resample_image(env, image, *, same_image, target, size, rotation, filter_code, supersample,
-                    prefilter, lod_bias, adaptive, metric, fill, subset, progress):
+                    prefilter, lod_bias, adaptive, metric, fill, subset, progress,
+                    rules=(None, None)):
     """Resample ``image`` (``env``'s pixels, or a cleaned copy) into ``target``.
 
     Returns the (H, W, C) float32 output and whether it is all finite (False
@@ -329,7 +410,11 @@ def _resample_image(env, image, *, same_image, target, size, rotation, filter_co
 
     source = env.projection
     height, width = target.image_shape(size)
-    if (metric and prefilter and filter_code == BILINEAR and subset is None
+    source_rule, target_rule = (CENTRE_RULE if rule is None else rule for rule in rules)
+    ruled = source_rule != CENTRE_RULE or target_rule != CENTRE_RULE
+    if source_rule != CENTRE_RULE and source.kind == LATLONG:
+        image, source_rule = _latlong_as_read(image, source_rule)
+    if (not ruled and metric and prefilter and filter_code == BILINEAR and subset is None
             and _flux_minifies(env, target, size)
             and image.shape[0] * image.shape[1] <= MAX_SOURCE_TEXELS):
         # strong minification: every source texel split among the texels it overlaps
@@ -340,6 +425,10 @@ def _resample_image(env, image, *, same_image, target, size, rotation, filter_co
         return out, _all_finite(out)
     path = _path(source, image.shape, target, (height, width), supersample, prefilter, metric,
                  filter_code)
+    if ruled:
+        # another pixel-centre rule: the one-pass kernel, which takes it in its one
+        # texel-to-point step (the planned and staged paths spell that step out)
+        path = "one-pass, mip levels" if path == "one-pass, mip levels" else "one-pass"
     use_mip = path == "one-pass, mip levels"
     alpha = -1 if env.alpha_channel is None else env.alpha_channel
     ranges = [(0, height)] if subset is None else [(k * size, (k + 1) * size) for k in subset]
@@ -370,7 +459,7 @@ def _resample_image(env, image, *, same_image, target, size, rotation, filter_co
     # a lat-long read into square texels: rows filtered along their length (the
     # kernel then picks levels by the rows' height)
     isotropic = source.kind == LATLONG and target.kind != LATLONG
-    if use_mip and image is env.image:
+    if use_mip and image is env.image and not ruled:
         pyramid = env.isotropic_pyramid if isotropic else env.pyramid
     elif use_mip:
         pyramid = build_pyramid(source, image, isotropic=isotropic)
@@ -381,8 +470,8 @@ def _resample_image(env, image, *, same_image, target, size, rotation, filter_co
     out = np.zeros((height, width, env.channels), dtype=np.float32)
     arguments = (
         pyramid.levels, pyramid.offsets, pyramid.dims, pyramid.origins,
-        layout_of(source.kind, image.shape, source_tables), out,
-        layout_of(target.kind, (height, width), target_tables),
+        layout_of(source.kind, image.shape, source_tables, source_rule), out,
+        layout_of(target.kind, (height, width), target_tables, target_rule),
         np.ascontiguousarray(rotation.T), filter_code, supersample, adaptive, use_mip,
         lod_bias, alpha, fill,
     )
@@ -391,6 +480,28 @@ def _resample_image(env, image, *, same_image, target, size, rotation, filter_co
             resample(*arguments, start, stop, metric)
             report(stop - start)
     return out, _all_finite(out)
+
+
+def _latlong_as_read(image: np.ndarray, rule) -> tuple[np.ndarray, tuple[float, ...]]:
+    """A lat-long with another pixel-centre rule, as the kernels read it, and its rule then.
+
+    Edge-inclusive across (i / (W - 1)): the last column is the first one's meridian, so
+    it is dropped, leaving W - 1 columns at i / (W - 1): the corner rule, whose columns
+    wrap as texel centres' do.  Corner rule down (j / H): the rows start on the north pole
+    and end a row short of the south one, so a row on that pole is added (the mean of the
+    last row, the value every direction there converges to), leaving H + 1 rows at
+    j / H: edge-inclusive.  Then every bilinear tap lies inside the image or wraps across
+    the seam, and none crosses a pole.
+    """
+    offset_x, shrink_x, offset_y, shrink_y = rule
+    if shrink_x == 1.0:
+        image = image[:, :-1]
+        offset_x, shrink_x = 0.0, 0.0
+    if offset_y == 0.0 and shrink_y == 0.0:
+        pole = image[-1:].mean(axis=1, keepdims=True, dtype=np.float64).astype(np.float32)
+        image = np.concatenate([image, np.repeat(pole, image.shape[1], axis=1)], axis=0)
+        shrink_y = 1.0
+    return np.ascontiguousarray(image), (offset_x, shrink_x, offset_y, shrink_y)
 
 
 def _copies_texels(env: EnvironmentMap, target, size: int, rotation: np.ndarray) -> bool:

@@ -219,7 +219,7 @@ def test_a_bad_studio_preset_names_the_key(tmp_path, text, key):
 
 
 def test_every_preset_records_its_programs_pixel_centre_rule():
-    """The rule is data (conversions use texel centres); the listing shows it for each preset."""
+    """The rule is data (conversions apply it when asked); the listing shows it for each preset."""
     from click.testing import CliRunner
     from envmap_cli.main import cli
 
@@ -238,7 +238,8 @@ def test_every_preset_records_its_programs_pixel_centre_rule():
     assert listing.count("pixel centres: ") == len(PRESETS)
     shown = CliRunner().invoke(cli, ["presets", "openexr"]).output
     assert "pixel centres: edge, texel i of N at i / (N - 1)" in shown
-    assert "recorded only" in shown
+    assert "applied with --pixel-centres preset" in shown
+    assert "face pixel centres: edge" in shown
 
 
 def test_a_studio_preset_names_its_pixel_rule(tmp_path):

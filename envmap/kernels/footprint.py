@@ -96,7 +96,8 @@ def samples_per_axis(dst_omega, src_omega, density, fewest, most):
 @jit
 def adaptive_count(src_kind, dst_kind, col, row, height, width, dst_basis, dst_grid,
                    dst_origin, dst_face, src_from_dst, src_height, src_width, src_basis,
-                   src_origin, src_axis_cell, src_face, density, fewest, most):
+                   src_origin, src_axis_cell, src_face, density, fewest, most,
+                   dst_rule=(0.5, 0.0, 0.5, 0.0), src_rule=(0.5, 0.0, 0.5, 0.0)):
     """Samples per axis for the destination texel centred at (col, row).
 
     :func:`samples_per_axis` of the solid angles of the destination texel
@@ -104,16 +105,19 @@ def adaptive_count(src_kind, dst_kind, col, row, height, width, dst_basis, dst_g
     the source texel (``src_*``) its centre's direction lands in, after the
     rotation ``src_from_dst`` (3, 3).  The tables are taken one by one (see
     :func:`envmap.kernels.geometry.image_point`): this runs once a texel.
+    ``dst_rule`` and ``src_rule`` are the pixel-centre rules (offset_x,
+    shrink_x, offset_y, shrink_y).
     """
     x, y, z, ok = texel_direction(dst_kind, col, row, height, width, dst_basis, dst_grid,
-                                  dst_face)
+                                  dst_face, dst_rule[0], dst_rule[1], dst_rule[2], dst_rule[3])
     if not ok:
         return fewest
     tx = src_from_dst[0, 0] * x + src_from_dst[0, 1] * y + src_from_dst[0, 2] * z
     ty = src_from_dst[1, 0] * x + src_from_dst[1, 1] * y + src_from_dst[1, 2] * z
     tz = src_from_dst[2, 0] * x + src_from_dst[2, 1] * y + src_from_dst[2, 2] * z
     scol, srow, k = image_point(src_kind, tx, ty, tz, src_height, src_width, src_basis,
-                                src_origin, src_axis_cell, src_face)
+                                src_origin, src_axis_cell, src_face, src_rule[0], src_rule[1],
+                                src_rule[2], src_rule[3])
     kd = 0
     if dst_kind == CUBE:
         kd = dst_grid[int(math.floor(row / dst_face)), int(math.floor(col / dst_face))]

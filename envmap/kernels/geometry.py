@@ -5,6 +5,14 @@ returns plain tuples, so callers in hot loops allocate nothing.  Image points
 are continuous coordinates ``(u, v)`` in [0, 1], ``u`` to the right and ``v``
 down; a texel's centre is at ``((i + 0.5) / W, (j + 0.5) / H)``.
 
+Another pixel-centre rule, texel i of N at ``u = (i + o) / (N - s)`` per axis
+(``envmap.projections.presets.PIXEL_RULES``), enters only the step between
+image points and continuous texel coordinates (:func:`image_point`,
+:func:`texel_direction`, :func:`texel_coordinate`, :func:`image_fraction`):
+texel i still covers the coordinates [i, i + 1) with its centre at i + 0.5,
+so taps, filters and footprints are the same for every rule.  The default
+(o, s) = (0.5, 0) is the identity, bit for bit.
+
 Cube cells are described by the tables of a
 :class:`~envmap.kernels.layout.Layout` (``basis``, ``origin``,
 ``axis_cell``, ``grid``); every function takes the ones it reads.
@@ -258,6 +266,24 @@ def disk_rim_point(col, row, height, width):
     return 0.5 * (p / radius + 1.0) * width, 0.5 * (1.0 - q / radius) * height, True
 
 
+# --- pixel-centre rules ---------------------------------------------------------
+
+
+@jit
+def texel_coordinate(u, size, offset, shrink):
+    """Continuous texel coordinate (centres at i + 0.5) of image fraction ``u`` on an axis
+    of ``size`` texels whose texel i sits at ``(i + offset) / (size - shrink)``."""
+    # written so that texel centres' constants, offset 0.5 and shrink 0, fold away
+    return u * (size - shrink) - (offset - 0.5)
+
+
+@jit
+def image_fraction(coordinate, size, offset, shrink):
+    """Image fraction ``u`` of a continuous texel coordinate: the inverse of
+    :func:`texel_coordinate`."""
+    return (coordinate - (0.5 - offset)) / (size - shrink)
+
+
 # --- dispatch on projection code -------------------------------------------
 #
 # The dispatchers take a layout's fields, not a Layout: a call of a compiled
@@ -267,7 +293,8 @@ def disk_rim_point(col, row, height, width):
 
 
 @jit
-def image_point(kind, x, y, z, height, width, cell_basis, cell_origin, axis_cell, face_size):
+def image_point(kind, x, y, z, height, width, cell_basis, cell_origin, axis_cell, face_size,
+                offset_x=0.5, shrink_x=0.0, offset_y=0.5, shrink_y=0.0):
     """Continuous texel coordinates (column, row) of a unit direction.
 
     Parameters
@@ -281,6 +308,9 @@ def image_point(kind, x, y, z, height, width, cell_basis, cell_origin, axis_cell
     cell_basis, cell_origin, axis_cell : (6, 3, 3) float64, (6, 2) int64, (6,) int64
         The cube tables (:class:`~envmap.kernels.layout.Layout`).
     face_size : int
+    offset_x, shrink_x, offset_y, shrink_y : float
+        The pixel-centre rule across and down (texel i of N at (i + o) / (N - s),
+        of a face's N on a cube); the default is texel centres.
 
     Returns
     -------
@@ -294,8 +324,8 @@ def image_point(kind, x, y, z, height, width, cell_basis, cell_origin, axis_cell
         # keep points on a face's far edges inside its own cell
         u = min(u, FACE_EDGE_INSIDE)
         v = min(v, FACE_EDGE_INSIDE)
-        col = cell_origin[k, 1] + u * face_size
-        row = cell_origin[k, 0] + v * face_size
+        col = cell_origin[k, 1] + texel_coordinate(u, face_size, offset_x, shrink_x)
+        row = cell_origin[k, 0] + texel_coordinate(v, face_size, offset_y, shrink_y)
         return col, row, k
     if kind == LATLONG:
         u, v = latlong_uv(x, y, z)
@@ -303,11 +333,13 @@ def image_point(kind, x, y, z, height, width, cell_basis, cell_origin, axis_cell
         u, v = mirrorball_uv(x, y, z)
     else:
         u, v = angular_uv(x, y, z)
-    return u * width, v * height, NO_CELL
+    return (texel_coordinate(u, width, offset_x, shrink_x),
+            texel_coordinate(v, height, offset_y, shrink_y), NO_CELL)
 
 
 @jit
-def texel_direction(kind, col, row, height, width, cell_basis, cell_grid, face_size):
+def texel_direction(kind, col, row, height, width, cell_basis, cell_grid, face_size,
+                    offset_x=0.5, shrink_x=0.0, offset_y=0.5, shrink_y=0.0):
     """Unit direction seen at continuous texel coordinates (column, row).
 
     Parameters
@@ -321,6 +353,8 @@ def texel_direction(kind, col, row, height, width, cell_basis, cell_grid, face_s
         The cube cells' axes, and the cell index at each (grid row, grid
         column), :data:`~envmap.kernels.codes.NO_CELL` where the layout is empty.
     face_size : int
+    offset_x, shrink_x, offset_y, shrink_y : float
+        The pixel-centre rule, as for :func:`image_point`.
 
     Returns
     -------
@@ -337,11 +371,11 @@ def texel_direction(kind, col, row, height, width, cell_basis, cell_grid, face_s
         k = cell_grid[gr, gc]
         if k == NO_CELL:
             return 0.0, 0.0, 0.0, False
-        u = (col - gc * face_size) / face_size
-        v = (row - gr * face_size) / face_size
+        u = image_fraction(col - gc * face_size, face_size, offset_x, shrink_x)
+        v = image_fraction(row - gr * face_size, face_size, offset_y, shrink_y)
         return cube_face_direction(k, u, v, cell_basis)
-    u = col / width
-    v = row / height
+    u = image_fraction(col, width, offset_x, shrink_x)
+    v = image_fraction(row, height, offset_y, shrink_y)
     if kind == LATLONG:
         return latlong_direction(u, v)
     if kind == MIRRORBALL:

@@ -21,7 +21,10 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
-__all__ = ["Layout", "layout_of"]
+__all__ = ["Layout", "layout_of", "CENTRE_RULE"]
+
+CENTRE_RULE = (0.5, 0.0, 0.5, 0.0)
+"""(offset_x, shrink_x, offset_y, shrink_y) of texel centres: texel i of N at (i + 0.5) / N."""
 
 
 class Layout(NamedTuple):
@@ -44,6 +47,11 @@ class Layout(NamedTuple):
     grid : (GR, GC) int64
         Cell index at each grid position of face-sized squares,
         :data:`~envmap.kernels.codes.NO_CELL` where the layout is empty.
+    offset_x, shrink_x, offset_y, shrink_y : float
+        The pixel-centre rule across and down: texel i of N (the width, the
+        height, or a cube face's edge) at ``(i + offset) / (N - shrink)``
+        (:func:`envmap.kernels.geometry.texel_coordinate`); texel centres,
+        (0.5, 0), by default.
     """
 
     kind: int
@@ -54,14 +62,20 @@ class Layout(NamedTuple):
     origin: np.ndarray
     axis_cell: np.ndarray
     grid: np.ndarray
+    offset_x: float = 0.5
+    shrink_x: float = 0.0
+    offset_y: float = 0.5
+    shrink_y: float = 0.0
 
 
-def layout_of(kind: int, shape: tuple[int, ...], tables: Any) -> Layout:
+def layout_of(kind: int, shape: tuple[int, ...], tables: Any,
+              rule: tuple[float, float, float, float] = CENTRE_RULE) -> Layout:
     """The :class:`Layout` of an image of ``shape`` (height, width, ...).
 
     ``tables`` is any object with the attributes ``basis``, ``origin``,
-    ``axis_cell``, ``grid`` and ``face_size`` (``Projection.tables(shape)``).
+    ``axis_cell``, ``grid`` and ``face_size`` (``Projection.tables(shape)``);
+    ``rule`` the pixel-centre rule (offset_x, shrink_x, offset_y, shrink_y).
     """
     return Layout(int(kind), int(shape[0]), int(shape[1]), int(tables.face_size), tables.basis,
-                  tables.origin, tables.axis_cell, tables.grid)
+                  tables.origin, tables.axis_cell, tables.grid, *(float(v) for v in rule))
 

@@ -112,6 +112,16 @@ def resample(levels, offsets, dims, origins, source, out, target, src_from_dst, 
     dst_grid = target.grid
     dst_origin = target.origin
     dst_face = target.face_size
+    # the pixel-centre rules: texel centres by default, which take the calls without them
+    # (their constants fold away: the same values bit for bit, and no time)
+    src_rule = (source.offset_x, source.shrink_x, source.offset_y, source.shrink_y)
+    dst_rule = (target.offset_x, target.shrink_x, target.offset_y, target.shrink_y)
+    src_ruled = src_rule != (0.5, 0.0, 0.5, 0.0)
+    dst_ruled = dst_rule != (0.5, 0.0, 0.5, 0.0)
+    dst_shift_x = 0.5 - target.offset_x
+    dst_shift_y = 0.5 - target.offset_y
+    dst_span_x = dst_face - target.shrink_x
+    dst_span_y = dst_face - target.shrink_y
     src_height = dims[0, 0]
     src_width = dims[0, 1]
     src_face = dims[0, 2]
@@ -121,7 +131,13 @@ def resample(levels, offsets, dims, origins, source, out, target, src_from_dst, 
     for r in prange(row_start, row_stop):
         for c in range(width):
             count = supersample
-            if supersample == 0:
+            if supersample == 0 and (src_ruled or dst_ruled):
+                count = adaptive_count(src_kind, dst_kind, c + 0.5, r + 0.5, height, width,
+                                       dst_basis, dst_grid, dst_origin, dst_face, src_from_dst,
+                                       src_height, src_width, src_basis, src_origin,
+                                       src_axis_cell, src_face, adaptive[0], int(adaptive[1]),
+                                       int(adaptive[2]), dst_rule, src_rule)
+            elif supersample == 0:
                 count = adaptive_count(src_kind, dst_kind, c + 0.5, r + 0.5, height, width,
                                        dst_basis, dst_grid, dst_origin, dst_face, src_from_dst,
                                        src_height, src_width, src_basis, src_origin,
@@ -156,20 +172,37 @@ def resample(levels, offsets, dims, origins, source, out, target, src_from_dst, 
                 for sx in range(count_x):
                     if sy < count:
                         col = c + (sx + 0.5) * inv
-                    if dst_kind == CUBE:
+                    if dst_kind == CUBE and dst_ruled:
+                        x, y, z, ok = cube_face_direction(
+                            cell, (col - cell_column * dst_face - dst_shift_x) / dst_span_x,
+                            (row - cell_row * dst_face - dst_shift_y) / dst_span_y, dst_basis)
+                    elif dst_kind == CUBE:
                         x, y, z, ok = cube_face_direction(
                             cell, (col - cell_column * dst_face) / dst_face,
                             (row - cell_row * dst_face) / dst_face, dst_basis)
                     else:
-                        x, y, z, ok = texel_direction(dst_kind, col, row, height, width,
-                                                      dst_basis, dst_grid, dst_face)
+                        if dst_ruled:
+                            x, y, z, ok = texel_direction(dst_kind, col, row, height, width,
+                                                          dst_basis, dst_grid, dst_face,
+                                                          dst_rule[0], dst_rule[1],
+                                                          dst_rule[2], dst_rule[3])
+                        else:
+                            x, y, z, ok = texel_direction(dst_kind, col, row, height, width,
+                                                          dst_basis, dst_grid, dst_face)
                         if not ok:
                             continue
                     tx = src_from_dst[0, 0] * x + src_from_dst[0, 1] * y + src_from_dst[0, 2] * z
                     ty = src_from_dst[1, 0] * x + src_from_dst[1, 1] * y + src_from_dst[1, 2] * z
                     tz = src_from_dst[2, 0] * x + src_from_dst[2, 1] * y + src_from_dst[2, 2] * z
-                    scol, srow, k = image_point(src_kind, tx, ty, tz, src_height, src_width,
-                                                src_basis, src_origin, src_axis_cell, src_face)
+                    if src_ruled:
+                        scol, srow, k = image_point(src_kind, tx, ty, tz, src_height,
+                                                    src_width, src_basis, src_origin,
+                                                    src_axis_cell, src_face, src_rule[0],
+                                                    src_rule[1], src_rule[2], src_rule[3])
+                    else:
+                        scol, srow, k = image_point(src_kind, tx, ty, tz, src_height,
+                                                    src_width, src_basis, src_origin,
+                                                    src_axis_cell, src_face)
                     share = 1.0
                     dst_omega = 0.0
                     if metric or use_mip:

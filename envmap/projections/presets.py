@@ -17,7 +17,7 @@ engine what the engine shows for the source lat-long itself.
 from __future__ import annotations
 
 import functools
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Literal
 
 import numpy as np
@@ -26,8 +26,8 @@ from ..conventions import AXES, FACE_NAMES
 from ..errors import LayoutError
 from .registry import registry_entry
 
-__all__ = ["Preset", "PRESETS", "PixelRule", "PIXEL_RULES", "CrossCell", "CROSS_TABLES",
-           "get_preset", "load_preset", "USER_PRESET_SUFFIX"]
+__all__ = ["Preset", "PRESETS", "PixelRule", "PIXEL_RULES", "PixelRuleName", "CrossCell",
+           "CROSS_TABLES", "get_preset", "load_preset", "USER_PRESET_SUFFIX"]
 
 _AXIS = {"+x": 0, "-x": 1, "+y": 2, "-y": 3, "+z": 4, "-z": 5}
 
@@ -44,12 +44,16 @@ class PixelRule:
         The rule along the image's width and its height (``(i + 0.5) / N``...).
     description : str
         One line for listings.
+    numbers : (4,) tuple of float
+        (o, s) across, then down: texel i of N at ``(i + o) / (N - s)``, as the
+        kernels take it (``envmap.kernels.layout.Layout``).
     """
 
     name: str
     across: str
     down: str
     description: str
+    numbers: tuple[float, float, float, float] = (0.5, 0.0, 0.5, 0.0)
 
 
 PIXEL_RULES: dict[str, PixelRule] = {
@@ -59,15 +63,22 @@ PIXEL_RULES: dict[str, PixelRule] = {
                   "texel centres, as GPUs sample and OpenImageIO reads by default"),
         PixelRule("edge", "i / (N - 1)", "j / (N - 1)",
                   "edge-inclusive: the first and last texels on the image's edges "
-                  "(OpenEXR's ImfEnvmap, OpenImageIO's oiio:sampleborder)"),
+                  "(OpenEXR's ImfEnvmap, OpenImageIO's oiio:sampleborder)", (0.0, 1.0, 0.0, 1.0)),
         PixelRule("corner", "i / N", "j / N",
-                  "texel i at its top-left corner, half a texel before the centres"),
+                  "texel i at its top-left corner, half a texel before the centres",
+                  (0.0, 0.0, 0.0, 0.0)),
         PixelRule("centre-edge", "(i + 0.5) / N", "j / (N - 1)",
-                  "centres across, edge-inclusive down (rows on the poles)"),
+                  "centres across, edge-inclusive down (rows on the poles)", (0.5, 0.0, 0.0, 1.0)),
     )
 }
-"""Every pixel-centre rule, by name.  envmap itself converts with ``centre``; a
-preset records the rule its program uses, which conversions do not apply yet."""
+"""Every pixel-centre rule, by name.  envmap's own is ``centre``; a preset records
+the rule its program uses, which ``convert(pixel_centres=...,
+source_pixel_centres=...)`` (``--pixel-centres``, ``--from-pixel-centres``) applies."""
+
+
+PixelRuleName = Literal["centre", "edge", "corner", "centre-edge", "preset"]
+"""Type of a ``pixel_centres`` argument: a key of :data:`PIXEL_RULES`, or ``"preset"`` (the
+rule the preset's program uses for the layout)."""
 
 
 @dataclass(frozen=True)
@@ -142,10 +153,16 @@ class Preset:
     verified : str
         How it is checked.
     pixel_centres : str
-        The program's pixel-centre rule (a key of :data:`PIXEL_RULES`), recorded
-        for listings; envmap converts with texel centres whatever it is.
+        The program's pixel-centre rule (a key of :data:`PIXEL_RULES`); conversions
+        apply it when asked (``pixel_centres="preset"``), else use texel centres.
     pixel_source : str
         Where the rule was read.
+    face_pixel_centres : str
+        The rule of the program's cube faces (the face edge is N), where it differs
+        from its lat-longs' (OpenEXR's and cmft's faces are edge-inclusive, Unreal's
+        are texel centres).
+    face_pixel_source : str
+        Where that rule was read.
     crosses : str
         The key of :data:`CROSS_TABLES` giving the program's crosses.
     cross_source : str
@@ -161,6 +178,8 @@ class Preset:
     verified: str = ""
     pixel_centres: str = "centre"
     pixel_source: str = "GPU texture sampling (texel centres)"
+    face_pixel_centres: str = "centre"
+    face_pixel_source: str = "GPU cube-map sampling (texel centres)"
     crosses: str = "openexr"
     cross_source: str = "envmap's cross (seamless, +Z in front)"
 
@@ -268,7 +287,9 @@ PRESETS: dict[str, Preset] = {
                source="openexr src/lib/OpenEXR/ImfEnvmap.{h,cpp}",
                verified="the OpenEXR library reads envmap's cube attribute (tests/test_io.py)",
                pixel_centres="edge",
-               pixel_source="ImfEnvmap.cpp: (x - min.x) / (max.x - min.x), faces by (sof - 1)"),
+               pixel_source="ImfEnvmap.cpp LatLongMap: (x - min.x) / (max.x - min.x)",
+               face_pixel_centres="edge",
+               face_pixel_source="ImfEnvmap.cpp CubeMap::direction: positionInFace / (sof - 1)"),
         _gl_preset("gl", "OpenGL / Direct3D / Vulkan / KTX / DDS faces of envmap's directions "
                    "seen in a left-handed frame (a GL face labelled L holds diag(-1, 1, 1) L)",
                    _MIRROR_X, "KTX 2.0 specification, faceCount and Cubemap Orientation",
@@ -316,11 +337,14 @@ PRESETS: dict[str, Preset] = {
                    "blender intern/cycles/kernel/camera/projection.h (direction_to_equirectangular)",
                    "Cycles' equirect formula and the GL look-up (tests/test_presets.py)",
                    ("centre", "measured in Blender 3.4.1: texel centres (i + 0.5) / W")),
-        _gl_preset("cmft", "cmft: the GL table with its lat-long centre on the +Z face (as gl)",
-                   _MIRROR_X, "dariomanesku/cmft src/cmft/cubemaputils.h (latLongFromVec)",
-                   "latLongFromVec and the GL look-up (tests/test_presets.py); cmft reads "
-                   "envmap's DDS files (tests/test_containers.py)",
-                   ("edge", "image.cpp imageLatLongFromCubemap: xx / (W - 1)")),
+        replace(_gl_preset("cmft", "cmft: the GL table with its lat-long centre on the +Z face "
+                           "(as gl)",
+                           _MIRROR_X, "dariomanesku/cmft src/cmft/cubemaputils.h (latLongFromVec)",
+                           "latLongFromVec and the GL look-up (tests/test_presets.py); cmft reads "
+                           "envmap's DDS files (tests/test_containers.py)",
+                           ("edge", "image.cpp imageLatLongFromCubemap: xx / (W - 1)")),
+                face_pixel_centres="edge",
+                face_pixel_source="image.cpp imageLatLongFromCubemap: face texel at u (N - 1)"),
         _gl_preset("py360convert", "py360convert (1.0 and later): the GL table in its "
                    "left-handed frame (as gl)", _MIRROR_X,
                    "sunset1995/py360convert py360convert/utils.py (xyz2uv), after PR #28",
@@ -373,8 +397,10 @@ def load_preset(path: str) -> Preset:
     ``d_envmap = M d_program`` (default the identity); ``face_names``: six
     file tokens; ``rotate``: per stored face token, 0, 90, 180 or 270 degrees
     clockwise; ``flip``: per token, ``"horizontal"`` or ``"vertical"``;
-    ``pixel_centres``: a key of :data:`PIXEL_RULES` (recorded, default
-    ``"centre"``); ``crosses``: a key of :data:`CROSS_TABLES` (default ``"openexr"``
+    ``pixel_centres``: a key of :data:`PIXEL_RULES` (default
+    ``"centre"``); ``face_pixel_centres``: ``centre`` or ``edge``, its cube faces' (default: ``pixel_centres``
+    where it is one of those);
+    ``crosses``: a key of :data:`CROSS_TABLES` (default ``"openexr"``
     for OpenEXR's faces, else ``"gl"``); ``source``: where the convention comes from.
 
     Raises
@@ -398,7 +424,7 @@ def load_preset(path: str) -> Preset:
     except (OSError, tomllib.TOMLDecodeError) as error:
         raise LayoutError(f"{path}: cannot read preset: {error}") from None
     known = {"name", "description", "faces", "matrix", "face_names", "rotate", "flip", "source",
-             "pixel_centres", "crosses"}
+             "pixel_centres", "face_pixel_centres", "crosses"}
     for key in data:
         if key not in known:
             raise fail(key, f"one of {', '.join(sorted(known))}", key)
@@ -431,6 +457,10 @@ def load_preset(path: str) -> Preset:
     pixel_centres = data.get("pixel_centres", "centre")
     if pixel_centres not in PIXEL_RULES:
         raise fail("pixel_centres", "one of " + ", ".join(PIXEL_RULES), pixel_centres)
+    face_pixel_centres = data.get("face_pixel_centres",
+                                  pixel_centres if pixel_centres in ("centre", "edge") else "centre")
+    if face_pixel_centres not in ("centre", "edge"):
+        raise fail("face_pixel_centres", "centre or edge", face_pixel_centres)
     crosses = data.get("crosses", "openexr" if faces_value == "openexr" else "gl")
     if crosses not in CROSS_TABLES:
         raise fail("crosses", "one of " + ", ".join(CROSS_TABLES), crosses)
@@ -458,6 +488,8 @@ def load_preset(path: str) -> Preset:
                     face_names=tuple(face_names), source=str(data.get("source", path)),
                     verified="user preset (not verified by envmap)",
                     pixel_centres=pixel_centres, pixel_source=f"{path} (pixel_centres)",
+                    face_pixel_centres=face_pixel_centres,
+                    face_pixel_source=f"{path} (face_pixel_centres)",
                     crosses=crosses, cross_source=f"{path} (crosses)")
     seen = sorted(int(axis) for axis in preset.face_axes()[:, 0])
     if seen != list(range(6)):
