@@ -15,6 +15,8 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
+
 from .codes import ANGULAR, BILINEAR, CUBE, LATLONG, MIRRORBALL, NO_CELL
 from .filters import (
     add_interior_bilinear,
@@ -355,7 +357,9 @@ def sample_directions(src, layout, dirs, filter_code, out):
                     out[n, 0, ch] = (w00 * src[tj, ti, ch] + w01 * src[tj, ti + 1, ch]
                                      + w10 * src[tj + 1, ti, ch] + w11 * src[tj + 1, ti + 1, ch])
                 continue
+        # indices as np.int64: numba would compile the helper chain again for the loop's
+        # uint64 index and for a literal 0
         weight = sample_direction(src, kind, basis, origin, axis_cell, face_size, x, y, z,
-                                  filter_code, out, n, 0)
+                                  filter_code, out, np.int64(n), np.int64(0))
         for ch in range(out.shape[2]):
             out[n, 0, ch] /= weight
