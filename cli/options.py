@@ -251,7 +251,7 @@ from_preset_opt = click.option(
 )
 preset_opt = click.option(
     "--preset", type=_presets, default=None,
-    help="Face convention of output faces and strips. Default: the input's, for cube "
+    help="Face convention of output faces, strips and crosses. Default: the input's, for cube "
          "inputs, else openexr.",
 )
 size_opt = click.option(
