@@ -247,7 +247,7 @@ from_opt = click.option(
 )
 from_preset_opt = click.option(
     "--from-preset", type=_presets, default=None,
-    help="Face convention of input faces and strips. Default: recorded in the file, else openexr.",
+    help="Face convention of input faces, strips and crosses. Default: recorded in the file, else openexr.",
 )
 preset_opt = click.option(
     "--preset", type=_presets, default=None,
