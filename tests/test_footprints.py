@@ -52,7 +52,13 @@ def test_footprint_sample_positions_are_the_exact_ones(monkeypatch, height, face
     env = _ramp_latlong(height)
     exact = _staged(monkeypatch, env, "faces", size=face, supersample=2)
     patch = envmap.convert(env, "faces", size=face, supersample=2).pixels
-    away = (exact[..., 0] > 3) & (exact[..., 0] < 2 * height - 3)
+    # texels whose samples read both sides of the seam hold a blend of its jump
+    # (2 * height), not a position: found by exact samples of the seam's columns
+    seam = np.zeros((height, 2 * height, 3))
+    seam[:, [0, -1]] = 1.0
+    reads_seam = _staged(monkeypatch, envmap.EnvironmentMap.from_array(seam, "latlong"),
+                         "faces", size=face, supersample=2)[..., 0] > 0
+    away = (exact[..., 0] > 3) & (exact[..., 0] < 2 * height - 3) & ~reads_seam
     error = np.abs(patch - exact)[..., :2][away]
     # float32 holds positions up to 2 * height to 2^-24 relative (4 ulp allowed)
     assert error.max() <= 1e-3 + 4 * 2.0**-24 * 2 * height
@@ -164,3 +170,32 @@ def test_poles_seams_and_edges_go_to_exact_samples():
     seam = np.isin(face, [2, 3, 5]) & (np.abs(col - 127.5) < 2)
     assert np.all(polar | seam)
     assert 0 < stencils.staged.size < 0.01 * 6 * 256 * 256
+
+
+def test_sparse_stencils_equal_plain_numpy():
+    # the texels beside the poles and across the seam, their taps listed one by
+    # one: weights summing to one, and the blend against NumPy's sums
+    rng = np.random.default_rng(5)
+    env = envmap.EnvironmentMap.from_array(rng.uniform(size=(256, 512, 3)), "latlong")
+    plan_module.clear_plans()
+    out = envmap.convert(env, "faces", size=128).pixels.reshape(-1, 3)
+    stencils = next(v for k, v in plan_module._CACHE.items() if "stencils" in k)
+    assert stencils.sparse.size > 100
+    assert np.all(stencils.bases.ravel()[stencils.sparse] == footprints.SPARSE_TEXEL)
+    starts = stencils.sparse_starts
+    assert starts[0] == 0 and starts[-1] == stencils.sparse_taps.size
+    sums = np.add.reduceat(stencils.sparse_weights.astype(np.int64), starts[:-1])
+    assert np.all(sums == footprints.WEIGHT_SCALE)
+    assert stencils.sparse_taps.min() >= 0 and stencils.sparse_taps.max() < 256 * 512
+    flat = env.image.reshape(-1, 3).astype(np.float64)
+    for n, texel in enumerate(stencils.sparse):
+        taps = stencils.sparse_taps[starts[n]:starts[n + 1]]
+        weights = stencils.sparse_weights[starts[n]:starts[n + 1]] / 65535.0
+        expected = (weights[:, None] * flat[taps]).sum(axis=0)
+        np.testing.assert_allclose(out[texel], expected, rtol=1e-5, atol=1e-6)
+    # where they are: beside the poles (faces +Y, -Y) and on the seam
+    face, rest = np.divmod(stencils.sparse, 128 * 128)
+    row, col = np.divmod(rest, 128)
+    polar = np.isin(face, [2, 3]) & (np.hypot(row - 63.5, col - 63.5) < 40)
+    seam = np.isin(face, [2, 3, 5]) & (np.abs(col - 63.5) < 2)
+    assert np.all(polar | seam)

@@ -61,6 +61,13 @@ FILL_TEXEL = -1
 """Stencil base of a texel that sees no direction (an empty cell of a cross)."""
 STAGED_TEXEL = -2
 """Stencil base of a texel left to the staged path."""
+SPARSE_TEXEL = -3
+"""Stencil base of a texel whose taps are listed one by one (a *sparse* stencil):
+a window too wide for :data:`MAX_WINDOW` / :data:`MAX_CELLS` (beside a
+lat-long pole, where a texel spans many columns but its samples read few of
+them) or across a lat-long source's seam (its columns wrap)."""
+MAX_SPARSE_TAPS = 255
+"""Most taps of a sparse stencil (its count is stored in the texel's uint8 shape)."""
 TILE_ROWS = 32
 TILE_COLUMNS = 32
 """Output tile of :func:`apply_stencils`."""
@@ -218,7 +225,7 @@ def unwrapped(col, reference, src_width):
 def footprint_stencils(source, target, cols, rows, faces, first_corner_row, columns,
                        row_start, row_stop, supersample, density, fewest, most, metric,
                        tap_roots, src_sines, dst_sines, bases, shapes, weights, row_ends,
-                       window):
+                       window, sparse_taps, sparse_weights, tap_ids, tap_sums):
     """Each texel's stencil: the source window its k x k samples read and their weights.
 
     Parameters
@@ -260,6 +267,17 @@ def footprint_stencils(source, target, cols, rows, faces, first_corner_row, colu
         Gets the end of each row's weights in ``weights``.
     window : (MAX_CELLS,) float64
         Work space.
+    sparse_taps, sparse_weights : (m,) int32, (m,) uint16
+        Get the taps (flat source texels) and weights of the sparse stencils
+        (:data:`SPARSE_TEXEL`, their tap counts in ``shapes``), texel by
+        texel; a texel that would overflow them is left to the staged path.
+    tap_ids, tap_sums : (>= 4 k^2,) int64, float64
+        Work space of a sparse stencil.
+
+    Returns
+    -------
+    used, sparse_used : int
+        The weights written to ``weights`` and to ``sparse_weights``.
 
     Notes
     -----
@@ -293,6 +311,8 @@ def footprint_stencils(source, target, cols, rows, faces, first_corner_row, colu
     px = np.empty(4)
     py = np.empty(4)
     used = 0
+    sparse_used = 0
+    sparse_room = sparse_taps.shape[0]
     for r in range(row_start, row_stop):
         b = r - row_start
         gr = r // dst_face if dst_kind == CUBE else 0
@@ -396,10 +416,12 @@ def footprint_stencils(source, target, cols, rows, faces, first_corner_row, colu
                     shift = src_width
                 else:
                     shift = 0
+                rows_inside = low_j >= 0 and high_j + 1 < src_height
                 inside = (low_i + shift >= 0 and high_i + shift + 1 < src_width
-                          and low_j >= 0 and high_j + 1 < src_height)
+                          and rows_inside)
             else:
                 shift = 0
+                rows_inside = False
                 inside = (low_i >= src_origin[ks, 1]
                           and high_i + 1 < src_origin[ks, 1] + src_face
                           and low_j >= src_origin[ks, 0]
@@ -407,12 +429,18 @@ def footprint_stencils(source, target, cols, rows, faces, first_corner_row, colu
             window_width = high_i - low_i + 2
             window_height = high_j - low_j + 2
             cells = window_width * window_height
-            if (not inside or window_width > MAX_WINDOW or window_height > MAX_WINDOW
-                    or cells > MAX_CELLS):
+            dense = (inside and window_width <= MAX_WINDOW and window_height <= MAX_WINDOW
+                     and cells <= MAX_CELLS)
+            # a lat-long source's taps one by one (columns wrapped), where a window
+            # does not fit: beside the poles, across the seam
+            sparse = not dense and rows_inside
+            if not dense and not sparse:
                 bases[b, c] = STAGED_TEXEL
                 continue
-            for q in range(cells):
-                window[q] = 0.0
+            if dense:
+                for q in range(cells):
+                    window[q] = 0.0
+            listed = 0
             # the taps actually read (the window was padded by one texel for the curvature)
             used_low_i = used_low_j = 1 << 40
             used_high_i = used_high_j = -(1 << 40)
@@ -433,7 +461,11 @@ def footprint_stencils(source, target, cols, rows, faces, first_corner_row, colu
                            - bend_u * ((1.0 - v) * top_uv + v * low_uv)
                            - bend_v * ((1.0 - u) * left_vv + u * right_vv))
                     i0, j0, tx, ty = sample_cell(col, row)
-                    if i0 < low_i or i0 > high_i or j0 < low_j or j0 > high_j:
+                    if dense:
+                        if i0 < low_i or i0 > high_i or j0 < low_j or j0 > high_j:
+                            ok = False
+                            break
+                    elif j0 < 0 or j0 + 1 >= src_height:
                         ok = False
                         break
                     w00 = (1.0 - tx) * (1.0 - ty)
@@ -463,12 +495,20 @@ def footprint_stencils(source, target, cols, rows, faces, first_corner_row, colu
                             w01 *= tap_roots[lj, li + 1] * root
                             w10 *= tap_roots[lj + 1, li] * root
                             w11 *= tap_roots[lj + 1, li + 1] * root
+                    total += w00 + w01 + w10 + w11
+                    if sparse:
+                        left = (i0 % src_width) + j0 * src_width
+                        right = ((i0 + 1) % src_width) + j0 * src_width
+                        listed = listed_tap(tap_ids, tap_sums, listed, left, w00)
+                        listed = listed_tap(tap_ids, tap_sums, listed, right, w01)
+                        listed = listed_tap(tap_ids, tap_sums, listed, left + src_width, w10)
+                        listed = listed_tap(tap_ids, tap_sums, listed, right + src_width, w11)
+                        continue
                     n = (j0 - low_j) * window_width + (i0 - low_i)
                     window[n] += w00
                     window[n + 1] += w01
                     window[n + window_width] += w10
                     window[n + window_width + 1] += w11
-                    total += w00 + w01 + w10 + w11
                     used_low_i = min(used_low_i, i0)
                     used_high_i = max(used_high_i, i0)
                     used_low_j = min(used_low_j, j0)
@@ -476,14 +516,24 @@ def footprint_stencils(source, target, cols, rows, faces, first_corner_row, colu
                 if not ok:
                     break
             if not ok:
-                # a curvature beyond the padding: exact samples
+                # a curvature beyond the padding, or a tap past a pole: exact samples
                 bases[b, c] = STAGED_TEXEL
+                continue
+            scale = WEIGHT_SCALE / total
+            if sparse:
+                kept = sparse_stencil(tap_ids, tap_sums, listed, scale, sparse_taps,
+                                      sparse_weights, sparse_used, sparse_room)
+                if kept == 0:
+                    bases[b, c] = STAGED_TEXEL
+                    continue
+                sparse_used += kept
+                bases[b, c] = SPARSE_TEXEL
+                shapes[b, c] = kept
                 continue
             # trim the window to the taps read
             trim_width = used_high_i - used_low_i + 2
             trim_height = used_high_j - used_low_j + 2
             first = (used_low_j - low_j) * window_width + (used_low_i - low_i)
-            scale = WEIGHT_SCALE / total
             # weights in steps of 1 / WEIGHT_SCALE, the rounding's residue on the largest
             largest = used
             given = 0
@@ -502,7 +552,74 @@ def footprint_stencils(source, target, cols, rows, faces, first_corner_row, colu
             bases[b, c] = used_low_j * src_width + used_low_i + shift
             shapes[b, c] = (trim_height - 1) * 16 + (trim_width - 1)
         row_ends[b] = used
-    return used
+    return used, sparse_used
+
+
+@jit
+def listed_tap(tap_ids, tap_sums, listed, tap, weight):
+    """Add ``weight`` to tap ``tap`` of the first ``listed`` of a sparse stencil's; the new count."""
+    for q in range(listed):
+        if tap_ids[q] == tap:
+            tap_sums[q] += weight
+            return listed
+    tap_ids[listed] = tap
+    tap_sums[listed] = weight
+    return listed + 1
+
+
+@jit
+def sparse_stencil(tap_ids, tap_sums, listed, scale, sparse_taps, sparse_weights, start, room):
+    """A sparse stencil's taps and uint16 weights from ``start`` on: how many (0: no room).
+
+    The weights are ``tap_sums`` x ``scale`` in whole steps, the rounding's
+    residue on the largest; taps whose weight rounds to 0 are dropped.
+    """
+    kept = 0
+    given = 0
+    largest = start
+    for q in range(listed):
+        step = int(tap_sums[q] * scale + 0.5)
+        if step == 0:
+            continue
+        if kept == MAX_SPARSE_TAPS or start + kept >= room:
+            return 0
+        n = start + kept
+        sparse_taps[n] = tap_ids[q]
+        sparse_weights[n] = step
+        given += step
+        if step > sparse_weights[largest]:
+            largest = n
+        kept += 1
+    if kept:
+        sparse_weights[largest] += WEIGHT_SCALE - given
+    return kept
+
+
+@jit_parallel_blend
+def apply_sparse(flat, texels, starts, taps, weights, out):
+    """Blend the sparse stencils (:data:`SPARSE_TEXEL`) of the source.
+
+    Parameters
+    ----------
+    flat : (Hs * Ws, C) float32
+        The source image, one row per texel.
+    texels : (n,) int64
+        The destination texels (flat, row * Wd + column) with sparse stencils.
+    starts : (n + 1,) int64
+        Where each one's taps begin in ``taps`` and ``weights`` (and the last ends).
+    taps, weights : (m,) int32, (m,) uint16
+        Flat source texels and their weights in steps of 1 / :data:`WEIGHT_SCALE`.
+    out : (Hd * Wd, C) float32
+    """
+    channels = out.shape[1]
+    step = np.float32(1.0 / WEIGHT_SCALE)
+    for t in prange(texels.shape[0]):
+        texel = texels[t]
+        for ch in range(channels):
+            total = np.float32(0.0)
+            for n in range(starts[t], starts[t + 1]):
+                total += np.float32(weights[n]) * step * flat[taps[n], ch]
+            out[texel, ch] = total
 
 
 @jit_parallel_blend

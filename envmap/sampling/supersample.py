@@ -51,6 +51,9 @@ STENCIL_BYTES_PER_TEXEL = 20
 """About what a stencil plan holds per texel (a base, a shape, some 7 weights)."""
 FOOTPRINT_ROWS = 16
 """Destination rows per footprint task (a thread's share of a piece)."""
+SPARSE_TAPS_PER_TEXEL = 16
+"""Room for sparse stencils' taps per texel of a footprint task (6 bytes each;
+texels past it are left to the staged path)."""
 
 
 def resample_supersampled(image: np.ndarray, source: Projection, target: Projection,
@@ -246,6 +249,12 @@ class StencilPlan:
         Where the weights of texel (row, t * TILE_COLUMNS) begin.
     staged : (K,) int64
         Flat indices of the texels the staged path computes.
+    sparse : (S,) int64
+        Flat indices of the texels with sparse stencils (``SPARSE_TEXEL``).
+    sparse_starts : (S + 1,) int64
+        Where each one's taps begin in ``sparse_taps`` (and the last ends).
+    sparse_taps, sparse_weights : (n,) int32, (n,) uint16
+        Their flat source texels and weights in steps of 1 / 65535.
     """
 
     bases: np.ndarray
@@ -253,19 +262,28 @@ class StencilPlan:
     weights: np.ndarray
     tile_offsets: np.ndarray
     staged: np.ndarray
+    sparse: np.ndarray
+    sparse_starts: np.ndarray
+    sparse_taps: np.ndarray
+    sparse_weights: np.ndarray
 
     @property
     def nbytes(self) -> int:
         """Memory the plan holds."""
         return int(sum(a.nbytes for a in (self.bases, self.shapes, self.weights,
-                                          self.tile_offsets, self.staged)))
+                                          self.tile_offsets, self.staged, self.sparse,
+                                          self.sparse_starts, self.sparse_taps,
+                                          self.sparse_weights)))
 
     def rows(self, first: int, last: int) -> StencilPlan:
         """The plan of rows [first, last) of a whole plan (views; the weights whole)."""
         width = self.bases.shape[1]
         low, high = np.searchsorted(self.staged, [first * width, last * width])
+        start, stop = np.searchsorted(self.sparse, [first * width, last * width])
         return StencilPlan(self.bases[first:last], self.shapes[first:last], self.weights,
-                           self.tile_offsets[first:last], self.staged[low:high])
+                           self.tile_offsets[first:last], self.staged[low:high],
+                           self.sparse[start:stop], self.sparse_starts[start:stop + 1],
+                           self.sparse_taps, self.sparse_weights)
 
 
 class _Footprints:
@@ -345,23 +363,41 @@ class _Footprints:
         shapes = np.empty((rows, self.width), dtype=np.uint8)
         ends = np.empty(rows, dtype=np.int64)  # each task's, from its own start
 
-        def stencils(task: tuple[int, int]) -> np.ndarray:
+        taps_per_texel = 4 * max(self.supersample, most) ** 2
+
+        def stencils(task: tuple[int, int]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
             start, stop = task
-            weights = np.empty((stop - start) * self.width * kernels.MAX_CELLS, dtype=np.uint16)
+            texels = (stop - start) * self.width
+            weights = np.empty(texels * kernels.MAX_CELLS, dtype=np.uint16)
             scratch = np.empty(kernels.MAX_CELLS)
-            used = kernels.footprint_stencils(
+            sparse_taps = np.empty(texels * SPARSE_TAPS_PER_TEXEL, dtype=np.int32)
+            sparse_weights = np.empty(texels * SPARSE_TAPS_PER_TEXEL, dtype=np.uint16)
+            used, sparse_used = kernels.footprint_stencils(
                 self.src_layout, self.dst_layout, cols, rows_, faces, low,
                 self.columns, start, stop, self.supersample, density, fewest, most,
                 self.metric, self.tap_roots, self.src_sines, self.dst_sines,
                 bases[start - first:stop - first], shapes[start - first:stop - first],
-                weights, ends[start - first:stop - first], scratch)
-            return weights[:used].copy()
+                weights, ends[start - first:stop - first], scratch, sparse_taps,
+                sparse_weights, np.empty(taps_per_texel, dtype=np.int64),
+                np.empty(taps_per_texel))
+            return (weights[:used].copy(), sparse_taps[:sparse_used].copy(),
+                    sparse_weights[:sparse_used].copy())
 
         tasks = [(a, min(a + FOOTPRINT_ROWS, last)) for a in range(first, last, FOOTPRINT_ROWS)]
         pieces = list(pool.map(stencils, tasks))
-        weights = np.concatenate(pieces) if pieces else np.empty(0, dtype=np.uint16)
-        staged = np.flatnonzero(bases.reshape(-1) == kernels.STAGED_TEXEL) + first * self.width
-        return StencilPlan(bases, shapes, weights, _tile_offsets(bases, shapes), staged)
+
+        def joined(part: int, dtype) -> np.ndarray:
+            return (np.concatenate([piece[part] for piece in pieces]) if pieces
+                    else np.empty(0, dtype=dtype))
+
+        flat_bases = bases.reshape(-1)
+        staged = np.flatnonzero(flat_bases == kernels.STAGED_TEXEL) + first * self.width
+        sparse = np.flatnonzero(flat_bases == kernels.SPARSE_TEXEL)
+        sparse_starts = np.zeros(sparse.size + 1, dtype=np.int64)
+        np.cumsum(shapes.reshape(-1)[sparse], out=sparse_starts[1:])
+        return StencilPlan(bases, shapes, joined(0, np.uint16), _tile_offsets(bases, shapes),
+                           staged, sparse + first * self.width, sparse_starts,
+                           joined(1, np.int32), joined(2, np.uint16))
 
     def apply(self, plan: StencilPlan, first: int, out: np.ndarray, alpha: int,
               fill: float) -> None:
@@ -371,6 +407,10 @@ class _Footprints:
         kernels.apply_stencils(self.image.reshape(-1), self.image.shape[1], plan.bases,
                                plan.shapes, plan.weights, plan.tile_offsets, first, alpha,
                                float(fill), out)
+        if plan.sparse.size:
+            kernels.apply_sparse(self.image.reshape(-1, self.image.shape[2]), plan.sparse,
+                                 plan.sparse_starts, plan.sparse_taps, plan.sparse_weights,
+                                 out.reshape(-1, out.shape[2]))
 
 
 def _tile_offsets(bases: np.ndarray, shapes: np.ndarray) -> np.ndarray:
