@@ -206,8 +206,20 @@ def _latlong_terms(target, height, width, supersample, adaptive) -> dict:
     return terms
 
 
+_ROOTS: dict[tuple, np.ndarray] = {}
+"""The last few sources' ``solid_angle_roots``, by kind, shape and face size (never
+written once made; left writable, as a read-only array would compile the kernels again)."""
+_ROOTS_KEPT = 2
+_ROOTS_LOCK = threading.Lock()
+
+
 def _solid_angle_roots(source, tables, shape, metric) -> np.ndarray:
-    """The tap weights of metric samples (``solid_angle_roots``); a dummy without ``metric``."""
+    """The tap weights of metric samples (``solid_angle_roots``); a dummy without ``metric``.
+
+    Kept for the last :data:`_ROOTS_KEPT` source geometries: a cube's take
+    (N, N) square roots (10 ms for faces of 1024), paid again by every
+    conversion of the same source otherwise.
+    """
     from ..kernels.layout import layout_of
     from ..kernels.supersample import solid_angle_roots
 
@@ -215,8 +227,17 @@ def _solid_angle_roots(source, tables, shape, metric) -> np.ndarray:
         return np.zeros((1, 1))
     height = shape[0]
     rows = height if source.kind == LATLONG else tables.face_size
-    roots = np.empty((rows, 1 if source.kind == LATLONG else tables.face_size))
-    solid_angle_roots(layout_of(source.kind, shape, tables), roots)
+    columns = 1 if source.kind == LATLONG else tables.face_size
+    key = (source.kind, tuple(shape[:2]), rows, columns)
+    with _ROOTS_LOCK:
+        roots = _ROOTS.get(key)
+    if roots is None:
+        roots = np.empty((rows, columns))
+        solid_angle_roots(layout_of(source.kind, shape, tables), roots)
+        with _ROOTS_LOCK:
+            _ROOTS[key] = roots
+            while len(_ROOTS) > _ROOTS_KEPT:
+                del _ROOTS[next(iter(_ROOTS))]
     return roots
 
 
