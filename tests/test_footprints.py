@@ -69,8 +69,14 @@ def test_footprint_positions_from_a_cube(monkeypatch, size, width):
     env = _ramp_faces(size)
     exact = _staged(monkeypatch, env, "latlong", size=width, supersample=2)
     patch = envmap.convert(env, "latlong", size=width, supersample=2).pixels
+    # texels whose samples read two faces hold a blend of the ramp's jump between
+    # them, not a position: found by exact samples of an image of face numbers
+    numbers = np.broadcast_to(np.arange(6.0)[:, None, None, None], (6, size, size, 3))
+    face = _staged(monkeypatch, envmap.EnvironmentMap.from_array(numbers, "faces"), "latlong",
+                   size=width, supersample=2)[..., 0]
+    one_face = np.abs(face - np.round(face)) < 1e-6
     inside = ((exact[..., 0] > 2) & (exact[..., 0] < size - 2)
-              & (exact[..., 1] > 2) & (exact[..., 1] < size - 2))
+              & (exact[..., 1] > 2) & (exact[..., 1] < size - 2) & one_face)
     assert np.abs(patch - exact)[..., :2][inside].max() <= 1e-3
 
 
@@ -172,13 +178,18 @@ def test_poles_seams_and_edges_go_to_exact_samples():
     assert 0 < stencils.staged.size < 0.01 * 6 * 256 * 256
 
 
-def test_sparse_stencils_equal_plain_numpy():
-    # the texels beside the poles and across the seam, their taps listed one by
-    # one: weights summing to one, and the blend against NumPy's sums
+@pytest.mark.parametrize("source, to, size", [("latlong", "faces", 128),
+                                              ("faces", "latlong", 512)])
+def test_sparse_stencils_equal_plain_numpy(source, to, size):
+    # the texels beside the poles and across the seam of a lat-long, across the
+    # edges of a cube, their taps listed one by one: weights summing to one, and
+    # the blend against NumPy's sums
     rng = np.random.default_rng(5)
     env = envmap.EnvironmentMap.from_array(rng.uniform(size=(256, 512, 3)), "latlong")
+    if source == "faces":
+        env = envmap.EnvironmentMap.from_array(rng.uniform(size=(6, 128, 128, 3)), "faces")
     plan_module.clear_plans()
-    out = envmap.convert(env, "faces", size=128).pixels.reshape(-1, 3)
+    out = envmap.convert(env, to, size=size).pixels.reshape(-1, 3)
     stencils = next(v for k, v in plan_module._CACHE.items() if "stencils" in k)
     assert stencils.sparse.size > 100
     assert np.all(stencils.bases.ravel()[stencils.sparse] == footprints.SPARSE_TEXEL)
@@ -186,13 +197,17 @@ def test_sparse_stencils_equal_plain_numpy():
     assert starts[0] == 0 and starts[-1] == stencils.sparse_taps.size
     sums = np.add.reduceat(stencils.sparse_weights.astype(np.int64), starts[:-1])
     assert np.all(sums == footprints.WEIGHT_SCALE)
-    assert stencils.sparse_taps.min() >= 0 and stencils.sparse_taps.max() < 256 * 512
     flat = env.image.reshape(-1, 3).astype(np.float64)
+    assert stencils.sparse_taps.min() >= 0 and stencils.sparse_taps.max() < flat.shape[0]
     for n, texel in enumerate(stencils.sparse):
         taps = stencils.sparse_taps[starts[n]:starts[n + 1]]
         weights = stencils.sparse_weights[starts[n]:starts[n + 1]] / 65535.0
         expected = (weights[:, None] * flat[taps]).sum(axis=0)
         np.testing.assert_allclose(out[texel], expected, rtol=1e-5, atol=1e-6)
+    if source == "faces":
+        # the cube edges' texels take their exact samples' taps, hardly any are staged
+        assert stencils.staged.size < 0.05 * stencils.sparse.size
+        return
     # where they are: beside the poles (faces +Y, -Y) and on the seam
     face, rest = np.divmod(stencils.sparse, 128 * 128)
     row, col = np.divmod(rest, 128)

@@ -40,10 +40,10 @@ import math
 import numpy as np
 
 from .codes import CUBE, LATLONG, NO_CELL
-from .footprint import cube_texel_solid_angle, samples_per_axis
-from .geometry import PI, TWO_PI, cube_face_direction, major_axis
+from .footprint import cube_texel_solid_angle, samples_per_axis, texel_solid_angle
+from .geometry import PI, TWO_PI, cube_face_direction, image_point, major_axis, texel_direction
 from .jit import jit, jit_blend, jit_parallel_blend, prange
-from .taps import sample_cell
+from .taps import inside_image_or_cell, past_cube_corner, resolve_tap, sample_cell
 
 POLE_FOOTPRINTS = 16.0
 """A footprint nearer a lat-long pole than this many times its height in rows
@@ -222,7 +222,8 @@ def unwrapped(col, reference, src_width):
 
 
 @jit
-def footprint_stencils(source, target, cols, rows, faces, first_corner_row, columns,
+def footprint_stencils(source, target, src_from_dst, cols, rows, faces, first_corner_row,
+                       columns,
                        row_start, row_stop, supersample, density, fewest, most, metric,
                        tap_roots, src_sines, dst_sines, bases, shapes, weights, row_ends,
                        window, sparse_taps, sparse_weights, tap_ids, tap_sums):
@@ -233,6 +234,8 @@ def footprint_stencils(source, target, cols, rows, faces, first_corner_row, colu
     source, target : Layout
         The source's (lat-long or cube) and the destination's (lat-long or
         cube) layouts.
+    src_from_dst : (3, 3) float64
+        Rotation from destination to source frame (for :func:`exact_cube_taps`).
     cols, rows, faces : (n,) float64, (n,) float64, (n,) int64
         The source points of the destination texel corners from corner row
         ``first_corner_row`` on (the rows next to [row_start, row_stop)
@@ -271,6 +274,9 @@ def footprint_stencils(source, target, cols, rows, faces, first_corner_row, colu
         Get the taps (flat source texels) and weights of the sparse stencils
         (:data:`SPARSE_TEXEL`, their tap counts in ``shapes``), texel by
         texel; a texel that would overflow them is left to the staged path.
+        On a cube source with ``metric``, the texels whose corners lie on
+        different faces (or whose window leaves its face) get sparse
+        stencils of their exact samples (:func:`exact_cube_taps`).
     tap_ids, tap_sums : (>= 4 k^2,) int64, float64
         Work space of a sparse stencil.
 
@@ -350,7 +356,10 @@ def footprint_stencils(source, target, cols, rows, faces, first_corner_row, colu
             else:
                 ok = ok and ks != NO_CELL
             if not ok:
-                bases[b, c] = STAGED_TEXEL
+                sparse_used = leftover_texel(source, target, src_from_dst, r, c, gr, gc, metric,
+                                             supersample, density, fewest, most, tap_roots,
+                                             dst_sines, tap_ids, tap_sums, sparse_taps,
+                                             sparse_weights, sparse_used, bases, shapes, b)
                 continue
             # curvature along u (the top and bottom edges) and v (left and right)
             before_u = local_column > 0
@@ -435,7 +444,10 @@ def footprint_stencils(source, target, cols, rows, faces, first_corner_row, colu
             # does not fit: beside the poles, across the seam
             sparse = not dense and rows_inside
             if not dense and not sparse:
-                bases[b, c] = STAGED_TEXEL
+                sparse_used = leftover_texel(source, target, src_from_dst, r, c, gr, gc, metric,
+                                             supersample, density, fewest, most, tap_roots,
+                                             dst_sines, tap_ids, tap_sums, sparse_taps,
+                                             sparse_weights, sparse_used, bases, shapes, b)
                 continue
             if dense:
                 for q in range(cells):
@@ -517,7 +529,10 @@ def footprint_stencils(source, target, cols, rows, faces, first_corner_row, colu
                     break
             if not ok:
                 # a curvature beyond the padding, or a tap past a pole: exact samples
-                bases[b, c] = STAGED_TEXEL
+                sparse_used = leftover_texel(source, target, src_from_dst, r, c, gr, gc, metric,
+                                             supersample, density, fewest, most, tap_roots,
+                                             dst_sines, tap_ids, tap_sums, sparse_taps,
+                                             sparse_weights, sparse_used, bases, shapes, b)
                 continue
             scale = WEIGHT_SCALE / total
             if sparse:
@@ -553,6 +568,149 @@ def footprint_stencils(source, target, cols, rows, faces, first_corner_row, colu
             shapes[b, c] = (trim_height - 1) * 16 + (trim_width - 1)
         row_ends[b] = used
     return used, sparse_used
+
+
+@jit
+def leftover_texel(source, target, src_from_dst, r, c, gr, gc, metric, supersample, density,
+                   fewest, most, tap_roots, dst_sines, tap_ids, tap_sums, sparse_taps,
+                   sparse_weights, sparse_used, bases, shapes, b):
+    """Mark texel (r, c) (row b of the band) that its footprint's patch cannot serve.
+
+    On a cube source with ``metric``: a sparse stencil of its exact samples
+    (:func:`exact_cube_taps`) where there is room; else :data:`STAGED_TEXEL`.
+    Returns the sparse weights used.
+    """
+    bases[b, c] = STAGED_TEXEL
+    if source.kind != CUBE or not metric:
+        return sparse_used
+    listed, total = exact_cube_taps(source, target, src_from_dst, r, c, gr, gc, supersample,
+                                    density, fewest, most, tap_roots, dst_sines, tap_ids,
+                                    tap_sums)
+    if listed == 0 or total <= 0.0:
+        return sparse_used
+    kept = sparse_stencil(tap_ids, tap_sums, listed, WEIGHT_SCALE / total, sparse_taps,
+                          sparse_weights, sparse_used, sparse_taps.shape[0])
+    if kept == 0:
+        return sparse_used
+    bases[b, c] = SPARSE_TEXEL
+    shapes[b, c] = kept
+    return sparse_used + kept
+
+
+@jit
+def exact_cube_taps(source, target, src_from_dst, r, c, gr, gc, supersample, density, fewest,
+                    most, tap_roots, dst_sines, tap_ids, tap_sums):
+    """The taps and metric weights of destination texel (r, c)'s exact samples on a cube source.
+
+    The staged path's samples (``envmap.kernels.supersample``): k as
+    ``sample_counts_of_points`` counts it (``supersample`` > 0: that k), each
+    sample's own direction and point, its taps' weights as
+    ``average_subsamples`` takes them: inside a face from ``tap_roots``,
+    past an edge by the seamless rules of
+    :func:`envmap.kernels.filters.sample_bilinear_metric` (the neighbour
+    face's texel, the fourth tap at a cube corner skipped).  ``(gr, gc)``
+    is the texel's cell on a cube destination.
+
+    Returns
+    -------
+    listed, total : int, float
+        The distinct taps listed in ``tap_ids`` / ``tap_sums`` (flat source
+        texels, their summed weights) and the weights' total; 0 taps for a
+        texel that sees nothing or whose samples would list more than
+        ``tap_ids`` holds.
+    """
+    src_height = source.height
+    src_width = source.width
+    src_basis = source.basis
+    src_origin = source.origin
+    src_axis_cell = source.axis_cell
+    src_face = source.face_size
+    dst_kind = target.kind
+    dst_face = target.face_size
+    dst_basis = target.basis
+    dst_grid = target.grid
+    dst_origin = target.origin
+    height = target.height
+    width = target.width
+    cell = dst_grid[gr, gc] if dst_kind == CUBE else 0
+    if dst_kind == CUBE and cell == NO_CELL:
+        return 0, 0.0
+    k = supersample
+    if k == 0:
+        x, y, z, seen = texel_direction(dst_kind, c + 0.5, r + 0.5, height, width, dst_basis,
+                                        dst_grid, dst_face)
+        if not seen:
+            return 0, 0.0
+        sx_, sy_, sz_ = rotated(src_from_dst, x, y, z)
+        scol, srow, ks = image_point(CUBE, sx_, sy_, sz_, src_height, src_width, src_basis,
+                                     src_origin, src_axis_cell, src_face)
+        k = samples_per_axis(
+            texel_solid_angle(dst_kind, c + 0.5, r + 0.5, height, width, dst_face, dst_origin,
+                              cell),
+            texel_solid_angle(CUBE, scol, srow, src_height, src_width, src_face, src_origin, ks),
+            density, fewest, most)
+    if 4 * k * k > tap_ids.shape[0]:
+        return 0, 0.0
+    inv = 1.0 / k
+    dst_scale = (TWO_PI / width) * (PI / height)
+    dst_floor = math.sin(0.5 * PI / height)
+    listed = 0
+    total = 0.0
+    for sy in range(k):
+        row = r + (sy + 0.5) * inv
+        share = 1.0
+        if dst_kind == LATLONG:
+            share = dst_scale * max(sin_pi_rows(row, height, dst_sines), dst_floor)
+        for sx in range(k):
+            col = c + (sx + 0.5) * inv
+            if dst_kind == CUBE:
+                x, y, z, seen = cube_face_direction(cell, (col - gc * dst_face) / dst_face,
+                                                    (row - gr * dst_face) / dst_face, dst_basis)
+                share = cube_texel_solid_angle(col - gc * dst_face, row - gr * dst_face,
+                                               dst_face)
+            else:
+                x, y, z, seen = texel_direction(dst_kind, col, row, height, width, dst_basis,
+                                                dst_grid, dst_face)
+            if not seen:
+                continue
+            sx_, sy_, sz_ = rotated(src_from_dst, x, y, z)
+            scol, srow, ks = image_point(CUBE, sx_, sy_, sz_, src_height, src_width, src_basis,
+                                         src_origin, src_axis_cell, src_face)
+            i0, j0, tx, ty = sample_cell(scol, srow)
+            root = share / math.sqrt(max(texel_solid_angle(
+                CUBE, scol, srow, src_height, src_width, src_face, src_origin, ks), 1e-300))
+            inside = inside_image_or_cell(CUBE, i0, j0, src_height, src_width, ks, src_origin,
+                                          src_face)
+            for dj in range(2):
+                wy = ty if dj == 1 else 1.0 - ty
+                for di in range(2):
+                    w = (tx if di == 1 else 1.0 - tx) * wy
+                    if inside:
+                        tap = (j0 + dj) * src_width + i0 + di
+                        w *= tap_roots[j0 + dj - src_origin[ks, 0], i0 + di - src_origin[ks, 1]]
+                    else:
+                        if w == 0.0 or past_cube_corner(CUBE, i0 + di, j0 + dj, ks, src_origin,
+                                                        src_face):
+                            continue
+                        tr, tc, _ = resolve_tap(CUBE, i0 + di, j0 + dj, src_height, src_width,
+                                                ks, src_basis, src_origin, src_axis_cell,
+                                                src_face)
+                        tap = tr * src_width + tc
+                        w *= math.sqrt(texel_solid_angle(CUBE, i0 + di + 0.5, j0 + dj + 0.5,
+                                                         src_height, src_width, src_face,
+                                                         src_origin, ks))
+                    w *= root
+                    total += w
+                    listed = listed_tap(tap_ids, tap_sums, listed, tap, w)
+    return listed, total
+
+
+@jit
+def rotated(rotation, x, y, z):
+    """rotation @ (x, y, z)."""
+    return (rotation[0, 0] * x + rotation[0, 1] * y + rotation[0, 2] * z,
+            rotation[1, 0] * x + rotation[1, 1] * y + rotation[1, 2] * z,
+            rotation[2, 0] * x + rotation[2, 1] * y + rotation[2, 2] * z)
 
 
 @jit

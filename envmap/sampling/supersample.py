@@ -394,7 +394,7 @@ class _Footprints:
             sparse_taps = np.empty(texels * SPARSE_TAPS_PER_TEXEL, dtype=np.int32)
             sparse_weights = np.empty(texels * SPARSE_TAPS_PER_TEXEL, dtype=np.uint16)
             used, sparse_used = kernels.footprint_stencils(
-                self.src_layout, self.dst_layout, cols, rows_, faces, low,
+                self.src_layout, self.dst_layout, self.src_from_dst, cols, rows_, faces, low,
                 self.columns, start, stop, self.supersample, density, fewest, most,
                 self.metric, self.tap_roots, self.src_sines, self.dst_sines,
                 bases[start - first:stop - first], shapes[start - first:stop - first],
