@@ -19,12 +19,21 @@ conversion of the same geometry only blends.
    on a cube;
 3. :func:`footprint_stencils`: each texel's k (as the staged path counts it,
    from the solid angles at its centre), its samples, and its stencil;
-4. :func:`apply_stencils`: the blend.
+4. :func:`apply_stencils`: the blend; :func:`apply_sparse` that of the
+   sparse stencils.
 
-Texels whose footprint comes within :data:`POLE_FOOTPRINTS` footprints of a
-lat-long source's pole, spreads wider than :data:`MAX_SPREAD` of it, crosses
-the source's seam or a cube edge, or reads more than :data:`MAX_CELLS`
-texels, are marked :data:`STAGED_TEXEL` and left to the staged path.
+A texel whose window would read more than :data:`MAX_CELLS` texels of a
+lat-long source (beside its poles a texel spans many columns, of which its
+samples read few) or cross its seam lists its taps one by one instead, as a
+*sparse* stencil (:data:`SPARSE_TEXEL`, columns wrapped).  On a cube source
+(with the solid-angle weights of ``balanced`` and ``best``), a texel whose
+corners lie on different faces, or whose window leaves its face, takes its
+samples exactly, as the staged path does, and keeps their taps as a sparse
+stencil (:func:`exact_cube_taps`).  Texels whose footprint comes within
+:data:`POLE_FOOTPRINTS` footprints of a lat-long source's pole or spreads
+wider than :data:`MAX_SPREAD` of it, and the rest of the cube's edge texels
+without those weights, are marked :data:`STAGED_TEXEL` and left to the
+staged path.
 
 Corner (R, C) of a cube destination lives in an array of (N + 1) x (N + 1)
 corners per cell: texel (r, c) of cell grid position (gr, gc) has corners

@@ -4,17 +4,19 @@ Into a lat-long or cube layout (faces of :data:`FOOTPRINT_MIN_WIDTH` / 4 or
 more), each texel's k x k samples are planned once per geometry as a stencil
 (:class:`StencilPlan`, ``envmap.kernels.footprints``): the texel is mapped by
 its corners, its samples' taps and solid-angle weights summed into a window
-of source texels with uint16 weights.  The plan is cached like a one-tap
-plan (``envmap.sampling.plan.cached_plan``), or made and dropped band by band
-when too large; a conversion then blends the windows.
+of source texels with uint16 weights (or, beside a lat-long's poles, across
+its seam and across a cube's edges, a list of taps: a sparse stencil).  The
+plan is cached like a one-tap plan (``envmap.sampling.plan.cached_plan``), or
+made and dropped band by band when too large; a conversion then blends the
+windows.
 
-The texels the stencils leave (beside lat-long poles, across seams and cube
-edges), and every texel of a disk or small destination, take the *staged*
-samples of :mod:`envmap.kernels.supersample`: the texels are grouped by their
-sample count k, and each group is cut into batches of about
-:data:`BATCH_SAMPLES` samples that a pool of threads works through (the
-kernels and NumPy's arc tangents release the GIL): directions of the batch's
-samples, their plan entries, their means.
+The texels the stencils leave (next to lat-long poles), and every texel of a
+disk or small destination, take the *staged* samples of
+:mod:`envmap.kernels.supersample`: the texels are grouped by their sample
+count k, and each group is cut into batches of about :data:`BATCH_SAMPLES`
+samples that a pool of threads works through (the kernels and NumPy's arc
+tangents release the GIL): directions of the batch's samples, their plan
+entries, their means.
 """
 
 from __future__ import annotations
