@@ -48,6 +48,24 @@ def _frame(r: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return t, s
 
 
+def _sample_directions(out_dirs: np.ndarray, samples: np.ndarray, jitter: bool) -> np.ndarray:
+    """(N, S, 3) each output direction's sample directions, as the gather kernel makes them.
+
+    A sample's (x, y, z) are in the output direction's tangent frame
+    (:func:`_frame`); with ``jitter`` output n turns its samples about itself by
+    2 pi frac(n phi) (phi the golden ratio's fraction).
+    """
+    golden = 0.6180339887498949
+    n = np.arange(out_dirs.shape[0])
+    turn = 2.0 * np.pi * ((n * golden) % 1.0) if jitter else np.zeros(out_dirs.shape[0])
+    cos_t, sin_t = np.cos(turn)[:, None], np.sin(turn)[:, None]
+    u = samples[None, :, 0] * cos_t - samples[None, :, 1] * sin_t       # (N, S)
+    v = samples[None, :, 0] * sin_t + samples[None, :, 1] * cos_t
+    t, s = _frame(out_dirs)
+    return (t[:, None] * u[..., None] + s[:, None] * v[..., None]
+            + out_dirs[:, None] * samples[None, :, 2, None])
+
+
 def prefilter_level0_reference(env, out_dirs: np.ndarray, samples: np.ndarray,
                                jitter: bool) -> np.ndarray:
     """(N, C): :func:`~envmap.kernels.ibl.prefilter_gather` with every sample read at level 0.
@@ -57,15 +75,7 @@ def prefilter_level0_reference(env, out_dirs: np.ndarray, samples: np.ndarray,
     """
     from ..convert import sample
 
-    golden = 0.6180339887498949
-    n = np.arange(out_dirs.shape[0])
-    turn = 2.0 * np.pi * ((n * golden) % 1.0) if jitter else np.zeros(out_dirs.shape[0])
-    cos_t, sin_t = np.cos(turn)[:, None], np.sin(turn)[:, None]
-    u = samples[None, :, 0] * cos_t - samples[None, :, 1] * sin_t       # (N, S)
-    v = samples[None, :, 0] * sin_t + samples[None, :, 1] * cos_t
-    t, s = _frame(out_dirs)
-    light = (t[:, None] * u[..., None] + s[:, None] * v[..., None]
-             + out_dirs[:, None] * samples[None, :, 2, None])
+    light = _sample_directions(out_dirs, samples, jitter)                 # (N, S, 3)
     values = sample(env, light).astype(np.float64)                       # (N, S, C)
     weights = samples[:, 3]
     return (values * weights[None, :, None]).sum(axis=1) / weights.sum()
@@ -81,15 +91,7 @@ def prefilter_reference(pyramid, basis: np.ndarray, axis_cell: np.ndarray,
     rounded to the nearest; its face is that of its largest component and it
     is read bilinearly from that level's bordered face.
     """
-    golden = 0.6180339887498949
-    n = np.arange(out_dirs.shape[0])
-    turn = 2.0 * np.pi * ((n * golden) % 1.0) if jitter else np.zeros(out_dirs.shape[0])
-    cos_t, sin_t = np.cos(turn)[:, None], np.sin(turn)[:, None]
-    u = samples[None, :, 0] * cos_t - samples[None, :, 1] * sin_t       # (N, S)
-    v = samples[None, :, 0] * sin_t + samples[None, :, 1] * cos_t
-    t, s = _frame(out_dirs)
-    light = (t[:, None] * u[..., None] + s[:, None] * v[..., None]
-             + out_dirs[:, None] * samples[None, :, 2, None]).reshape(-1, 3)
+    light = _sample_directions(out_dirs, samples, jitter).reshape(-1, 3)
     sizes = np.asarray(pyramid.sizes)
     lod = (np.broadcast_to(samples[None, :, 4], (out_dirs.shape[0], samples.shape[0])).ravel()
            + np.log2(sizes[0] / 2.0) - 1.5 * np.log2(np.abs(light).max(axis=1)))
