@@ -326,7 +326,10 @@ def footprint_stencils(source, target, src_from_dst, cols, rows, faces, first_co
     px = np.empty(4)
     py = np.empty(4)
     used = 0
-    sparse_used = 0
+    # constants go to helpers as np.int64: numba compiles a helper (and all it calls) once
+    # more for every literal value it is called with
+    sparse_used = np.int64(0)
+    one = np.int64(1)
     sparse_room = sparse_taps.shape[0]
     for r in range(row_start, row_stop):
         b = r - row_start
@@ -375,9 +378,9 @@ def footprint_stencils(source, target, src_from_dst, cols, rows, faces, first_co
             after_u = local_column + 2 <= cell_width
             before_v = local_row > 0
             after_v = local_row + 2 <= cell_height
-            top_u, top_uv = second_difference(cols, rows, faces, base, 1, before_u, after_u, ks,
-                                              px[0], wrap)
-            low_u, low_uv = second_difference(cols, rows, faces, base + columns, 1, before_u,
+            top_u, top_uv = second_difference(cols, rows, faces, base, one, before_u, after_u,
+                                              ks, px[0], wrap)
+            low_u, low_uv = second_difference(cols, rows, faces, base + columns, one, before_u,
                                               after_u, ks, px[0], wrap)
             left_v, left_vv = second_difference(cols, rows, faces, base, columns, before_v,
                                                 after_v, ks, px[0], wrap)
@@ -461,7 +464,7 @@ def footprint_stencils(source, target, src_from_dst, cols, rows, faces, first_co
             if dense:
                 for q in range(cells):
                     window[q] = 0.0
-            listed = 0
+            listed = np.int64(0)
             # the taps actually read (the window was padded by one texel for the curvature)
             used_low_i = used_low_j = 1 << 40
             used_high_i = used_high_j = -(1 << 40)
@@ -628,6 +631,7 @@ def exact_cube_taps(source, target, src_from_dst, r, c, gr, gc, supersample, den
         texel that sees nothing or whose samples would list more than
         ``tap_ids`` holds.
     """
+    cube = np.int64(CUBE)         # not a literal: the helpers keep one compiled signature
     src_height = source.height
     src_width = source.width
     src_basis = source.basis
@@ -651,19 +655,19 @@ def exact_cube_taps(source, target, src_from_dst, r, c, gr, gc, supersample, den
         if not seen:
             return 0, 0.0
         sx_, sy_, sz_ = rotated(src_from_dst, x, y, z)
-        scol, srow, ks = image_point(CUBE, sx_, sy_, sz_, src_height, src_width, src_basis,
+        scol, srow, ks = image_point(cube, sx_, sy_, sz_, src_height, src_width, src_basis,
                                      src_origin, src_axis_cell, src_face)
         k = samples_per_axis(
             texel_solid_angle(dst_kind, c + 0.5, r + 0.5, height, width, dst_face, dst_origin,
                               cell),
-            texel_solid_angle(CUBE, scol, srow, src_height, src_width, src_face, src_origin, ks),
+            texel_solid_angle(cube, scol, srow, src_height, src_width, src_face, src_origin, ks),
             density, fewest, most)
     if 4 * k * k > tap_ids.shape[0]:
         return 0, 0.0
     inv = 1.0 / k
     dst_scale = (TWO_PI / width) * (PI / height)
     dst_floor = math.sin(0.5 * PI / height)
-    listed = 0
+    listed = np.int64(0)
     total = 0.0
     for sy in range(k):
         row = r + (sy + 0.5) * inv
@@ -683,12 +687,12 @@ def exact_cube_taps(source, target, src_from_dst, r, c, gr, gc, supersample, den
             if not seen:
                 continue
             sx_, sy_, sz_ = rotated(src_from_dst, x, y, z)
-            scol, srow, ks = image_point(CUBE, sx_, sy_, sz_, src_height, src_width, src_basis,
+            scol, srow, ks = image_point(cube, sx_, sy_, sz_, src_height, src_width, src_basis,
                                          src_origin, src_axis_cell, src_face)
             i0, j0, tx, ty = sample_cell(scol, srow)
             root = share / math.sqrt(max(texel_solid_angle(
-                CUBE, scol, srow, src_height, src_width, src_face, src_origin, ks), 1e-300))
-            inside = inside_image_or_cell(CUBE, i0, j0, src_height, src_width, ks, src_origin,
+                cube, scol, srow, src_height, src_width, src_face, src_origin, ks), 1e-300))
+            inside = inside_image_or_cell(cube, i0, j0, src_height, src_width, ks, src_origin,
                                           src_face)
             for dj in range(2):
                 wy = ty if dj == 1 else 1.0 - ty
@@ -698,14 +702,14 @@ def exact_cube_taps(source, target, src_from_dst, r, c, gr, gc, supersample, den
                         tap = (j0 + dj) * src_width + i0 + di
                         w *= tap_roots[j0 + dj - src_origin[ks, 0], i0 + di - src_origin[ks, 1]]
                     else:
-                        if w == 0.0 or past_cube_corner(CUBE, i0 + di, j0 + dj, ks, src_origin,
+                        if w == 0.0 or past_cube_corner(cube, i0 + di, j0 + dj, ks, src_origin,
                                                         src_face):
                             continue
-                        tr, tc, _ = resolve_tap(CUBE, i0 + di, j0 + dj, src_height, src_width,
+                        tr, tc, _ = resolve_tap(cube, i0 + di, j0 + dj, src_height, src_width,
                                                 ks, src_basis, src_origin, src_axis_cell,
                                                 src_face)
                         tap = tr * src_width + tc
-                        w *= math.sqrt(texel_solid_angle(CUBE, i0 + di + 0.5, j0 + dj + 0.5,
+                        w *= math.sqrt(texel_solid_angle(cube, i0 + di + 0.5, j0 + dj + 0.5,
                                                          src_height, src_width, src_face,
                                                          src_origin, ks))
                     w *= root
