@@ -240,6 +240,11 @@ class _Choices(NamedTuple):
     rules: tuple[tuple[float, ...], tuple[float, ...]]
 
 
+_SOURCE_RULE = "source_pixel_centres (--from-pixel-centres)"
+_OUTPUT_RULE = "pixel_centres (--pixel-centres)"
+"""The two rules' names in messages, as Python and the command line spell them."""
+
+
 def _pixel_rule(name, layout: str, preset: str, what: str) -> tuple[float, ...]:
     """(offset_x, shrink_x, offset_y, shrink_y) of a ``pixel_centres`` value for a layout."""
     if name is None:
@@ -296,8 +301,8 @@ def _resolve(env: EnvironmentMap, to: str, *, size, filter, rotate, preset, qual
         raise ArgumentError(
             f"unknown nan policy {nan!r}; expected one of {', '.join(NAN_POLICIES)}")
     target = get_projection(to, preset)
-    rules = (_pixel_rule(source_pixel_centres, env.layout, env.preset, "source_pixel_centres"),
-             _pixel_rule(pixel_centres, to, preset, "pixel_centres"))
+    rules = (_pixel_rule(source_pixel_centres, env.layout, env.preset, _SOURCE_RULE),
+             _pixel_rule(pixel_centres, to, preset, _OUTPUT_RULE))
     _check_rules(env, target, int(size), rules, filter, bool(prefilter))
     _check_resources(env, target, to, int(size), supersample)
     return _Choices(level, chosen_sampling, filter, supersample, bool(prefilter), float(lod_bias),
@@ -318,16 +323,16 @@ def _check_rules(env: EnvironmentMap, target, size: int, rules, filter: str,
         return
     source = env.projection
     if source.kind == CUBE and source_rule not in (CENTRE_RULE, PIXEL_RULES["edge"].numbers):
-        raise ArgumentError("source_pixel_centres: a cube layout is read with the centre or "
+        raise ArgumentError(f"{_SOURCE_RULE}: a cube layout is read with the centre or "
                             "edge rule (its faces' taps stay inside their cells); got "
                             f"{_rule_name(source_rule)!r}")
     if filter == "bicubic":
-        raise ArgumentError("source_pixel_centres other than centre are read with the "
+        raise ArgumentError(f"{_SOURCE_RULE} other than centre are read with the "
                             "bilinear or nearest filter; got filter 'bicubic'")
     target_shape = target.image_shape(size)
     if prefilter and _minifies(source, env.image.shape, target, target_shape):
         raise ArgumentError(
-            f"a source with source_pixel_centres {_rule_name(source_rule)!r} is read without "
+            f"a source with {_SOURCE_RULE} {_rule_name(source_rule)!r} is read without "
             f"mip levels, and this {target.name} of size {size} minifies it: pass "
             "prefilter=False (--quality fast), or a larger size")
 
